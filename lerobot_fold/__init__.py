@@ -1,0 +1,15 @@
+"""lerobot-fold: a UR5 learns to fold clothes on a folding board from one demonstration video."""
+
+import gymnasium as _gym
+
+from lerobot_fold.sim.gl import configure_gl as _configure_gl
+
+# MuJoCo picks its OpenGL backend at import: choose EGL/OSMesa before anything imports it.
+_configure_gl()
+
+__version__ = "0.1.0"
+
+# `gymnasium.make("lerobot_fold/Fold-v0", task=..., garment=...)` after `import lerobot_fold`.
+if "lerobot_fold/Fold-v0" not in _gym.registry:
+    _gym.register(id="lerobot_fold/Fold-v0", entry_point="lerobot_fold.sim.env:FoldEnv",
+                  disable_env_checker=True)

@@ -1,0 +1,84 @@
+"""The paper's 7-D delta-pose action and the safety limits applied to it.
+
+Action a = (dx, dy, dz, dq1, dq2, dq3, dq4): the commanded plate pose moves as p_t = p_{t-1} + dp,
+the quaternion (w, x, y, z) is renormalised (and kept in the hemisphere of the previous one).
+Positions in metres in the world frame (z up), the quaternion of the plate frame in the world.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_fold.transforms import Pose, rotation_angle
+
+ACTION_NAMES = ("delta_x", "delta_y", "delta_z", "delta_qw", "delta_qx", "delta_qy", "delta_qz")
+
+
+@dataclass(frozen=True)
+class ActionLimits:
+    """Safety limits of one action (one control step).
+
+    Args:
+        max_linear_step: metres per action.
+        max_angular_step: radians per action.
+        workspace_low, workspace_high: box for the plate centre, board frame, metres.
+    """
+
+    max_linear_step: float = 0.05
+    max_angular_step: float = 0.3
+    workspace_low: tuple[float, float, float] = (-0.55, -0.40, -0.022)
+    workspace_high: tuple[float, float, float] = (0.55, 0.60, 0.70)
+
+
+def validate_action(action) -> np.ndarray:
+    """The action as a float64 (7,) array; ``ValueError`` for a wrong shape or non-finite values."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (7,):
+        raise ValueError(f"action must have shape (7,) (dx, dy, dz, dqw, dqx, dqy, dqz), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action contains NaN or inf: {a.tolist()}")
+    return a
+
+
+def apply_delta_pose(previous: Pose, action: np.ndarray, limits: ActionLimits,
+                     board_pose: Pose) -> tuple[Pose, list[str]]:
+    """Integrate ``action`` onto the ``previous`` commanded pose under ``limits``.
+
+    Returns the new commanded pose and the list of reasons it was clipped (empty if not).
+    """
+    a = validate_action(action)
+    clipped: list[str] = []
+    dp = a[:3]
+    n = np.linalg.norm(dp)
+    if n > limits.max_linear_step:
+        dp = dp * (limits.max_linear_step / n)
+        clipped.append(f"linear step {n:.4f} m > max_linear_step {limits.max_linear_step} m")
+    q_prev = previous.quat
+    q = q_prev + a[3:]
+    if np.linalg.norm(q) < 1e-6:
+        clipped.append("quaternion delta cancels the orientation: orientation kept")
+        q = q_prev
+    q = q / np.linalg.norm(q)
+    if q @ q_prev < 0:
+        q = -q
+    angle = rotation_angle(previous.rotation, Pose(np.zeros(3), q).rotation)
+    if angle > limits.max_angular_step:
+        s = limits.max_angular_step / angle
+        th = np.arccos(np.clip(q_prev @ q, -1.0, 1.0))
+        q = (np.sin((1 - s) * th) * q_prev + np.sin(s * th) * q) / np.sin(th)
+        clipped.append(f"angular step {angle:.3f} rad > max_angular_step {limits.max_angular_step} rad")
+    position = previous.position + dp
+    local = board_pose.inverse().transform(position)
+    boxed = np.clip(local, limits.workspace_low, limits.workspace_high)
+    if not np.allclose(boxed, local):
+        clipped.append(f"plate position {np.round(local, 3).tolist()} (board frame) outside the workspace box")
+        position = board_pose.transform(boxed)
+    return Pose(position, q), clipped
+
+
+def delta_between(a: Pose, b: Pose) -> np.ndarray:
+    """The action that moves commanded pose ``a`` to ``b`` (quaternion in ``a``'s hemisphere)."""
+    qb = b.quat if b.quat @ a.quat >= 0 else -b.quat
+    return np.concatenate([b.position - a.position, qb - a.quat])

@@ -1,0 +1,192 @@
+"""`lerobot_fold/Fold-v0`: one fold of a garment on the folding board, as a gymnasium env.
+
+Observations:
+- ``pixels``: {camera: H x W x 3 uint8}; ``depth``: {camera: H x W x 1 float32, metres};
+- ``agent_pos``: float32 (13,) = 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less
+  tool) + plate position (m, world) + plate quaternion (w, x, y, z).
+Action: the paper's 7-D delta pose (`lerobot_fold.sim.action`), one per ``control_dt`` seconds.
+``info``: ``is_success``, ``phases`` {approaching, lifting, rotating, pushing: bool},
+``fold_fraction``, ``fold_error_m``, ``clipped`` (why the action was limited, empty if it was not).
+The episode terminates on success and is truncated after ``max_episode_steps``.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerobot_fold.sim.action import ACTION_NAMES, ActionLimits, apply_delta_pose, validate_action
+from lerobot_fold.sim.board import TASK_PANEL
+from lerobot_fold.sim.expert import PHASES, TASKS, plan_fold
+from lerobot_fold.sim.garments import GARMENTS
+from lerobot_fold.sim.mid_fold_start import mid_fold_start
+from lerobot_fold.sim.phases import PhaseThresholds, PhaseTracker
+from lerobot_fold.sim.world import EMBODIMENTS, HOME_IN_BOARD, FoldWorld, WorldConfig
+
+DEFAULT_CAMERA = {"robot": "workspace", "human": "demonstrator"}
+TASK_DESCRIPTIONS = {
+    "left_fold": "Fold the left side of the garment over the middle with the folding board.",
+    "right_fold": "Fold the right side of the garment over the middle with the folding board.",
+    "mid_fold": "Fold the bottom of the garment up over the middle with the folding board.",
+}
+
+
+class FoldEnv(gym.Env):
+    """One fold task in the MuJoCo folding world. See the module docstring for spaces and info."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, task: str = "left_fold", garment: str = "tshirt", embodiment: str = "robot",
+                 seed: int = 0, randomize: bool = True, cameras: tuple[str, ...] | None = None,
+                 image_width: int = 320, image_height: int = 240, depth: bool = True,
+                 control_dt: float = 0.1, max_episode_steps: int = 120, render_mode: str = "rgb_array",
+                 limits: ActionLimits | None = None, thresholds: PhaseThresholds | None = None,
+                 timestep: float = 0.005, cloth_spacing: float = 0.03):
+        if task not in TASKS:
+            raise ValueError(f"task={task!r} is unknown; choose one of {TASKS}")
+        if garment not in GARMENTS:
+            raise ValueError(f"garment={garment!r} is unknown; choose one of {GARMENTS}")
+        if embodiment not in EMBODIMENTS:
+            raise ValueError(f"embodiment={embodiment!r} is unknown; choose one of {EMBODIMENTS}")
+        if control_dt < timestep or abs(control_dt / timestep - round(control_dt / timestep)) > 1e-6:
+            raise ValueError(f"control_dt={control_dt} must be a whole multiple of timestep={timestep}")
+        self.task, self.garment, self.embodiment = task, garment, embodiment
+        self.task_description = TASK_DESCRIPTIONS[task]
+        self.cameras = tuple(cameras) if cameras else (DEFAULT_CAMERA[embodiment],)
+        self.depth_enabled = depth
+        self.control_dt = control_dt
+        self.render_mode = render_mode
+        self._max_episode_steps = max_episode_steps
+        self.limits = limits or ActionLimits()
+        self.thresholds = thresholds or PhaseThresholds()
+        self._world_kwargs = dict(garment=garment, embodiment=embodiment, randomize=randomize,
+                                  image_width=image_width, image_height=image_height,
+                                  timestep=timestep, cloth_spacing=cloth_spacing)
+        self._seed = int(seed)
+        self.world: FoldWorld | None = None
+        self.metadata = dict(self.metadata, render_fps=int(round(1 / control_dt)))
+        h, w = image_height, image_width
+        obs = {
+            "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), np.uint8) for c in self.cameras}),
+            "agent_pos": spaces.Box(-np.inf, np.inf, (13,), np.float32),
+        }
+        if depth:
+            obs["depth"] = spaces.Dict({c: spaces.Box(0, np.inf, (h, w, 1), np.float32) for c in self.cameras})
+        self.observation_space = spaces.Dict(obs)
+        lim = np.array([self.limits.max_linear_step] * 3 + [1.0] * 4, dtype=np.float32)
+        self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
+        self.action_names = ACTION_NAMES
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        world_seed = self._seed if seed is None and self.world is None else (
+            int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1)))
+        if self.world is None or self.world.config.seed != world_seed:
+            if self.world is not None:
+                self.world.close()
+            self.world = FoldWorld(WorldConfig(seed=world_seed, **self._world_kwargs))
+        world = self.world
+        world.reset()
+        if self.task == "mid_fold":
+            world.set_state({"physics": mid_fold_start(world, run_expert_fold), "plate_target": world.home_pose,
+                             "joint_target": world.home_q.copy() if self.embodiment == "robot" else None})
+        self._steps = 0
+        self._tracker = PhaseTracker(self.task, world.board, world.tool, world.garment_vertices_board(),
+                                     self.thresholds)
+        self._phases = self._update_phases()
+        return self._observation(), self._info([], 0.0)
+
+    def step(self, action):
+        if self.world is None:
+            raise RuntimeError("call reset() before step()")
+        world = self.world
+        a = validate_action(action)  # raises before anything moves
+        target, clipped = apply_delta_pose(world.plate_target, a, self.limits, world.board_pose)
+        converged, ik_error = world.set_plate_target(target)
+        if not converged and ik_error >= 1e-3:
+            clipped.append(f"target unreachable by inverse kinematics (error {ik_error:.4f} m): joints held")
+        world.step(int(round(self.control_dt / world.model.opt.timestep)))
+        self._steps += 1
+        self._phases = self._update_phases()
+        success = self._tracker.success
+        obs = self._observation()
+        if not np.all(np.isfinite(obs["agent_pos"])) or not np.all(np.isfinite(world.garment_vertices())):
+            raise RuntimeError("the simulation diverged (NaN state); reset the env")
+        truncated = self._steps >= self._max_episode_steps and not success
+        return obs, float(success), success, truncated, self._info(clipped, ik_error)
+
+    def render(self):
+        rgb, _ = self.world.render(self.cameras[0], depth=False)
+        return rgb
+
+    def close(self):
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+
+    # ------------------------------------------------------------------ helpers
+    def _update_phases(self) -> dict[str, bool]:
+        w = self.world
+        plate_board = w.board_pose.inverse() @ w.plate_pose()
+        return self._tracker.update(plate_board, w.panel_angle(TASK_PANEL[self.task]), w.garment_vertices_board())
+
+    def _observation(self) -> dict:
+        w = self.world
+        pixels, depth = {}, {}
+        for cam in self.cameras:
+            rgb, d = w.render(cam, depth=self.depth_enabled)
+            pixels[cam] = rgb
+            if self.depth_enabled:
+                depth[cam] = d[..., None]
+        p = w.plate_pose()
+        obs = {"pixels": pixels,
+               "agent_pos": np.concatenate([w.joint_angles(), p.position, p.quat]).astype(np.float32)}
+        if self.depth_enabled:
+            obs["depth"] = depth
+        return obs
+
+    def _info(self, clipped: list[str], ik_error: float) -> dict:
+        m = self._tracker.metrics
+        return {"is_success": self._tracker.success, "phases": dict(self._phases),
+                "fold_fraction": m.fraction_folded, "fold_error_m": m.fold_error_m,
+                "clipped": list(clipped), "ik_error_m": float(ik_error), "task": self.task}
+
+
+class FoldExpert:
+    """The scripted expert as a policy over a `FoldEnv`: the delta pose to the plan's next waypoint."""
+
+    def __init__(self, env: FoldEnv):
+        self.env = env.unwrapped if hasattr(env, "unwrapped") else env
+        self.reset()
+
+    def reset(self) -> None:
+        w = self.env.world
+        self.plan = plan_fold(self.env.task, HOME_IN_BOARD, w.board, w.tool)
+        self.t = 0.0
+
+    @property
+    def duration(self) -> float:
+        return self.plan.duration
+
+    def done(self) -> bool:
+        return self.t >= self.plan.duration - 1e-9
+
+    def act(self) -> np.ndarray:
+        from lerobot_fold.sim.action import delta_between
+
+        w = self.env.world
+        self.t += self.env.control_dt
+        target = w.board_pose @ self.plan.pose_at(self.t)
+        return delta_between(w.plate_target, target).astype(np.float32)
+
+
+def run_expert_fold(world: FoldWorld, task: str, control_dt: float = 0.1) -> None:
+    """Run the expert's ``task`` on ``world`` from its current state (no observations rendered)."""
+    plan = plan_fold(task, HOME_IN_BOARD, world.board, world.tool)
+    n = int(round(control_dt / world.model.opt.timestep))
+    steps = int(np.ceil(plan.duration / control_dt))
+    for k in range(1, steps + 1):
+        world.set_plate_target(world.board_pose @ plan.pose_at(k * control_dt))
+        world.step(n)

@@ -1,0 +1,142 @@
+"""The scripted expert: approaching, lifting, rotating and pushing a panel over, as a person does.
+
+The fold is planned in the board frame from the hinge geometry (`board.hinges`) and the tool
+geometry, as a sequence of plate poses with durations; `FoldPlan.pose_at(t)` interpolates them
+(minimum-jerk in position, slerp in orientation). The same plan drives the UR5 (through IK) or the
+demonstrator's hand (the arm-less tool), and `FoldExpert` turns it into the paper's 7-D delta-pose
+actions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_fold.sim.board import TASK_PANEL, BoardGeometry, Hinge, hinges
+from lerobot_fold.sim.tool import ToolGeometry
+from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
+
+PHASES = ("approaching", "lifting", "rotating", "pushing")
+TASKS = tuple(TASK_PANEL)
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    pose: Pose  # plate pose in the board frame
+    duration: float  # seconds to reach it from the previous waypoint
+    phase: str
+
+
+@dataclass(frozen=True)
+class ExpertParams:
+    """Shape of the expert's motion (metres, radians, seconds)."""
+
+    insert_depth: float = 0.025  # plate centre inside the free edge
+    standoff: float = 0.07  # plate centre outside the free edge before inserting
+    clearance_above: float = 0.10  # height of the descent waypoint
+    underside_clearance: float = 0.004  # gap between plate top and panel underside
+    lift_angle: float = np.deg2rad(20.0)
+    push_angle: float = np.deg2rad(118.0)
+    press: float = 0.003  # how far the plate presses into the panel while pushing
+    # Contact point along the hinge, per panel (board frame): the bottom panel is pushed right of
+    # centre so the tool stays clear of the UR5's base column in front of the board.
+    along: tuple[tuple[str, float], ...] = (("left", 0.0), ("right", 0.0), ("bottom", -0.22))
+    t_home_to_above: float = 2.6
+    t_descend: float = 0.8
+    t_insert: float = 0.8
+    t_lift: float = 1.0
+    t_rotate: float = 1.0
+    t_push: float = 1.6
+    t_retreat: float = 1.0
+    t_settle: float = 1.0
+
+
+def plate_on_panel(h: Hinge, angle: float, tilt: float, radius: float, offset: float,
+                   along: float = 0.0) -> Pose:
+    """Plate pose (board frame) under panel ``h`` lifted to ``angle``, plate tilted by ``tilt``.
+
+    ``radius``: distance of the plate centre from the hinge along the panel; ``offset``: distance
+    of the plate centre below the panel's top surface, along the panel normal; ``along``: offset
+    of the contact along the hinge axis from the panel's centre line.
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    R_panel = axis_angle_matrix(h.axis, angle)
+    centre = h.point + along * h.axis + R_panel @ (radius * h.outward - offset * up)
+    x = -h.outward
+    R0 = np.column_stack([x, np.cross(up, x), up])
+    return Pose(centre, quat_from_matrix(axis_angle_matrix(h.axis, tilt) @ R0))
+
+
+class FoldPlan:
+    """A timed sequence of plate waypoints for one fold, in the board frame."""
+
+    def __init__(self, waypoints: list[Waypoint], start: Pose):
+        self.start = start
+        self.waypoints = waypoints
+        self.times = np.cumsum([0.0] + [w.duration for w in waypoints])
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    def phase_at(self, t: float) -> str:
+        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        return self.waypoints[min(max(i, 0), len(self.waypoints) - 1)].phase
+
+    def pose_at(self, t: float) -> Pose:
+        t = float(np.clip(t, 0.0, self.duration))
+        i = min(int(np.searchsorted(self.times, t, side="right")) - 1, len(self.waypoints) - 1)
+        a = self.start if i == 0 else self.waypoints[i - 1].pose
+        b = self.waypoints[i].pose
+        s = (t - self.times[i]) / max(self.waypoints[i].duration, 1e-9)
+        s = 10 * s**3 - 15 * s**4 + 6 * s**5  # minimum jerk
+        return Pose(a.position + s * (b.position - a.position), _slerp(a.quat, b.quat, s))
+
+
+def plan_fold(task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
+              params: ExpertParams | None = None) -> FoldPlan:
+    """Plan ``task`` (``left_fold``, ``right_fold``, ``mid_fold``) from plate pose ``start`` (board frame)."""
+    if task not in TASK_PANEL:
+        raise ValueError(f"task={task!r} is unknown; choose one of {TASKS}")
+    p = params or ExpertParams()
+    h = hinges(board)[TASK_PANEL[task]]
+    below = board.panel_thickness + tool.plate_thickness / 2 + p.underside_clearance
+    along = dict(p.along)[h.panel]
+    r_in = h.width - p.insert_depth
+    r_out = h.width + p.standoff
+    outside = plate_on_panel(h, 0.0, 0.0, r_out, below, along)
+    above = Pose(outside.position + [0, 0, p.clearance_above], outside.quat)
+    inserted = plate_on_panel(h, 0.0, 0.0, r_in, below, along)
+    # Lifting with the plate flat: the panel's free edge rides on the plate's top surface.
+    lift_height = h.width * np.sin(p.lift_angle) + p.underside_clearance
+    lifted = Pose(inserted.position + [0, 0, lift_height], inserted.quat)
+    contact = board.panel_thickness + tool.plate_thickness / 2 - p.press
+    aligned = plate_on_panel(h, p.lift_angle, p.lift_angle, r_in, contact, along)
+    pushed = plate_on_panel(h, p.push_angle, p.push_angle, r_in, contact, along)
+    # Back off along the plate's normal, then up.
+    n = pushed.rotation[:, 2]
+    retreat = Pose(pushed.position - 0.06 * n + [0, 0, 0.08], pushed.quat)
+    waypoints = [
+        Waypoint(above, p.t_home_to_above, "approaching"),
+        Waypoint(outside, p.t_descend, "approaching"),
+        Waypoint(inserted, p.t_insert, "approaching"),
+        Waypoint(lifted, p.t_lift, "lifting"),
+        Waypoint(aligned, p.t_rotate, "rotating"),
+        Waypoint(pushed, p.t_push, "pushing"),
+        Waypoint(retreat, p.t_retreat, "pushing"),
+        Waypoint(retreat, p.t_settle, "pushing"),
+    ]
+    return FoldPlan(waypoints, start)
+
+
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    d = float(np.dot(q0, q1))
+    if d < 0:
+        q1, d = -q1, -d
+    if d > 0.9995:
+        q = q0 + s * (q1 - q0)
+        return q / np.linalg.norm(q)
+    th = np.arccos(d)
+    return (np.sin((1 - s) * th) * q0 + np.sin(s * th) * q1) / np.sin(th)

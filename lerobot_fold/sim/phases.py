@@ -1,0 +1,126 @@
+"""Ground-truth checks of the four sub-processes of a fold (for metrics and tests, never for learning).
+
+For the panel that a task flips (board frame, `board.hinges`):
+- approaching: the plate is under the panel's free edge (its centre inside the edge, its top below
+  the panel's underside) while the panel still lies flat;
+- lifting: the panel is raised past ``lift_threshold``;
+- rotating: the plate's normal is aligned with the panel's normal (within ``align_tolerance``);
+- pushing: the panel is flipped past ``flip_threshold`` and the garment part that lay on the panel
+  now lies folded over the middle: at least ``fold_fraction_min`` of those flex vertices (beyond a
+  ``hinge_band`` round the hinge, where cloth bends rather than folds) are across the hinge line, and their mean distance to their mirror images (the ideal fold, ``fold_error_m``)
+  is at most ``relative_fold_error_max`` of what it is for the garment left unfolded.
+Phases latch in order: a phase counts only once the ones before it have been reached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_fold.sim.board import TASK_PANEL, BoardGeometry, hinges
+from lerobot_fold.sim.expert import PHASES
+from lerobot_fold.sim.tool import ToolGeometry
+from lerobot_fold.transforms import Pose
+
+
+@dataclass(frozen=True)
+class PhaseThresholds:
+    lift_threshold: float = np.deg2rad(10.0)
+    align_tolerance: float = np.deg2rad(12.0)
+    flip_threshold: float = np.deg2rad(150.0)
+    fold_fraction_min: float = 0.8
+    # Mean mirror distance over that of the garment left unfolded; 0.5 is what cloth standing
+    # upright at the hinge scores, so a pass means "more folded than standing up".
+    relative_fold_error_max: float = 0.5
+    # Vertices within this distance of the hinge line bend round it rather than fold over.
+    hinge_band: float = 0.015  # metres
+
+
+@dataclass
+class FoldMetrics:
+    """Fold quality of the garment part that lay on the task's panel."""
+
+    fraction_folded: float
+    fold_error_m: float
+    # fold error over the error of the garment left unfolded (0: ideal fold, 1: not folded)
+    relative_error: float = 1.0
+
+
+def fold_metrics(initial_board: np.ndarray, current_board: np.ndarray, board: BoardGeometry,
+                 panel: str, on_panel: np.ndarray, hinge_band: float = 0.015) -> FoldMetrics:
+    """Fraction of ``on_panel`` vertices now across the hinge, and their mirror-distance error (m).
+
+    ``initial_board`` / ``current_board``: garment vertices (V x 3) in the board frame at the
+    episode's start and now.
+    """
+    h = hinges(board)[panel]
+    if not on_panel.any():
+        return FoldMetrics(0.0, float("inf"))
+    now = current_board[on_panel]
+    across = (now - h.point) @ h.outward < hinge_band / 3
+    target = h.mirror(initial_board[on_panel])
+    err = np.linalg.norm((now - target)[:, :2], axis=1).mean()
+    unfolded = np.linalg.norm((initial_board[on_panel] - target)[:, :2], axis=1).mean()
+    return FoldMetrics(float(across.mean()), float(err), float(err / unfolded))
+
+
+def vertices_on_panel(initial_board: np.ndarray, board: BoardGeometry, panel: str,
+                      hinge_band: float = 0.015) -> np.ndarray:
+    """Mask of garment vertices (board frame) lying on ``panel``, beyond the band round its hinge."""
+    h = hinges(board)[panel]
+    return (initial_board - h.point) @ h.outward > hinge_band
+
+
+@dataclass
+class PhaseTracker:
+    """Latches the four phases of one fold as an episode runs."""
+
+    task: str
+    board: BoardGeometry
+    tool: ToolGeometry
+    initial_garment_board: np.ndarray
+    thresholds: PhaseThresholds = field(default_factory=PhaseThresholds)
+
+    def __post_init__(self):
+        if self.task not in TASK_PANEL:
+            raise ValueError(f"task={self.task!r} is unknown; choose one of {tuple(TASK_PANEL)}")
+        self.panel = TASK_PANEL[self.task]
+        self.on_panel = vertices_on_panel(self.initial_garment_board, self.board, self.panel,
+                                          self.thresholds.hinge_band)
+        self.reached = {p: False for p in PHASES}
+        self.max_angle = 0.0
+        self.metrics = FoldMetrics(0.0, float("inf"))
+
+    def update(self, plate_board: Pose, panel_angle: float, garment_board: np.ndarray) -> dict[str, bool]:
+        """Advance with the plate pose (board frame), panel angle (rad) and garment (board frame)."""
+        h = hinges(self.board)[self.panel]
+        th = self.thresholds
+        self.max_angle = max(self.max_angle, panel_angle)
+        rel = plate_board.position - h.point
+        r, along = rel @ h.outward, rel @ h.axis
+        top = plate_board.position[2] + self.tool.plate_thickness / 2
+        under_edge = (h.width - self.tool.plate_radius - 0.01 < r < h.width - 0.003
+                      and abs(along) < h.length / 2
+                      and top < -self.board.panel_thickness + 0.004)
+        reached = self.reached
+        if not reached["approaching"] and under_edge and panel_angle < np.deg2rad(5.0):
+            reached["approaching"] = True
+        if reached["approaching"] and not reached["lifting"] and panel_angle > th.lift_threshold:
+            reached["lifting"] = True
+        if reached["lifting"] and not reached["rotating"]:
+            panel_normal = h.rotation(panel_angle) @ np.array([0.0, 0.0, 1.0])
+            cos = float(np.clip(plate_board.rotation[:, 2] @ panel_normal, -1.0, 1.0))
+            if panel_angle > th.lift_threshold and np.arccos(cos) < th.align_tolerance:
+                reached["rotating"] = True
+        self.metrics = fold_metrics(self.initial_garment_board, garment_board, self.board, self.panel,
+                                    self.on_panel, th.hinge_band)
+        if reached["rotating"]:
+            reached["pushing"] = (self.max_angle > th.flip_threshold
+                                  and self.metrics.fraction_folded >= th.fold_fraction_min
+                                  and self.metrics.relative_error <= th.relative_fold_error_max)
+        return dict(reached)
+
+    @property
+    def success(self) -> bool:
+        return all(self.reached.values())

@@ -1,0 +1,385 @@
+"""Build and run the folding world with MuJoCo's model-editing API (`mujoco.MjSpec`).
+
+World frame: z up, origin on the table top under the board's reference point. The board frame is
+the board's own frame (`board.py`), placed on the table with a seeded offset and yaw; everything an
+expert or a check needs (hinges, panel corners, home pose) is expressed in it and mapped to the world.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass, field
+
+import lerobot_fold.sim  # noqa: F401  (chooses the GL backend before mujoco is imported)
+import mujoco
+import numpy as np
+
+from lerobot_fold.kinematics import UR5Kinematics
+from lerobot_fold.sim.board import BoardGeometry, Hinge, add_board, hinges, panel_corners
+from lerobot_fold.sim.cameras import (
+    DEMONSTRATOR_CAMERA, L515_FOVY_DEG, ROBOT_CAMERA, CameraIntrinsics, CameraPlacement,
+    camera_extrinsics, look_at_quat,
+)
+from lerobot_fold.sim.garments import GARMENT_COLOURS, GARMENTS, GarmentMesh, garment_flexcomp_xml, mesh_garment
+from lerobot_fold.sim.tool import ToolGeometry, add_tool
+from lerobot_fold.sim.ur5_model import JOINT_NAMES, T_WRIST3_TOOL0, ur5_urdf_path
+from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
+
+EMBODIMENTS = ("robot", "human")
+# UR5 base_link on the table in front of the board (board frame, metres) and its yaw (radians).
+ROBOT_BASE_IN_BOARD = np.array([0.0, -0.45, 0.0])
+ROBOT_BASE_YAW = np.pi / 2
+# Home: plate horizontal, 50 cm above the board (the paper's home position), leading edge to +y.
+HOME_IN_BOARD = Pose([0.0, 0.0, 0.50], [1.0, 0.0, 0.0, 0.0])
+# An elbow configuration from which every fold path stays clear of singularities.
+HOME_Q_GUESS = np.array([3.79, -1.84, -0.54, -2.8, 1.03, 0.78])
+ARM_KP = np.array([3000.0, 3000.0, 3000.0, 800.0, 800.0, 800.0])  # N m / rad
+ARM_DAMPING = np.array([80.0, 80.0, 60.0, 15.0, 15.0, 15.0])  # N m s / rad
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """What a seed changes in the world (all sampled in `sample_randomization`)."""
+
+    colour: str = "navy"
+    board_offset: tuple[float, float] = (0.0, 0.0)  # metres, table plane
+    board_yaw: float = 0.0  # radians
+    garment_offset: tuple[float, float] = (0.0, 0.0)  # metres, board plane
+    garment_yaw: float = 0.0  # radians
+    camera_jitter: dict = field(default_factory=dict)  # camera name -> eye offset (3,) metres
+    table_rgb: tuple[float, float, float] = (0.55, 0.42, 0.3)
+
+
+def sample_randomization(seed: int, enabled: bool = True) -> Randomization:
+    """Seeded randomisation of colour, board pose, garment pose, camera pose and table colour."""
+    if not enabled:
+        return Randomization()
+    rng = np.random.default_rng(seed)
+    colour = list(GARMENT_COLOURS)[rng.integers(len(GARMENT_COLOURS))]
+    return Randomization(
+        colour=colour,
+        board_offset=tuple(rng.uniform(-0.02, 0.02, 2)),
+        board_yaw=float(rng.uniform(-np.deg2rad(4), np.deg2rad(4))),
+        garment_offset=tuple(rng.uniform(-0.008, 0.008, 2)),
+        garment_yaw=float(rng.uniform(-np.deg2rad(2), np.deg2rad(2))),
+        camera_jitter={c.name: tuple(rng.uniform(-0.03, 0.03, 3)) for c in (ROBOT_CAMERA, DEMONSTRATOR_CAMERA)},
+        table_rgb=tuple(np.clip(np.array([0.55, 0.42, 0.3]) + rng.uniform(-0.08, 0.08, 3), 0, 1)),
+    )
+
+
+@dataclass
+class WorldConfig:
+    """What world to build.
+
+    Args:
+        garment: ``tshirt`` or ``shorts``.
+        embodiment: ``robot`` (UR5 with the tool) or ``human`` (the tool alone, welded to a moving
+            hand target, as held by the demonstrator).
+        seed: seeds the randomisation.
+        randomize: if False, the nominal world (navy garment, board square on the table).
+        image_width, image_height: rendered size in pixels (the L515's native size is 640x480).
+        timestep: physics step in seconds (cloth needs <= 5 ms).
+        solver_iterations, solver_tolerance: CG solver budget (20 iterations keep a three-layer stack
+            of folded cloth stable, 10 do not; see docs/benchmarks.md).
+        cloth_spacing: garment mesh spacing in metres (3 cm: 244 T-shirt vertices; 2.5 cm stretches
+            edges by up to 23% in a fold against 10% at 3 cm).
+    """
+
+    garment: str = "tshirt"
+    embodiment: str = "robot"
+    seed: int = 0
+    randomize: bool = True
+    image_width: int = 320
+    image_height: int = 240
+    timestep: float = 0.005
+    solver_iterations: int = 20
+    solver_tolerance: float = 1e-6
+    cloth_spacing: float = 0.03
+    render_forearm: bool = True
+
+    def __post_init__(self):
+        if self.garment not in GARMENTS:
+            raise ValueError(f"garment={self.garment!r} is unknown; choose one of {GARMENTS}")
+        if self.embodiment not in EMBODIMENTS:
+            raise ValueError(f"embodiment={self.embodiment!r} is unknown; choose one of {EMBODIMENTS}")
+        if not (16 <= self.image_width <= 1920 and 16 <= self.image_height <= 1080):
+            raise ValueError(f"image size {self.image_width}x{self.image_height} is outside 16..1920 x 16..1080")
+        if not (0 < self.timestep <= 0.005):
+            raise ValueError(f"timestep={self.timestep} s: cloth needs 0 < timestep <= 0.005")
+
+
+class FoldWorld:
+    """One compiled folding world: model, data, kinematics, cameras and handles into them."""
+
+    def __init__(self, config: WorldConfig | None = None, board: BoardGeometry | None = None,
+                 tool: ToolGeometry | None = None):
+        self.config = config or WorldConfig()
+        self.board = board or BoardGeometry()
+        self.tool = tool or ToolGeometry()
+        self.randomization = sample_randomization(self.config.seed, self.config.randomize)
+        r = self.randomization
+        self.board_pose = Pose(
+            [r.board_offset[0], r.board_offset[1], self.board.base_height],
+            [np.cos(r.board_yaw / 2), 0.0, 0.0, np.sin(r.board_yaw / 2)],
+        )
+        self.garment_mesh = self._placed_garment()
+        self.spec = self._build_spec()
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self._ids()
+        base = self.board_pose @ Pose(ROBOT_BASE_IN_BOARD - [0, 0, self.board.base_height],
+                                      [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
+        self.robot_base_pose = base
+        self.kinematics = UR5Kinematics(self.tool.flange_pose().inverse(), base)
+        self.home_pose = self.board_pose @ HOME_IN_BOARD
+        self.home_q = self._solve_home()
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self.reset()
+
+    # ------------------------------------------------------------------ building
+    def _placed_garment(self) -> GarmentMesh:
+        mesh = mesh_garment(self.config.garment, spacing=self.config.cloth_spacing)
+        r = self.randomization
+        R = axis_angle_matrix([0, 0, 1], r.garment_yaw)
+        v = mesh.vertices @ R.T + np.array([r.garment_offset[0], r.garment_offset[1], 0.0])
+        return GarmentMesh(mesh.name, v, mesh.triangles, mesh.outline)
+
+    def _build_spec(self) -> mujoco.MjSpec:
+        cfg, r = self.config, self.randomization
+        spec = mujoco.MjSpec()
+        spec.modelname = "lerobot_fold"
+        spec.compiler.degree = False
+        spec.option.timestep = cfg.timestep
+        # Flex elasticity is refused by MuJoCo 4's implicit integrators; discrete is stable at 5 ms.
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE
+        spec.option.solver = mujoco.mjtSolver.mjSOL_CG
+        spec.option.iterations = cfg.solver_iterations
+        spec.option.ls_iterations = cfg.solver_iterations
+        spec.option.tolerance = cfg.solver_tolerance
+        spec.visual.quality.shadowsize = 1024
+        spec.visual.quality.offsamples = 0
+        spec.visual.global_.offwidth = max(640, cfg.image_width)
+        spec.visual.global_.offheight = max(480, cfg.image_height)
+        spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+        spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+
+        wb = spec.worldbody
+        wb.add_light(name="key", pos=[0.3, -0.3, 1.6], dir=[-0.2, 0.2, -1.0], castshadow=True,
+                     diffuse=[0.6, 0.6, 0.6])
+        wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.8, 0.02],
+                    pos=[0.0, -0.1, -0.02], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
+        add_board(spec, self.board, self.board_pose.position, r.board_yaw)
+
+        garment = mujoco.MjSpec.from_string(
+            garment_flexcomp_xml(self.garment_mesh, GARMENT_COLOURS[r.colour] + (1.0,)))
+        spec.attach(garment, frame=wb.add_frame(pos=list(self.board_pose.position),
+                                                quat=list(self.board_pose.quat)), prefix="cloth/")
+        if cfg.embodiment == "robot":
+            self._add_robot(spec)
+        else:
+            self._add_demonstrator_tool(spec)
+        for placement in (ROBOT_CAMERA, DEMONSTRATOR_CAMERA):
+            self._add_camera(spec, placement)
+        return spec
+
+    def _add_robot(self, spec: mujoco.MjSpec) -> None:
+        arm = mujoco.MjSpec.from_file(str(ur5_urdf_path()))
+        for g in arm.geoms:  # arm links do not collide (only the tool does)
+            g.contype, g.conaffinity = 0, 0
+            g.rgba = [0.62, 0.66, 0.7, 1.0]
+        base_in_board = ROBOT_BASE_IN_BOARD - np.array([0, 0, self.board.base_height])
+        base = self.board_pose @ Pose(base_in_board, [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
+        frame = spec.worldbody.add_frame(pos=list(base.position), quat=list(base.quat))
+        spec.attach(arm, frame=frame, prefix="ur5/")
+        spec.worldbody.add_geom(name="ur5_pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.075, 0.005, 0],
+                                pos=list(base.position + [0, 0, 0.005]), rgba=[0.3, 0.3, 0.3, 1],
+                                contype=0, conaffinity=0)
+        for name in JOINT_NAMES:
+            j = spec.joint(f"ur5/{name}")
+            j.armature = 0.1
+            k = JOINT_NAMES.index(name)
+            j.damping = [ARM_DAMPING[k], 0, 0]
+            act = spec.add_actuator(name=f"act_{name}", target=f"ur5/{name}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_position(kp=float(ARM_KP[k]))
+            act.forcerange = [-150.0 if k < 3 else -28.0, 150.0 if k < 3 else 28.0]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        for name in ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"):
+            spec.body(f"ur5/{name}").gravcomp = 1.0
+        add_tool(spec, spec.body("ur5/wrist_3_link"), self.tool, T_WRIST3_TOOL0 @ self.tool.flange_pose().inverse())
+
+    def _add_demonstrator_tool(self, spec: mujoco.MjSpec) -> None:
+        home = self.board_pose @ HOME_IN_BOARD
+        hand = spec.worldbody.add_body(name="demonstrator_hand", mocap=True, pos=list(home.position),
+                                       quat=list(home.quat))
+        if self.config.render_forearm:
+            # A forearm continuing the strip past the cube: seen, never touched.
+            d = self.tool.strip_direction
+            start = self.tool.cube_pose().position + d * self.tool.cube_size * 0.4
+            hand.add_geom(name="forearm", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                          fromto=list(start) + list(start + d * 0.3), size=[0.03, 0, 0],
+                          rgba=[0.87, 0.68, 0.55, 1.0], contype=0, conaffinity=0, group=1)
+        tool = spec.worldbody.add_body(name="tool", pos=list(home.position), quat=list(home.quat))
+        tool.add_freejoint(name="tool_free")
+        add_tool(spec, tool, self.tool, Pose(np.zeros(3), [1, 0, 0, 0]))
+        weld = spec.add_equality(name="hand_grip", type=mujoco.mjtEq.mjEQ_WELD, name1="demonstrator_hand",
+                                 name2="tool", objtype=mujoco.mjtObj.mjOBJ_BODY)
+        weld.solref = [0.005, 1.0]
+        # anchor (3), relative pose (pos 3, quat 4), torque scale: the tool sits exactly at the hand.
+        weld.data = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0], dtype=float)
+
+    def _add_camera(self, spec: mujoco.MjSpec, placement: CameraPlacement) -> None:
+        jitter = np.asarray(self.randomization.camera_jitter.get(placement.name, (0, 0, 0)))
+        eye = self.board_pose.transform(np.asarray(placement.eye) + jitter)
+        target = self.board_pose.transform(np.asarray(placement.target))
+        spec.worldbody.add_camera(name=placement.name, pos=list(eye), quat=list(look_at_quat(eye, target)),
+                                  fovy=L515_FOVY_DEG)
+
+    def _ids(self) -> None:
+        m = self.model
+        self.plate_site = m.site("tool_plate_site").id
+        self.hinge_qpos = {p: m.jnt_qposadr[m.joint(f"hinge_{p}").id] for p in ("left", "right", "bottom")}
+        self.garment_flex = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, "cloth/garment")
+        self.camera_names = tuple(m.camera(i).name for i in range(m.ncam))
+        if self.config.embodiment == "robot":
+            self.arm_qpos = np.array([m.jnt_qposadr[m.joint(f"ur5/{n}").id] for n in JOINT_NAMES])
+            self.arm_dof = np.array([m.jnt_dofadr[m.joint(f"ur5/{n}").id] for n in JOINT_NAMES])
+        else:
+            self.hand_mocap = m.body_mocapid[m.body("demonstrator_hand").id]
+
+    def _solve_home(self) -> np.ndarray:
+        res = self.kinematics.ik(self.home_pose, HOME_Q_GUESS, max_iterations=200)
+        if not res.converged:
+            raise RuntimeError(f"home pose unreachable (error {res.position_error_m:.4f} m)")
+        return res.q
+
+    # ------------------------------------------------------------------ running
+    def reset(self) -> None:
+        """Back to the initial state: flat garment, open board, tool at home."""
+        mujoco.mj_resetData(self.model, self.data)
+        if self.config.embodiment == "robot":
+            self.data.qpos[self.arm_qpos] = self.home_q
+            self.data.ctrl[:6] = self.home_q
+            self.joint_target = self.home_q.copy()
+        else:
+            free = self.model.jnt_qposadr[self.model.joint("tool_free").id]
+            self.data.qpos[free:free + 3] = self.home_pose.position
+            self.data.qpos[free + 3:free + 7] = self.home_pose.quat
+            self.data.mocap_pos[self.hand_mocap] = self.home_pose.position
+            self.data.mocap_quat[self.hand_mocap] = self.home_pose.quat
+        self.plate_target = self.home_pose
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, n: int = 1) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=n)
+
+    def set_plate_target(self, target: Pose) -> tuple[bool, float]:
+        """Drive the plate towards ``target`` (world frame).
+
+        Robot: IK to joint position targets. Human: the hand (mocap) moves there and drags the tool
+        through the weld. Returns (IK converged, IK position error in metres).
+        """
+        self.plate_target = target
+        if self.config.embodiment == "human":
+            self.data.mocap_pos[self.hand_mocap] = target.position
+            self.data.mocap_quat[self.hand_mocap] = target.quat
+            return True, 0.0
+        res = self.kinematics.ik(target, self.joint_target)
+        if res.converged or res.position_error_m < 1e-3:
+            self.joint_target = res.q
+            self.data.ctrl[:6] = res.q
+        return res.converged, res.position_error_m
+
+    def plate_pose(self) -> Pose:
+        """Current world pose of the plate frame (from the simulator)."""
+        R = self.data.site_xmat[self.plate_site].reshape(3, 3)
+        return Pose(self.data.site_xpos[self.plate_site].copy(), quat_from_matrix(R))
+
+    def joint_angles(self) -> np.ndarray:
+        if self.config.embodiment == "robot":
+            return self.data.qpos[self.arm_qpos].copy()
+        return np.zeros(6)
+
+    def panel_angle(self, panel: str) -> float:
+        return float(self.data.qpos[self.hinge_qpos[panel]])
+
+    def hinge_world(self, panel: str) -> Hinge:
+        h = hinges(self.board)[panel]
+        R = self.board_pose.rotation
+        return Hinge(panel, self.board_pose.transform(h.point), R @ h.axis, R @ h.outward, h.width, h.length)
+
+    def panel_corners_world(self, panel: str) -> np.ndarray:
+        angle = 0.0 if panel == "middle" else self.panel_angle(panel)
+        return self.board_pose.transform(panel_corners(self.board, panel, angle))
+
+    def garment_vertices(self) -> np.ndarray:
+        """World positions of the garment's flex vertices (V x 3, metres)."""
+        m = self.model
+        start, n = m.flex_vertadr[self.garment_flex], m.flex_vertnum[self.garment_flex]
+        return self.data.flexvert_xpos[start:start + n].copy()
+
+    def garment_vertices_board(self) -> np.ndarray:
+        return self.board_pose.inverse().transform(self.garment_vertices())
+
+    # ------------------------------------------------------------------ state cache
+    def get_state(self) -> dict:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.zeros(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        extra = {"joint_target": copy.copy(getattr(self, "joint_target", None))}
+        return {"physics": state, "plate_target": self.plate_target, **extra}
+
+    def set_state(self, state: dict) -> None:
+        mujoco.mj_setState(self.model, self.data, state["physics"], mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.plate_target = state["plate_target"]
+        if state.get("joint_target") is not None:
+            self.joint_target = state["joint_target"].copy()
+        mujoco.mj_forward(self.model, self.data)
+
+    # ------------------------------------------------------------------ cameras
+    def intrinsics(self, width: int | None = None, height: int | None = None) -> CameraIntrinsics:
+        return CameraIntrinsics.from_fovy(width or self.config.image_width, height or self.config.image_height)
+
+    def extrinsics(self, camera: str) -> Pose:
+        """``T_world_cam`` of ``camera`` in the OpenCV convention (x right, y down, z forward)."""
+        cid = self.model.camera(camera).id
+        return camera_extrinsics(self.data.cam_xpos[cid], self.data.cam_xmat[cid])
+
+    def _renderer(self, width: int, height: int) -> mujoco.Renderer:
+        # Created lazily, so a world built in one process and used in another (async envs) works.
+        key = (width, height)
+        if key not in self._renderers:
+            try:
+                self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
+            except mujoco.FatalError as e:
+                raise RuntimeError(
+                    f"MuJoCo could not create an OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): "
+                    "import lerobot_fold before mujoco so it can choose EGL or OSMesa, or set MUJOCO_GL=egl "
+                    "(apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1) or MUJOCO_GL=osmesa "
+                    "(apt-get install libosmesa6)."
+                ) from e
+        return self._renderers[key]
+
+    def render(self, camera: str, depth: bool = True, width: int | None = None,
+               height: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """RGB (H x W x 3 uint8) and metric depth (H x W float32, metres) from ``camera``."""
+        if camera not in self.camera_names:
+            raise ValueError(f"camera={camera!r} is unknown; choose one of {self.camera_names}")
+        r = self._renderer(width or self.config.image_width, height or self.config.image_height)
+        r.update_scene(self.data, camera=camera)
+        rgb = r.render().copy()
+        d = None
+        if depth:
+            r.enable_depth_rendering()
+            r.update_scene(self.data, camera=camera)
+            d = r.render().astype(np.float32)
+            r.disable_depth_rendering()
+        return rgb, d
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __getstate__(self):  # renderers hold GL contexts: never pickle them
+        raise TypeError("FoldWorld holds a MuJoCo model and GL contexts; build one per process instead")
