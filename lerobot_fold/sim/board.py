@@ -21,6 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+REOPEN_TORQUE = 3.0  # N m, limit of the idle hinge motors
+MIDDLE_BOX_BELOW_TABLE = 0.07  # m
+
 # Which hinged panel each fold task flips.
 TASK_PANEL = {"left_fold": "left", "right_fold": "right", "mid_fold": "bottom"}
 
@@ -31,8 +34,8 @@ class BoardGeometry:
 
     middle_width: float = 0.24
     middle_depth: float = 0.32
-    side_width: float = 0.16
-    bottom_depth: float = 0.16
+    side_width: float = 0.18
+    bottom_depth: float = 0.18
     panel_thickness: float = 0.008
     hinge_gap: float = 0.002
     # The middle panel stands on a base block, so hinged panels hang this high above the table:
@@ -111,14 +114,26 @@ def add_board(spec, geom: BoardGeometry, pos, yaw: float, rgba=(0.93, 0.93, 0.9,
 
     board = spec.worldbody.add_body(name="board", pos=list(pos), quat=_yaw_quat(yaw))
     w, d, t = geom.middle_width, geom.middle_depth, geom.panel_thickness
-    # A thick collision box under the middle's top surface: thin panels let cloth squeeze through.
+    # A deep collision box under the middle's top surface (it reaches down into the table, which
+    # hides it): cloth pressed into a shallow box by a falling panel is pushed out of its bottom.
+    depth = geom.base_height + MIDDLE_BOX_BELOW_TABLE
     board.add_geom(
         name="board_middle", type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[w / 2, d / 2, geom.base_height / 2], pos=[0, d / 2, -geom.base_height / 2],
+        size=[w / 2, d / 2, depth / 2], pos=[0, d / 2, -depth / 2],
         rgba=list(rgba), friction=[1.0, 0.005, 0.0001],
     )
     for name, h in hinges(geom).items():
+        # The hinge barrel closes the gap at the fold line, so cloth cannot be drawn into it. It
+        # belongs to the board body, whose contacts with the panels are excluded.
+        end = h.axis * h.length / 2
+        board.add_geom(
+            name=f"hinge_barrel_{name}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=list(h.point - end - [0, 0, 0.002]) + list(h.point + end - [0, 0, 0.002]),
+            size=[0.004, 0, 0], rgba=[0.7, 0.7, 0.7, 1.0], friction=[1.0, 0.005, 0.0001],
+        )
         body = board.add_body(name=f"panel_{name}", pos=list(h.point))
+        # The board body is welded to the world, so MuJoCo's parent filter does not apply.
+        spec.add_exclude(bodyname1="board", bodyname2=f"panel_{name}")
         body.add_joint(
             name=f"hinge_{name}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=list(h.axis),
             range=[0.0, np.pi], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
@@ -131,6 +146,12 @@ def add_board(spec, geom: BoardGeometry, pos, yaw: float, rgba=(0.93, 0.93, 0.9,
             size=[max(half[0], 1e-3), max(half[1], 1e-3), t / 2], pos=list(centre),
             rgba=[c * 0.92 for c in rgba[:3]] + [1.0], mass=0.25, friction=[1.0, 0.005, 0.0001],
         )
+        # A hinge motor, idle (zero torque) during episodes: it lays a flipped panel open again
+        # between folds, as a person's hand does (see `mid_fold_start.reopen_panels`).
+        motor = spec.add_actuator(name=f"reopen_{name}", target=f"hinge_{name}",
+                                  trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        motor.ctrlrange = [-REOPEN_TORQUE, REOPEN_TORQUE]
+        motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 def _yaw_quat(yaw: float) -> list[float]:

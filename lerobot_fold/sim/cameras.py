@@ -54,8 +54,8 @@ class CameraPlacement:
 
 # Both look down on the board from behind it (the UR5 stands in front), from opposite corners:
 # the demonstrator's and the robot's views differ, as in the paper.
-ROBOT_CAMERA = CameraPlacement("workspace", (-0.50, 0.62, 0.85), (0.0, 0.04, 0.0))
-DEMONSTRATOR_CAMERA = CameraPlacement("demonstrator", (0.62, 0.45, 0.80), (0.0, 0.04, 0.0))
+ROBOT_CAMERA = CameraPlacement("workspace", (-0.40, 0.52, 0.66), (0.0, 0.02, 0.10))
+DEMONSTRATOR_CAMERA = CameraPlacement("demonstrator", (0.50, 0.40, 0.64), (0.0, 0.02, 0.10))
 
 
 def look_at_quat(eye: np.ndarray, target: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.ndarray:

@@ -6,8 +6,10 @@ cells of a square grid whose centre lies inside the outline, snapping the outer 
 outline, and splitting each cell into two triangles.
 
 Sizes (child size, scaled to the board in `board.py`):
-- T-shirt: body 0.36 m wide, 0.43 m from hem to shoulder; short sleeves to a 0.56 m span.
-- Shorts: 0.34 m wide at the waist, 0.36 m long, legs split 0.12 m up from the hem.
+- T-shirt: body 0.36 m wide, 0.43 m from hem to shoulder; short sleeves to a 0.51 m span (the
+  sleeve tips stay 2.5 cm inside the board: cloth draped over a free edge is drawn under the panel).
+- Shorts: 0.40 m wide at the waist, 0.44 m at the hem, 0.36 m long, legs split 0.12 m up from
+  the hem.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ GARMENT_COLOURS = {
 def tshirt_outline() -> np.ndarray:
     """T-shirt outline (N x 2, metres, board frame), counter-clockwise."""
     return np.array([
-        [-0.18, -0.13], [0.18, -0.13], [0.18, 0.20], [0.28, 0.19], [0.28, 0.26], [0.17, 0.30],
-        [0.06, 0.30], [0.0, 0.26], [-0.06, 0.30], [-0.17, 0.30], [-0.28, 0.26], [-0.28, 0.19],
+        [-0.18, -0.13], [0.18, -0.13], [0.18, 0.20], [0.255, 0.19], [0.255, 0.26], [0.17, 0.30],
+        [0.06, 0.30], [0.0, 0.26], [-0.06, 0.30], [-0.17, 0.30], [-0.255, 0.26], [-0.255, 0.19],
         [-0.18, 0.20],
     ])
 
@@ -42,8 +44,8 @@ def tshirt_outline() -> np.ndarray:
 def shorts_outline() -> np.ndarray:
     """Shorts outline (N x 2, metres, board frame), counter-clockwise."""
     return np.array([
-        [-0.19, -0.14], [-0.02, -0.14], [0.0, -0.02], [0.02, -0.14], [0.19, -0.14],
-        [0.17, 0.22], [-0.17, 0.22],
+        [-0.22, -0.14], [-0.025, -0.14], [0.0, -0.02], [0.025, -0.14], [0.22, -0.14],
+        [0.20, 0.22], [-0.20, 0.22],
     ])
 
 
@@ -116,7 +118,7 @@ def _snap_to_outline(xy: np.ndarray, outline: np.ndarray, path: Path) -> np.ndar
     return snapped
 
 
-def garment_flexcomp_xml(mesh: GarmentMesh, rgba, mass: float = 0.15) -> str:
+def garment_flexcomp_xml(mesh: GarmentMesh, rgba, mass: float = 0.15, radius: float = 0.003) -> str:
     """MJCF for the garment as a ``flexcomp type="direct"`` cloth with self-collision.
 
     The elastic and contact constants are those found to fold whole at a 4-5 ms step (see
@@ -127,7 +129,7 @@ def garment_flexcomp_xml(mesh: GarmentMesh, rgba, mass: float = 0.15) -> str:
     colour = " ".join(f"{c:.3f}" for c in rgba)
     return f"""<mujoco>
   <worldbody>
-    <flexcomp name="garment" type="direct" dim="2" radius="0.003" mass="{mass}" rgba="{colour}"
+    <flexcomp name="garment" type="direct" dim="2" radius="{radius}" mass="{mass}" rgba="{colour}"
               point="{points}" element="{elements}">
       <elasticity young="5e4" poisson="0.2" thickness="1e-3" elastic2d="both" damping="1e-4"/>
       <contact condim="3" friction="1" selfcollide="auto" solref="0.01 1" solimp=".95 .99 .0001"/>

@@ -30,8 +30,10 @@ def cache_dir() -> Path:
 def cache_key(world: FoldWorld) -> str:
     cfg = asdict(world.config)
     cfg.pop("image_width"), cfg.pop("image_height"), cfg.pop("render_forearm")
+    m = world.model
+    sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
-                          "version": __version__}, sort_keys=True, default=str)
+                          "sizes": sizes, "version": __version__}, sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:20]
 
 
@@ -47,15 +49,18 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     if path.exists():
         try:
             state = np.load(path)
-            _MEMORY[key] = state
-            return state
+            if state.shape == (_state_size(world),):
+                _MEMORY[key] = state
+                return state
         except (OSError, ValueError):
-            path.unlink(missing_ok=True)  # a torn write: recompute below
+            pass
+        path.unlink(missing_ok=True)  # torn or stale: recompute below
     world.reset()
     for task in ("left_fold", "right_fold"):
         run_fold(world, task)
         # As with a real folding board, a flipped panel is laid open again before the next fold.
-        reopen_panels_and_home(world)
+        reopen_panels(world)
+        send_tool_home(world)
         world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
     state = world.get_state()["physics"]
     _MEMORY[key] = state
@@ -66,16 +71,43 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     return state
 
 
-def reopen_panels_and_home(world: FoldWorld) -> None:
-    """Lay the side panels flat again and put the tool at home, at rest (garment untouched)."""
+def _state_size(world: FoldWorld) -> int:
+    import mujoco
+
+    return mujoco.mj_stateSize(world.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+
+
+def reopen_panels(world: FoldWorld, seconds: float = 2.0, kp: float = 6.0, kd: float = 0.6) -> None:
+    """Lay flipped panels open again with their hinge motors, then idle the motors.
+
+    Each motor tracks a minimum-jerk path from the panel's angle down to flat (PD, torque-limited),
+    so the panel rides over the cloth that curls round its hinge instead of slamming into it.
+    Done through the physics, not by setting hinge angles: a panel teleported flat lands on that
+    cloth and pushes it through the board.
+    """
+    d, dt = world.data, world.model.opt.timestep
+    start = {p: float(d.qpos[world.hinge_qpos[p]]) for p in world.hinge_motor}
+    n = int(round(seconds / dt))
+    for i in range(n + int(round(0.3 / dt))):
+        s = min(i / n, 1.0)
+        s = 10 * s**3 - 15 * s**4 + 6 * s**5
+        for panel, motor in world.hinge_motor.items():
+            ref = start[panel] * (1.0 - s)
+            d.ctrl[motor] = kp * (ref - d.qpos[world.hinge_qpos[panel]]) - kd * d.qvel[world.hinge_dof[panel]]
+        world.step()
+    for motor in world.hinge_motor.values():
+        d.ctrl[motor] = 0.0
+
+
+def send_tool_home(world: FoldWorld) -> None:
+    """Put the tool at home, at rest (the arm is clear of the cloth after a fold's retreat)."""
+    import mujoco
+
     d = world.data
-    for panel in ("left", "right", "bottom"):
-        d.qpos[world.hinge_qpos[panel]] = 0.0
-        d.qvel[world.model.jnt_dofadr[world.model.joint(f"hinge_{panel}").id]] = 0.0
     if world.config.embodiment == "robot":
         d.qpos[world.arm_qpos] = world.home_q
         d.qvel[world.arm_dof] = 0.0
-        d.ctrl[:6] = world.home_q
+        d.ctrl[world.arm_actuators] = world.home_q
         world.joint_target = world.home_q.copy()
     else:
         m = world.model
@@ -87,6 +119,4 @@ def reopen_panels_and_home(world: FoldWorld) -> None:
         d.mocap_pos[world.hand_mocap] = world.home_pose.position
         d.mocap_quat[world.hand_mocap] = world.home_pose.quat
     world.plate_target = world.home_pose
-    import mujoco
-
     mujoco.mj_forward(world.model, d)

@@ -30,8 +30,8 @@ class ToolGeometry:
     strip_width: float = 0.025
     strip_thickness: float = 0.006
     strip_elevation: float = np.deg2rad(50.0)
-    cube_size: float = 0.05
-    marker_size: float = 0.04  # black square side, metres
+    cube_size: float = 0.06
+    marker_size: float = 0.048  # black square side, metres
     marker_ids: tuple[int, int, int, int] = (0, 1, 2, 3)  # on the cube's +x, +y, -x, -y faces
     mass: float = 0.35
 
@@ -138,10 +138,9 @@ def add_tool(spec, body, geom: ToolGeometry, pose_in_body: Pose, prefix: str = "
         tex_name = f"aruco_{marker_id}"
         if spec.texture(tex_name) is None:
             img = marker_image(marker_id)
-            # MuJoCo maps a 2D texture onto a box face with v growing downwards in the image.
             tex = spec.add_texture(name=tex_name, type=mujoco.mjtTexture.mjTEXTURE_2D,
                                    width=img.shape[1], height=img.shape[0], nchannel=3)
-            tex.data = np.ascontiguousarray(img[::-1]).tobytes()
+            tex.data = np.ascontiguousarray(img).tobytes()
             mat = spec.add_material(name=f"{tex_name}_mat", rgba=[1, 1, 1, 1])
             mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex_name
         # A thin textured box proud of each face (a box texture would repeat on every face).

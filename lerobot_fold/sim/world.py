@@ -84,6 +84,8 @@ class WorldConfig:
             of folded cloth stable, 10 do not; see docs/benchmarks.md).
         cloth_spacing: garment mesh spacing in metres (3 cm: 244 T-shirt vertices; 2.5 cm stretches
             edges by up to 23% in a fold against 10% at 3 cm).
+        cloth_radius: collision radius of each cloth vertex in metres (4 mm: at 3 mm, vertices of
+            a three-layer stack slip through each other and the board).
     """
 
     garment: str = "tshirt"
@@ -96,6 +98,7 @@ class WorldConfig:
     solver_iterations: int = 20
     solver_tolerance: float = 1e-6
     cloth_spacing: float = 0.03
+    cloth_radius: float = 0.004
     render_forearm: bool = True
 
     def __post_init__(self):
@@ -159,20 +162,20 @@ class FoldWorld:
         spec.option.tolerance = cfg.solver_tolerance
         spec.visual.quality.shadowsize = 1024
         spec.visual.quality.offsamples = 0
-        spec.visual.global_.offwidth = max(640, cfg.image_width)
-        spec.visual.global_.offheight = max(480, cfg.image_height)
+        spec.visual.global_.offwidth = max(1280, cfg.image_width)
+        spec.visual.global_.offheight = max(960, cfg.image_height)
         spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
         spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
 
         wb = spec.worldbody
         wb.add_light(name="key", pos=[0.3, -0.3, 1.6], dir=[-0.2, 0.2, -1.0], castshadow=True,
                      diffuse=[0.6, 0.6, 0.6])
-        wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.8, 0.02],
-                    pos=[0.0, -0.1, -0.02], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
+        wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.8, 0.05],
+                    pos=[0.0, -0.1, -0.05], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
         add_board(spec, self.board, self.board_pose.position, r.board_yaw)
 
         garment = mujoco.MjSpec.from_string(
-            garment_flexcomp_xml(self.garment_mesh, GARMENT_COLOURS[r.colour] + (1.0,)))
+            garment_flexcomp_xml(self.garment_mesh, GARMENT_COLOURS[r.colour] + (1.0,), radius=cfg.cloth_radius))
         spec.attach(garment, frame=wb.add_frame(pos=list(self.board_pose.position),
                                                 quat=list(self.board_pose.quat)), prefix="cloth/")
         if cfg.embodiment == "robot":
@@ -239,11 +242,14 @@ class FoldWorld:
         m = self.model
         self.plate_site = m.site("tool_plate_site").id
         self.hinge_qpos = {p: m.jnt_qposadr[m.joint(f"hinge_{p}").id] for p in ("left", "right", "bottom")}
+        self.hinge_dof = {p: m.jnt_dofadr[m.joint(f"hinge_{p}").id] for p in ("left", "right", "bottom")}
+        self.hinge_motor = {p: m.actuator(f"reopen_{p}").id for p in ("left", "right", "bottom")}
         self.garment_flex = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_FLEX, "cloth/garment")
         self.camera_names = tuple(m.camera(i).name for i in range(m.ncam))
         if self.config.embodiment == "robot":
             self.arm_qpos = np.array([m.jnt_qposadr[m.joint(f"ur5/{n}").id] for n in JOINT_NAMES])
             self.arm_dof = np.array([m.jnt_dofadr[m.joint(f"ur5/{n}").id] for n in JOINT_NAMES])
+            self.arm_actuators = np.array([m.actuator(f"act_{n}").id for n in JOINT_NAMES])
         else:
             self.hand_mocap = m.body_mocapid[m.body("demonstrator_hand").id]
 
@@ -259,7 +265,7 @@ class FoldWorld:
         mujoco.mj_resetData(self.model, self.data)
         if self.config.embodiment == "robot":
             self.data.qpos[self.arm_qpos] = self.home_q
-            self.data.ctrl[:6] = self.home_q
+            self.data.ctrl[self.arm_actuators] = self.home_q
             self.joint_target = self.home_q.copy()
         else:
             free = self.model.jnt_qposadr[self.model.joint("tool_free").id]
@@ -287,7 +293,7 @@ class FoldWorld:
         res = self.kinematics.ik(target, self.joint_target)
         if res.converged or res.position_error_m < 1e-3:
             self.joint_target = res.q
-            self.data.ctrl[:6] = res.q
+            self.data.ctrl[self.arm_actuators] = res.q
         return res.converged, res.position_error_m
 
     def plate_pose(self) -> Pose:

@@ -1,0 +1,57 @@
+"""Run the scripted expert for one fold in `FoldEnv` and summarise the episode."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_fold.sim.env import FoldEnv, FoldExpert
+
+
+@dataclass
+class EpisodeSummary:
+    task: str
+    garment: str
+    seed: int
+    embodiment: str
+    phases: dict[str, bool]
+    success: bool
+    fold_error_m: float
+    fold_fraction: float
+    sim_seconds: float
+    wall_seconds: float
+    steps: int
+    clipped_steps: int
+    frames: list = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k != "frames"}
+        d["phases"] = {k: bool(v) for k, v in self.phases.items()}
+        return d
+
+
+def run_expert_episode(env: FoldEnv, seed: int, record: bool = False, extra_steps: int = 0) -> EpisodeSummary:
+    """Reset ``env`` with ``seed`` and let the expert fold until success or the plan ends.
+
+    ``record``: keep every rendered frame of the env's first camera in ``summary.frames``.
+    """
+    obs, info = env.reset(seed=seed)
+    expert = FoldExpert(env)
+    frames = [obs["pixels"][env.cameras[0]]] if record else []
+    start, steps, clipped = time.perf_counter(), 0, 0
+    while True:
+        obs, _, terminated, truncated, info = env.step(expert.act())
+        steps += 1
+        clipped += bool(info["clipped"])
+        if record:
+            frames.append(obs["pixels"][env.cameras[0]])
+        if terminated or truncated or (expert.done() and steps >= int(expert.duration / env.control_dt) + extra_steps):
+            break
+    return EpisodeSummary(
+        task=env.task, garment=env.garment, seed=seed, embodiment=env.embodiment,
+        phases=info["phases"], success=bool(info["is_success"]), fold_error_m=float(info["fold_error_m"]),
+        fold_fraction=float(info["fold_fraction"]), sim_seconds=round(steps * env.control_dt, 3),
+        wall_seconds=time.perf_counter() - start, steps=steps, clipped_steps=clipped, frames=frames,
+    )
