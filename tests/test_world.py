@@ -18,7 +18,7 @@ def test_scene_compiles(garment, embodiment):
     assert w.model.nflex == 1
     assert w.model.flex_vertnum[w.garment_flex] == len(w.garment_mesh.vertices)
     assert {"workspace", "demonstrator"} <= set(w.camera_names)
-    assert w.model.nu == (6 if embodiment == "robot" else 0)
+    assert w.model.nu == (6 if embodiment == "robot" else 0) + 3  # arm + idle hinge motors
     assert np.isfinite(w.garment_vertices()).all()
 
 

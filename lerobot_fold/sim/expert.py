@@ -26,6 +26,9 @@ class Waypoint:
     pose: Pose  # plate pose in the board frame
     duration: float  # seconds to reach it from the previous waypoint
     phase: str
+    # "min_jerk": start and stop at rest; "ease_in": start at rest, arrive at full speed (the push
+    # that flicks a panel over its hinge: the panel leaves the plate still turning)
+    profile: str = "min_jerk"
 
 
 @dataclass(frozen=True)
@@ -47,7 +50,7 @@ class ExpertParams:
     t_insert: float = 0.8
     t_lift: float = 1.0
     t_rotate: float = 1.0
-    t_push: float = 1.6
+    t_push: float = 1.2
     t_retreat: float = 1.0
     t_settle: float = 1.0
 
@@ -90,7 +93,10 @@ class FoldPlan:
         a = self.start if i == 0 else self.waypoints[i - 1].pose
         b = self.waypoints[i].pose
         s = (t - self.times[i]) / max(self.waypoints[i].duration, 1e-9)
-        s = 10 * s**3 - 15 * s**4 + 6 * s**5  # minimum jerk
+        if self.waypoints[i].profile == "ease_in":
+            s = s**2
+        else:
+            s = 10 * s**3 - 15 * s**4 + 6 * s**5  # minimum jerk
         return Pose(a.position + s * (b.position - a.position), _slerp(a.quat, b.quat, s))
 
 
@@ -114,17 +120,19 @@ def plan_fold(task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
     contact = board.panel_thickness + tool.plate_thickness / 2 - p.press
     aligned = plate_on_panel(h, p.lift_angle, p.lift_angle, r_in, contact, along)
     pushed = plate_on_panel(h, p.push_angle, p.push_angle, r_in, contact, along)
-    # Back off along the plate's normal, then up.
+    # Back off along the plate's normal (clear of the falling panel), then up.
     n = pushed.rotation[:, 2]
-    retreat = Pose(pushed.position - 0.06 * n + [0, 0, 0.08], pushed.quat)
+    backed_off = Pose(pushed.position - 0.06 * n, pushed.quat)
+    retreat = Pose(backed_off.position + [0, 0, 0.08], pushed.quat)
     waypoints = [
         Waypoint(above, p.t_home_to_above, "approaching"),
         Waypoint(outside, p.t_descend, "approaching"),
         Waypoint(inserted, p.t_insert, "approaching"),
         Waypoint(lifted, p.t_lift, "lifting"),
         Waypoint(aligned, p.t_rotate, "rotating"),
-        Waypoint(pushed, p.t_push, "pushing"),
-        Waypoint(retreat, p.t_retreat, "pushing"),
+        Waypoint(pushed, p.t_push, "pushing", profile="ease_in"),
+        Waypoint(backed_off, p.t_retreat / 2, "pushing"),
+        Waypoint(retreat, p.t_retreat / 2, "pushing"),
         Waypoint(retreat, p.t_settle, "pushing"),
     ]
     return FoldPlan(waypoints, start)

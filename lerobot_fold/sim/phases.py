@@ -28,7 +28,9 @@ from lerobot_fold.transforms import Pose
 class PhaseThresholds:
     lift_threshold: float = np.deg2rad(10.0)
     align_tolerance: float = np.deg2rad(12.0)
-    flip_threshold: float = np.deg2rad(150.0)
+    # A flipped panel rests on the folded garment: 160-168 degrees on one layer, 145-150 on the
+    # stack the mid fold lays over the two side folds.
+    flip_threshold: float = np.deg2rad(135.0)
     fold_fraction_min: float = 0.8
     # Mean mirror distance over that of the garment left unfolded; 0.5 is what cloth standing
     # upright at the hinge scores, so a pass means "more folded than standing up".

@@ -35,7 +35,7 @@ HOME_IN_BOARD = Pose([0.0, 0.0, 0.50], [1.0, 0.0, 0.0, 0.0])
 # An elbow configuration from which every fold path stays clear of singularities.
 HOME_Q_GUESS = np.array([3.79, -1.84, -0.54, -2.8, 1.03, 0.78])
 ARM_KP = np.array([3000.0, 3000.0, 3000.0, 800.0, 800.0, 800.0])  # N m / rad
-ARM_DAMPING = np.array([80.0, 80.0, 60.0, 15.0, 15.0, 15.0])  # N m s / rad
+ARM_DAMPING = np.array([30.0, 30.0, 20.0, 6.0, 6.0, 6.0])  # N m s / rad
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,79 @@
+"""Config of the fold env for LeRobot (`--env.type=fold`)."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+import lerobot_fold  # noqa: F401  (GL backend, gym registration of lerobot_fold/Fold-v0)
+from lerobot_fold.sim.expert import TASKS
+from lerobot_fold.sim.garments import GARMENTS
+from lerobot_fold.sim.world import EMBODIMENTS
+
+CAMERAS = ("workspace", "demonstrator")
+STATE_DIM = 13  # 6 joint angles + plate position + plate quaternion
+ACTION_DIM = 7  # the paper's delta pose
+
+
+@EnvConfig.register_subclass("fold")
+@dataclass
+class FoldEnvConfig(EnvConfig):
+    """Args:
+    task: left_fold, right_fold or mid_fold (mid starts from the garment the side folds left).
+    garment: tshirt or shorts.
+    embodiment: robot (UR5) or human (the demonstrator's arm-less tool).
+    camera: the viewpoint the policy sees: workspace (the robot's) or demonstrator.
+    seed: world seed for a reset without one (lerobot-eval seeds every episode itself).
+    randomize: randomise colour, board pose, garment pose and cameras from the seed.
+    observation_width, observation_height: rendered size in pixels.
+    episode_length: steps before truncation (10 Hz).
+    """
+
+    task: str | None = "left_fold"
+    fps: int = 10
+    garment: str = "tshirt"
+    embodiment: str = "robot"
+    camera: str = "workspace"
+    seed: int = 0
+    randomize: bool = True
+    observation_width: int = 320
+    observation_height: int = 240
+    episode_length: int = 120
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name, value, allowed in (("task", self.task, TASKS), ("garment", self.garment, GARMENTS),
+                                     ("embodiment", self.embodiment, EMBODIMENTS),
+                                     ("camera", self.camera, CAMERAS)):
+            if value not in allowed:
+                raise ValueError(f"--env.{name}={value!r} is not one of {', '.join(allowed)}")
+        if self.fps != 10:
+            raise ValueError(f"--env.fps={self.fps}: the fold env acts at 10 Hz (control_dt 0.1 s)")
+        if self.episode_length < 1:
+            raise ValueError(f"--env.episode_length={self.episode_length} must be >= 1")
+        pixels = f"pixels/{self.camera}"
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(STATE_DIM,)),
+            pixels: PolicyFeature(type=FeatureType.VISUAL,
+                                  shape=(self.observation_height, self.observation_width, 3)),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, pixels: f"{OBS_IMAGES}.{self.camera}"}
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_fold"
+
+    @property
+    def gym_id(self) -> str:
+        return "lerobot_fold/Fold-v0"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "task": self.task, "garment": self.garment, "embodiment": self.embodiment, "seed": self.seed,
+            "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
+            "image_height": self.observation_height, "depth": False, "max_episode_steps": self.episode_length,
+        }

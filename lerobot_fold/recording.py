@@ -1,0 +1,106 @@
+"""Record scripted-expert folds in the simulated world as a LeRobot v3 dataset.
+
+One episode per (seed, task): RGB video and metric depth of the chosen cameras, the 13-D state,
+the 7-D delta-pose action, and each camera's intrinsics (fx, fy, cx, cy in pixels) and extrinsics
+(``T_world_cam`` as position + quaternion w-x-y-z, OpenCV camera frame) as per-frame features, so
+every frame carries what a perception stage needs to back-project it. Each episode is saved as soon
+as it ends: a recording interrupted later leaves the episodes before it on disk, loadable.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_fold.sim.action import ACTION_NAMES
+from lerobot_fold.sim.env import FoldEnv, FoldExpert
+
+STATE_NAMES = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3",
+               "plate_x", "plate_y", "plate_z", "plate_qw", "plate_qx", "plate_qy", "plate_qz")
+DEPTH_MAX_M = 4.0  # depth frames are stored in millimetres (uint16); beyond this is clipped
+
+
+def dataset_features(cameras: tuple[str, ...], width: int, height: int, depth: bool) -> dict:
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (13,), "names": list(STATE_NAMES)},
+        "action": {"dtype": "float32", "shape": (7,), "names": list(ACTION_NAMES)},
+    }
+    for cam in cameras:
+        features[f"observation.images.{cam}"] = {
+            "dtype": "video", "shape": (height, width, 3), "names": ["height", "width", "channels"]}
+        if depth:
+            features[f"observation.depth.{cam}"] = {
+                "dtype": "video", "shape": (height, width, 1), "names": ["height", "width", "channels"],
+                "info": {"is_depth_map": True}}
+        features[f"observation.intrinsics.{cam}"] = {"dtype": "float32", "shape": (4,),
+                                                     "names": ["fx", "fy", "cx", "cy"]}
+        features[f"observation.extrinsics.{cam}"] = {"dtype": "float32", "shape": (7,),
+                                                     "names": ["x", "y", "z", "qw", "qx", "qy", "qz"]}
+    return features
+
+
+@dataclass
+class RecordingSpec:
+    """What to record. Seeds ``seed0 .. seed0 + episodes - 1``, one episode each."""
+
+    repo_id: str
+    root: Path
+    task: str = "left_fold"
+    garment: str = "tshirt"
+    embodiment: str = "robot"
+    episodes: int = 8
+    seed0: int = 0
+    cameras: tuple[str, ...] | None = None
+    image_width: int = 320
+    image_height: int = 240
+    depth: bool = True
+
+
+def _frame(env: FoldEnv, obs: dict, action: np.ndarray, depth: bool) -> dict:
+    w = env.world
+    K = w.intrinsics()
+    frame = {"observation.state": obs["agent_pos"].astype(np.float32), "action": action.astype(np.float32),
+             "task": env.task_description}
+    for cam in env.cameras:
+        frame[f"observation.images.{cam}"] = obs["pixels"][cam]
+        if depth:
+            mm = np.clip(obs["depth"][cam] * 1000.0, 0, DEPTH_MAX_M * 1000.0).astype(np.uint16)
+            frame[f"observation.depth.{cam}"] = mm
+        T = w.extrinsics(cam)
+        frame[f"observation.intrinsics.{cam}"] = np.array([K.fx, K.fy, K.cx, K.cy], np.float32)
+        frame[f"observation.extrinsics.{cam}"] = np.concatenate([T.position, T.quat]).astype(np.float32)
+    return frame
+
+
+def record_expert_dataset(spec: RecordingSpec):
+    """Record ``spec.episodes`` expert folds into a new dataset at ``spec.root`` (which must not exist)."""
+    from lerobot.datasets import LeRobotDataset
+
+    env = FoldEnv(task=spec.task, garment=spec.garment, embodiment=spec.embodiment, seed=spec.seed0,
+                  cameras=spec.cameras, image_width=spec.image_width, image_height=spec.image_height,
+                  depth=spec.depth)
+    ds = LeRobotDataset.create(spec.repo_id, fps=env.metadata["render_fps"],
+                               features=dataset_features(env.cameras, spec.image_width, spec.image_height, spec.depth),
+                               root=spec.root, robot_type="ur5_sim" if spec.embodiment == "robot" else "fold_demonstrator",
+                               use_videos=True)
+    try:
+        for k in range(spec.episodes):
+            seed = spec.seed0 + k
+            obs, _ = env.reset(seed=seed)
+            expert = FoldExpert(env)
+            while True:
+                action = expert.act()
+                ds.add_frame(_frame(env, obs, action, spec.depth))
+                obs, _, terminated, truncated, info = env.step(action)
+                if terminated or truncated or expert.done():
+                    break
+            ds.save_episode()
+            logging.info("episode %d (seed %d): success=%s, %d frames", k, seed, info["is_success"],
+                         ds.meta.total_frames)
+    finally:
+        ds.finalize()
+        env.close()
+    return ds

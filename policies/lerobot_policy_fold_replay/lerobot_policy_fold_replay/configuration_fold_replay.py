@@ -1,0 +1,63 @@
+"""What the replay policy is: a horizon of T time steps of 7-D delta-pose actions."""
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature, PreTrainedConfig
+from lerobot.optim.optimizers import AdamConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+
+@PreTrainedConfig.register_subclass("fold_replay")
+@dataclass
+class FoldReplayConfig(PreTrainedConfig):
+    """Args:
+    horizon: number of time steps T the policy holds an action for; past T it sends zero deltas
+        (hold the commanded pose).
+    action_dim: 7 (dx, dy, dz, dqw, dqx, dqy, dqz).
+    state_dim: 13 (6 joint angles, plate position, plate quaternion); observed, not used.
+    """
+
+    horizon: int = 120
+    action_dim: int = 7
+    state_dim: int = 13
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.IDENTITY,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.horizon < 1:
+            raise ValueError(f"horizon={self.horizon} must be >= 1")
+        if self.action_dim != 7:
+            raise ValueError(f"action_dim={self.action_dim}: the fold action is the 7-D delta pose")
+        if not self.input_features:
+            self.input_features = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(self.state_dim,))}
+        if not self.output_features:
+            self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.action_dim,))}
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=0.0)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        action = self.output_features.get(ACTION)
+        if action is None or tuple(action.shape) != (self.action_dim,):
+            raise ValueError(f"fold_replay needs a ({self.action_dim},) action feature, got {action}")

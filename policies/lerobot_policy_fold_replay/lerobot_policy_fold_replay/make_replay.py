@@ -1,0 +1,86 @@
+"""`lerobot-fold-replay`: turn recorded robot executions into an open-loop replay policy.
+
+    lerobot-fold-replay --dataset.repo_id=local/fold_exec --dataset.root=DIR --output_dir=POLICY_DIR
+
+The policy sends, at step t of an episode, the mean of the recorded actions at frame t over the
+episodes that reach t (a time-varying policy with zero feedback: the "no learning" reference).
+The folder is a LeRobot pretrained policy (config.json, model.safetensors, processors), usable as
+``lerobot-eval --policy.path=POLICY_DIR``.
+"""
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import draccus
+import numpy as np
+import torch
+
+from lerobot_policy_fold_replay.configuration_fold_replay import FoldReplayConfig
+from lerobot_policy_fold_replay.modeling_fold_replay import FoldReplayPolicy
+from lerobot_policy_fold_replay.processor_fold_replay import make_fold_replay_pre_post_processors
+
+
+@dataclass
+class ReplayDatasetConfig:
+    repo_id: str = "local/fold_exec"
+    root: Path | None = None
+
+
+@dataclass
+class MakeReplayConfig:
+    dataset: ReplayDatasetConfig = field(default_factory=ReplayDatasetConfig)
+    output_dir: Path = Path("outputs/fold_replay")
+
+
+def mean_actions_per_step(episode_index: np.ndarray, frame_index: np.ndarray,
+                          actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean action (T x A) at each frame index over episodes, and how many episodes reach it (T,)."""
+    if actions.ndim != 2 or len(actions) != len(frame_index) or len(actions) != len(episode_index):
+        raise ValueError(f"actions {actions.shape}, frame_index {frame_index.shape} and episode_index "
+                         f"{episode_index.shape} must have one row per frame")
+    if not np.all(np.isfinite(actions)):
+        raise ValueError("the dataset's actions contain NaN or inf: re-record or delete those episodes")
+    horizon = int(frame_index.max()) + 1
+    sums = np.zeros((horizon, actions.shape[1]))
+    counts = np.zeros(horizon)
+    np.add.at(sums, frame_index, actions)
+    np.add.at(counts, frame_index, 1)
+    return sums / np.maximum(counts, 1)[:, None], counts
+
+
+def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> FoldReplayPolicy:
+    from lerobot.datasets import LeRobotDataset
+
+    ds = LeRobotDataset(repo_id, root=root, video_backend="pyav")
+    if "action" not in ds.features or tuple(ds.features["action"]["shape"]) != (7,):
+        raise ValueError(f"dataset {repo_id} at {root} has no 7-D 'action' feature (features: {list(ds.features)}); "
+                         "record it with --robot.type=ur5_sim or --robot.type=ur5")
+    table = ds.hf_dataset.with_format("numpy")
+    actions = np.stack(table["action"]).astype(np.float64)
+    mean, counts = mean_actions_per_step(np.asarray(table["episode_index"]), np.asarray(table["frame_index"]), actions)
+    config = FoldReplayConfig(horizon=len(mean))
+    policy = FoldReplayPolicy.from_actions(config, torch.as_tensor(mean, dtype=torch.float32),
+                                           torch.as_tensor(counts, dtype=torch.float32))
+    output_dir = Path(output_dir)
+    policy.save_pretrained(output_dir)
+    pre, post = make_fold_replay_pre_post_processors(config)
+    pre.save_pretrained(output_dir)
+    post.save_pretrained(output_dir)
+    logging.info("replay policy of %d steps from %d episodes written to %s", len(mean), ds.num_episodes, output_dir)
+    return policy
+
+
+@draccus.wrap()
+def _main(cfg: MakeReplayConfig) -> None:
+    make_replay_policy(cfg.dataset.repo_id, cfg.dataset.root, cfg.output_dir)
+    print(f"wrote {cfg.output_dir}")
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    _main()
+
+
+if __name__ == "__main__":
+    main()
