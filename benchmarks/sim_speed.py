@@ -1,9 +1,9 @@
 """Simulation and rendering speed of the folding world on one core.
 
 Prints simulated seconds per wall second for an expert left fold of the T-shirt (physics only, the
-UR5 driven by IK at 10 Hz) against real time, the same for the rigid scene without the garment
-(the reference that isolates the cloth's cost), and render milliseconds per frame (RGB, depth)
-at 320x240 and 640x480 against the 33 ms of a 30 fps camera.
+UR5 driven by IK at 10 Hz; then the demonstrator's tool) against real time, and render
+milliseconds per frame (RGB, RGB + depth) at 320x240 and 640x480 against the 33 ms of a 30 fps
+camera.
 
     OMP_NUM_THREADS=1 taskset -c 0 .venv/bin/python benchmarks/sim_speed.py
 """
@@ -29,19 +29,6 @@ def physics_speed(world: FoldWorld) -> float:
     return sim / (time.perf_counter() - start)
 
 
-def rigid_speed(world: FoldWorld, seconds: float = 3.0) -> float:
-    """Simulated seconds per wall second with the garment's contacts and elasticity switched off."""
-    m = world.model
-    m.flex_contype[:] = 0
-    m.flex_conaffinity[:] = 0
-    m.flex_young[:] = 0
-    world.reset()
-    n = int(seconds / m.opt.timestep)
-    start = time.perf_counter()
-    world.step(n)
-    return seconds / (time.perf_counter() - start)
-
-
 def render_ms(world: FoldWorld, width: int, height: int, depth: bool, repeats: int = 30) -> float:
     world.render("workspace", depth=depth, width=width, height=height)  # warm-up
     start = time.perf_counter()
@@ -56,9 +43,9 @@ def main() -> None:
     cloth = physics_speed(world)
     print(f"physics, T-shirt ({nv} cloth vertices), expert left fold: {cloth:.2f} sim s / wall s "
           f"= {cloth:.2f}x real time")
-    rigid = rigid_speed(FoldWorld(WorldConfig(seed=0)))
-    print(f"physics, same scene without cloth contact/elasticity:   {rigid:.2f} sim s / wall s "
-          f"(cloth costs {rigid / cloth:.1f}x)")
+    human = physics_speed(FoldWorld(WorldConfig(seed=0, embodiment="human")))
+    print(f"physics, T-shirt, demonstrator's hand-held tool:            {human:.2f} sim s / wall s "
+          f"= {human:.2f}x real time")
     for w, h in ((320, 240), (640, 480)):
         rgb = render_ms(world, w, h, depth=False)
         both = render_ms(world, w, h, depth=True)

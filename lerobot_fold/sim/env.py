@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_fold.sim.action import ACTION_NAMES, ActionLimits, apply_delta_pose, validate_action
+from lerobot_fold.sim.action import ACTION_NAMES, ActionLimits, apply_delta_pose, delta_between, validate_action
 from lerobot_fold.sim.board import TASK_PANEL
 from lerobot_fold.sim.expert import PHASES, TASKS, plan_fold
 from lerobot_fold.sim.garments import GARMENTS
@@ -174,8 +174,6 @@ class FoldExpert:
         return self.t >= self.plan.duration - 1e-9
 
     def act(self) -> np.ndarray:
-        from lerobot_fold.sim.action import delta_between
-
         w = self.env.world
         self.t += self.env.control_dt
         target = w.board_pose @ self.plan.pose_at(self.t)

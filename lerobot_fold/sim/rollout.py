@@ -32,7 +32,7 @@ class EpisodeSummary:
         return d
 
 
-def run_expert_episode(env: FoldEnv, seed: int, record: bool = False, extra_steps: int = 0) -> EpisodeSummary:
+def run_expert_episode(env: FoldEnv, seed: int, record: bool = False) -> EpisodeSummary:
     """Reset ``env`` with ``seed`` and let the expert fold until success or the plan ends.
 
     ``record``: keep every rendered frame of the env's first camera in ``summary.frames``.
@@ -47,7 +47,7 @@ def run_expert_episode(env: FoldEnv, seed: int, record: bool = False, extra_step
         clipped += bool(info["clipped"])
         if record:
             frames.append(obs["pixels"][env.cameras[0]])
-        if terminated or truncated or (expert.done() and steps >= int(expert.duration / env.control_dt) + extra_steps):
+        if terminated or truncated or expert.done():
             break
     return EpisodeSummary(
         task=env.task, garment=env.garment, seed=seed, embodiment=env.embodiment,

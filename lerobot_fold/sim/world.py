@@ -126,15 +126,16 @@ class FoldWorld:
             [r.board_offset[0], r.board_offset[1], self.board.base_height],
             [np.cos(r.board_yaw / 2), 0.0, 0.0, np.sin(r.board_yaw / 2)],
         )
+        # The UR5's base_link stands on the table (board frame z = -base_height).
+        self.robot_base_pose = self.board_pose @ Pose(
+            ROBOT_BASE_IN_BOARD - [0, 0, self.board.base_height],
+            [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
         self.garment_mesh = self._placed_garment()
         self.spec = self._build_spec()
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._ids()
-        base = self.board_pose @ Pose(ROBOT_BASE_IN_BOARD - [0, 0, self.board.base_height],
-                                      [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
-        self.robot_base_pose = base
-        self.kinematics = UR5Kinematics(self.tool.flange_pose().inverse(), base)
+        self.kinematics = UR5Kinematics(self.tool.flange_pose().inverse(), self.robot_base_pose)
         self.home_pose = self.board_pose @ HOME_IN_BOARD
         self.home_q = self._solve_home()
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
@@ -191,8 +192,7 @@ class FoldWorld:
         for g in arm.geoms:  # arm links do not collide (only the tool does)
             g.contype, g.conaffinity = 0, 0
             g.rgba = [0.62, 0.66, 0.7, 1.0]
-        base_in_board = ROBOT_BASE_IN_BOARD - np.array([0, 0, self.board.base_height])
-        base = self.board_pose @ Pose(base_in_board, [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
+        base = self.robot_base_pose
         frame = spec.worldbody.add_frame(pos=list(base.position), quat=list(base.quat))
         spec.attach(arm, frame=frame, prefix="ur5/")
         spec.worldbody.add_geom(name="ur5_pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.075, 0.005, 0],
