@@ -46,11 +46,11 @@ class ExpertConfig:
         from lerobot_fold.sim.expert import TASKS
         from lerobot_fold.sim.garments import GARMENTS
         from lerobot_fold.sim.world import EMBODIMENTS
+        from lerobot_fold.utils.validation import require_choice
 
-        for name, value, allowed in (("task", self.task, TASKS), ("garment", self.garment, GARMENTS),
-                                     ("embodiment", self.embodiment, EMBODIMENTS)):
-            if value not in allowed:
-                raise ValueError(f"--{name}={value!r} is not one of {', '.join(allowed)}")
+        require_choice("--task", self.task, TASKS)
+        require_choice("--garment", self.garment, GARMENTS)
+        require_choice("--embodiment", self.embodiment, EMBODIMENTS)
 
 
 def run(cfg: ExpertConfig) -> dict:

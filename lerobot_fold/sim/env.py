@@ -23,6 +23,7 @@ from lerobot_fold.sim.garments import GARMENTS
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.phases import PhaseThresholds, PhaseTracker
 from lerobot_fold.sim.world import EMBODIMENTS, HOME_IN_BOARD, FoldWorld, WorldConfig
+from lerobot_fold.utils.validation import require_choice
 
 DEFAULT_CAMERA = {"robot": "workspace", "human": "demonstrator"}
 TASK_DESCRIPTIONS = {
@@ -43,12 +44,9 @@ class FoldEnv(gym.Env):
                  control_dt: float = 0.1, max_episode_steps: int = 120, render_mode: str = "rgb_array",
                  limits: ActionLimits | None = None, thresholds: PhaseThresholds | None = None,
                  timestep: float = 0.005, cloth_spacing: float = 0.03):
-        if task not in TASKS:
-            raise ValueError(f"task={task!r} is unknown; choose one of {TASKS}")
-        if garment not in GARMENTS:
-            raise ValueError(f"garment={garment!r} is unknown; choose one of {GARMENTS}")
-        if embodiment not in EMBODIMENTS:
-            raise ValueError(f"embodiment={embodiment!r} is unknown; choose one of {EMBODIMENTS}")
+        require_choice("task", task, TASKS)
+        require_choice("garment", garment, GARMENTS)
+        require_choice("embodiment", embodiment, EMBODIMENTS)
         if control_dt < timestep or abs(control_dt / timestep - round(control_dt / timestep)) > 1e-6:
             raise ValueError(f"control_dt={control_dt} must be a whole multiple of timestep={timestep}")
         self.task, self.garment, self.embodiment = task, garment, embodiment

@@ -16,6 +16,7 @@ import numpy as np
 from lerobot_fold.sim.board import TASK_PANEL, BoardGeometry, Hinge, hinges
 from lerobot_fold.sim.tool import ToolGeometry
 from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
+from lerobot_fold.utils.validation import require_choice
 
 PHASES = ("approaching", "lifting", "rotating", "pushing")
 TASKS = tuple(TASK_PANEL)
@@ -103,8 +104,7 @@ class FoldPlan:
 def plan_fold(task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
               params: ExpertParams | None = None) -> FoldPlan:
     """Plan ``task`` (``left_fold``, ``right_fold``, ``mid_fold``) from plate pose ``start`` (board frame)."""
-    if task not in TASK_PANEL:
-        raise ValueError(f"task={task!r} is unknown; choose one of {TASKS}")
+    require_choice("task", task, TASKS)
     p = params or ExpertParams()
     h = hinges(board)[TASK_PANEL[task]]
     below = board.panel_thickness + tool.plate_thickness / 2 + p.underside_clearance

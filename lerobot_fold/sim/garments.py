@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.path import Path
 
+from lerobot_fold.utils.validation import require_choice
+
 GARMENTS = ("tshirt", "shorts")
 
 # Colours a garment may be given under randomisation (RGB in [0, 1]).
@@ -70,8 +72,7 @@ class GarmentMesh:
 
 def mesh_garment(name: str, spacing: float = 0.025, height: float = 0.004) -> GarmentMesh:
     """Triangulate garment ``name`` with grid ``spacing`` (metres), lying ``height`` above the board."""
-    if name not in OUTLINES:
-        raise ValueError(f"unknown garment {name!r}; choose one of {GARMENTS}")
+    require_choice("garment", name, GARMENTS)
     outline = OUTLINES[name]()
     path = Path(outline)
     lo, hi = outline.min(0), outline.max(0)

@@ -22,6 +22,7 @@ from lerobot_fold.sim.board import TASK_PANEL, BoardGeometry, hinges
 from lerobot_fold.sim.expert import PHASES
 from lerobot_fold.sim.tool import ToolGeometry
 from lerobot_fold.transforms import Pose
+from lerobot_fold.utils.validation import require_choice
 
 
 @dataclass(frozen=True)
@@ -85,8 +86,7 @@ class PhaseTracker:
     thresholds: PhaseThresholds = field(default_factory=PhaseThresholds)
 
     def __post_init__(self):
-        if self.task not in TASK_PANEL:
-            raise ValueError(f"task={self.task!r} is unknown; choose one of {tuple(TASK_PANEL)}")
+        require_choice("task", self.task, TASK_PANEL)
         self.panel = TASK_PANEL[self.task]
         self.on_panel = vertices_on_panel(self.initial_garment_board, self.board, self.panel,
                                           self.thresholds.hinge_band)

@@ -25,6 +25,7 @@ from lerobot_fold.sim.garments import GARMENT_COLOURS, GARMENTS, GarmentMesh, ga
 from lerobot_fold.sim.tool import ToolGeometry, add_tool
 from lerobot_fold.sim.ur5_model import JOINT_NAMES, T_WRIST3_TOOL0, ur5_urdf_path
 from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
+from lerobot_fold.utils.validation import require_choice
 
 EMBODIMENTS = ("robot", "human")
 # UR5 base_link on the table in front of the board (board frame, metres) and its yaw (radians).
@@ -102,10 +103,8 @@ class WorldConfig:
     render_forearm: bool = True
 
     def __post_init__(self):
-        if self.garment not in GARMENTS:
-            raise ValueError(f"garment={self.garment!r} is unknown; choose one of {GARMENTS}")
-        if self.embodiment not in EMBODIMENTS:
-            raise ValueError(f"embodiment={self.embodiment!r} is unknown; choose one of {EMBODIMENTS}")
+        require_choice("garment", self.garment, GARMENTS)
+        require_choice("embodiment", self.embodiment, EMBODIMENTS)
         if not (16 <= self.image_width <= 1920 and 16 <= self.image_height <= 1080):
             raise ValueError(f"image size {self.image_width}x{self.image_height} is outside 16..1920 x 16..1080")
         if not (0 < self.timestep <= 0.005):

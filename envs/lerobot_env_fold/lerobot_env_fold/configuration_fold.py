@@ -10,6 +10,7 @@ import lerobot_fold  # noqa: F401  (GL backend, gym registration of lerobot_fold
 from lerobot_fold.sim.expert import TASKS
 from lerobot_fold.sim.garments import GARMENTS
 from lerobot_fold.sim.world import EMBODIMENTS
+from lerobot_fold.utils.validation import require_choice
 
 CAMERAS = ("workspace", "demonstrator")
 STATE_DIM = 13  # 6 joint angles + plate position + plate quaternion
@@ -44,11 +45,10 @@ class FoldEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
-        for name, value, allowed in (("task", self.task, TASKS), ("garment", self.garment, GARMENTS),
-                                     ("embodiment", self.embodiment, EMBODIMENTS),
-                                     ("camera", self.camera, CAMERAS)):
-            if value not in allowed:
-                raise ValueError(f"--env.{name}={value!r} is not one of {', '.join(allowed)}")
+        require_choice("--env.task", self.task, TASKS)
+        require_choice("--env.garment", self.garment, GARMENTS)
+        require_choice("--env.embodiment", self.embodiment, EMBODIMENTS)
+        require_choice("--env.camera", self.camera, CAMERAS)
         if self.fps != 10:
             raise ValueError(f"--env.fps={self.fps}: the fold env acts at 10 Hz (control_dt 0.1 s)")
         if self.episode_length < 1:

@@ -1,0 +1,60 @@
+"""A simulated bench shared by a `ur5_sim` robot and the `fold_expert` teleoperator in one process.
+
+LeRobot's teleoperator never sees the robot's observation, so the expert reaches the simulated
+world through this registry, keyed by the robot's id. The robot owns the session (it creates it
+on connect and drops it on disconnect); the expert plans against it and asks for a new episode
+when its fold is over.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot_fold.sim.env import FoldEnv
+
+DEFAULT_ID = "fold_sim"
+_SESSIONS: dict[str, "SimSession"] = {}
+
+
+@dataclass
+class SimSession:
+    env: FoldEnv
+    seed: int
+    episode: int = 0
+    # Set by the expert when its fold is over; the robot then starts the next episode on its next
+    # observation (a new seed, the world reset).
+    episode_over: bool = False
+    observation: dict | None = field(default=None, repr=False)
+    info: dict = field(default_factory=dict, repr=False)
+    terminated: bool = False
+
+    def next_episode(self) -> None:
+        self.episode += 1
+        self.observation, self.info = self.env.reset(seed=self.seed + self.episode)
+        self.episode_over = False
+        self.terminated = False
+
+
+def open_session(key: str, env: FoldEnv, seed: int) -> SimSession:
+    if key in _SESSIONS:
+        raise RuntimeError(f"a simulated bench with id {key!r} is already connected in this process")
+    session = SimSession(env, seed)
+    session.observation, _ = env.reset(seed=seed)
+    _SESSIONS[key] = session
+    return session
+
+
+def get_session(key: str) -> SimSession:
+    try:
+        return _SESSIONS[key]
+    except KeyError:
+        raise RuntimeError(
+            f"no simulated bench with id {key!r} is connected: the fold_expert teleoperator drives a "
+            f"--robot.type=ur5_sim (or fold_demonstrator) robot with the same id (--robot.id / --teleop.robot_id)"
+        ) from None
+
+
+def close_session(key: str) -> None:
+    session = _SESSIONS.pop(key, None)
+    if session is not None:
+        session.env.close()

@@ -1,0 +1,109 @@
+"""`--robot.type=ur5_sim`: the UR5's MuJoCo twin; `--robot.type=fold_demonstrator`: the demonstrator's rig.
+
+Same feature names as the real `ur5` (joint angles, plate pose, cameras with depth, the 7-D delta
+pose), plus each camera's intrinsics and extrinsics as named floats (they land in
+`observation.state` with their names). Episodes: the `fold_expert` teleoperator marks a fold as
+over; the next observation starts a new episode (seed + 1, world reset).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from lerobot.robots import Robot
+
+from lerobot_fold.sim.action import ACTION_NAMES
+from lerobot_fold.sim.env import FoldEnv
+from lerobot_fold.sim.session import DEFAULT_ID, close_session, get_session, open_session
+from lerobot_fold.sim.ur5_model import JOINT_NAMES
+from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
+from lerobot_robot_ur5.ur5 import PLATE_NAMES
+
+CALIBRATION_NAMES = ("fx", "fy", "cx", "cy", "x", "y", "z", "qw", "qx", "qy", "qz")
+
+
+class UR5Sim(Robot):
+    config_class = UR5SimConfig
+    name = "ur5_sim"
+
+    def __init__(self, config: UR5SimConfig):
+        super().__init__(config)
+        self.config = config
+        self.key = config.id or DEFAULT_ID
+        self.cameras = {}  # simulated cameras render inside the world, not through LeRobot cameras
+        self._connected = False
+
+    @property
+    def observation_features(self) -> dict:
+        c = self.config
+        feats = {f"{j}.pos": float for j in JOINT_NAMES} | {n: float for n in PLATE_NAMES}
+        for cam in c.camera_names:
+            feats |= {f"{cam}.{n}": float for n in CALIBRATION_NAMES}
+        for cam in c.camera_names:
+            feats[cam] = (c.image_height, c.image_width, 3)
+            if c.depth:
+                feats[f"{cam}_depth"] = (c.image_height, c.image_width, 1)
+        return feats
+
+    @property
+    def action_features(self) -> dict:
+        return {n: float for n in ACTION_NAMES}
+
+    @property
+    def is_connected(self) -> bool:
+        return self._connected
+
+    @property
+    def is_calibrated(self) -> bool:
+        return True
+
+    def calibrate(self) -> None:
+        pass
+
+    def configure(self) -> None:
+        pass
+
+    def connect(self, calibrate: bool = True) -> None:
+        c = self.config
+        env = FoldEnv(task=c.task, garment=c.garment, embodiment=c.embodiment, seed=c.seed, randomize=c.randomize,
+                      cameras=c.camera_names, image_width=c.image_width, image_height=c.image_height, depth=c.depth)
+        open_session(self.key, env, c.seed)
+        self._connected = True
+
+    def disconnect(self) -> None:
+        close_session(self.key)
+        self._connected = False
+
+    def get_observation(self) -> dict:
+        if not self._connected:
+            raise ConnectionError(f"{self} is not connected: call connect() first")
+        session = get_session(self.key)
+        if session.episode_over:
+            session.next_episode()
+        obs, world = session.observation, session.env.world
+        out = dict(zip([f"{j}.pos" for j in JOINT_NAMES] + list(PLATE_NAMES), map(float, obs["agent_pos"])))
+        K = world.intrinsics()
+        for cam in self.config.camera_names:
+            T = world.extrinsics(cam)
+            values = [K.fx, K.fy, K.cx, K.cy, *T.position, *T.quat]
+            out |= {f"{cam}.{n}": float(v) for n, v in zip(CALIBRATION_NAMES, values)}
+            out[cam] = obs["pixels"][cam]
+            if self.config.depth:
+                out[f"{cam}_depth"] = np.clip(obs["depth"][cam] * 1000.0, 0, 65535).astype(np.uint16)
+        return out
+
+    def send_action(self, action: dict) -> dict:
+        if not self._connected:
+            raise ConnectionError(f"{self} is not connected: call connect() first")
+        missing = [n for n in ACTION_NAMES if n not in action]
+        if missing:
+            raise ValueError(f"action lacks {missing}; {self.name} takes {list(ACTION_NAMES)}")
+        session = get_session(self.key)
+        a = np.array([float(action[n]) for n in ACTION_NAMES], dtype=np.float32)
+        session.observation, _, terminated, _, session.info = session.env.step(a)
+        session.terminated = terminated
+        return dict(zip(ACTION_NAMES, map(float, a)))
+
+
+class FoldDemonstrator(UR5Sim):
+    config_class = FoldDemonstratorConfig
+    name = "fold_demonstrator"
