@@ -24,9 +24,13 @@ def test_plugins_are_discovered_by_lerobot():
         "register_third_party_plugins()\n"
         "from lerobot.envs.configs import EnvConfig\n"
         "from lerobot.configs.policies import PreTrainedConfig\n"
-        "print(sorted(EnvConfig.get_known_choices()), sorted(PreTrainedConfig.get_known_choices()))\n"
+        "from lerobot.robots import RobotConfig\n"
+        "from lerobot.teleoperators.config import TeleoperatorConfig\n"
+        "print(sorted(EnvConfig.get_known_choices()), sorted(PreTrainedConfig.get_known_choices()),"
+        " sorted(RobotConfig.get_known_choices()), sorted(TeleoperatorConfig.get_known_choices()))\n"
     )
-    assert "'fold'" in out and "'fold_replay'" in out
+    for name in ("'fold'", "'fold_replay'", "'ur5'", "'ur5_sim'", "'fold_demonstrator'", "'fold_expert'"):
+        assert name in out, name
 
 
 def test_wrong_env_values_name_the_field():
@@ -44,6 +48,15 @@ def test_lerobot_eval_rejects_an_unknown_task_by_name(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert out.returncode != 0
     assert "--env.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold" in out.stderr + out.stdout
+
+
+def test_lerobot_record_rejects_an_unknown_task_by_name(tmp_path):
+    out = subprocess.run([str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--robot.task=diagonal_fold",
+                          "--teleop.type=fold_expert", "--dataset.repo_id=local/x", f"--dataset.root={tmp_path / 'x'}",
+                          "--dataset.single_task=x", "--dataset.push_to_hub=false"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0
+    assert "--robot.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold" in out.stderr + out.stdout
 
 
 def test_mean_action_per_step_averages_over_episodes_reaching_it():
@@ -72,32 +85,98 @@ def test_replay_policy_sends_its_actions_then_holds():
     assert torch.equal(policy.select_action(batch)[0], actions[0])
 
 
-@pytest.mark.slow
-def test_record_replay_and_lerobot_eval_end_to_end(tmp_path):
-    from lerobot_fold.recording import RecordingSpec, record_expert_dataset
+RECORD = ["--dataset.push_to_hub=false", "--dataset.fps=10", "--dataset.episode_time_s=40",
+          "--dataset.reset_time_s=0", "--play_sounds=false"]
 
+
+def _lerobot_record(root, episodes, log=subprocess.PIPE):
+    cmd = [str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--teleop.type=fold_expert",
+           "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", "--dataset.single_task=left fold",
+           f"--dataset.num_episodes={episodes}", *RECORD]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True)
+
+
+@pytest.mark.slow
+def test_lerobot_record_then_replay_then_lerobot_eval(tmp_path):
     root = tmp_path / "fold_exec"
-    record_expert_dataset(RecordingSpec(repo_id="local/fold_exec", root=root, task="left_fold", episodes=2))
-    # A fresh process loads it: 7-D actions, decodable RGB, depth, intrinsics, two episodes.
+    rec = _lerobot_record(root, 4)
+    _, err = rec.communicate(timeout=900)
+    assert rec.returncode == 0, err[-3000:]
+    # A fresh process loads it: 7-D actions, decodable RGB, depth, intrinsics, the episode count.
     out = _run(
         "from lerobot.datasets import LeRobotDataset\n"
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
         "f = ds[5]\n"
+        "names = ds.features['observation.state']['names']\n"
         "print(ds.num_episodes, tuple(f['action'].shape), tuple(f['observation.images.workspace'].shape),"
-        " tuple(f['observation.depth.workspace'].shape), round(float(f['observation.intrinsics.workspace'][0]), 1),"
+        " tuple(f['observation.images.workspace_depth'].shape),"
+        " round(float(f['observation.state'][names.index('workspace.fx')]), 1),"
         " float(f['observation.images.workspace'].std()) > 0.05)\n"
     )
-    assert out.split() == ["2", "(7,)", "(3,", "240,", "320)", "(1,", "240,", "320)", "230.5", "True"]
+    assert out.split() == ["4", "(7,)", "(3,", "240,", "320)", "(1,", "240,", "320)", "230.5", "True"]
     policy_dir = tmp_path / "replay"
     subprocess.run([str(BIN / "lerobot-fold-replay"), "--dataset.repo_id=local/fold_exec",
                     f"--dataset.root={root}", f"--output_dir={policy_dir}"], check=True, timeout=300)
     assert (policy_dir / "config.json").exists() and (policy_dir / "model.safetensors").exists()
     eval_dir = tmp_path / "eval"
     res = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={policy_dir}", "--env.type=fold",
-                          "--env.task=left_fold", "--eval.n_episodes=2", "--eval.batch_size=2", "--seed=0",
+                          "--env.task=left_fold", "--eval.n_episodes=4", "--eval.batch_size=2", "--seed=0",
                           "--policy.device=cpu", f"--output_dir={eval_dir}"],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     info = json.loads((eval_dir / "eval_info.json").read_text())
-    assert info["overall"]["pc_success"] >= 50.0
-    assert list((eval_dir / "videos").rglob("*.mp4"))
+    assert info["overall"]["n_episodes"] == 4 and info["overall"]["pc_success"] >= 75.0
+    assert len(list((eval_dir / "videos").rglob("*.mp4"))) == 4
+
+
+@pytest.mark.slow
+def test_interrupted_lerobot_record_keeps_saved_episodes(tmp_path):
+    import signal
+    import time
+
+    root = tmp_path / "fold_exec"
+    log_path = tmp_path / "record.log"
+    with open(log_path, "w") as log:
+        rec = _lerobot_record(root, 3, log=log)
+        deadline = time.time() + 600
+        # lerobot-record announces each episode as it starts: episode 1 means episode 0 is saved.
+        while "Recording episode 1" not in log_path.read_text() and time.time() < deadline:
+            assert rec.poll() is None, log_path.read_text()[-3000:]
+            time.sleep(0.5)
+        time.sleep(3.0)  # well into the second episode
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=300)
+    out = _run(
+        "from lerobot.datasets import LeRobotDataset\n"
+        f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
+        "print(ds.num_episodes, ds.num_frames > 40, tuple(ds[0]['action'].shape))\n"
+    )
+    assert out.split() == ["1", "True", "(7,)"]
+
+
+@pytest.mark.slow
+def test_expert_recorder_writes_depth_and_calibration_and_survives_a_crash(tmp_path, monkeypatch):
+    from lerobot_fold.recording import RecordingSpec, record_expert_dataset
+    from lerobot_fold.sim.env import FoldEnv
+
+    steps = {"n": 0}
+    real_step = FoldEnv.step
+
+    def crashing_step(self, action):
+        steps["n"] += 1
+        if steps["n"] == 110:  # inside the second episode
+            raise RuntimeError("simulated crash")
+        return real_step(self, action)
+
+    monkeypatch.setattr(FoldEnv, "step", crashing_step)
+    root = tmp_path / "fold_exec"
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        record_expert_dataset(RecordingSpec(repo_id="local/fold_exec", root=root, task="left_fold", episodes=3))
+    out = _run(
+        "from lerobot.datasets import LeRobotDataset\n"
+        f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
+        "f = ds[5]\n"
+        "print(ds.num_episodes, tuple(f['observation.depth.workspace'].shape),"
+        " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape))\n"
+    )
+    assert out.split() == ["1", "(1,", "240,", "320)", "230.5", "(7,)"]
