@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_fold import __version__
+from lerobot_fold.sim.expert import ExpertParams
 from lerobot_fold.sim.world import FoldWorld
 
 _MEMORY: dict[str, np.ndarray] = {}
@@ -33,7 +34,8 @@ def cache_key(world: FoldWorld) -> str:
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
-                          "sizes": sizes, "version": __version__}, sort_keys=True, default=str)
+                          "expert": asdict(ExpertParams()), "sizes": sizes, "version": __version__},
+                         sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:20]
 
 
