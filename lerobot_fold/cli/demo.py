@@ -16,6 +16,7 @@ import draccus
 import numpy as np
 
 import lerobot_fold  # noqa: F401
+from lerobot_fold.sim.board import TASK_PANEL
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.expert import TASKS
 from lerobot_fold.sim.mid_fold_start import reopen_panels, send_tool_home
@@ -45,7 +46,7 @@ def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np
     cam = env.cameras[0]
     frames = [obs["pixels"][cam]]
     expert, info, flip = FoldExpert(env), {}, None
-    panel = {"left_fold": "left", "right_fold": "right", "mid_fold": "bottom"}[env.task]
+    panel = TASK_PANEL[env.task]
     while True:
         obs, _, terminated, truncated, info = env.step(expert.act())
         frames.append(obs["pixels"][cam])

@@ -25,6 +25,8 @@ from lerobot_robot_ur5.config_ur5 import UR5Config
 
 logger = logging.getLogger(__name__)
 PLATE_NAMES = ("plate_x", "plate_y", "plate_z", "plate_qw", "plate_qx", "plate_qy", "plate_qz")
+# The arm's float features, shared by the real arm and its twin: joint angles, then the plate pose.
+STATE_NAMES = tuple(f"{j}.pos" for j in JOINT_NAMES) + PLATE_NAMES
 
 
 def pose_to_rotvec(pose: Pose) -> list[float]:
@@ -68,7 +70,7 @@ class UR5(Robot):
     # ------------------------------------------------------------------ features
     @cached_property
     def observation_features(self) -> dict:
-        feats = {f"{j}.pos": float for j in JOINT_NAMES} | {n: float for n in PLATE_NAMES}
+        feats = {n: float for n in STATE_NAMES}
         for cam, cfg in self.config.cameras.items():
             feats[cam] = (cfg.height, cfg.width, 3)
             if getattr(cfg, "use_depth", False):
@@ -152,8 +154,7 @@ class UR5(Robot):
         self._check_link()
         q = self.receive.getActualQ()
         plate = rotvec_to_pose(self.receive.getActualTCPPose())
-        obs = {f"{j}.pos": float(v) for j, v in zip(JOINT_NAMES, q)}
-        obs |= dict(zip(PLATE_NAMES, map(float, [*plate.position, *plate.quat])))
+        obs = dict(zip(STATE_NAMES, map(float, [*q, *plate.position, *plate.quat])))
         for name, cam in self.cameras.items():
             obs[name] = cam.read_latest()
             if f"{name}_depth" in self.observation_features:

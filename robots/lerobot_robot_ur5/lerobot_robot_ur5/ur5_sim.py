@@ -14,9 +14,8 @@ from lerobot.robots import Robot
 from lerobot_fold.sim.action import ACTION_NAMES
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.session import DEFAULT_ID, close_session, get_session, open_session
-from lerobot_fold.sim.ur5_model import JOINT_NAMES
 from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
-from lerobot_robot_ur5.ur5 import PLATE_NAMES
+from lerobot_robot_ur5.ur5 import STATE_NAMES
 
 CALIBRATION_NAMES = ("fx", "fy", "cx", "cy", "x", "y", "z", "qw", "qx", "qy", "qz")
 
@@ -35,7 +34,7 @@ class UR5Sim(Robot):
     @property
     def observation_features(self) -> dict:
         c = self.config
-        feats = {f"{j}.pos": float for j in JOINT_NAMES} | {n: float for n in PLATE_NAMES}
+        feats = {n: float for n in STATE_NAMES}
         for cam in c.camera_names:
             feats |= {f"{cam}.{n}": float for n in CALIBRATION_NAMES}
         for cam in c.camera_names:
@@ -80,7 +79,7 @@ class UR5Sim(Robot):
         if session.episode_over:
             session.next_episode()
         obs, world = session.observation, session.env.world
-        out = dict(zip([f"{j}.pos" for j in JOINT_NAMES] + list(PLATE_NAMES), map(float, obs["agent_pos"])))
+        out = dict(zip(STATE_NAMES, map(float, obs["agent_pos"])))
         K = world.intrinsics()
         for cam in self.config.camera_names:
             T = world.extrinsics(cam)
