@@ -1,0 +1,80 @@
+"""Quadratic cost models over y = [x; u]: l_t(y) = cc_t + ½ yᵀ C_t y + yᵀ c_t."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_fold.pilqr.tvlg import check_finite, symmetrize
+
+
+@dataclass
+class QuadraticCost:
+    """Per-step quadratic cost. Args: C [T, dX+dU, dX+dU], c [T, dX+dU], cc [T] (constant, default 0)."""
+
+    C: np.ndarray
+    c: np.ndarray
+    cc: np.ndarray | None = field(default=None)
+
+    def __post_init__(self):
+        self.C = symmetrize(np.asarray(self.C, dtype=np.float64))
+        self.c = np.asarray(self.c, dtype=np.float64)
+        T, n, _ = self.C.shape
+        self.cc = np.zeros(T) if self.cc is None else np.asarray(self.cc, dtype=np.float64)
+        if self.c.shape != (T, n) or self.cc.shape != (T,):
+            raise ValueError(f"QuadraticCost shapes disagree: C {self.C.shape} needs c ({T}, {n}) and cc ({T},), "
+                             f"got {self.c.shape} and {self.cc.shape}")
+        check_finite("QuadraticCost", self.C, self.c, self.cc)
+
+    @property
+    def T(self) -> int:
+        return self.C.shape[0]
+
+    def evaluate(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Per-step model costs [N, T] of states X [N, T, dX] and actions U [N, T, dU]."""
+        y = np.concatenate([X, U], axis=-1)
+        return self.cc + 0.5 * np.einsum("nti,tij,ntj->nt", y, self.C, y) + np.einsum("nti,ti->nt", y, self.c)
+
+    @classmethod
+    def tracking(cls, x_ref: np.ndarray, wx: np.ndarray, wu: np.ndarray,
+                 u_ref: np.ndarray | None = None) -> "QuadraticCost":
+        """½(x − x_ref)ᵀ diag(wx)(x − x_ref) + ½(u − u_ref)ᵀ diag(wu)(u − u_ref), weights per step or shared."""
+        T, dX = x_ref.shape
+        dU = np.shape(wu)[-1]
+        u_ref = np.zeros((T, dU)) if u_ref is None else u_ref
+        w = np.concatenate([np.broadcast_to(wx, (T, dX)), np.broadcast_to(wu, (T, dU))], axis=1)
+        y_ref = np.concatenate([x_ref, u_ref], axis=1)
+        C = np.einsum("ti,ij->tij", w, np.eye(dX + dU))
+        return cls(C, -w * y_ref, 0.5 * np.sum(w * y_ref**2, axis=1))
+
+
+def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: int = 2,
+                       ridge: float = 1e-6, min_curvature: float = 1e-6) -> QuadraticCost:
+    """Structured regression of a black-box cost: diagonal C_t, c_t and cc_t by least squares.
+
+    Samples of steps t-pool..t+pool are pooled (the cost changes slowly in t); the diagonal of C is
+    floored at ``min_curvature`` so that the action block stays positive definite.
+    """
+    N, T, dX = X.shape
+    y = np.concatenate([X, U], axis=-1)
+    n = y.shape[-1]
+    C = np.zeros((T, n, n))
+    c = np.zeros((T, n))
+    cc = np.zeros(T)
+    for t in range(T):
+        sl = slice(max(0, t - pool), min(T, t + pool + 1))
+        ys = y[:, sl].reshape(-1, n)
+        cs = costs[:, sl].reshape(-1)
+        mean = ys.mean(axis=0)
+        scale = ys.std(axis=0) + 1e-9
+        z = (ys - mean) / scale
+        A = np.concatenate([np.ones((len(z), 1)), z, 0.5 * z**2], axis=1)
+        sol = np.linalg.solve(A.T @ A + ridge * np.eye(A.shape[1]), A.T @ cs)
+        a0, a1, a2 = sol[0], sol[1:n + 1], np.maximum(sol[n + 1:], min_curvature * scale**2)
+        # Back to raw coordinates: l = a0 + a1·z + ½ a2·z², z = (y − mean)/scale.
+        d = a2 / scale**2
+        C[t] = np.diag(d)
+        c[t] = a1 / scale - d * mean
+        cc[t] = a0 - a1 @ (mean / scale) + 0.5 * np.sum(d * mean**2)
+    return QuadraticCost(C, c, cc)

@@ -1,0 +1,62 @@
+"""The residual step-size rule of PILQR: shrink the LQR-FLM KL step where the model mispredicts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.dynamics import LinearGaussianDynamics
+from lerobot_fold.pilqr.tvlg import TVLG
+
+
+def replay_noise(policy: TVLG, dynamics: LinearGaussianDynamics, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """States and actions [N, T, ·] of the stored noise ε [N, T, dU] run on the mean fitted dynamics from x0_mean."""
+    N, T, dU = noise.shape
+    X = np.zeros((N, T, policy.dX))
+    U = np.zeros((N, T, dU))
+    x = np.tile(dynamics.x0_mean, (N, 1))
+    for t in range(T):
+        u = policy.act(t, x, noise[:, t])
+        X[:, t], U[:, t] = x, u
+        x = np.concatenate([x, u], axis=1) @ dynamics.F[t].T + dynamics.f[t]
+    return X, U
+
+
+def residual_costs(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost,
+                   noise: np.ndarray, costs: np.ndarray) -> np.ndarray:
+    """r = true costs − the model's costs of the same noise replayed on the fitted dynamics, [N, T]."""
+    Xh, Uh = replay_noise(policy, dynamics, noise)
+    return costs - cost.evaluate(Xh, Uh)
+
+
+@dataclass
+class ResidualStepRule:
+    """γ_t = mean_i Σ_{τ≥t}|r| / mean_i Σ_{τ≥t}|cs|: halve step_mult_t above ``high``, double it below ``low``.
+
+    ε_t = linspace(*base_kl_step, T)_t · step_mult_t, step_mult_t clipped to
+    [linspace(*min_mult, T)_t, linspace(*max_mult, T)_t].
+    """
+
+    base_kl_step: tuple[float, float] = (0.4, 0.2)
+    min_mult: tuple[float, float] = (0.01, 0.5)
+    max_mult: tuple[float, float] = (10.0, 5.0)
+    high: float = 0.2
+    low: float = 0.05
+
+    def initial(self, T: int) -> np.ndarray:
+        return np.ones(T)
+
+    def kl_step(self, step_mult: np.ndarray) -> np.ndarray:
+        return np.linspace(*self.base_kl_step, len(step_mult)) * step_mult
+
+    def update(self, step_mult: np.ndarray, residual: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """New step_mult [T] and γ [T] from residuals and true costs [N, T]."""
+        T = len(step_mult)
+        num = np.cumsum(np.abs(residual)[:, ::-1], axis=1)[:, ::-1].mean(axis=0)
+        den = np.cumsum(np.abs(costs)[:, ::-1], axis=1)[:, ::-1].mean(axis=0)
+        gamma = num / np.maximum(den, 1e-12)
+        mult = np.where(gamma > self.high, step_mult / 2, np.where(gamma < self.low, step_mult * 2, step_mult))
+        mult = np.clip(mult, np.linspace(*self.min_mult, T), np.linspace(*self.max_mult, T))
+        return mult, gamma

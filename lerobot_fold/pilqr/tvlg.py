@@ -1,0 +1,85 @@
+"""Time-varying linear-Gaussian (TVLG) controllers: p(u_t | x_t) = N(K_t x_t + k_t, Σ_t)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def check_finite(name: str, *arrays: np.ndarray) -> None:
+    """``ValueError`` naming ``name`` if any array holds NaN or inf."""
+    for a in arrays:
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} contains NaN or inf: refit from finite samples (drop crashed rollouts)")
+
+
+def symmetrize(a: np.ndarray) -> np.ndarray:
+    return 0.5 * (a + np.swapaxes(a, -1, -2))
+
+
+@dataclass
+class TVLG:
+    """A TVLG controller over horizon T.
+
+    Args:
+        K: feedback gains [T, dU, dX].
+        k: feedforward terms [T, dU].
+        cov: action covariances Σ_t [T, dU, dU] (symmetric positive definite).
+    Acting: u = K x + k + Cᵀ ε with Σ = CᵀC (``chol``) and ε ~ N(0, I); keep ε, PILQR replays it.
+    """
+
+    K: np.ndarray
+    k: np.ndarray
+    cov: np.ndarray
+
+    def __post_init__(self):
+        self.K, self.k, self.cov = (np.asarray(a, dtype=np.float64) for a in (self.K, self.k, self.cov))
+        if self.K.ndim != 3:
+            raise ValueError(f"K must be [T, dU, dX], got shape {self.K.shape}")
+        T, dU, _ = self.K.shape
+        if self.k.shape != (T, dU) or self.cov.shape != (T, dU, dU):
+            raise ValueError(f"TVLG shapes disagree: K {self.K.shape} needs k ({T}, {dU}) and cov ({T}, {dU}, {dU}), "
+                             f"got k {self.k.shape}, cov {self.cov.shape}")
+        check_finite("TVLG", self.K, self.k, self.cov)
+
+    @property
+    def T(self) -> int:
+        return self.K.shape[0]
+
+    @property
+    def dU(self) -> int:
+        return self.K.shape[1]
+
+    @property
+    def dX(self) -> int:
+        return self.K.shape[2]
+
+    @property
+    def chol(self) -> np.ndarray:
+        """Upper Cholesky factors C_t [T, dU, dU] with Σ_t = C_tᵀ C_t."""
+        return np.swapaxes(np.linalg.cholesky(self.cov), -1, -2)
+
+    @property
+    def inv_cov(self) -> np.ndarray:
+        return symmetrize(np.linalg.inv(self.cov))
+
+    def act(self, t: int, x: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+        """Action at step t for state(s) x [..., dX]; ``noise`` ε [..., dU] (None: the mean action)."""
+        u = x @ self.K[t].T + self.k[t]
+        if noise is not None:
+            u = u + noise @ self.chol[t]
+        return u
+
+    def copy(self) -> "TVLG":
+        return TVLG(self.K.copy(), self.k.copy(), self.cov.copy())
+
+    @classmethod
+    def initial(cls, T: int, dX: int, dU: int, std: float | np.ndarray,
+                k: np.ndarray | None = None) -> "TVLG":
+        """K = 0, k = 0 (or a reference ``k`` [T, dU]), Σ = diag(std²) in action units."""
+        std = np.broadcast_to(np.asarray(std, dtype=np.float64), (dU,))
+        if np.any(std <= 0):
+            raise ValueError(f"initial action std must be > 0, got {std.tolist()}")
+        kk = np.zeros((T, dU)) if k is None else np.asarray(k, dtype=np.float64)
+        return cls(np.zeros((T, dU, dX)), kk, np.tile(np.diag(std**2), (T, 1, 1)))
