@@ -1,0 +1,257 @@
+"""PILQR training loop on TorchRL: batched env rollouts, per-iteration updates, loggers and checkpoints."""
+
+from __future__ import annotations
+
+import json
+import logging
+import pickle
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from safetensors.numpy import load_file, save_file
+from torchrl.envs.gym_like import default_info_dict_reader
+from torchrl.envs import CatTensors, Compose, EnvBase, GymWrapper, ParallelEnv, SerialEnv, StepCounter, TransformedEnv
+from tqdm.auto import tqdm
+
+from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
+from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
+from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.utils.validation import require_choice
+
+log = logging.getLogger(__name__)
+LOGGERS = ("csv", "tensorboard", "both", "none")
+CostModel = Callable[[np.ndarray, np.ndarray, np.ndarray], QuadraticCost]
+
+
+@dataclass
+class TrainingTask:
+    """What the trainer learns on.
+
+    Args:
+        name: label for logs.
+        make_env: builds one gymnasium env whose reward is minus the black-box per-step cost of
+            (x_t, u_t) and whose Dict observation holds ``state_keys``; it must not terminate early.
+        state_keys: observation entries concatenated (in this order) into the TVLG state x.
+        horizon: T, steps per rollout.
+        cost_model: (X [N,T,dX], U [N,T,dU], costs [N,T]) -> QuadraticCost (analytic surrogate or regression).
+        initial_policy: the TVLG the first iteration samples with.
+        success_key: a boolean ``info`` entry of the env; the share of rollouts where it was ever
+            true is logged as ``success_rate`` (None: not logged).
+    """
+
+    name: str
+    make_env: Callable[[], gym.Env]
+    state_keys: tuple[str, ...]
+    horizon: int
+    cost_model: CostModel
+    initial_policy: Callable[[], TVLG]
+    success_key: str | None = None
+
+
+@dataclass
+class TrainerConfig:
+    """Args:
+    iterations: PILQR iterations.
+    rollouts_per_iteration: N rollouts sampled per iteration.
+    num_envs: envs stepped together (rollouts are collected in ⌈N / num_envs⌉ rounds).
+    parallel: ParallelEnv (one process per env) instead of SerialEnv.
+    seed: seeds env resets and exploration noise; a run is reproducible from (config, seed).
+    output_dir: checkpoints (iteration_XXXX/), logs (csv/ and tensorboard/), final policy.
+    logger: csv, tensorboard, both or none.
+    resume: continue from the newest checkpoint in output_dir.
+    eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
+    """
+
+    iterations: int = 10
+    rollouts_per_iteration: int = 10
+    num_envs: int = 10
+    parallel: bool = False
+    seed: int = 0
+    output_dir: Path = Path("outputs/pilqr")
+    logger: str = "csv"
+    resume: bool = False
+    eval_rollouts: int = 0
+    pilqr: PILQRConfig = field(default_factory=PILQRConfig)
+
+    def __post_init__(self):
+        require_choice("logger", self.logger, LOGGERS)
+        if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
+            raise ValueError(f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
+                             f" >= 2 and num_envs={self.num_envs} >= 1 are required")
+
+
+def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool) -> EnvBase:
+    """The task's gymnasium env under GymWrapper, StepCounter(T) and CatTensors(state_keys -> observation)."""
+
+    def make() -> EnvBase:
+        base = GymWrapper(task.make_env())
+        if task.success_key:
+            base.set_info_dict_reader(default_info_dict_reader([task.success_key]))
+        return TransformedEnv(base, Compose(
+            StepCounter(max_steps=task.horizon),
+            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)))
+
+    cls = ParallelEnv if parallel and num_envs > 1 else SerialEnv
+    return cls(num_envs, make)
+
+
+@dataclass
+class Rollouts:
+    """Arrays [N, T, ·] of one iteration: states, actions, noise, per-step costs."""
+
+    X: np.ndarray
+    U: np.ndarray
+    noise: np.ndarray
+    costs: np.ndarray
+    success: np.ndarray | None = None  # [N] bool, if the task reports it
+
+    def __len__(self) -> int:
+        return len(self.X)
+
+    def finite(self) -> tuple["Rollouts", int]:
+        """The rollouts whose states, actions and costs are all finite, and how many were dropped."""
+        ok = np.all(np.isfinite(self.costs), axis=1) & np.all(np.isfinite(self.X), axis=(1, 2)) \
+            & np.all(np.isfinite(self.U), axis=(1, 2))
+        success = None if self.success is None else self.success[ok]
+        return Rollouts(self.X[ok], self.U[ok], self.noise[ok], self.costs[ok], success), int((~ok).sum())
+
+
+def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
+            success_key: str | None = None) -> Rollouts:
+    """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``."""
+    module = tvlg_module(actor)
+    parts = []
+    width = env.batch_size[0]
+    for r in range(int(np.ceil(n / width))):
+        env.set_seed(seed + r * width)
+        actor.reseed(seed + r * width)
+        with torch.no_grad():
+            td = env.rollout(horizon, module, break_when_any_done=False)
+        parts.append(td)
+    td = torch.cat(parts, 0)[:n]
+    success = None
+    if success_key is not None:
+        success = td["next", success_key].reshape(n, horizon, -1).any(dim=(1, 2)).numpy()
+    return Rollouts(td["observation"].double().numpy(), td["action"].double().numpy(),
+                    td["noise"].double().numpy(), -td["next", "reward"].double().numpy()[..., 0], success)
+
+
+class PILQRTrainer:
+    """Runs PILQR iterations of ``task`` under ``config`` with checkpoints, resume and logging."""
+
+    def __init__(self, task: TrainingTask, config: TrainerConfig):
+        self.task, self.config = task, config
+        self.output_dir = Path(config.output_dir)
+        self.learner = PILQR(task.initial_policy(), config.pilqr, seed=config.seed)
+        self.history: list[dict] = []
+        self.rollouts_used = 0
+        if config.resume:
+            self._load_latest()
+
+    # ------------------------------------------------------------------ checkpoints
+    def _checkpoint_dir(self, iteration: int) -> Path:
+        return self.output_dir / "checkpoints" / f"iteration_{iteration:04d}"
+
+    def save_checkpoint(self) -> Path:
+        d = self._checkpoint_dir(self.learner.iteration)
+        d.mkdir(parents=True, exist_ok=True)
+        p = self.learner.policy
+        save_file({"K": p.K, "k": p.k, "cov": p.cov, "step_mult": self.learner.step_mult}, str(d / "tvlg.safetensors"))
+        with open(d / "learner_state.pkl", "wb") as fh:
+            pickle.dump({"prior": self.learner.prior, "iteration": self.learner.iteration}, fh)
+        (d / "progress.json").write_text(json.dumps({"history": self.history, "rollouts_used": self.rollouts_used,
+                                                     "task": self.task.name}, indent=1))
+        return d
+
+    def _load_latest(self) -> None:
+        root = self.output_dir / "checkpoints"
+        dirs = sorted(root.glob("iteration_*")) if root.exists() else []
+        dirs = [d for d in dirs if (d / "progress.json").exists()]
+        if not dirs:
+            log.warning("resume: no checkpoint under %s, starting from iteration 0", root)
+            return
+        d = dirs[-1]
+        arrays = load_file(str(d / "tvlg.safetensors"))
+        policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
+        init = self.learner.policy
+        if (policy.T, policy.dX, policy.dU) != (init.T, init.dX, init.dU):
+            raise ValueError(f"checkpoint {d} holds a TVLG of T={policy.T} dX={policy.dX} dU={policy.dU}, the task "
+                             f"needs T={init.T} dX={init.dX} dU={init.dU}: use another output_dir")
+        with open(d / "learner_state.pkl", "rb") as fh:
+            state = pickle.load(fh)
+        self.learner.policy, self.learner.step_mult = policy, arrays["step_mult"]
+        self.learner.prior, self.learner.iteration = state["prior"], state["iteration"]
+        progress = json.loads((d / "progress.json").read_text())
+        self.history, self.rollouts_used = progress["history"], progress["rollouts_used"]
+        log.info("resumed from %s (iteration %d, %d rollouts used)", d, self.learner.iteration, self.rollouts_used)
+
+    # ------------------------------------------------------------------ logging
+    def _make_loggers(self) -> list:
+        from torchrl.record.loggers import CSVLogger, TensorboardLogger
+
+        kinds = {"csv": ["csv"], "tensorboard": ["tensorboard"], "both": ["csv", "tensorboard"], "none": []}
+        loggers = []
+        for kind in kinds[self.config.logger]:
+            if kind == "csv":
+                loggers.append(CSVLogger(exp_name="csv", log_dir=str(self.output_dir)))
+            else:
+                loggers.append(TensorboardLogger(exp_name="tensorboard", log_dir=str(self.output_dir)))
+        return loggers
+
+    # ------------------------------------------------------------------ training
+    def iteration_seed(self, iteration: int) -> int:
+        return self.config.seed * 1_000_003 + iteration * 10_007
+
+    def evaluate(self, env: EnvBase, n: int, seed: int) -> float:
+        """Mean total cost of n noise-free rollouts of the current controller."""
+        actor = TVLGActor(self.learner.policy, deterministic=True)
+        return float(collect(env, actor, n, self.task.horizon, seed).costs.sum(axis=1).mean())
+
+    def train(self, progress: bool = True) -> TVLG:
+        cfg = self.config
+        self.output_dir.mkdir(parents=True, exist_ok=True)
+        (self.output_dir / "trainer_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
+        loggers = self._make_loggers()
+        env = make_torchrl_env(self.task, min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.parallel)
+        start = self.learner.iteration
+        bar = tqdm(range(start, cfg.iterations), initial=start, total=cfg.iterations, disable=not progress,
+                   desc=f"PILQR {self.task.name}")
+        try:
+            for it in bar:
+                t0 = time.perf_counter()
+                actor = TVLGActor(self.learner.policy)
+                batch = collect(env, actor, cfg.rollouts_per_iteration, self.task.horizon, self.iteration_seed(it),
+                                self.task.success_key)
+                self.rollouts_used += len(batch)
+                success_rate = None if batch.success is None else float(batch.success.mean())
+                batch, dropped = batch.finite()
+                if dropped:
+                    log.warning("iteration %d: skipped %d rollout(s) with NaN/inf states or costs "
+                                "(a crashed simulation or a failing cost)", it, dropped)
+                if len(batch) < 2:
+                    raise RuntimeError(f"iteration {it}: only {len(batch)} usable rollout(s) of "
+                                       f"{cfg.rollouts_per_iteration}; every rollout crashed or gave NaN costs")
+                cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
+                info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
+                info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,
+                            seconds=time.perf_counter() - t0)
+                if success_rate is not None:
+                    info["success_rate"] = success_rate
+                if cfg.eval_rollouts:
+                    info["eval_cost"] = self.evaluate(env, cfg.eval_rollouts, self.iteration_seed(it) + 7)
+                self.history.append(info)
+                for lg in loggers:
+                    for key, value in info.items():
+                        if isinstance(value, (int, float, bool)):
+                            lg.log_scalar(key, float(value), step=self.rollouts_used)
+                self.save_checkpoint()
+                bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
+        finally:
+            env.close()
+        return self.learner.policy

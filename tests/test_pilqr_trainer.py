@@ -1,0 +1,112 @@
+"""The PILQR trainer on TorchRL: learning, resume, skipped crashed rollouts, logs."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from lerobot_fold.pilqr import TVLG, PILQRConfig
+from lerobot_fold.pilqr.toy_task import PointContactEnv, PointContactParams, surrogate_cost
+from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
+
+PARAMS = PointContactParams(horizon=25)
+
+
+def toy_task(make_env=None) -> TrainingTask:
+    return TrainingTask("point_contact", make_env or (lambda: PointContactEnv(PARAMS)), ("position", "velocity"),
+                        PARAMS.horizon, lambda X, U, c: surrogate_cost(PARAMS),
+                        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0))
+
+
+def config(tmp_path, name, iterations, **kw) -> TrainerConfig:
+    return TrainerConfig(iterations=iterations, rollouts_per_iteration=12, num_envs=12, seed=3,
+                         output_dir=tmp_path / name, pilqr=PILQRConfig(damping=10.0, pi2_kl_step=1.0), **kw)
+
+
+def test_pilqr_lowers_the_true_cost(tmp_path):
+    trainer = PILQRTrainer(toy_task(), config(tmp_path, "run", 6))
+    trainer.train(progress=False)
+    costs = [h["mean_cost"] for h in trainer.history]
+    assert costs[-1] < 0.3 * costs[0], costs
+    assert trainer.rollouts_used == 72
+    csv = list((tmp_path / "run").rglob("mean_cost.csv"))
+    assert csv and len(csv[0].read_text().strip().splitlines()) == 6
+
+
+def test_resume_reproduces_an_uninterrupted_run(tmp_path):
+    full = PILQRTrainer(toy_task(), config(tmp_path, "full", 4))
+    full.train(progress=False)
+    part = PILQRTrainer(toy_task(), config(tmp_path, "part", 2))
+    part.train(progress=False)
+    resumed = PILQRTrainer(toy_task(), config(tmp_path, "part", 4, resume=True))
+    assert resumed.learner.iteration == 2
+    resumed.train(progress=False)
+    np.testing.assert_allclose(resumed.learner.policy.k, full.learner.policy.k, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(resumed.learner.policy.K, full.learner.policy.K, rtol=1e-9, atol=1e-12)
+    assert [h["mean_cost"] for h in resumed.history] == pytest.approx([h["mean_cost"] for h in full.history])
+
+
+class CrashingEnv(PointContactEnv):
+    """Raises in step 5 of the episodes whose start lands left of x = 0 (about half of them)."""
+
+    def reset(self, *, seed=None, options=None):
+        out = super().reset(seed=seed, options=options)
+        self.crash_at = 5 if self.p[0] < 0 else None
+        self.steps = 0
+        return out
+
+    def step(self, action):
+        self.steps += 1
+        if self.crash_at is not None and self.steps == self.crash_at:
+            raise RuntimeError("the simulation diverged")
+        return super().step(action)
+
+
+class CrashSafe(PointContactEnv):
+    """A CrashingEnv whose crash becomes NaN costs for the rest of the episode (as FoldPILQREnv does)."""
+
+    def __init__(self):
+        super().__init__(PARAMS)
+        self.inner = CrashingEnv(PARAMS)
+        self.crashed = False
+
+    def reset(self, *, seed=None, options=None):
+        self.crashed = False
+        return self.inner.reset(seed=seed, options=options)
+
+    def step(self, action):
+        if self.crashed:
+            return self.inner._obs(), float("nan"), False, False, {}
+        try:
+            return self.inner.step(action)
+        except RuntimeError:
+            self.crashed = True
+            return self.inner._obs(), float("nan"), False, False, {}
+
+
+def test_crashed_rollouts_are_skipped_and_logged(tmp_path, caplog):
+    trainer = PILQRTrainer(toy_task(CrashSafe), config(tmp_path, "crash", 2))
+    with caplog.at_level(logging.WARNING):
+        trainer.train(progress=False)
+    skipped = [h["skipped_rollouts"] for h in trainer.history]
+    assert all(0 < s < 12 for s in skipped), skipped
+    assert "skipped" in caplog.text
+    assert np.all(np.isfinite(trainer.learner.policy.k))
+
+
+def test_all_rollouts_crashing_is_a_clear_error(tmp_path):
+    class AlwaysNaN(PointContactEnv):
+        def step(self, action):
+            obs, _, term, trunc, info = super().step(action)
+            return obs, float("nan"), term, trunc, info
+
+    with pytest.raises(RuntimeError, match="usable rollout"):
+        PILQRTrainer(toy_task(lambda: AlwaysNaN(PARAMS)), config(tmp_path, "nan", 1)).train(progress=False)
+
+
+def test_resume_refuses_a_checkpoint_of_another_shape(tmp_path):
+    PILQRTrainer(toy_task(), config(tmp_path, "shape", 1)).train(progress=False)
+    other = TrainingTask("other", lambda: PointContactEnv(PARAMS), ("position", "velocity"), 10,
+                         lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(10, 4, 2, std=1.0))
+    with pytest.raises(ValueError, match="another output_dir"):
+        PILQRTrainer(other, config(tmp_path, "shape", 2, resume=True))
