@@ -29,7 +29,7 @@ def test_plugins_are_discovered_by_lerobot():
         "print(sorted(EnvConfig.get_known_choices()), sorted(PreTrainedConfig.get_known_choices()),"
         " sorted(RobotConfig.get_known_choices()), sorted(TeleoperatorConfig.get_known_choices()))\n"
     )
-    for name in ("'fold'", "'fold_replay'", "'ur5'", "'ur5_sim'", "'fold_demonstrator'", "'fold_expert'"):
+    for name in ("'fold'", "'fold_replay'", "'stg_pilqr'", "'ur5'", "'ur5_sim'", "'fold_demonstrator'", "'fold_expert'"):
         assert name in out, name
 
 
@@ -37,7 +37,8 @@ def test_wrong_env_values_name_the_field():
     from lerobot_env_fold import FoldEnvConfig
 
     for kwargs, field in ((dict(task="diagonal_fold"), "--env.task"), (dict(garment="sock"), "--env.garment"),
-                          (dict(camera="ceiling"), "--env.camera"), (dict(fps=30), "--env.fps")):
+                          (dict(camera="ceiling"), "--env.camera"), (dict(fps=30), "--env.fps"),
+                          (dict(graph_state="pixels"), "--env.graph_state")):
         with pytest.raises(ValueError, match=field):
             FoldEnvConfig(**kwargs)
 
@@ -180,3 +181,13 @@ def test_expert_recorder_writes_depth_and_calibration_and_survives_a_crash(tmp_p
         " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape))\n"
     )
     assert out.split() == ["1", "(1,", "240,", "320)", "230.5", "(7,)"]
+
+
+def test_oracle_graph_state_feature_reaches_the_policy_keys():
+    from lerobot_env_fold import FoldEnvConfig
+
+    cfg = FoldEnvConfig(graph_state="oracle")
+    assert cfg.features["environment_state"].shape == (13,)
+    assert cfg.features_map["environment_state"] == "observation.environment_state"
+    assert cfg.gym_kwargs["oracle_state"] is True
+    assert "environment_state" not in FoldEnvConfig().features

@@ -4,6 +4,11 @@ Observations:
 - ``pixels``: {camera: H x W x 3 uint8}; ``depth``: {camera: H x W x 1 float32, metres};
 - ``agent_pos``: float32 (13,) = 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less
   tool) + plate position (m, world) + plate quaternion (w, x, y, z).
+- ``environment_state`` (only with ``oracle_state=True``): float32 (13,) = the graph's end-effector and
+  anchor vertices in the board frame from simulator ground truth: plate position (m) + plate
+  quaternion (w, x, y, z) + the two free-edge corners of the panel this task folds (2 x 3, m).
+  This is the explicit ``oracle`` ablation; perception from pixels replaces it.
+``pixels=False`` skips rendering (``pixels``/``depth`` are then absent), for fast training rollouts.
 Action: the paper's 7-D delta pose (`lerobot_fold.sim.action`), one per ``control_dt`` seconds.
 ``info``: ``is_success``, ``phases`` {approaching, lifting, rotating, pushing: bool},
 ``fold_fraction``, ``fold_error_m``, ``clipped`` (why the action was limited, empty if it was not).
@@ -17,7 +22,7 @@ import numpy as np
 from gymnasium import spaces
 
 from lerobot_fold.sim.action import ACTION_NAMES, ActionLimits, apply_delta_pose, delta_between, validate_action
-from lerobot_fold.sim.board import TASK_PANEL
+from lerobot_fold.sim.board import TASK_PANEL, panel_corners
 from lerobot_fold.sim.expert import PHASES, TASKS, plan_fold
 from lerobot_fold.sim.garments import GARMENTS
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
@@ -43,7 +48,8 @@ class FoldEnv(gym.Env):
                  image_width: int = 320, image_height: int = 240, depth: bool = True,
                  control_dt: float = 0.1, max_episode_steps: int = 120, render_mode: str = "rgb_array",
                  limits: ActionLimits | None = None, thresholds: PhaseThresholds | None = None,
-                 timestep: float = 0.005, cloth_spacing: float = 0.03):
+                 timestep: float = 0.005, cloth_spacing: float = 0.03, pixels: bool = True,
+                 oracle_state: bool = False):
         require_choice("task", task, TASKS)
         require_choice("garment", garment, GARMENTS)
         require_choice("embodiment", embodiment, EMBODIMENTS)
@@ -52,7 +58,9 @@ class FoldEnv(gym.Env):
         self.task, self.garment, self.embodiment = task, garment, embodiment
         self.task_description = TASK_DESCRIPTIONS[task]
         self.cameras = tuple(cameras) if cameras else (DEFAULT_CAMERA[embodiment],)
-        self.depth_enabled = depth
+        self.pixels_enabled = pixels
+        self.depth_enabled = depth and pixels
+        self.oracle_state = oracle_state
         self.control_dt = control_dt
         self.render_mode = render_mode
         self._max_episode_steps = max_episode_steps
@@ -65,11 +73,12 @@ class FoldEnv(gym.Env):
         self.world: FoldWorld | None = None
         self.metadata = dict(self.metadata, render_fps=int(round(1 / control_dt)))
         h, w = image_height, image_width
-        obs = {
-            "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), np.uint8) for c in self.cameras}),
-            "agent_pos": spaces.Box(-np.inf, np.inf, (13,), np.float32),
-        }
-        if depth:
+        obs = {"agent_pos": spaces.Box(-np.inf, np.inf, (13,), np.float32)}
+        if pixels:
+            obs["pixels"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), np.uint8) for c in self.cameras})
+        if oracle_state:
+            obs["environment_state"] = spaces.Box(-np.inf, np.inf, (13,), np.float32)
+        if self.depth_enabled:
             obs["depth"] = spaces.Dict({c: spaces.Box(0, np.inf, (h, w, 1), np.float32) for c in self.cameras})
         self.observation_space = spaces.Dict(obs)
         lim = np.array([self.limits.max_linear_step] * 3 + [1.0] * 4, dtype=np.float32)
@@ -132,18 +141,28 @@ class FoldEnv(gym.Env):
 
     def _observation(self) -> dict:
         w = self.world
-        pixels, depth = {}, {}
-        for cam in self.cameras:
-            rgb, d = w.render(cam, depth=self.depth_enabled)
-            pixels[cam] = rgb
-            if self.depth_enabled:
-                depth[cam] = d[..., None]
         p = w.plate_pose()
-        obs = {"pixels": pixels,
-               "agent_pos": np.concatenate([w.joint_angles(), p.position, p.quat]).astype(np.float32)}
-        if self.depth_enabled:
-            obs["depth"] = depth
+        obs = {"agent_pos": np.concatenate([w.joint_angles(), p.position, p.quat]).astype(np.float32)}
+        if self.pixels_enabled:
+            obs["pixels"], depth = {}, {}
+            for cam in self.cameras:
+                rgb, d = w.render(cam, depth=self.depth_enabled)
+                obs["pixels"][cam] = rgb
+                if self.depth_enabled:
+                    depth[cam] = d[..., None]
+            if self.depth_enabled:
+                obs["depth"] = depth
+        if self.oracle_state:
+            obs["environment_state"] = self.oracle_graph_state()
         return obs
+
+    def oracle_graph_state(self) -> np.ndarray:
+        """Plate position + quaternion and the task panel's two free-edge corners, board frame, (13,) float32."""
+        w = self.world
+        plate = w.board_pose.inverse() @ w.plate_pose()
+        panel = TASK_PANEL[self.task]
+        anchors = panel_corners(w.board, panel, w.panel_angle(panel))[2:4]
+        return np.concatenate([plate.position, plate.quat, anchors.ravel()]).astype(np.float32)
 
     def _info(self, clipped: list[str], ik_error: float) -> dict:
         m = self._tracker.metrics

@@ -276,7 +276,13 @@ class FoldWorld:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
+        """Advance n physics steps; ``RuntimeError`` if MuJoCo flagged a diverged state (it resets silently)."""
+        bad = [mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC]
+        before = [int(self.data.warning[w].number) for w in bad]
         mujoco.mj_step(self.model, self.data, nstep=n)
+        if any(int(self.data.warning[w].number) > b for w, b in zip(bad, before)):
+            raise RuntimeError(f"the simulation diverged (NaN or huge state at t = {self.data.time:.3f} s; MuJoCo "
+                               "reset its state): reset the env")
 
     def set_plate_target(self, target: Pose) -> tuple[bool, float]:
         """Drive the plate towards ``target`` (world frame).

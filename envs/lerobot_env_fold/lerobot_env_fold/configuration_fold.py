@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 import lerobot_fold  # noqa: F401  (GL backend, gym registration of lerobot_fold/Fold-v0)
 from lerobot_fold.sim.expert import TASKS
@@ -13,6 +13,8 @@ from lerobot_fold.sim.world import EMBODIMENTS
 from lerobot_fold.utils.validation import require_choice
 
 CAMERAS = ("workspace", "demonstrator")
+GRAPH_STATES = ("none", "oracle")
+GRAPH_STATE_DIM = 13  # plate position + quaternion + two anchor points, board frame
 STATE_DIM = 13  # 6 joint angles + plate position + plate quaternion
 ACTION_DIM = 7  # the paper's delta pose
 
@@ -29,6 +31,9 @@ class FoldEnvConfig(EnvConfig):
     randomize: randomise colour, board pose, garment pose and cameras from the seed.
     observation_width, observation_height: rendered size in pixels.
     episode_length: steps before truncation (10 Hz).
+    graph_state: none, or oracle: also send ``environment_state`` (13,), the plate position and
+        quaternion and the folded panel's two free-edge corners in the board frame, from simulator
+        state (the explicit oracle ablation the stg_pilqr policy needs until perception provides it).
     """
 
     task: str | None = "left_fold"
@@ -41,6 +46,7 @@ class FoldEnvConfig(EnvConfig):
     observation_width: int = 320
     observation_height: int = 240
     episode_length: int = 120
+    graph_state: str = "none"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -49,6 +55,7 @@ class FoldEnvConfig(EnvConfig):
         require_choice("--env.garment", self.garment, GARMENTS)
         require_choice("--env.embodiment", self.embodiment, EMBODIMENTS)
         require_choice("--env.camera", self.camera, CAMERAS)
+        require_choice("--env.graph_state", self.graph_state, GRAPH_STATES)
         if self.fps != 10:
             raise ValueError(f"--env.fps={self.fps}: the fold env acts at 10 Hz (control_dt 0.1 s)")
         if self.episode_length < 1:
@@ -61,6 +68,9 @@ class FoldEnvConfig(EnvConfig):
                                   shape=(self.observation_height, self.observation_width, 3)),
         }
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, pixels: f"{OBS_IMAGES}.{self.camera}"}
+        if self.graph_state == "oracle":
+            self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,))
+            self.features_map["environment_state"] = OBS_ENV_STATE
 
     @property
     def package_name(self) -> str:
@@ -76,4 +86,5 @@ class FoldEnvConfig(EnvConfig):
             "task": self.task, "garment": self.garment, "embodiment": self.embodiment, "seed": self.seed,
             "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
             "image_height": self.observation_height, "depth": False, "max_episode_steps": self.episode_length,
+            "oracle_state": self.graph_state == "oracle",
         }

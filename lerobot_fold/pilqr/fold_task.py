@@ -1,0 +1,188 @@
+"""PILQR on a fold task of the simulated workspace: the expert reference, the oracle cost, the env wrapper.
+
+The ``oracle`` cost (an explicit ablation until the graph cost exists) compares, per step t, the
+robot's plate-to-anchor relations, anchor positions and plate orientation with the demonstration's,
+all in the board frame and all from simulator state:
+l_t = ½ w_rel Σ_j ‖(p − a_j) − (p^E_t − a^E_{j,t})‖² + ½ w_anchor Σ_j ‖a_j − a^E_{j,t}‖²
+      + ½ w_rot ‖q − q^E_t‖² + ½ w_action ‖u‖².
+It is quadratic in the state x (`lerobot_fold.pilqr.fold_state`), so the same expression is also the
+analytic cost model of the LQR step; the contact dynamics are what the model cannot capture.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.fold_state import STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
+from lerobot_fold.pilqr.trainer import TrainingTask
+from lerobot_fold.pilqr.tvlg import TVLG
+
+log = logging.getLogger(__name__)
+ACTION_DIM = 7
+
+
+@dataclass
+class OracleCostWeights:
+    """Weights of the oracle cost (per m² for positions, per unit² for quaternion and action entries)."""
+
+    relation: float = 100.0
+    anchor: float = 100.0
+    rotation: float = 10.0
+    action: float = 1.0
+
+
+@dataclass
+class ExpertReference:
+    """The demonstration's board-frame graph per step: plate position [T, 3], quaternion [T, 4], anchors [T, 6]."""
+
+    plate: np.ndarray
+    quat: np.ndarray
+    anchors: np.ndarray
+    actions: np.ndarray  # the demonstrator's delta poses [T, 7] (for inspection and the "demo" init)
+
+    @property
+    def horizon(self) -> int:
+        return len(self.plate)
+
+
+def record_expert_reference(task: str, embodiment: str = "human", garment: str = "tshirt", seed: int = 0,
+                            extra_steps: int = 5) -> ExpertReference:
+    """Run the scripted demonstrator once and keep its graph state before each of its actions."""
+    from lerobot_fold.sim.env import FoldEnv, FoldExpert
+
+    env = FoldEnv(task=task, garment=garment, embodiment=embodiment, seed=seed, randomize=False,
+                  pixels=False, oracle_state=True)
+    try:
+        obs, _ = env.reset()
+        expert = FoldExpert(env)
+        steps = int(np.ceil(expert.duration / env.control_dt)) + extra_steps
+        states, actions = [], []
+        for _ in range(steps):
+            a = expert.act() if not expert.done() else np.zeros(ACTION_DIM, np.float32)
+            states.append(obs["environment_state"].astype(np.float64))
+            actions.append(a)
+            obs, _, terminated, _, info = env.step(a)
+        if not info["is_success"]:
+            raise RuntimeError(f"the expert's {task} demonstration did not succeed ({info['phases']}): "
+                               "the reference would teach a failed fold")
+    finally:
+        env.close()
+    s = np.array(states)
+    return ExpertReference(s[:, :3], s[:, 3:7], s[:, 7:13], np.array(actions, dtype=np.float64))
+
+
+def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights) -> QuadraticCost:
+    """The oracle cost as residuals D_t x − r_t with weights, turned into a QuadraticCost over y = [x; u]."""
+    T = reference.horizon
+    sl = state_slices()
+    n = STATE_DIM + ACTION_DIM
+    rows, targets, w = [], [], []
+    p, a, q = sl["plate_position"], sl["anchor_points"], sl["plate_orientation"]
+    for j in range(2):
+        aj = slice(a.start + 3 * j, a.start + 3 * j + 3)
+        D = np.zeros((3, n))
+        D[:, p] = np.eye(3)
+        D[:, aj] -= np.eye(3)
+        rows.append(D)
+        targets.append(reference.plate - reference.anchors[:, 3 * j:3 * j + 3])
+        w.append(np.full(3, weights.relation))
+        Da = np.zeros((3, n))
+        Da[:, aj] = np.eye(3)
+        rows.append(Da)
+        targets.append(reference.anchors[:, 3 * j:3 * j + 3])
+        w.append(np.full(3, weights.anchor))
+    Dq = np.zeros((4, n))
+    Dq[:, q] = np.eye(4)
+    rows.append(Dq)
+    targets.append(reference.quat)
+    w.append(np.full(4, weights.rotation))
+    Du = np.zeros((ACTION_DIM, n))
+    Du[:, STATE_DIM:] = np.eye(ACTION_DIM)
+    rows.append(Du)
+    targets.append(np.zeros((T, ACTION_DIM)))
+    w.append(np.full(ACTION_DIM, weights.action))
+    D = np.concatenate(rows)
+    W = np.concatenate(w)
+    r = np.concatenate(targets, axis=1)  # [T, m]
+    C = np.tile(D.T @ (W[:, None] * D), (T, 1, 1))
+    c = -(r * W) @ D
+    cc = 0.5 * np.sum(W * r**2, axis=1)
+    return QuadraticCost(C, c, cc)
+
+
+class FoldPILQREnv(gym.Wrapper):
+    """A `FoldEnv` (no pixels, oracle graph state) as a PILQR training env.
+
+    Observation: the named state entries of `fold_state` (float32); reward = −(oracle cost of x_t, u_t);
+    never terminates (the horizon is the trainer's StepCounter). A step that raises (a diverged
+    simulation) is logged and turns the rest of the episode into NaN costs, which the trainer skips.
+    """
+
+    def __init__(self, env, cost: QuadraticCost):
+        super().__init__(env)
+        self.cost = cost
+        self.observation_space = spaces.Dict({k: spaces.Box(-np.inf, np.inf, (STATE_SIZES[k],), np.float32)
+                                              for k in STATE_KEYS})
+        self._t = 0
+        self._x: np.ndarray | None = None
+        self._obs: dict | None = None
+        self._crashed = False
+
+    def _parts(self, obs) -> dict:
+        parts = state_parts(obs["agent_pos"], obs["environment_state"])
+        self._x = np.concatenate([parts[k] for k in STATE_KEYS]).astype(np.float64)
+        return parts
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._t, self._crashed = 0, False
+        self._obs = self._parts(obs)
+        return self._obs, _numpy_success(info)
+
+    def step(self, action):
+        u = np.asarray(action, dtype=np.float64)
+        t = min(self._t, self.cost.T - 1)
+        self._t += 1
+        if self._crashed:
+            return self._obs, float("nan"), False, False, {"crashed": True, "is_success": np.asarray(False)}
+        y = np.concatenate([self._x, u])
+        c = float(self.cost.cc[t] + 0.5 * y @ self.cost.C[t] @ y + y @ self.cost.c[t])
+        try:
+            obs, _, _, _, info = self.env.step(u)
+        except (RuntimeError, ValueError) as exc:
+            log.warning("rollout crashed at step %d (%s): the rest of this rollout is skipped", t, exc)
+            self._crashed = True
+            return self._obs, float("nan"), False, False, {"crashed": True, "is_success": np.asarray(False)}
+        self._obs = self._parts(obs)
+        return self._obs, -c, False, False, _numpy_success(info)
+
+
+def _numpy_success(info: dict) -> dict:
+    """``info`` with ``is_success`` as a numpy bool (TorchRL's info reader needs arrays)."""
+    return {**info, "is_success": np.asarray(bool(info.get("is_success", False)))}
+
+
+def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWeights, init_std: np.ndarray,
+                   garment: str = "tshirt", init: str = "hold", max_episode_steps: int | None = None) -> TrainingTask:
+    """A `TrainingTask` for one fold with the oracle cost; ``init`` = hold (k = 0) or demo (k_t = the demo's deltas)."""
+    from lerobot_fold.sim.env import FoldEnv
+
+    T = reference.horizon
+    cost = oracle_cost_model(reference, weights)
+
+    def make_env():
+        return FoldPILQREnv(FoldEnv(task=task, garment=garment, pixels=False, oracle_state=True,
+                                    max_episode_steps=max_episode_steps or T + 10), cost)
+
+    def initial():
+        k = reference.actions if init == "demo" else None
+        return TVLG.initial(T, STATE_DIM, ACTION_DIM, std=init_std, k=k)
+
+    return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, lambda X, U, c: cost, initial,
+                        success_key="is_success")

@@ -1,0 +1,161 @@
+"""The fold side of PILQR: the oracle graph state, the oracle cost, the stg_pilqr LeRobot policy."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_fold.pilqr import TVLG
+from lerobot_fold.pilqr.fold_state import STATE_DIM, STATE_KEYS, assemble_state, state_parts
+from lerobot_fold.pilqr.fold_task import (ExpertReference, FoldPILQREnv, OracleCostWeights, oracle_cost_model)
+from lerobot_fold.sim.board import panel_corners
+from lerobot_fold.sim.env import FoldEnv, FoldExpert
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def test_state_assembly_numpy_and_torch_agree():
+    rng = np.random.default_rng(0)
+    agent, graph = rng.normal(size=13), rng.normal(size=13)
+    parts = state_parts(agent, graph)
+    x_np = np.concatenate([parts[k] for k in STATE_KEYS])
+    x_t = assemble_state(torch.as_tensor(agent[None], dtype=torch.float32), torch.as_tensor(graph[None], dtype=torch.float32))
+    assert x_np.shape == (STATE_DIM,) and x_t.shape == (1, STATE_DIM)
+    np.testing.assert_allclose(x_t[0].numpy(), x_np, atol=1e-6)
+    np.testing.assert_allclose(parts["anchor_distances"][1], np.linalg.norm(graph[10:13] - graph[:3]), rtol=1e-5)
+    with pytest.raises(ValueError, match="environment_state"):
+        assemble_state(torch.zeros(1, 13), torch.zeros(1, 7))
+
+
+def test_oracle_graph_state_follows_the_panel():
+    env = FoldEnv(task="left_fold", seed=2, pixels=False, oracle_state=True)
+    obs, _ = env.reset()
+    assert "pixels" not in obs and obs["environment_state"].shape == (13,)
+    w = env.world
+    np.testing.assert_allclose(obs["environment_state"][7:13].reshape(2, 3),
+                               panel_corners(w.board, "left")[2:4], atol=1e-5)
+    plate_world = w.board_pose.transform(obs["environment_state"][:3].astype(float))
+    np.testing.assert_allclose(plate_world, obs["agent_pos"][6:9], atol=1e-5)
+    expert = FoldExpert(env)
+    start = obs["environment_state"][7:13].copy()
+    while not expert.done():
+        obs, _, terminated, _, info = env.step(expert.act())
+        if terminated:
+            break
+    assert info["is_success"]
+    moved = np.linalg.norm(obs["environment_state"][7:13].reshape(2, 3) - start.reshape(2, 3), axis=1)
+    assert np.all(moved > 0.25), moved  # the free edge flipped over (0.18 m panel -> ~0.33 m)
+    env.close()
+
+
+def test_oracle_cost_model_is_the_black_box_cost_and_zero_on_the_reference():
+    rng = np.random.default_rng(1)
+    T = 6
+    ref = ExpertReference(rng.normal(size=(T, 3)), rng.normal(size=(T, 4)), rng.normal(size=(T, 6)), np.zeros((T, 7)))
+    w = OracleCostWeights(relation=3.0, anchor=2.0, rotation=5.0, action=0.5)
+    cost = oracle_cost_model(ref, w)
+    x = np.zeros((1, T, STATE_DIM))
+    x[0, :, 0:3], x[0, :, 9:15], x[0, :, 17:21] = ref.plate, ref.anchors, ref.quat
+    np.testing.assert_allclose(cost.evaluate(x, np.zeros((1, T, 7))), 0.0, atol=1e-10)
+    X, U = rng.normal(size=(2, T, STATE_DIM)), rng.normal(size=(2, T, 7))
+    p, a, q = X[..., 0:3], X[..., 9:15].reshape(2, T, 2, 3), X[..., 17:21]
+    rel = (p[..., None, :] - a) - (ref.plate[:, None] - ref.anchors.reshape(T, 2, 3))
+    expected = 0.5 * (3.0 * (rel**2).sum((-1, -2)) + 2.0 * ((a - ref.anchors.reshape(T, 2, 3))**2).sum((-1, -2))
+                      + 5.0 * ((q - ref.quat)**2).sum(-1) + 0.5 * (U**2).sum(-1))
+    np.testing.assert_allclose(cost.evaluate(X, U), expected, rtol=1e-10)
+
+
+def test_training_env_reports_minus_the_oracle_cost_and_survives_a_crash():
+    rng = np.random.default_rng(2)
+    T = 5
+    ref = ExpertReference(rng.normal(size=(T, 3)), rng.normal(size=(T, 4)), rng.normal(size=(T, 6)), np.zeros((T, 7)))
+    cost = oracle_cost_model(ref, OracleCostWeights())
+    env = FoldPILQREnv(FoldEnv(task="left_fold", seed=0, pixels=False, oracle_state=True), cost)
+    obs, _ = env.reset()
+    x = np.concatenate([obs[k] for k in STATE_KEYS]).astype(float)
+    u = np.array([0.01, 0, 0, 0, 0, 0, 0])
+    _, reward, terminated, _, _ = env.step(u)
+    assert reward == pytest.approx(-cost.evaluate(x[None, None], u[None, None])[0, 0], rel=1e-6)
+    assert not terminated
+    env.unwrapped.world.data.qvel[:] = np.nan  # a diverged simulation
+    _, reward, _, _, info = env.step(u)
+    assert np.isnan(reward) and info["crashed"]
+    _, reward, _, _, _ = env.step(u)
+    assert np.isnan(reward)
+    env.close()
+
+
+def _policy(tmp_path, T=5):
+    from lerobot_fold.cli.train import save_policy
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(T, 7, 7))
+    tvlg = TVLG(rng.normal(size=(T, 7, STATE_DIM)) * 0.01, rng.normal(size=(T, 7)) * 0.01,
+                A @ A.transpose(0, 2, 1) * 1e-4 + 1e-5 * np.eye(7))
+    return tvlg, save_policy(tvlg, tmp_path / "policy", "left_fold", "oracle")
+
+
+def test_policy_round_trip_and_mean_action(tmp_path):
+    from lerobot.policies.factory import make_pre_post_processors
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+
+    tvlg, path = _policy(tmp_path)
+    cfg = StgPilqrConfig.from_pretrained(path)
+    cfg.pretrained_path = path
+    policy = StgPilqrPolicy.from_pretrained(path)
+    assert tuple(policy.K.shape) == (5, 7, STATE_DIM) and tuple(policy.chol.shape) == (5, 7, 7)
+    np.testing.assert_allclose(policy.to_tvlg().cov, tvlg.cov, rtol=1e-4, atol=1e-9)
+    pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path))
+    rng = np.random.default_rng(4)
+    agent, graph = rng.normal(size=13), rng.normal(size=13)
+    batch = pre({"observation.state": torch.tensor(agent, dtype=torch.float32),
+                 "observation.environment_state": torch.tensor(graph, dtype=torch.float32)})
+    parts = state_parts(agent, graph)
+    x = np.concatenate([parts[k] for k in STATE_KEYS])
+    policy.reset()
+    for t in range(7):
+        u = policy.select_action(batch)[0].numpy()
+        want = tvlg.act(t, x) if t < 5 else np.zeros(7)
+        np.testing.assert_allclose(u, want, atol=1e-5)
+    policy.reset()
+    np.testing.assert_allclose(policy.select_action(batch)[0].numpy(), tvlg.act(0, x), atol=1e-5)
+    with pytest.raises(KeyError, match="graph_state=oracle"):
+        pre({"observation.state": torch.tensor(agent, dtype=torch.float32)})
+
+
+def test_policy_config_refuses_wrong_shapes():
+    from lerobot_policy_stg_pilqr import StgPilqrConfig
+
+    with pytest.raises(ValueError, match="state_dim"):
+        StgPilqrConfig(state_dim=17)
+    with pytest.raises(ValueError, match="graph_source"):
+        StgPilqrConfig(graph_source="pixels")
+
+
+@pytest.mark.slow
+def test_lerobot_fold_train_then_lerobot_eval(tmp_path):
+    """The CLI path a user takes: a tiny PILQR run, resumed, then lerobot-eval of its policy folder."""
+    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    out = tmp_path / "train"
+    args = [str(BIN / "lerobot-fold-train"), "--task=left_fold", "--iterations=1", "--rollouts_per_iteration=2",
+            "--num_envs=2", f"--output_dir={out}", "--logger=csv"]
+    subprocess.run(args, check=True, env=env, cwd=ROOT, capture_output=True, timeout=600)
+    subprocess.run(args[:2] + ["--iterations=2"] + args[3:] + ["--resume=true"], check=True, env=env, cwd=ROOT,
+                   capture_output=True, timeout=600)
+    summary = json.loads((out / "train_summary.json").read_text())
+    assert summary["iterations"] == 2 and summary["rollouts_used"] == 4
+    assert (out / "checkpoints" / "iteration_0002" / "tvlg.safetensors").exists()
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={out / 'pretrained_model'}", "--env.type=fold",
+                         "--env.task=left_fold", "--env.graph_state=oracle", "--eval.n_episodes=1",
+                         "--eval.batch_size=1", "--env.episode_length=20", "--seed=0", "--policy.device=cpu",
+                         f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
+                        timeout=600)
+    assert ev.returncode == 0, ev.stderr[-3000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1
