@@ -1,14 +1,18 @@
-"""`lerobot-fold-demo`: the main job on the embedded default.
+"""`lerobot-fold-demo`: the main job on the embedded default, from demonstration to evaluated policy.
 
-Until the learning pipeline lands, the demo runs the scripted expert on the three folds of the
-T-shirt in the paper's order (left, right, then mid from the garment the side folds left), with the
-UR5 and with the demonstrator's hand-held tool, and writes for each fold a summary, a video and a
-picture strip (before, mid-flip, after with the panel laid open again):
+1. Demonstrate: the scripted expert folds the T-shirt in the paper's order (left, right, then mid
+   from the garment the side folds left), with the demonstrator's hand-held tool and with the UR5;
+   per fold a summary, a video and a picture strip (before, mid-flip, after, panel laid open again).
+2. Learn: PILQR learns ``learn_task`` from the demonstration (`lerobot-fold-train`, oracle cost:
+   the graph cost from pixels is a later stage) and writes an stg_pilqr LeRobot policy folder.
+3. Evaluate: ``lerobot-eval`` scores that policy in the fold env (eval_info.json, videos).
 
     lerobot-fold-demo --output_dir=outputs/demo
 """
 
 import json
+import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,13 +35,20 @@ class DemoConfig:
     seed: world seed.
     embodiments: which embodiments fold (robot, human).
     tasks: which folds, in order.
+    learn_task: the fold PILQR learns and lerobot-eval scores ("" skips stages 2 and 3).
+    learn_iterations, learn_rollouts: PILQR iterations and rollouts per iteration.
+    eval_episodes: lerobot-eval episodes (seeds 0 .. n-1).
     """
 
     output_dir: Path = Path("outputs/demo")
     garment: str = "tshirt"
     seed: int = 0
-    embodiments: list[str] = field(default_factory=lambda: ["robot", "human"])
+    embodiments: list[str] = field(default_factory=lambda: ["human", "robot"])
     tasks: list[str] = field(default_factory=lambda: list(TASKS))
+    learn_task: str = "left_fold"
+    learn_iterations: int = 3
+    learn_rollouts: int = 10
+    eval_episodes: int = 4
 
 
 def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np.ndarray]:
@@ -88,11 +99,38 @@ def run(cfg: DemoConfig) -> list[dict]:
     return results
 
 
+def learn_and_evaluate(cfg: DemoConfig) -> dict:
+    """PILQR on ``cfg.learn_task`` (oracle cost), then lerobot-eval of the saved policy."""
+    from lerobot_fold.cli.train import FoldTrainConfig, train_fold_policy
+
+    out = Path(cfg.output_dir)
+    train = train_fold_policy(FoldTrainConfig(task=cfg.learn_task, garment=cfg.garment, iterations=cfg.learn_iterations,
+                                              rollouts_per_iteration=cfg.learn_rollouts,
+                                              output_dir=out / f"train_{cfg.learn_task}"))
+    eval_dir = out / f"eval_{cfg.learn_task}"
+    cmd = [str(Path(sys.executable).parent / "lerobot-eval"), f"--policy.path={train['policy_path']}",
+           "--env.type=fold", f"--env.task={cfg.learn_task}", f"--env.garment={cfg.garment}",
+           "--env.graph_state=oracle", f"--eval.n_episodes={cfg.eval_episodes}", "--eval.batch_size=2",
+           "--seed=0", "--policy.device=cpu", f"--output_dir={eval_dir}"]
+    print(" ".join(cmd))
+    subprocess.run(cmd, check=True)
+    overall = json.loads((eval_dir / "eval_info.json").read_text())["overall"]
+    result = {"task": cfg.learn_task, "rollouts_used": train["rollouts_used"], "train_wall_time_s": train["wall_time_s"],
+              "pc_success": overall["pc_success"], "n_episodes": overall["n_episodes"],
+              "policy_path": train["policy_path"], "eval_dir": str(eval_dir)}
+    (out / "learned_policy.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
 @draccus.wrap()
 def _main(cfg: DemoConfig) -> None:
     results = run(cfg)
     ok = sum(r["success"] for r in results)
-    print(f"{ok}/{len(results)} folds succeeded; outputs in {cfg.output_dir}")
+    print(f"{ok}/{len(results)} expert folds succeeded; outputs in {cfg.output_dir}")
+    if cfg.learn_task:
+        learned = learn_and_evaluate(cfg)
+        print(f"PILQR ({learned['rollouts_used']} rollouts, {learned['train_wall_time_s']:.0f} s) -> lerobot-eval "
+              f"{cfg.learn_task}: {learned['pc_success']:.0f}% of {learned['n_episodes']} episodes")
 
 
 def main() -> None:

@@ -88,6 +88,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
                "wall_time_s": round(time.perf_counter() - t0, 1),
                "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
+               "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],
                "policy_path": str(out)}
     (Path(cfg.output_dir) / "train_summary.json").write_text(json.dumps(summary, indent=1))
     (Path(cfg.output_dir) / "train_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
@@ -110,7 +111,7 @@ def save_policy(tvlg: TVLG, out: Path, task: str, cost: str) -> Path:
 @draccus.wrap()
 def _main(cfg: FoldTrainConfig) -> None:
     summary = train_fold_policy(cfg)
-    print(json.dumps({k: v for k, v in summary.items() if k != "mean_cost_per_iteration"}))
+    print(json.dumps(summary))
 
 
 def main() -> None:
