@@ -1,0 +1,5 @@
+"""Clothing-state classification: the paper's radial-bin + Hu-moment features."""
+
+from lerobot_fold.classify.features import N_FEATURES, clothing_features, hu_moments
+
+__all__ = ["N_FEATURES", "clothing_features", "hu_moments"]

@@ -1,0 +1,64 @@
+"""Clothing-state features (paper Sec. III-A-3): 12 radial-bin region features + the 7 Hu moments."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+N_BINS = 12
+BIN_FEATURES = ("area", "perimeter", "eccentricity", "orientation", "critical_points")
+N_FEATURES = N_BINS * len(BIN_FEATURES) + 7
+
+
+def _region_features(region: np.ndarray, total_area: float) -> list[float]:
+    """Area and perimeter (scale-normalised), eccentricity, orientation / π, polygon corner count of a region."""
+    area = float(region.sum())
+    if area == 0:
+        return [0.0] * len(BIN_FEATURES)
+    contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    perimeter = sum(cv2.arcLength(c, True) for c in contours)
+    corners = sum(len(cv2.approxPolyDP(c, 0.02 * cv2.arcLength(c, True), True)) for c in contours)
+    m = cv2.moments(region.astype(np.uint8), binaryImage=True)
+    mu20, mu02, mu11 = m["mu20"] / area, m["mu02"] / area, m["mu11"] / area
+    spread = np.sqrt(((mu20 - mu02) / 2) ** 2 + mu11**2)
+    l1, l2 = (mu20 + mu02) / 2 + spread, (mu20 + mu02) / 2 - spread
+    ecc = float(np.sqrt(1 - l2 / l1)) if l1 > 1e-12 else 0.0
+    orientation = 0.5 * np.arctan2(2 * mu11, mu20 - mu02) / np.pi
+    return [area / total_area, perimeter / np.sqrt(total_area), ecc, float(orientation), float(corners)]
+
+
+HU_FLOOR = 1e-12
+
+
+def hu_moments(mask: np.ndarray) -> np.ndarray:
+    """The 7 Hu moments of a binary mask, log-scaled as sign(h)·log10(1 + |h|/1e-12).
+
+    The usual −sign(h)·log10|h| explodes and flips sign for the near-zero h7 of a symmetric garment;
+    this scaling is smooth through 0 and equals sign(h)(log10|h| + 12) for |h| >> 1e-12.
+    """
+    hu = cv2.HuMoments(cv2.moments(mask.astype(np.uint8), binaryImage=True)).ravel()
+    return np.sign(hu) * np.log10(1 + np.abs(hu) / HU_FLOOR)
+
+
+def clothing_features(mask: np.ndarray) -> np.ndarray:
+    """1-D float64 features of a garment mask (H x W, bool or 0/1): 12 bins x 5 region features, then 7 Hu moments.
+
+    Bins are 30° sectors around the mask centroid, starting along the image +u axis, counter-clockwise
+    in the image (v down). ``ValueError`` for an empty or non-2-D mask.
+    """
+    m = np.asarray(mask)
+    if m.ndim != 2:
+        raise ValueError(f"mask must be H x W, got shape {m.shape}")
+    m = m.astype(bool)
+    total = float(m.sum())
+    if total == 0:
+        raise ValueError("mask is empty: no garment pixels (is the garment in view, and the mask thresholds right?)")
+    v, u = np.nonzero(m)
+    cu, cv_ = u.mean(), v.mean()
+    vv, uu = np.mgrid[0:m.shape[0], 0:m.shape[1]]
+    angle = np.mod(np.arctan2(-(vv - cv_), uu - cu), 2 * np.pi)
+    sector = np.minimum((angle / (2 * np.pi / N_BINS)).astype(int), N_BINS - 1)
+    feats: list[float] = []
+    for b in range(N_BINS):
+        feats += _region_features(m & (sector == b), total)
+    return np.concatenate([np.array(feats), hu_moments(m)])

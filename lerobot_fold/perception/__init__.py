@@ -1,0 +1,9 @@
+"""Perception from pixels: saliency, optical flow, the paper's refined flow."""
+
+from lerobot_fold.perception.flow import FLOW_METHODS, FlowConfig, compute_flow, flow_to_hsv_image
+from lerobot_fold.perception.refined_flow import (RefinedFlow, RefinedFlowConfig, edge_flags, motion_contours,
+                                                  refined_flow)
+from lerobot_fold.perception.saliency import spectral_residual_saliency
+
+__all__ = ["FLOW_METHODS", "FlowConfig", "compute_flow", "flow_to_hsv_image", "RefinedFlow", "RefinedFlowConfig",
+           "edge_flags", "motion_contours", "refined_flow", "spectral_residual_saliency"]

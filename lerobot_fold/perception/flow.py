@@ -1,0 +1,85 @@
+"""Dense optical flow between two frames: OpenCV DIS (default), Farneback, or a user-supplied network.
+
+Flow is float32 H x W x 2 in pixels (dx right, dy down) mapping frame t−1 to frame t. The paper uses
+FlowNet 2.0; no weights can be downloaded here, so ``method="torchscript"`` runs any TorchScript flow
+network the user supplies (``weights`` = path of a scripted module taking two [1, 3, H, W] float
+tensors in [0, 1] and returning [1, 2, H, W] flow in pixels).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from lerobot_fold.perception.images import require_gray_or_rgb, require_rgb
+from lerobot_fold.utils.validation import require_choice
+
+FLOW_METHODS = ("dis", "farneback", "torchscript")
+DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+               "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
+
+
+@dataclass(frozen=True)
+class FlowConfig:
+    """Args:
+    method: dis, farneback or torchscript.
+    dis_preset: ultrafast, fast or medium (DIS only).
+    weights: TorchScript file (torchscript only).
+    """
+
+    method: str = "dis"
+    dis_preset: str = "medium"
+    weights: str | None = None
+
+    def __post_init__(self):
+        require_choice("method", self.method, FLOW_METHODS)
+        require_choice("dis_preset", self.dis_preset, DIS_PRESETS)
+        if self.method == "torchscript" and not (self.weights and Path(self.weights).is_file()):
+            raise ValueError(f"method=torchscript needs weights= the path of a TorchScript flow network, got "
+                             f"{self.weights!r} (FlowNet 2.0 weights cannot be downloaded here; export your own)")
+
+
+@lru_cache(maxsize=8)
+def _dis(preset: str):
+    return cv2.DISOpticalFlow_create(DIS_PRESETS[preset])
+
+
+@lru_cache(maxsize=2)
+def _torchscript(path: str):
+    import torch
+
+    return torch.jit.load(path, map_location="cpu").eval()
+
+
+def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowConfig()) -> np.ndarray:
+    """Flow from ``prev`` to ``curr`` (uint8 RGB or grey, same size): float32 H x W x 2, pixels."""
+    if np.shape(prev)[:2] != np.shape(curr)[:2]:
+        raise ValueError(f"frames differ in size: {np.shape(prev)} vs {np.shape(curr)}")
+    if config.method == "torchscript":
+        import torch
+
+        a, b = (torch.from_numpy(require_rgb(x).astype(np.float32) / 255).permute(2, 0, 1)[None] for x in (prev, curr))
+        with torch.no_grad():
+            out = _torchscript(config.weights)(a, b)
+        return out[0].permute(1, 2, 0).numpy().astype(np.float32)
+    g0 = require_gray_or_rgb(prev, "prev").astype(np.uint8)
+    g1 = require_gray_or_rgb(curr, "curr").astype(np.uint8)
+    if config.method == "dis":
+        return _dis(config.dis_preset).calc(g0, g1, None)
+    return cv2.calcOpticalFlowFarneback(g0, g1, None, pyr_scale=0.5, levels=3, winsize=15, iterations=3,
+                                        poly_n=5, poly_sigma=1.2, flags=0)
+
+
+def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> np.ndarray:
+    """The HSV colour coding of flow (hue = direction, value = magnitude), as uint8 BGR H x W x 3."""
+    mag, ang = cv2.cartToPolar(flow[..., 0], flow[..., 1])
+    top = max_magnitude if max_magnitude else max(float(mag.max()), 1e-6)
+    hsv = np.zeros((*flow.shape[:2], 3), np.uint8)
+    hsv[..., 0] = (ang * (90 / np.pi)).astype(np.uint8)  # OpenCV hue is 0..179
+    hsv[..., 1] = 255
+    hsv[..., 2] = np.clip(mag / top * 255, 0, 255).astype(np.uint8)
+    return cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)

@@ -1,0 +1,105 @@
+"""The paper's refined optical flow (Sec. III-B): flow painted by saliency inside the motion contours.
+
+1. F_t: dense flow from I_{t−1} to I_t (`lerobot_fold.perception.flow`).
+2. C_t: Canny edges of the HSV-coded flow, closed and filled (the regions the motion contours enclose).
+3. S_t: spectral residual saliency of I_t.
+4. R_t(x) = S_t(x) F_t(x) for x in C_t, 0 outside (pixels).
+5. Score ℜ(x) = 1 − exp(−λ ‖R_t(x)‖) in [0, 1); segmentation ‖R_t(x)‖ ≥ −ln(1 − ε)/λ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_to_hsv_image
+from lerobot_fold.perception.saliency import spectral_residual_saliency
+
+
+@dataclass(frozen=True)
+class RefinedFlowConfig:
+    """Args:
+    lam: λ of the score, 1/pixel.
+    eps: ε of the segmentation (0.5: ‖R‖ ≥ ln 2 / λ).
+    min_flow_px: flow below this magnitude is treated as still before contouring (sensor noise).
+    canny_low, canny_high: Canny thresholds on the grey HSV flow image.
+    close_px: edges are closed with a disc of this radius before the contours are filled.
+    min_area_px: enclosed regions smaller than this are dropped.
+    flow: the flow method.
+    """
+
+    lam: float = 2.0
+    eps: float = 0.5
+    min_flow_px: float = 0.3
+    canny_low: int = 20
+    canny_high: int = 60
+    close_px: int = 3
+    min_area_px: int = 20
+    flow: FlowConfig = field(default_factory=FlowConfig)
+
+    def __post_init__(self):
+        if self.lam <= 0 or not 0 < self.eps < 1:
+            raise ValueError(f"lam={self.lam} must be > 0 and eps={self.eps} in (0, 1)")
+
+    @property
+    def threshold(self) -> float:
+        """‖R‖ in pixels above which a pixel is segmented as moving: −ln(1 − ε)/λ."""
+        return -np.log(1 - self.eps) / self.lam
+
+
+@dataclass
+class RefinedFlow:
+    """flow F_t and refined flow R_t (H x W x 2, px), saliency S_t and score ℜ (H x W, [0, 1]),
+    contours C_t and mask (H x W bool)."""
+
+    flow: np.ndarray
+    saliency: np.ndarray
+    contours: np.ndarray
+    refined: np.ndarray
+    score: np.ndarray
+    mask: np.ndarray
+
+
+def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
+    """C_t: the filled regions enclosed by Canny edges of the HSV-coded flow, H x W bool."""
+    f = flow.copy()
+    f[np.linalg.norm(f, axis=-1) < config.min_flow_px] = 0.0
+    grey = cv2.cvtColor(flow_to_hsv_image(f), cv2.COLOR_BGR2GRAY)
+    edges = cv2.Canny(grey, config.canny_low, config.canny_high)
+    if config.close_px > 0:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
+        edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
+    contours, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros(flow.shape[:2], np.uint8)
+    keep = [c for c in contours if cv2.contourArea(c) >= config.min_area_px]
+    cv2.drawContours(filled, keep, -1, 1, thickness=cv2.FILLED)
+    return filled.astype(bool)
+
+
+def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfig = RefinedFlowConfig(),
+                 flow: np.ndarray | None = None) -> RefinedFlow:
+    """Refined flow of the frame pair (uint8 RGB, same size); ``flow`` reuses a flow already computed."""
+    F = compute_flow(prev_rgb, rgb, config.flow) if flow is None else np.asarray(flow, np.float32)
+    if F.shape != (*np.shape(rgb)[:2], 2):
+        raise ValueError(f"flow must be H x W x 2 for {np.shape(rgb)[:2]} frames, got {F.shape}")
+    S = spectral_residual_saliency(rgb)
+    C = motion_contours(F, config)
+    R = F * (S * C)[..., None]
+    norm = np.linalg.norm(R, axis=-1)
+    score = np.where(C, 1.0 - np.exp(-config.lam * norm), 0.0).astype(np.float32)
+    return RefinedFlow(F, S, C, R.astype(np.float32), score, C & (norm >= config.threshold))
+
+
+def edge_flags(mask: np.ndarray, vertices_px: np.ndarray, edges: list[tuple[int, int]], radius_px: int = 3) -> np.ndarray:
+    """F(e) per graph edge: True when either vertex (pixel (u, v)) lies in the mask dilated by ``radius_px``."""
+    m = mask.astype(np.uint8)
+    if radius_px > 0:
+        m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2))
+    h, w = m.shape
+    uv = np.round(np.asarray(vertices_px, dtype=float)).astype(int)
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+    moving = np.zeros(len(uv), bool)
+    moving[inside] = m[uv[inside, 1], uv[inside, 0]] > 0
+    return np.array([moving[i] or moving[j] for i, j in edges], dtype=bool)
