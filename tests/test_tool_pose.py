@@ -1,0 +1,41 @@
+"""The plate pose from the ArUco cube against the simulator's ground truth."""
+
+import numpy as np
+import pytest
+
+from lerobot_fold.perception.tool_pose import ToolPoseTracker
+from lerobot_fold.sim.cameras import CameraIntrinsics
+from lerobot_fold.sim.world import FoldWorld, WorldConfig
+from lerobot_fold.transforms import Pose, rotation_angle
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_plate_pose_from_the_workspace_camera_at_640x480(seed):
+    w = FoldWorld(WorldConfig(seed=seed, embodiment="robot"))
+    w.set_plate_target(w.board_pose @ Pose([0.05 * seed - 0.1, 0.0, 0.25], [1, 0, 0, 0]))  # cube in view
+    w.step(200)
+    truth = w.plate_pose()
+    rgb, _ = w.render("workspace", depth=False, width=640, height=480)
+    tracker = ToolPoseTracker(w.intrinsics(640, 480), w.extrinsics("workspace"))
+    est = tracker.update(rgb)
+    assert est.detected and est.age_frames == 0 and est.marker_ids
+    assert np.linalg.norm(est.pose_world.position - truth.position) < 0.005
+    assert np.rad2deg(rotation_angle(est.pose_world.rotation, truth.rotation)) < 1.0
+    # Occluded (a black frame): explicitly not detected, the last pose kept with its age.
+    for age in (1, 2):
+        miss = tracker.update(np.zeros_like(rgb))
+        assert not miss.detected and miss.age_frames == age
+        assert miss.pose_world is est.pose_world
+    w.close()
+
+
+def test_no_detection_before_any_pose_and_bad_camera_input():
+    K = CameraIntrinsics.from_fovy(320, 240)
+    tracker = ToolPoseTracker(K, Pose(np.zeros(3), [1, 0, 0, 0]))
+    est = tracker.update(np.full((240, 320, 3), 128, np.uint8))
+    assert not est.detected and est.pose_world is None
+    with pytest.raises(ValueError, match="uint8"):
+        tracker.update(np.zeros((240, 320, 3), np.float32))
+    bad = CameraIntrinsics(fx=float("nan"), fy=K.fy, cx=K.cx, cy=K.cy, width=320, height=240)
+    with pytest.raises(ValueError, match="intrinsics"):
+        ToolPoseTracker(bad, Pose(np.zeros(3), [1, 0, 0, 0]))
