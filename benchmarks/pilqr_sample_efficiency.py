@@ -173,6 +173,7 @@ def _plot(curves: dict, target: float, path: Path) -> None:
         ax.plot(n, c, label=m, marker="." if m != "ppo" else None)
     ax.axhline(target, color="k", ls="--", lw=0.8, label="target")
     ax.set_xscale("symlog", linthresh=20)
+    ax.set_xlim(left=0)
     ax.set_xlabel("training rollouts")
     ax.set_ylabel("noise-free episode cost")
     ax.legend()

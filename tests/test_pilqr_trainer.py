@@ -104,6 +104,12 @@ def test_all_rollouts_crashing_is_a_clear_error(tmp_path):
         PILQRTrainer(toy_task(lambda: AlwaysNaN(PARAMS)), config(tmp_path, "nan", 1)).train(progress=False)
 
 
+def test_a_pi2_step_that_would_collapse_the_weights_is_refused_up_front(tmp_path):
+    with pytest.raises(ValueError, match="rollouts_per_iteration"):
+        TrainerConfig(rollouts_per_iteration=2, pilqr=PILQRConfig(pi2_kl_step=1.0), output_dir=tmp_path)
+    TrainerConfig(rollouts_per_iteration=2, pilqr=PILQRConfig(mode="lqr_flm", pi2_kl_step=1.0), output_dir=tmp_path)
+
+
 def test_resume_refuses_a_checkpoint_of_another_shape(tmp_path):
     PILQRTrainer(toy_task(), config(tmp_path, "shape", 1)).train(progress=False)
     other = TrainingTask("other", lambda: PointContactEnv(PARAMS), ("position", "velocity"), 10,

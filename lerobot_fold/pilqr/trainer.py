@@ -84,6 +84,10 @@ class TrainerConfig:
         if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
             raise ValueError(f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
                              f" >= 2 and num_envs={self.num_envs} >= 1 are required")
+        if self.pilqr.mode != "lqr_flm" and self.pilqr.pi2_kl_step >= np.log(self.rollouts_per_iteration):
+            raise ValueError(f"pi2_kl_step={self.pilqr.pi2_kl_step} must be < log(rollouts_per_iteration) = "
+                             f"{np.log(self.rollouts_per_iteration):.3f}: raise rollouts_per_iteration or lower "
+                             "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)")
 
 
 def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool) -> EnvBase:
