@@ -92,3 +92,22 @@ def test_edge_flags_mark_edges_touching_the_moving_segment():
     flags = edge_flags(mask, verts, [(0, 1), (1, 2), (2, 3), (3, 1)], radius_px=3)
     assert flags.tolist() == [True, False, True, True]
     assert edge_flags(mask, verts, [(1, 2)], radius_px=0).tolist() == [False]
+
+
+def test_a_user_supplied_torchscript_flow_network_plugs_in(tmp_path):
+    import torch
+
+    class Shift(torch.nn.Module):  # "flow" = (mean red difference, 2): enough to see both inputs arrive
+        def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+            dx = (b[:, 0:1] - a[:, 0:1]).mean() * torch.ones_like(a[:, 0:1])
+            return torch.cat([dx, 2 * torch.ones_like(dx)], dim=1)
+
+    path = tmp_path / "flow.pt"
+    torch.jit.script(Shift()).save(str(path))
+    prev = np.zeros((32, 40, 3), np.uint8)
+    curr = prev.copy()
+    curr[..., 0] = 255
+    flow = compute_flow(prev, curr, FlowConfig("torchscript", weights=str(path)))
+    assert flow.shape == (32, 40, 2) and flow.dtype == np.float32
+    np.testing.assert_allclose(flow[..., 0], 1.0, atol=1e-6)
+    np.testing.assert_allclose(flow[..., 1], 2.0)

@@ -6,7 +6,7 @@ Observations:
   tool) + plate position (m, world) + plate quaternion (w, x, y, z).
 - ``environment_state`` (only with ``oracle_state=True``): float32 (13,) = the graph's end-effector and
   anchor vertices in the board frame from simulator ground truth: plate position (m) + plate
-  quaternion (w, x, y, z) + the two free-edge corners of the panel this task folds (2 x 3, m).
+  quaternion (w, x, y, z; w >= 0) + the two free-edge corners of the panel this task folds (2 x 3, m).
   This is the explicit ``oracle`` ablation; perception from pixels replaces it.
 ``pixels=False`` skips rendering (``pixels``/``depth`` are then absent), for fast training rollouts.
 Action: the paper's 7-D delta pose (`lerobot_fold.sim.action`), one per ``control_dt`` seconds.
@@ -157,12 +157,13 @@ class FoldEnv(gym.Env):
         return obs
 
     def oracle_graph_state(self) -> np.ndarray:
-        """Plate position + quaternion and the task panel's two free-edge corners, board frame, (13,) float32."""
+        """Plate position + quaternion (w >= 0) and the task panel's two free-edge corners, board frame, (13,) float32."""
         w = self.world
         plate = w.board_pose.inverse() @ w.plate_pose()
+        q = plate.quat if plate.quat[0] >= 0 else -plate.quat
         panel = TASK_PANEL[self.task]
         anchors = panel_corners(w.board, panel, w.panel_angle(panel))[2:4]
-        return np.concatenate([plate.position, plate.quat, anchors.ravel()]).astype(np.float32)
+        return np.concatenate([plate.position, q, anchors.ravel()]).astype(np.float32)
 
     def _info(self, clipped: list[str], ik_error: float) -> dict:
         m = self._tracker.metrics
