@@ -145,6 +145,7 @@ def test_interrupted_lerobot_record_keeps_saved_episodes(tmp_path):
             assert rec.poll() is None, log_path.read_text()[-3000:]
             time.sleep(0.5)
         time.sleep(3.0)  # well into the second episode
+        signalled_at = time.time()
         rec.send_signal(signal.SIGINT)
         rec.wait(timeout=300)
     out = _run(
@@ -152,7 +153,9 @@ def test_interrupted_lerobot_record_keeps_saved_episodes(tmp_path):
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
         "print(ds.num_episodes, ds.num_frames > 40, tuple(ds[0]['action'].shape))\n"
     )
-    assert out.split() == ["1", "True", "(7,)"]
+    # On failure, say when the signal went out against what the recorder logged.
+    assert out.split() == ["1", "True", "(7,)"], (out, f"SIGINT at {time.strftime('%H:%M:%S', time.localtime(signalled_at))}",
+                                                  log_path.read_text()[-2000:])
 
 
 @pytest.mark.slow
