@@ -90,11 +90,18 @@ RECORD = ["--dataset.push_to_hub=false", "--dataset.fps=10", "--dataset.episode_
           "--dataset.reset_time_s=0", "--play_sounds=false"]
 
 
+def _default_sigint() -> None:
+    """In the child before exec: Ctrl-C does what it does in a terminal, whatever the test process inherited."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _lerobot_record(root, episodes, log=subprocess.PIPE):
     cmd = [str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--teleop.type=fold_expert",
            "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", "--dataset.single_task=left fold",
            f"--dataset.num_episodes={episodes}", *RECORD]
-    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True)
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True, preexec_fn=_default_sigint)
 
 
 @pytest.mark.slow
@@ -147,7 +154,11 @@ def test_interrupted_lerobot_record_keeps_saved_episodes(tmp_path):
         time.sleep(3.0)  # well into the second episode
         signalled_at = time.time()
         rec.send_signal(signal.SIGINT)
-        rec.wait(timeout=300)
+        try:
+            rec.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            rec.kill()
+            raise
     out = _run(
         "from lerobot.datasets import LeRobotDataset\n"
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"

@@ -144,7 +144,7 @@ def test_lerobot_fold_train_then_lerobot_eval(tmp_path):
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     out = tmp_path / "train"
     args = [str(BIN / "lerobot-fold-train"), "--task=left_fold", "--iterations=1", "--rollouts_per_iteration=3",
-            "--num_envs=3", f"--output_dir={out}", "--logger=csv"]
+            "--num_envs=3", "--parallel=false", f"--output_dir={out}", "--logger=csv"]
     subprocess.run(args, check=True, env=env, cwd=ROOT, capture_output=True, timeout=600)
     subprocess.run(args[:2] + ["--iterations=2"] + args[3:] + ["--resume=true"], check=True, env=env, cwd=ROOT,
                    capture_output=True, timeout=600)

@@ -1,0 +1,64 @@
+"""The garment's pixels from colour alone: not-board colours inside the board's image region.
+
+The board is the largest bright, unsaturated region of the frame; its filled convex hull is where the
+garment can lie. Inside it, the garment is what is saturated or dark (the board is near-white).
+HSV thresholds are config fields; OpenCV HSV ranges (S, V in 0..255).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from lerobot_fold.perception.images import require_rgb
+
+
+@dataclass(frozen=True)
+class GarmentMaskConfig:
+    """Args:
+    board_max_saturation, board_min_value: HSV of board pixels.
+    garment_min_saturation, garment_max_value: a pixel inside the board is garment if its saturation
+        is at least the first or its value at most the second.
+    open_px: opening radius that removes speckles from the garment mask.
+    min_area_fraction: the board region must cover at least this share of the frame.
+    """
+
+    board_max_saturation: int = 40
+    board_min_value: int = 150
+    garment_min_saturation: int = 70
+    garment_max_value: int = 110
+    open_px: int = 2
+    min_area_fraction: float = 0.02
+
+
+def board_region(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
+    """H x W bool: the filled convex hull of the largest board-coloured region; ``ValueError`` if none."""
+    hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
+    board = ((hsv[..., 1] <= config.board_max_saturation) & (hsv[..., 2] >= config.board_min_value)).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(board, connectivity=8)
+    if n < 2:
+        raise ValueError("no board-coloured region in the frame (black, empty or overexposed image?)")
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    if stats[biggest, cv2.CC_STAT_AREA] < config.min_area_fraction * board.size:
+        raise ValueError(f"the largest board-coloured region covers {stats[biggest, cv2.CC_STAT_AREA] / board.size:.1%}"
+                         f" of the frame (< {config.min_area_fraction:.0%}): the board is not in view")
+    pts = cv2.findNonZero((labels == biggest).astype(np.uint8))
+    hull = np.zeros(board.shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
+    return hull.astype(bool)
+
+
+def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
+    """H x W bool: the garment's pixels (saturated or dark pixels inside the board's region)."""
+    region = board_region(rgb, config)
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    cloth = region & ((hsv[..., 1] >= config.garment_min_saturation) | (hsv[..., 2] <= config.garment_max_value))
+    m = cloth.astype(np.uint8)
+    if config.open_px > 0:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.open_px + 1,) * 2))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n < 2:
+        return np.zeros(m.shape, bool)
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
