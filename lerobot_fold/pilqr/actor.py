@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
@@ -16,8 +15,7 @@ class TVLGActor(nn.Module):
     ``deterministic=True`` sends the mean action (ε = 0), as in evaluation.
     """
 
-    def __init__(self, policy: TVLG, seed: int = 0, deterministic: bool = False,
-                 action_low: np.ndarray | None = None, action_high: np.ndarray | None = None):
+    def __init__(self, policy: TVLG, seed: int = 0, deterministic: bool = False):
         super().__init__()
         self.register_buffer("K", torch.empty(0))
         self.register_buffer("k", torch.empty(0))
@@ -25,8 +23,6 @@ class TVLGActor(nn.Module):
         self.load_policy(policy)
         self.deterministic = deterministic
         self.generator = torch.Generator().manual_seed(seed)
-        self.low = None if action_low is None else torch.as_tensor(action_low, dtype=torch.float64)
-        self.high = None if action_high is None else torch.as_tensor(action_high, dtype=torch.float64)
 
     def load_policy(self, policy: TVLG) -> None:
         self.K = torch.as_tensor(policy.K)
@@ -45,8 +41,6 @@ class TVLGActor(nn.Module):
         else:
             eps = torch.randn(u.shape, generator=self.generator, dtype=torch.float64)
             u = u + torch.einsum("...j,...ji->...i", eps, self.chol[t])
-        if self.low is not None:
-            u = torch.maximum(torch.minimum(u, self.high), self.low)
         return u.to(observation.dtype), eps.to(observation.dtype)
 
 

@@ -31,10 +31,15 @@ class QuadraticCost:
     def T(self) -> int:
         return self.C.shape[0]
 
-    def evaluate(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Per-step model costs [N, T] of states X [N, T, dX] and actions U [N, T, dU]."""
+    def step_cost(self, t: int, x: np.ndarray, u: np.ndarray) -> float:
+        """l_t of one state x [dX] and action u [dU]."""
+        return float(self.evaluate(x[None, None], u[None, None], steps=slice(t, t + 1))[0, 0])
+
+    def evaluate(self, X: np.ndarray, U: np.ndarray, steps: slice = slice(None)) -> np.ndarray:
+        """Per-step model costs [N, T] of states X [N, T, dX] and actions U [N, T, dU] (at ``steps``)."""
         y = np.concatenate([X, U], axis=-1)
-        return self.cc + 0.5 * np.einsum("nti,tij,ntj->nt", y, self.C, y) + np.einsum("nti,ti->nt", y, self.c)
+        C, c, cc = self.C[steps], self.c[steps], self.cc[steps]
+        return cc + 0.5 * np.einsum("nti,tij,ntj->nt", y, C, y) + np.einsum("nti,ti->nt", y, c)
 
     @classmethod
     def tracking(cls, x_ref: np.ndarray, wx: np.ndarray, wu: np.ndarray,

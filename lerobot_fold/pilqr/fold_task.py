@@ -151,8 +151,7 @@ class FoldPILQREnv(gym.Wrapper):
         self._t += 1
         if self._crashed:
             return self._obs, float("nan"), False, False, {"crashed": True, "is_success": np.asarray(False)}
-        y = np.concatenate([self._x, u])
-        c = float(self.cost.cc[t] + 0.5 * y @ self.cost.C[t] @ y + y @ self.cost.c[t])
+        c = self.cost.step_cost(t, self._x, u)
         try:
             obs, _, _, _, info = self.env.step(u)
         except (RuntimeError, ValueError) as exc:

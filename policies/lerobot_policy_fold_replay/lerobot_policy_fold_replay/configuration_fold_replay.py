@@ -3,13 +3,13 @@
 from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature, PreTrainedConfig
-from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
+from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin
 
 
 @PreTrainedConfig.register_subclass("fold_replay")
 @dataclass
-class FoldReplayConfig(PreTrainedConfig):
+class FoldReplayConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     """Args:
     horizon: number of time steps T the policy holds an action for; past T it sends zero deltas
         (hold the commanded pose).
@@ -38,24 +38,6 @@ class FoldReplayConfig(PreTrainedConfig):
             self.input_features = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(self.state_dim,))}
         if not self.output_features:
             self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.action_dim,))}
-
-    @property
-    def observation_delta_indices(self) -> None:
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        return None
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=0.0)
-
-    def get_scheduler_preset(self) -> None:
-        return None
 
     def validate_features(self) -> None:
         action = self.output_features.get(ACTION)

@@ -3,18 +3,18 @@
 from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature, PreTrainedConfig
-from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_fold.pilqr.fold_state import GRAPH_STATE_DIM, STATE_DIM
 from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin
 
 GRAPH_SOURCES = ("oracle",)
 
 
 @PreTrainedConfig.register_subclass("stg_pilqr")
 @dataclass
-class StgPilqrConfig(PreTrainedConfig):
+class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     """Args:
     horizon: T, the controller's time steps; past T the policy sends zero deltas (holds the pose).
     state_dim: dX = 21 (`lerobot_fold.pilqr.fold_state`), assembled by the preprocessor.
@@ -55,24 +55,6 @@ class StgPilqrConfig(PreTrainedConfig):
             }
         if not self.output_features:
             self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.action_dim,))}
-
-    @property
-    def observation_delta_indices(self) -> None:
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        return None
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=0.0)
-
-    def get_scheduler_preset(self) -> None:
-        return None
 
     def validate_features(self) -> None:
         action = self.output_features.get(ACTION)
