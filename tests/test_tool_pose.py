@@ -36,6 +36,7 @@ def test_no_detection_before_any_pose_and_bad_camera_input():
     assert not est.detected and est.pose_world is None
     with pytest.raises(ValueError, match="uint8"):
         tracker.update(np.zeros((240, 320, 3), np.float32))
-    bad = CameraIntrinsics(fx=float("nan"), fy=K.fy, cx=K.cx, cy=K.cy, width=320, height=240)
     with pytest.raises(ValueError, match="intrinsics"):
-        ToolPoseTracker(bad, Pose(np.zeros(3), [1, 0, 0, 0]))
+        CameraIntrinsics(fx=float("nan"), fy=K.fy, cx=K.cx, cy=K.cy, width=320, height=240)
+    with pytest.raises(ValueError, match="extrinsics"):
+        ToolPoseTracker(K, Pose(np.array([np.nan, 0, 0]), [1, 0, 0, 0]))

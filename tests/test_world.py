@@ -94,9 +94,12 @@ def test_backproject_inverts_project():
     assert np.allclose(uv[..., 0], u, atol=1e-6) and np.allclose(uv[..., 1], v, atol=1e-6)
     with pytest.raises(ValueError, match="shape"):
         backproject(np.zeros((10, 10)), K)
-    bad = CameraIntrinsics(320, 240, float("nan"), 1.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="NaN"):
-        backproject(depth, bad)
+        CameraIntrinsics(320, 240, float("nan"), 1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="missing"):
+        backproject(None, K)
+    with pytest.raises(ValueError, match="no valid"):
+        backproject(np.full((240, 320), np.nan), K)
 
 
 @pytest.mark.parametrize("embodiment", ["robot", "human"])

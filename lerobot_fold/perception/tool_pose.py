@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from lerobot_fold.perception.images import require_rgb
-from lerobot_fold.sim.cameras import CameraIntrinsics
+from lerobot_fold.perception.camera import CameraIntrinsics, require_extrinsics
 from lerobot_fold.sim.tool import ToolGeometry
 from lerobot_fold.transforms import Pose, quat_from_matrix
 
@@ -51,12 +51,7 @@ class ToolPoseTracker:
     """Plate pose per frame of one calibrated camera (``T_world_cam`` in the OpenCV camera frame)."""
 
     def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None):
-        K = intrinsics.matrix
-        if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-            raise ValueError(f"camera intrinsics must be finite with positive focal lengths, got {intrinsics}")
-        if not (np.all(np.isfinite(T_world_cam.position)) and np.all(np.isfinite(T_world_cam.quat))):
-            raise ValueError("camera extrinsics T_world_cam contain NaN or inf")
-        self.K, self.T_world_cam = K, T_world_cam
+        self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
         self.detector = _aruco_detector()

@@ -1,0 +1,141 @@
+"""Garment masks rendered in simulation after correct and deliberately wrong folds: the classifier's data.
+
+For one world (garment, seed) the demonstrator folds left, right, then mid, laying each panel open
+again as a person does; after every fold the garment is photographed (`garment_mask` on the render,
+the same perception as at run time) from the named cameras and from random viewpoints around the
+board. Wrong outcomes are made on purpose from the state before each fold:
+
+- ``not_folded``: the fold was never done (the state before it);
+- ``dropped``: the panel is lifted half-way over and let fall (the tool is pulled away mid-rotation);
+- ``wrong_panel``: another panel was folded instead (left <-> right; for the mid fold, the left again).
+
+Each sample: the mask, the fold it was taken after (``left_fold``/``right_fold``/``mid_fold``), its
+label (True: the correct state after that fold), the outcome name, garment, colour, seed and view.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from lerobot_fold.perception.garment_mask import garment_mask
+from lerobot_fold.sim.cameras import look_at_quat
+from lerobot_fold.sim.env import run_expert_fold
+from lerobot_fold.sim.expert import plan_fold
+from lerobot_fold.sim.mid_fold_start import SETTLE_SECONDS, reopen_panels, send_tool_home
+from lerobot_fold.sim.world import HOME_IN_BOARD, FoldWorld, WorldConfig
+
+FOLDS = ("left_fold", "right_fold", "mid_fold")
+WRONG_PANEL = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
+NAMED_VIEWS = ("workspace", "demonstrator")
+
+
+@dataclass
+class StateSample:
+    mask: np.ndarray
+    fold: str
+    correct: bool
+    outcome: str
+    garment: str
+    colour: str
+    seed: int
+    view: str
+
+
+def settle(world: FoldWorld) -> None:
+    """Lay panels open, send the tool home and let the cloth come to rest."""
+    reopen_panels(world)
+    send_tool_home(world)
+    world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+
+
+def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
+    """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls back."""
+    plan = plan_fold(task, HOME_IN_BOARD, world.board, world.tool)
+    n = int(round(control_dt / world.model.opt.timestep))
+    times = np.arange(1, int(np.ceil(plan.duration / control_dt)) + 1) * control_dt
+    rotating = [t for t in times if plan.phase_at(t) == "rotating"]
+    stop = rotating[int(fraction * (len(rotating) - 1))] if rotating else times[len(times) // 2]
+    for t in times[times <= stop]:
+        world.set_plate_target(world.board_pose @ plan.pose_at(t))
+        world.step(n)
+    send_tool_home(world)
+    world.step(int(round(1.0 / world.model.opt.timestep)))
+
+
+def random_views(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` (eye, target) pairs in the board frame: 0.65-0.95 m from the board, 40-75° elevation, any azimuth."""
+    views = []
+    for _ in range(n):
+        r, el, az = rng.uniform(0.65, 0.95), np.deg2rad(rng.uniform(40, 75)), rng.uniform(0, 2 * np.pi)
+        target = np.array([rng.uniform(-0.05, 0.05), rng.uniform(0.0, 0.1), 0.0])
+        eye = target + r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        views.append((eye, target))
+    return views
+
+
+class StatePhotographer:
+    """Garment masks of the current world state from the named cameras and from moved virtual cameras."""
+
+    def __init__(self, world: FoldWorld, views: list[tuple[np.ndarray, np.ndarray]], named: tuple[str, ...]):
+        self.world, self.views, self.named = world, views, named
+        self.cam = world.model.camera("demonstrator").id
+
+    def masks(self) -> list[tuple[str, np.ndarray]]:
+        w, m = self.world, self.world.model
+        out = [(name, self._mask(name)) for name in self.named]
+        pos, quat = m.cam_pos[self.cam].copy(), m.cam_quat[self.cam].copy()
+        body_pose = w.board_pose  # cameras hang on the world body: board-frame views map through the board pose
+        try:
+            for k, (eye, target) in enumerate(self.views):
+                e, t = body_pose.transform(eye), body_pose.transform(target)
+                m.cam_pos[self.cam], m.cam_quat[self.cam] = e, look_at_quat(e, t)
+                mujoco.mj_forward(m, w.data)
+                out.append((f"random{k}", self._mask("demonstrator")))
+        finally:
+            m.cam_pos[self.cam], m.cam_quat[self.cam] = pos, quat
+            mujoco.mj_forward(m, w.data)
+        return out
+
+    def _mask(self, camera: str) -> np.ndarray:
+        rgb, _ = self.world.render(camera, depth=False)
+        try:
+            return garment_mask(rgb)
+        except ValueError:  # the board is out of this view
+            return np.zeros(rgb.shape[:2], bool)
+
+
+def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_views: tuple[str, ...] = NAMED_VIEWS,
+                       width: int = 320, height: int = 240) -> list[StateSample]:
+    """Every correct and wrong state of one folding session (see the module docstring), photographed."""
+    world = FoldWorld(WorldConfig(garment=garment, seed=seed, embodiment="human", image_width=width,
+                                  image_height=height))
+    colour = world.randomization.colour
+    rng = np.random.default_rng(seed + 7919)
+    photo = StatePhotographer(world, random_views(rng, n_random_views), named_views)
+    samples: list[StateSample] = []
+
+    def shoot(fold: str, correct: bool, outcome: str) -> None:
+        for view, mask in photo.masks():
+            if mask.sum() >= 50:
+                samples.append(StateSample(mask, fold, correct, outcome, garment, colour, seed, view))
+
+    try:
+        world.step(100)  # the cloth settles on the board
+        for fold in FOLDS:
+            before = world.get_state()
+            shoot(fold, False, "not_folded")
+            for outcome, run in (("dropped", lambda: dropped_fold(world, fold)),
+                                 ("wrong_panel", lambda: run_expert_fold(world, WRONG_PANEL[fold]))):
+                run()
+                settle(world)
+                shoot(fold, False, outcome)
+                world.set_state(before)
+            run_expert_fold(world, fold)
+            settle(world)
+            shoot(fold, True, "correct")
+    finally:
+        world.close()
+    return samples

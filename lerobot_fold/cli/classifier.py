@@ -1,0 +1,129 @@
+"""`lerobot-fold-classifier`: train or evaluate the clothing-state SVC on masks rendered in simulation.
+
+    lerobot-fold-classifier train --output=outputs/classifier/clothing_state_svc.joblib
+    lerobot-fold-classifier eval --model=outputs/classifier/clothing_state_svc.joblib --seeds='[200,201]'
+
+``train`` renders (or reuses, from ``--data_dir``) correct and deliberately wrong fold states of each
+garment and seed from the named cameras and random viewpoints, fits one SVC per fold and writes the
+model plus a JSON summary; ``eval`` reports accuracy on other seeds per fold, outcome, garment and
+view. ``eval`` without ``--model`` evaluates the shipped model.
+"""
+
+
+import json
+import logging
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import draccus
+import numpy as np
+
+from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassifier, SVCConfig
+from lerobot_fold.classify.dataset import FeatureSet, load_feature_sets
+from lerobot_fold.sim.garments import GARMENTS
+from lerobot_fold.utils.validation import require_choice
+
+
+@dataclass
+class ClassifierTrainConfig:
+    """Args:
+    garments: garments to render.
+    seeds: world seeds of the training sessions (each seed also changes colour, board and camera poses).
+    random_views: random viewpoints per state besides the workspace and demonstrator cameras.
+    data_dir: cache of rendered features.
+    output: where the model goes (a JSON summary lands beside it).
+    num_workers: rendering processes.
+    svc: the SVC's hyper-parameters.
+    """
+
+    garments: list[str] = field(default_factory=lambda: list(GARMENTS))
+    seeds: list[int] = field(default_factory=lambda: list(range(100, 112)))
+    random_views: int = 4
+    data_dir: str = "outputs/classifier/data"
+    output: str = "outputs/classifier/clothing_state_svc.joblib"
+    num_workers: int = 2
+    svc: SVCConfig = field(default_factory=SVCConfig)
+
+
+@dataclass
+class ClassifierEvalConfig:
+    """Args:
+    model: a saved classifier; empty for the shipped one.
+    garments, seeds, random_views, data_dir, num_workers: as for train (use seeds it never saw).
+    output: the JSON report.
+    """
+
+    model: str = ""
+    garments: list[str] = field(default_factory=lambda: list(GARMENTS))
+    seeds: list[int] = field(default_factory=lambda: [200, 201, 202])
+    random_views: int = 4
+    data_dir: str = "outputs/classifier/data"
+    output: str = "outputs/classifier/eval.json"
+    num_workers: int = 2
+
+
+def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:
+    """Accuracy overall and per fold, outcome, garment, colour and view; false accept/reject counts."""
+    pred = clf.predict(data.features, data.fold)
+    hit = pred == data.correct
+    report = {"n": int(len(data)), "accuracy": float(hit.mean()),
+              "false_accepts": int((pred & ~data.correct).sum()), "false_rejects": int((~pred & data.correct).sum())}
+    for key in ("fold", "outcome", "garment", "colour", "view"):
+        values = getattr(data, key)
+        groups = sorted(set(values)) if key != "view" else sorted({v if not v.startswith("random") else "random" for v in values})
+        names = values if key != "view" else np.array([v if not v.startswith("random") else "random" for v in values])
+        report[f"by_{key}"] = {str(g): {"n": int((names == g).sum()), "accuracy": float(hit[names == g].mean())}
+                               for g in groups}
+    return report
+
+
+def train(cfg: ClassifierTrainConfig) -> dict:
+    for g in cfg.garments:
+        require_choice("garments", g, GARMENTS)
+    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
+    meta = {"garments": cfg.garments, "seeds": cfg.seeds, "random_views": cfg.random_views, "n_samples": len(data),
+            "colours": sorted(set(data.colour.tolist()))}
+    clf = ClothingStateClassifier.fit(data.features, data.fold, data.correct, cfg.svc, meta)
+    path = clf.save(cfg.output)
+    report = {"model": str(path), **meta, "training": accuracy_report(clf, data)}
+    logging.info("trained on %d masks (%s): training accuracy %.3f -> %s", len(data), ", ".join(cfg.garments),
+                 report["training"]["accuracy"], path)
+    return report
+
+
+def evaluate(cfg: ClassifierEvalConfig) -> dict:
+    clf = ClothingStateClassifier.load(cfg.model or None)
+    seen = set(clf.meta.get("seeds", []))
+    overlap = sorted(seen & set(cfg.seeds))
+    if overlap:
+        logging.warning("seeds %s were used in training: this is not a held-out evaluation", overlap)
+    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
+    report = {"model": cfg.model or str(DEFAULT_MODEL), "seeds": cfg.seeds, "held_out": not overlap,
+              **accuracy_report(clf, data)}
+    out = Path(cfg.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    logging.info("accuracy %.3f on %d held-out masks -> %s", report["accuracy"], report["n"], out)
+    return report
+
+
+COMMANDS = {"train": (ClassifierTrainConfig, train), "eval": (ClassifierEvalConfig, evaluate)}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] not in COMMANDS:
+        raise SystemExit(f"usage: lerobot-fold-classifier {{{'|'.join(COMMANDS)}}} [--flag=value ...]"
+                         " (--help after the command lists its flags)")
+    config_type, run = COMMANDS[argv[0]]
+    cfg = draccus.parse(config_type, args=argv[1:])
+    report = run(cfg)
+    print(json.dumps({k: v for k, v in report.items() if not k.startswith("by_")} | {
+        "by_fold": report.get("by_fold", report.get("training", {}).get("by_fold"))}, indent=2))
+    return report
+
+
+if __name__ == "__main__":
+    main()
