@@ -40,3 +40,35 @@ def test_no_detection_before_any_pose_and_bad_camera_input():
         CameraIntrinsics(fx=float("nan"), fy=K.fy, cx=K.cx, cy=K.cy, width=320, height=240)
     with pytest.raises(ValueError, match="extrinsics"):
         ToolPoseTracker(K, Pose(np.array([np.nan, 0, 0]), [1, 0, 0, 0]))
+
+
+@pytest.mark.slow
+def test_rgbd_plate_pose_through_a_demonstration_from_the_oblique_view():
+    """The demonstrator's camera sees small, oblique markers: depth resolves their planar ambiguity."""
+    from lerobot_fold.sim.ground_truth import expert_fold_steps, visible_marker_faces
+
+    w = FoldWorld(WorldConfig(seed=61, embodiment="human"))
+    w.step(100)
+    tracker = ToolPoseTracker(w.intrinsics(640, 480), w.extrinsics("demonstrator"))
+    errors, angles, detected, visible_frames = [], [], 0, 0
+    for k, _ in expert_fold_steps(w, "left_fold"):
+        if k % 3:
+            continue
+        rgb, depth = w.render("demonstrator", width=640, height=480)
+        if not visible_marker_faces(w, "demonstrator", 640, 480, depth=depth):
+            continue
+        visible_frames += 1
+        est = tracker.update(rgb, depth)
+        if est.detected:
+            detected += 1
+            truth = w.plate_pose()
+            errors.append(np.linalg.norm(est.pose_world.position - truth.position))
+            angles.append(np.rad2deg(rotation_angle(est.pose_world.rotation, truth.rotation)))
+    assert visible_frames >= 15
+    assert detected / visible_frames >= 0.95
+    assert np.median(errors) <= 0.005 and np.median(angles) <= 2.0, (np.median(errors), np.median(angles))
+    with pytest.raises(ValueError, match="depth has shape"):
+        tracker.update(rgb, depth[:10])
+    with pytest.raises(ValueError, match="missing|no valid"):
+        tracker.update(rgb, np.zeros_like(depth))
+    w.close()

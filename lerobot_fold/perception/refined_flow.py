@@ -1,7 +1,8 @@
 """The paper's refined optical flow (Sec. III-B): flow painted by saliency inside the motion contours.
 
 1. F_t: dense flow from I_{t−1} to I_t (`lerobot_fold.perception.flow`).
-2. C_t: Canny edges of the HSV-coded flow, closed and filled (the regions the motion contours enclose).
+2. C_t: Canny edges of the HSV-coded flow (on a fixed magnitude scale, so still regions stay dark),
+   closed, and every region they enclose filled (what the image border cannot reach).
 3. S_t: spectral residual saliency of I_t.
 4. R_t(x) = S_t(x) F_t(x) for x in C_t, 0 outside (pixels).
 5. Score ℜ(x) = 1 − exp(−λ ‖R_t(x)‖) in [0, 1); segmentation ‖R_t(x)‖ ≥ −ln(1 − ε)/λ.
@@ -24,18 +25,20 @@ class RefinedFlowConfig:
     lam: λ of the score, 1/pixel.
     eps: ε of the segmentation (0.5: ‖R‖ ≥ ln 2 / λ).
     min_flow_px: flow below this magnitude is treated as still before contouring (sensor noise).
-    canny_low, canny_high: Canny thresholds on the grey HSV flow image.
-    close_px: edges are closed with a disc of this radius before the contours are filled.
+    hsv_max_px: the flow magnitude coded as full brightness in the HSV flow image.
+    canny_low, canny_high: Canny thresholds on the HSV flow image.
+    close_px: edges are closed with a disc of this radius before the enclosed regions are filled.
     min_area_px: enclosed regions smaller than this are dropped.
     flow: the flow method.
     """
 
-    lam: float = 2.0
+    lam: float = 8.0
     eps: float = 0.5
-    min_flow_px: float = 0.3
+    min_flow_px: float = 0.35
+    hsv_max_px: float = 2.0
     canny_low: int = 20
     canny_high: int = 60
-    close_px: int = 3
+    close_px: int = 10
     min_area_px: int = 20
     flow: FlowConfig = field(default_factory=FlowConfig)
 
@@ -63,19 +66,20 @@ class RefinedFlow:
 
 
 def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
-    """C_t: the filled regions enclosed by Canny edges of the HSV-coded flow, H x W bool."""
+    """C_t: the regions enclosed by Canny edges of the HSV-coded flow, edges included, H x W bool."""
     f = flow.copy()
     f[np.linalg.norm(f, axis=-1) < config.min_flow_px] = 0.0
-    grey = cv2.cvtColor(flow_to_hsv_image(f), cv2.COLOR_BGR2GRAY)
-    edges = cv2.Canny(grey, config.canny_low, config.canny_high)
+    edges = cv2.Canny(flow_to_hsv_image(f, config.hsv_max_px), config.canny_low, config.canny_high)
     if config.close_px > 0:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
         edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
-    contours, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    filled = np.zeros(flow.shape[:2], np.uint8)
-    keep = [c for c in contours if cv2.contourArea(c) >= config.min_area_px]
-    cv2.drawContours(filled, keep, -1, 1, thickness=cv2.FILLED)
-    return filled.astype(bool)
+    # Enclosed: the still (edge-free) pixels the image border cannot reach without crossing an edge.
+    _, labels = cv2.connectedComponents((edges == 0).astype(np.uint8), connectivity=4)
+    outside = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    filled = ((edges > 0) | ~np.isin(labels, outside)).astype(np.uint8)
+    n, parts, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
+    small = np.nonzero(stats[:, cv2.CC_STAT_AREA] < config.min_area_px)[0]
+    return filled.astype(bool) & ~np.isin(parts, small)
 
 
 def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfig = RefinedFlowConfig(),

@@ -1,9 +1,11 @@
 """The plate pose from the ArUco cube (paper Sec. III-A-1): any visible face gives the end-effector vertex.
 
-Every detected marker's four corners (refined to sub-pixel) are expressed in the plate frame through
-the calibrated marker-to-plate transforms (`ToolGeometry.marker_poses()`), and one PnP over all of
-them gives T_cam_plate (IPPE_SQUARE on the best single marker as the start, then Levenberg-Marquardt
-over every corner). Positions in metres; the returned pose is the plate frame in the world frame.
+Every detected marker's four corners are expressed in the plate frame through the calibrated
+marker-to-plate transforms (`ToolGeometry.marker_poses()`). RGB only: one PnP over all of them gives
+T_cam_plate (both IPPE_SQUARE solutions of every marker as starts, Levenberg-Marquardt over every
+corner). RGB-D: each marker's plane from its depth pixels and its corner rays cast onto that plane
+give 3-D corners, and one rigid fit gives T_cam_plate, free of the planar flip ambiguity of a small
+marker. Positions in metres; the returned pose is the plate frame in the world frame.
 When no marker is visible the tracker says so: ``detected=False`` with the last pose and its age.
 """
 
@@ -15,9 +17,9 @@ import cv2
 import numpy as np
 
 from lerobot_fold.perception.images import require_rgb
-from lerobot_fold.perception.camera import CameraIntrinsics, require_extrinsics
+from lerobot_fold.perception.camera import CameraIntrinsics, require_depth, require_extrinsics
 from lerobot_fold.sim.tool import ToolGeometry
-from lerobot_fold.transforms import Pose, quat_from_matrix
+from lerobot_fold.transforms import Pose, quat_from_matrix, rotation_angle
 
 
 @dataclass
@@ -40,9 +42,9 @@ def marker_corners_in_plate(tool: ToolGeometry) -> dict[int, np.ndarray]:
     return {mid: pose.transform(local) for mid, pose in tool.marker_poses().items()}
 
 
-def _aruco_detector() -> cv2.aruco.ArucoDetector:
+def _aruco_detector(refinement: int) -> cv2.aruco.ArucoDetector:
     params = cv2.aruco.DetectorParameters()
-    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    params.cornerRefinementMethod = refinement
     params.cornerRefinementWinSize = 3
     return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), params)
 
@@ -50,47 +52,121 @@ def _aruco_detector() -> cv2.aruco.ArucoDetector:
 class ToolPoseTracker:
     """Plate pose per frame of one calibrated camera (``T_world_cam`` in the OpenCV camera frame)."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None):
+    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None,
+                 ambiguity_px: float = 0.5):
         self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
-        self.detector = _aruco_detector()
+        # Sub-pixel corners keep the marker's scale unbiased, which RGB-only PnP needs for its depth;
+        # with depth the scale comes from the depth image and contour line fits give finer directions.
+        self.detector = _aruco_detector(cv2.aruco.CORNER_REFINE_SUBPIX)
+        self.depth_detector = _aruco_detector(cv2.aruco.CORNER_REFINE_CONTOUR)
+        self.intrinsics = intrinsics
+        self.ambiguity_px = ambiguity_px
+        self.min_depth_pixels, self.max_plane_rms_m, self.max_fit_rms_m = 12, 0.003, 0.005
         self.last: Pose | None = None
         self.age = 0
 
     def reset(self) -> None:
         self.last, self.age = None, 0
 
-    def update(self, rgb: np.ndarray) -> ToolPoseEstimate:
-        """Estimate from one uint8 RGB frame; a frame without a tool marker gives ``detected=False``."""
+    def update(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> ToolPoseEstimate:
+        """Estimate from one uint8 RGB frame (and, when given, its metric depth, H x W metres).
+
+        A frame without a tool marker gives ``detected=False``. Each detected marker's two planar
+        solutions (IPPE) start a Levenberg-Marquardt fit over every detected corner; the candidate with
+        the least reprojection error wins, ties (within ``ambiguity_px``, the planar flip of a small
+        marker) going to the one nearest the last pose. With depth, each marker's plane from its depth
+        pixels fixes that ambiguity: the corners cast onto it give the pose by one rigid fit (`_depth_pose`).
+        """
         grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
-        found, ids, _ = self.detector.detectMarkers(grey)
-        used = [] if ids is None else [(int(i), c.reshape(4, 2)) for i, c in zip(ids.ravel(), found)
+        if depth is not None:
+            depth = require_depth(depth, self.intrinsics)
+        found, ids, _ = (self.detector if depth is None else self.depth_detector).detectMarkers(grey)
+        used = [] if ids is None else [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), found)
                                         if int(i) in self.corners]
         if not used:
             self.age += 1
             return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
         obj = np.concatenate([self.corners[i] for i, _ in used])
-        img = np.concatenate([c for _, c in used]).astype(np.float64)
-        rvec, tvec = self._initial_guess(used)
-        rvec, tvec = cv2.solvePnPRefineLM(obj, img, self.K, None, rvec, tvec)
-        proj, _ = cv2.projectPoints(obj, rvec, tvec, self.K, None)
-        rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
+        img = np.concatenate([c for _, c in used])
+        candidates = []
+        for rvec, tvec in self._planar_solutions(used):
+            rvec, tvec = cv2.solvePnPRefineLM(obj, img, self.K, None, rvec, tvec)
+            proj, _ = cv2.projectPoints(obj, rvec, tvec, self.K, None)
+            rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
+            if np.isfinite(rms) and tvec[2, 0] > 0:
+                candidates.append((rms, rvec, tvec))
+        if not candidates:
+            self.age += 1
+            return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
+        best_rms = min(c[0] for c in candidates)
+        close = [c for c in candidates if c[0] <= best_rms + self.ambiguity_px]
+        rms, rvec, tvec = min(close, key=lambda c: (self._rotation_from_last(c[1]), c[0]))
+        fused = self._depth_pose(used, depth) if depth is not None else None
+        if fused is not None:
+            rvec, tvec = fused
+            proj, _ = cv2.projectPoints(obj, rvec, tvec, self.K, None)
+            rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
         R, _ = cv2.Rodrigues(rvec)
         pose = self.T_world_cam @ Pose(tvec.ravel(), quat_from_matrix(R))
         self.last, self.age = pose, 0
         return ToolPoseEstimate(True, pose, 0, tuple(i for i, _ in used), rms)
 
-    def _initial_guess(self, used) -> tuple[np.ndarray, np.ndarray]:
-        """T_cam_plate from the marker with the largest image area (IPPE_SQUARE)."""
+    def _planar_solutions(self, used) -> list[tuple[np.ndarray, np.ndarray]]:
+        """T_cam_plate (rvec, tvec) from both IPPE_SQUARE solutions of every detected marker."""
         s = self.tool.marker_size / 2
         square = np.array([[-s, s, 0.0], [s, s, 0.0], [s, -s, 0.0], [-s, -s, 0.0]])
-        mid, corners = max(used, key=lambda u: cv2.contourArea(u[1].astype(np.float32)))
-        ok, rvec, tvec = cv2.solvePnP(square, corners.astype(np.float64), self.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        if not ok:
-            raise RuntimeError(f"solvePnP failed on marker {mid}")
-        R_cam_marker, _ = cv2.Rodrigues(rvec)
-        T_cam_marker = Pose(tvec.ravel(), quat_from_matrix(R_cam_marker))
-        T_cam_plate = T_cam_marker @ self.tool.marker_poses()[mid].inverse()
-        rv, _ = cv2.Rodrigues(T_cam_plate.rotation)
-        return rv, T_cam_plate.position.reshape(3, 1).astype(np.float64)
+        out = []
+        for mid, corners in used:
+            n, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, corners, self.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            for rv, tv in zip(rvecs[:n], tvecs[:n]):
+                R_cam_marker, _ = cv2.Rodrigues(rv)
+                T_cam_plate = Pose(tv.ravel(), quat_from_matrix(R_cam_marker)) @ self.tool.marker_poses()[mid].inverse()
+                r, _ = cv2.Rodrigues(T_cam_plate.rotation)
+                out.append((r, T_cam_plate.position.reshape(3, 1).astype(np.float64)))
+        return out
+
+    def _depth_pose(self, used, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """T_cam_plate from RGB-D: each marker's plane fitted to its depth pixels, its corner rays cast onto
+        that plane, and one rigid fit (Kabsch) of all corners; None where depth does not support it."""
+        d = depth
+        model, measured = [], []
+        Kinv = np.linalg.inv(self.K)
+        for mid, corners in used:
+            mask = np.zeros(d.shape, np.uint8)
+            cv2.fillConvexPoly(mask, np.round(corners).astype(np.int32), 1)
+            mask = cv2.erode(mask, np.ones((3, 3), np.uint8))
+            v, u = np.nonzero((mask > 0) & np.isfinite(d) & (d > 0))
+            if len(u) < self.min_depth_pixels:
+                continue
+            rays = np.stack([u, v, np.ones_like(u)], -1) @ Kinv.T
+            pts = rays * d[v, u][:, None]
+            centre = pts.mean(0)
+            _, sing, Vt = np.linalg.svd(pts - centre, full_matrices=False)
+            normal = Vt[2]
+            if sing[2] / np.sqrt(len(pts)) > self.max_plane_rms_m:  # not one flat face (occluded, an edge)
+                continue
+            corner_rays = np.column_stack([corners, np.ones(4)]) @ Kinv.T
+            scale = (centre @ normal) / (corner_rays @ normal)
+            model.append(self.corners[mid])
+            measured.append(corner_rays * scale[:, None])
+        if not model:
+            return None
+        A, B = np.concatenate(model), np.concatenate(measured)
+        ca, cb = A.mean(0), B.mean(0)
+        U, _, Vt = np.linalg.svd((A - ca).T @ (B - cb))
+        D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+        R = Vt.T @ D @ U.T
+        t = cb - R @ ca
+        if np.sqrt(np.mean(np.sum((A @ R.T + t - B) ** 2, axis=1))) > self.max_fit_rms_m:
+            return None
+        rvec, _ = cv2.Rodrigues(R)
+        return rvec, t.reshape(3, 1)
+
+    def _rotation_from_last(self, rvec) -> float:
+        """Angle (rad) between a candidate's plate rotation and the last estimate's (0 before the first)."""
+        if self.last is None:
+            return 0.0
+        R, _ = cv2.Rodrigues(rvec)
+        return rotation_angle(self.T_world_cam.rotation @ R, self.last.rotation)

@@ -102,3 +102,30 @@ def expert_fold_steps(world, task: str, control_dt: float = 0.1):
         world.set_plate_target(world.board_pose @ plan.pose_at(k * control_dt))
         world.step(n)
         yield k, plan.phase_at(k * control_dt)
+
+
+def visible_marker_faces(world, camera: str, width: int, height: int, min_cos: float = 0.4,
+                         depth: np.ndarray | None = None) -> list[int]:
+    """ArUco markers on the tool's cube that ``camera`` sees: inside the image, facing it by at least
+    ``min_cos``, and (with the frame's ``depth``) not hidden behind something at the marker's centre."""
+    from lerobot_fold.perception.tool_pose import marker_corners_in_plate
+
+    K, T = world.intrinsics(width, height), world.extrinsics(camera)
+    plate = world.plate_pose()
+    visible = []
+    for mid, pose in world.tool.marker_poses().items():
+        corners = plate.transform(marker_corners_in_plate(world.tool)[mid])
+        centre, normal = plate.transform(pose.position), plate.rotation @ pose.rotation[:, 2]
+        to_cam = T.position - centre
+        if normal @ to_cam / np.linalg.norm(to_cam) < min_cos:
+            continue
+        uv = project(corners, K, T)
+        if not np.all((uv[:, 0] >= 0) & (uv[:, 0] < width) & (uv[:, 1] >= 0) & (uv[:, 1] < height)):
+            continue
+        if depth is not None:
+            u, v = np.round(project(centre, K, T)).astype(int)
+            z = T.inverse().transform(centre)[2]
+            if depth[v, u] < z - 0.01:
+                continue
+        visible.append(mid)
+    return visible
