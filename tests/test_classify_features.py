@@ -44,3 +44,22 @@ def test_empty_or_malformed_mask_is_refused():
         clothing_features(np.zeros((40, 40), bool))
     with pytest.raises(ValueError, match="H x W"):
         clothing_features(np.zeros((40, 40, 3), bool))
+
+
+def test_radial_bins_turn_with_the_garment():
+    """With bins from the principal direction, a rotated garment gives the same sector features."""
+    from lerobot_fold.classify.features import N_BINS, principal_direction
+
+    ref = tshirt_mask(size=(400, 400), centre=(200, 200), angle_deg=10)
+    base = clothing_features(ref)
+    for angle in (55, 100, -70):
+        turned = tshirt_mask(size=(400, 400), centre=(200, 200), angle_deg=10 + angle)
+        f = clothing_features(turned)
+        areas, ref_areas = f[:N_BINS * 5:5], base[:N_BINS * 5:5]
+        assert np.abs(areas - ref_areas).max() < 0.01
+        d = np.deg2rad(angle)  # image angles are clockwise (v down); principal_direction is counter-clockwise
+        delta = np.mod(principal_direction(ref) - principal_direction(turned) - d + np.pi, 2 * np.pi) - np.pi
+        assert abs(delta) < np.deg2rad(5.0)  # the axis of a T-shirt (near-isotropic second moments) is soft
+        # Image-anchored bins do not turn: their area shares change.
+        fixed = clothing_features(turned, bin_origin="image")[:N_BINS * 5:5]
+        assert np.abs(fixed - clothing_features(ref, bin_origin="image")[:N_BINS * 5:5]).max() > 0.02

@@ -1,8 +1,8 @@
 """Clothing-state feature sets: rendered fold states turned into `clothing_features`, cached per session.
 
 One session (garment, seed) is rendered by `state_renders.render_fold_states` and stored as
-``<data_dir>/<garment>_seed<seed>_v<views>.npz`` (features and metadata, no images), so training and
-evaluation reuse renders. Sessions render in parallel worker processes.
+``<data_dir>/<garment>_seed<seed>_v<views>.npz`` (the masks, bit-packed, their features and metadata),
+so training and evaluation reuse renders, and features can be recomputed without rendering again. Sessions render in parallel worker processes.
 """
 
 from __future__ import annotations
@@ -54,18 +54,23 @@ def render_session(args: tuple[str, int, int, str]) -> str:
     if path.exists():
         return str(path)
     samples = render_fold_states(garment, seed, n_random_views=n_views)
-    feats = np.stack([clothing_features(s.mask) for s in samples])
+    masks = np.stack([s.mask for s in samples])
+    feats = np.stack([clothing_features(m) for m in masks])
     meta = {k: np.array([getattr(s, k) for s in samples]) for k in META}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-    np.savez_compressed(tmp, features=feats, **meta)
+    np.savez_compressed(tmp, features=feats, masks=np.packbits(masks, axis=-1), mask_shape=np.array(masks.shape[1:]),
+                        **meta)
     os.replace(tmp, path)
     return str(path)
 
 
 def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path,
-                      num_workers: int = 2) -> FeatureSet:
-    """Features of every (garment, seed) session, rendering the missing ones with ``num_workers`` processes."""
+                      num_workers: int = 2, recompute: bool = True) -> FeatureSet:
+    """Features of every (garment, seed) session, rendering the missing ones with ``num_workers`` processes.
+
+    ``recompute``: compute the features from the stored masks (the cached ones may be from an older version).
+    """
     jobs = [(g, int(s), n_views, str(data_dir)) for g in garments for s in seeds]
     missing = [j for j in jobs if not session_path(Path(data_dir), j[0], j[1], n_views).exists()]
     if missing:
@@ -78,5 +83,9 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
     parts = []
     for g, s, v, d in jobs:
         with np.load(session_path(Path(d), g, s, v)) as z:
-            parts.append(FeatureSet(**{k: z[k] for k in ("features", *META)}))
+            part = FeatureSet(**{k: z[k] for k in ("features", *META)})
+            if recompute:  # features of this version from the stored masks
+                masks = np.unpackbits(z["masks"], axis=-1, count=int(z["mask_shape"][1])).astype(bool)
+                part.features = np.stack([clothing_features(m) for m in masks])
+            parts.append(part)
     return FeatureSet.concat(parts)

@@ -11,7 +11,8 @@ N_FEATURES = N_BINS * len(BIN_FEATURES) + 7
 
 
 def _region_features(region: np.ndarray, total_area: float) -> list[float]:
-    """Area and perimeter (scale-normalised), eccentricity, orientation / π, polygon corner count of a region."""
+    """Area and perimeter (scale-normalised), eccentricity, orientation / π (major axis, counter-clockwise
+    from +u), polygon corner count of a region."""
     area = float(region.sum())
     if area == 0:
         return [0.0] * len(BIN_FEATURES)
@@ -23,7 +24,7 @@ def _region_features(region: np.ndarray, total_area: float) -> list[float]:
     spread = np.sqrt(((mu20 - mu02) / 2) ** 2 + mu11**2)
     l1, l2 = (mu20 + mu02) / 2 + spread, (mu20 + mu02) / 2 - spread
     ecc = float(np.sqrt(1 - l2 / l1)) if l1 > 1e-12 else 0.0
-    orientation = 0.5 * np.arctan2(2 * mu11, mu20 - mu02) / np.pi
+    orientation = -0.5 * np.arctan2(2 * mu11, mu20 - mu02) / np.pi  # counter-clockwise, v up
     return [area / total_area, perimeter / np.sqrt(total_area), ecc, float(orientation), float(corners)]
 
 
@@ -40,11 +41,27 @@ def hu_moments(mask: np.ndarray) -> np.ndarray:
     return np.sign(hu) * np.log10(1 + np.abs(hu) / HU_FLOOR)
 
 
-def clothing_features(mask: np.ndarray) -> np.ndarray:
+BIN_ORIGINS = ("principal", "image")
+
+
+def principal_direction(mask: np.ndarray) -> float:
+    """Angle (rad, counter-clockwise from +u with v up) of the mask's major axis, pointing to its heavier
+    side (positive third moment along the axis), so the direction turns with the garment."""
+    m = cv2.moments(mask.astype(np.uint8), binaryImage=True)
+    theta = 0.5 * np.arctan2(-2 * m["mu11"], m["mu20"] - m["mu02"])  # v down -> counter-clockwise
+    v, u = np.nonzero(mask)
+    along = (u - u.mean()) * np.cos(theta) - (v - v.mean()) * np.sin(theta)
+    return float(theta if np.sum(along**3) >= 0 else theta + np.pi)
+
+
+def clothing_features(mask: np.ndarray, bin_origin: str = "principal") -> np.ndarray:
     """1-D float64 features of a garment mask (H x W, bool or 0/1): 12 bins x 5 region features, then 7 Hu moments.
 
-    Bins are 30° sectors around the mask centroid, starting along the image +u axis, counter-clockwise
-    in the image (v down). ``ValueError`` for an empty or non-2-D mask.
+    Bins are 30° sectors around the mask centroid, counter-clockwise in the image (v down). They start
+    along the mask's principal direction (``bin_origin="principal"``, the default: the features then
+    turn with the garment, like the Hu moments, for views from any side of the board), or along the
+    image +u axis (``"image"``). A bin's orientation feature is measured from the same origin.
+    ``ValueError`` for an empty or non-2-D mask.
     """
     m = np.asarray(mask)
     if m.ndim != 2:
@@ -53,12 +70,18 @@ def clothing_features(mask: np.ndarray) -> np.ndarray:
     total = float(m.sum())
     if total == 0:
         raise ValueError("mask is empty: no garment pixels (is the garment in view, and the mask thresholds right?)")
+    if bin_origin not in BIN_ORIGINS:
+        raise ValueError(f"bin_origin={bin_origin!r}; choose one of {BIN_ORIGINS}")
+    origin = principal_direction(m) if bin_origin == "principal" else 0.0
     v, u = np.nonzero(m)
     cu, cv_ = u.mean(), v.mean()
     vv, uu = np.mgrid[0:m.shape[0], 0:m.shape[1]]
-    angle = np.mod(np.arctan2(-(vv - cv_), uu - cu), 2 * np.pi)
+    angle = np.mod(np.arctan2(-(vv - cv_), uu - cu) - origin, 2 * np.pi)
     sector = np.minimum((angle / (2 * np.pi / N_BINS)).astype(int), N_BINS - 1)
     feats: list[float] = []
     for b in range(N_BINS):
-        feats += _region_features(m & (sector == b), total)
+        region = _region_features(m & (sector == b), total)
+        if region[0] > 0:  # an axis' orientation from the origin, in [-1/2, 1/2) (units of π)
+            region[3] = float(np.mod(region[3] - origin / np.pi + 0.5, 1.0) - 0.5)
+        feats += region
     return np.concatenate([np.array(feats), hu_moments(m)])

@@ -38,7 +38,7 @@ class ClassifierTrainConfig:
     """
 
     garments: list[str] = field(default_factory=lambda: list(GARMENTS))
-    seeds: list[int] = field(default_factory=lambda: list(range(100, 112)))
+    seeds: list[int] = field(default_factory=lambda: list(range(100, 114)))
     random_views: int = 4
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/clothing_state_svc.joblib"
@@ -111,18 +111,22 @@ def evaluate(cfg: ClassifierEvalConfig) -> dict:
 COMMANDS = {"train": (ClassifierTrainConfig, train), "eval": (ClassifierEvalConfig, evaluate)}
 
 
-def main(argv: list[str] | None = None) -> dict:
+def run_command(argv: list[str]) -> dict:
+    """Run ``train`` or ``eval`` with draccus flags; returns the report."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] not in COMMANDS:
         raise SystemExit(f"usage: lerobot-fold-classifier {{{'|'.join(COMMANDS)}}} [--flag=value ...]"
                          " (--help after the command lists its flags)")
     config_type, run = COMMANDS[argv[0]]
     cfg = draccus.parse(config_type, args=argv[1:])
     report = run(cfg)
-    print(json.dumps({k: v for k, v in report.items() if not k.startswith("by_")} | {
+    print(json.dumps({k: v for k, v in report.items() if not k.startswith("by_") and k != "training"} | {
         "by_fold": report.get("by_fold", report.get("training", {}).get("by_fold"))}, indent=2))
     return report
+
+
+def main() -> None:
+    run_command(sys.argv[1:])
 
 
 if __name__ == "__main__":

@@ -65,21 +65,27 @@ class RefinedFlow:
     mask: np.ndarray
 
 
+def flow_magnitude(flow: np.ndarray) -> np.ndarray:
+    """‖F(x)‖ per pixel (H x W float32)."""
+    return cv2.magnitude(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]))
+
+
 def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
     """C_t: the regions enclosed by Canny edges of the HSV-coded flow, edges included, H x W bool."""
-    f = flow.copy()
-    f[np.linalg.norm(f, axis=-1) < config.min_flow_px] = 0.0
+    f = np.where((flow_magnitude(flow) < config.min_flow_px)[..., None], np.float32(0), flow).astype(np.float32)
     edges = cv2.Canny(flow_to_hsv_image(f, config.hsv_max_px), config.canny_low, config.canny_high)
     if config.close_px > 0:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
         edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
     # Enclosed: the still (edge-free) pixels the image border cannot reach without crossing an edge.
-    _, labels = cv2.connectedComponents((edges == 0).astype(np.uint8), connectivity=4)
-    outside = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    filled = ((edges > 0) | ~np.isin(labels, outside)).astype(np.uint8)
+    n, labels = cv2.connectedComponents((edges == 0).astype(np.uint8), connectivity=4)
+    outside = np.zeros(n, bool)
+    outside[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
+    filled = ((edges > 0) | ~outside[labels]).astype(np.uint8)
     n, parts, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
-    small = np.nonzero(stats[:, cv2.CC_STAT_AREA] < config.min_area_px)[0]
-    return filled.astype(bool) & ~np.isin(parts, small)
+    keep = stats[:, cv2.CC_STAT_AREA] >= config.min_area_px
+    keep[0] = False  # the background
+    return keep[parts]
 
 
 def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfig = RefinedFlowConfig(),
@@ -91,7 +97,7 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     S = spectral_residual_saliency(rgb)
     C = motion_contours(F, config)
     R = F * (S * C)[..., None]
-    norm = np.linalg.norm(R, axis=-1)
+    norm = flow_magnitude(R)
     score = np.where(C, 1.0 - np.exp(-config.lam * norm), 0.0).astype(np.float32)
     return RefinedFlow(F, S, C, R.astype(np.float32), score, C & (norm >= config.threshold))
 

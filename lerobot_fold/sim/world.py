@@ -18,7 +18,7 @@ import numpy as np
 from lerobot_fold.kinematics import UR5Kinematics
 from lerobot_fold.sim.board import BoardGeometry, Hinge, add_board, hinges, panel_corners
 from lerobot_fold.sim.cameras import (
-    DEMONSTRATOR_CAMERA, L515_FOVY_DEG, ROBOT_CAMERA, CameraIntrinsics, CameraPlacement,
+    CV_FROM_MUJOCO, DEMONSTRATOR_CAMERA, L515_FOVY_DEG, ROBOT_CAMERA, CameraIntrinsics, CameraPlacement,
     camera_extrinsics, look_at_quat,
 )
 from lerobot_fold.sim.garments import GARMENT_COLOURS, GARMENTS, GarmentMesh, garment_flexcomp_xml, mesh_garment
@@ -36,6 +36,9 @@ HOME_IN_BOARD = Pose([0.0, 0.0, 0.50], [1.0, 0.0, 0.0, 0.0])
 # An elbow configuration from which every fold path stays clear of singularities.
 HOME_Q_GUESS = np.array([3.79, -1.84, -0.54, -2.8, 1.03, 0.78])
 ARM_KP = np.array([3000.0, 3000.0, 3000.0, 800.0, 800.0, 800.0])  # N m / rad
+# The wrist camera (OpenCV frame) in the flange frame: 13 cm beside the flange, looking along the
+# flange's z (where the tool points), so the tool stays at the edge of its view.
+WRIST_CAMERA_IN_TOOL0 = Pose([0.0, -0.13, 0.02], [1.0, 0.0, 0.0, 0.0])
 ARM_DAMPING = np.array([30.0, 30.0, 20.0, 6.0, 6.0, 6.0])  # N m s / rad
 
 
@@ -87,6 +90,9 @@ class WorldConfig:
             edges by up to 23% in a fold against 10% at 3 cm).
         cloth_radius: collision radius of each cloth vertex in metres (4 mm: at 3 mm, vertices of
             a three-layer stack slip through each other and the board).
+        render_forearm: draw the demonstrator's forearm behind the tool.
+        wrist_camera: mount an RGB-D camera ``wrist`` on the UR5's wrist (`WRIST_CAMERA_IN_TOOL0`), as
+            the paper does to collect the descriptor's training views.
     """
 
     garment: str = "tshirt"
@@ -101,6 +107,7 @@ class WorldConfig:
     cloth_spacing: float = 0.03
     cloth_radius: float = 0.004
     render_forearm: bool = True
+    wrist_camera: bool = False
 
     def __post_init__(self):
         require_choice("garment", self.garment, GARMENTS)
@@ -209,6 +216,11 @@ class FoldWorld:
         for name in ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"):
             spec.body(f"ur5/{name}").gravcomp = 1.0
         add_tool(spec, spec.body("ur5/wrist_3_link"), self.tool, T_WRIST3_TOOL0 @ self.tool.flange_pose().inverse())
+        if self.config.wrist_camera:
+            mount = T_WRIST3_TOOL0 @ WRIST_CAMERA_IN_TOOL0
+            R_mujoco = mount.rotation @ CV_FROM_MUJOCO
+            spec.body("ur5/wrist_3_link").add_camera(name="wrist", pos=list(mount.position),
+                                                     quat=list(quat_from_matrix(R_mujoco)), fovy=L515_FOVY_DEG)
 
     def _add_demonstrator_tool(self, spec: mujoco.MjSpec) -> None:
         home = self.board_pose @ HOME_IN_BOARD

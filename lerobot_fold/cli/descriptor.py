@@ -1,0 +1,169 @@
+"""`lerobot-fold-descriptor`: generate views, train and evaluate the dense correspondence descriptor.
+
+    lerobot-fold-descriptor generate --root=data/descriptor_train
+    lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor
+    lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor --resume=true
+    lerobot-fold-descriptor eval --weights=outputs/descriptor/model.safetensors --output_dir=outputs/descriptor_eval
+
+``generate`` renders wrist-camera views of scenes (seeds x states) into a LeRobot dataset; ``train``
+generates the default training scenes first when ``--root`` does not exist; ``eval`` (held-out
+seeds; the shipped weights without ``--weights``) writes ``eval.json`` and ``match_error_cdf.png``.
+"""
+
+
+import json
+import logging
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import draccus
+
+from lerobot_fold.descriptor.scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
+from lerobot_fold.descriptor.training import DescriptorTrainConfig, DescriptorTrainer, save_descriptor, write_summary
+
+
+@dataclass
+class ScenesConfig:
+    """Args: seeds: world seeds; states: scene states (bare, flat, after_left, after_left_right);
+    garments: garment per seed, cycled; frames: wrist-camera views per scene; num_workers: render processes."""
+
+    seeds: list[int] = field(default_factory=lambda: list(range(10)))
+    states: list[str] = field(default_factory=lambda: list(SCENE_STATES))
+    garments: list[str] = field(default_factory=lambda: ["tshirt", "shorts"])
+    frames: int = 30
+    num_workers: int = 2
+
+    def specs(self) -> list[SceneSpec]:
+        return [SceneSpec(seed, state, self.garments[k % len(self.garments)])
+                for k, seed in enumerate(self.seeds) for state in self.states]
+
+
+@dataclass
+class GenerateConfig:
+    root: str = "data/descriptor_train"
+    repo_id: str = "local/fold_descriptor_views"
+    scenes: ScenesConfig = field(default_factory=ScenesConfig)
+    overwrite: bool = False
+
+
+@dataclass
+class TrainConfig:
+    root: str = "data/descriptor_train"
+    repo_id: str = "local/fold_descriptor_views"
+    output_dir: str = "outputs/descriptor"
+    resume: bool = False
+    scenes: ScenesConfig = field(default_factory=ScenesConfig)
+    train: DescriptorTrainConfig = field(default_factory=DescriptorTrainConfig)
+
+
+@dataclass
+class EvalConfig:
+    weights: str = ""
+    root: str = "data/descriptor_eval"
+    repo_id: str = "local/fold_descriptor_eval"
+    output_dir: str = "outputs/descriptor_eval"
+    scenes: ScenesConfig = field(default_factory=lambda: ScenesConfig(seeds=[50, 51, 52], states=["bare", "flat", "after_left"]))
+    pairs_per_scene: int = 4
+    queries: int = 100
+    transfer_seeds: list[int] = field(default_factory=lambda: [60, 61, 62, 63])
+
+
+def generate(cfg: GenerateConfig) -> dict:
+    from lerobot_fold.descriptor.dataset import write_dataset
+
+    root = Path(cfg.root)
+    if root.exists():
+        if not cfg.overwrite:
+            raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
+        shutil.rmtree(root)
+    t = time.perf_counter()
+    ds = write_dataset(cfg.scenes.specs(), root, cfg.repo_id, TrajectoryConfig(frames=cfg.scenes.frames),
+                       num_workers=cfg.scenes.num_workers)
+    return {"root": str(root), "episodes": ds.meta.total_episodes, "frames": ds.meta.total_frames,
+            "seconds": time.perf_counter() - t}
+
+
+def _ensure_dataset(root: str, repo_id: str, scenes: ScenesConfig) -> None:
+    if not Path(root).exists():
+        logging.info("no dataset at %s: generating it", root)
+        generate(GenerateConfig(root=root, repo_id=repo_id, scenes=scenes))
+
+
+def train(cfg: TrainConfig) -> dict:
+    from lerobot_fold.descriptor.dataset import load_scenes
+
+    _ensure_dataset(cfg.root, cfg.repo_id, cfg.scenes)
+    scenes = load_scenes(cfg.root, cfg.repo_id)
+    out = Path(cfg.output_dir)
+    trainer = DescriptorTrainer(scenes, cfg.train, out)
+    if cfg.resume:
+        logging.info("resumed at step %d", trainer.resume())
+    elif trainer.checkpoints():
+        raise FileExistsError(f"{out} holds checkpoints; pass --resume=true or choose another --output_dir")
+    result = trainer.train()
+    save_descriptor(trainer.net, out / "model.safetensors")
+    extra = {"dataset": cfg.root, "scenes": len(scenes), "frames": int(sum(len(s.rgb) for s in scenes)),
+             "weights": str(out / "model.safetensors")}
+    write_summary(out, cfg.train, result, extra)
+    return {**extra, **{k: v for k, v in result.items() if k != "history"}}
+
+
+def evaluate(cfg: EvalConfig) -> dict:
+    import numpy as np
+
+    from lerobot_fold.descriptor.dataset import load_scenes
+    from lerobot_fold.descriptor.evaluation import match_errors, plot_cdf, transfer_board_corners
+    from lerobot_fold.perception.descriptor import DenseDescriptor
+    from lerobot_fold.sim.world import FoldWorld, WorldConfig
+
+    _ensure_dataset(cfg.root, cfg.repo_id, cfg.scenes)
+    descriptor = DenseDescriptor.from_pretrained(cfg.weights or None)
+    errors = match_errors(descriptor, load_scenes(cfg.root, cfg.repo_id), cfg.pairs_per_scene, cfg.queries)
+    out = Path(cfg.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_cdf(errors, out / "match_error_cdf.png")
+    transfers = []
+    for seed in cfg.transfer_seeds:
+        demo = FoldWorld(WorldConfig(seed=seed, embodiment="human"))
+        robot = FoldWorld(WorldConfig(seed=seed + 1000, embodiment="robot"))
+        demo.step(100)
+        robot.step(100)
+        transfers.append(transfer_board_corners(descriptor, demo, robot))
+        demo.close()
+        robot.close()
+    raw = np.concatenate([t["descriptor_only_m"] for t in transfers])
+    snapped = np.concatenate([t["with_harris_m"] for t in transfers])
+    report = {"weights": cfg.weights or "shipped", "match": errors.summary(),
+              "corner_transfer": {"pairs_of_worlds": len(transfers), "key_points": int(len(raw)),
+                                  "descriptor_only_median_mm": float(np.median(raw) * 1e3),
+                                  "with_harris_median_mm": float(np.median(snapped) * 1e3),
+                                  "with_harris_p90_mm": float(np.percentile(snapped, 90) * 1e3)},
+              "cdf_png": str(out / "match_error_cdf.png")}
+    (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+COMMANDS = {"generate": (GenerateConfig, generate), "train": (TrainConfig, train), "eval": (EvalConfig, evaluate)}
+
+
+def run_command(argv: list[str]) -> dict:
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if not argv or argv[0] not in COMMANDS:
+        raise SystemExit(f"usage: lerobot-fold-descriptor {{{'|'.join(COMMANDS)}}} [--flag=value ...]"
+                         " (--help after the command lists its flags)")
+    config_type, run = COMMANDS[argv[0]]
+    cfg = draccus.parse(config_type, args=argv[1:])
+    report = run(cfg)
+    print(json.dumps(report, indent=2, default=str))
+    return report
+
+
+def main() -> None:
+    run_command(sys.argv[1:])
+
+
+if __name__ == "__main__":
+    main()

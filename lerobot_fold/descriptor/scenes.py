@@ -1,0 +1,157 @@
+"""The descriptor's training views, made as the paper makes them: a camera on the UR5's wrist moving
+along random trajectories over the workspace.
+
+A scene is one world (seed: garment colour, board pose, lighting) in one state: the board bare, or the
+garment flat, after the left fold, or after the left and right folds (panels laid open again). The
+wrist camera's path passes through random viewpoints above the board (look-at keyframes, linearly
+interpolated); each view's arm configuration comes from inverse kinematics of the camera frame and
+its camera pose from forward kinematics (pinocchio), exactly as a real arm reports it. Views the arm
+cannot reach are skipped. Frames: RGB (uint8), metric depth (float32, m), T_world_cam (OpenCV frame),
+intrinsics, and the board pose (so points on the board can be matched across scenes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from lerobot_fold.kinematics import UR5Kinematics
+from lerobot_fold.sim.env import run_expert_fold
+from lerobot_fold.sim.mid_fold_start import SETTLE_SECONDS, reopen_panels, send_tool_home
+from lerobot_fold.sim.world import WRIST_CAMERA_IN_TOOL0, FoldWorld, WorldConfig
+from lerobot_fold.transforms import Pose, quat_from_matrix
+
+SCENE_STATES = ("bare", "flat", "after_left", "after_left_right")
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    seed: int
+    state: str = "flat"
+    garment: str = "tshirt"
+
+    def __post_init__(self):
+        if self.state not in SCENE_STATES:
+            raise ValueError(f"state={self.state!r}; choose one of {SCENE_STATES}")
+
+    @property
+    def name(self) -> str:
+        return f"{self.garment}_seed{self.seed}_{self.state}"
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """Args:
+    frames: views per scene; keyframes: random viewpoints the path passes through.
+    distance_m, elevation_deg: range of the camera's distance to its target and its elevation.
+    target_jitter_m: the look-at target's spread around the board centre.
+    roll_deg: random roll about the optical axis.
+    light_jitter: relative change of the lights' brightness per scene.
+    """
+
+    frames: int = 30
+    keyframes: int = 5
+    distance_m: tuple[float, float] = (0.45, 0.8)
+    elevation_deg: tuple[float, float] = (45.0, 85.0)
+    target_jitter_m: float = 0.12
+    roll_deg: float = 25.0
+    light_jitter: float = 0.3
+
+
+@dataclass
+class View:
+    rgb: np.ndarray
+    depth: np.ndarray
+    T_world_cam: Pose
+    board_pose: Pose
+    q: np.ndarray = field(repr=False)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, roll: float) -> Pose:
+    """Camera pose (OpenCV frame: z forward, y down) at ``eye`` looking at ``target``, rolled by ``roll``."""
+    f = target - eye
+    f = f / np.linalg.norm(f)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r = r / np.linalg.norm(r) if np.linalg.norm(r) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    d = np.cross(f, r)
+    c, s = np.cos(roll), np.sin(roll)
+    r, d = c * r + s * d, -s * r + c * d
+    return Pose(eye, quat_from_matrix(np.column_stack([r, d, f])))
+
+
+def random_keyframes(rng: np.random.Generator, cfg: TrajectoryConfig) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(eye, target, roll) in the board frame; azimuths on the robot's side of the board (it stands at -y)."""
+    keys = []
+    for _ in range(cfg.keyframes):
+        dist = rng.uniform(*cfg.distance_m)
+        el = np.deg2rad(rng.uniform(*cfg.elevation_deg))
+        az = np.deg2rad(rng.uniform(-160.0, -20.0))
+        target = np.array([0.0, 0.07, 0.0]) + np.append(rng.uniform(-1, 1, 2) * cfg.target_jitter_m, 0.0)
+        eye = target + dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        keys.append((eye, target, np.deg2rad(rng.uniform(-cfg.roll_deg, cfg.roll_deg))))
+    return keys
+
+
+def hide_garment(world: FoldWorld) -> None:
+    """Move the cloth's vertices half a metre down, under the table (a bare board)."""
+    m, d = world.model, world.data
+    start, n = m.flex_vertadr[world.garment_flex], m.flex_vertnum[world.garment_flex]
+    for body in m.flex_vertbodyid[start:start + n]:
+        adr = m.jnt_qposadr[m.body_jntadr[body] + 2]  # the vertex's z slide joint
+        d.qpos[adr] -= 0.5
+    mujoco.mj_forward(m, d)
+
+
+def prepare_scene(world: FoldWorld, spec: SceneSpec) -> None:
+    """Bring ``world`` into the scene's state (runs the expert's folds where needed)."""
+    world.step(100)
+    if spec.state == "bare":
+        hide_garment(world)
+    folds = {"after_left": ("left_fold",), "after_left_right": ("left_fold", "right_fold")}.get(spec.state, ())
+    for task in folds:
+        run_expert_fold(world, task)
+        reopen_panels(world)
+        send_tool_home(world)
+        world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+
+
+def vary_lights(world: FoldWorld, rng: np.random.Generator, amount: float) -> None:
+    m = world.model
+    m.light_diffuse[:] = np.clip(m.light_diffuse * rng.uniform(1 - amount, 1 + amount), 0, 1)
+    m.vis.headlight.diffuse[:] = np.clip(np.asarray(m.vis.headlight.diffuse) * rng.uniform(1 - amount, 1 + amount), 0, 1)
+    m.vis.headlight.ambient[:] = np.clip(np.asarray(m.vis.headlight.ambient) * rng.uniform(1 - amount, 1 + amount), 0, 1)
+
+
+def render_scene(spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), width: int = 320,
+                 height: int = 240) -> list[View]:
+    """The wrist camera's views of one scene along a random trajectory (see the module docstring)."""
+    world = FoldWorld(WorldConfig(garment=spec.garment, seed=spec.seed, embodiment="robot", wrist_camera=True,
+                                  image_width=width, image_height=height))
+    rng = np.random.default_rng(10_000 + spec.seed * 7 + SCENE_STATES.index(spec.state))
+    try:
+        prepare_scene(world, spec)
+        vary_lights(world, rng, cfg.light_jitter)
+        kin = UR5Kinematics(WRIST_CAMERA_IN_TOOL0, world.robot_base_pose)
+        keys = random_keyframes(rng, cfg)
+        views, q = [], world.home_q.copy()
+        s = np.linspace(0, len(keys) - 1, cfg.frames)
+        for x in s:
+            i = min(int(x), len(keys) - 2)
+            a = x - i
+            eye = (1 - a) * keys[i][0] + a * keys[i + 1][0]
+            target = (1 - a) * keys[i][1] + a * keys[i + 1][1]
+            roll = (1 - a) * keys[i][2] + a * keys[i + 1][2]
+            goal = world.board_pose @ look_at(eye, target, roll)
+            res = kin.ik(goal, q, max_iterations=150)
+            if not res.converged:
+                continue
+            q = res.q
+            world.data.qpos[world.arm_qpos] = q
+            mujoco.mj_forward(world.model, world.data)
+            rgb, depth = world.render("wrist")
+            views.append(View(rgb, depth, kin.fk(q), world.board_pose, q.copy()))
+        return views
+    finally:
+        world.close()

@@ -1,0 +1,71 @@
+"""`DenseDescriptor`: the trained dense correspondence descriptor as a perception component.
+
+    d = DenseDescriptor.from_pretrained()        # the shipped weights (default board, D = 8)
+    desc = d.compute(rgb)                        # float32 H x W x D for a uint8 RGB frame
+    uv_b = d.match(desc_a, uv_a, desc_b)         # best matches in B of pixels (u, v) of A
+
+Weights are safetensors written by `lerobot-fold-descriptor train` (their metadata holds D).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from safetensors.torch import load_file
+
+from lerobot_fold.descriptor.network import DescriptorNet, DescriptorNetConfig
+from lerobot_fold.perception.images import require_rgb
+
+DEFAULT_WEIGHTS = Path(__file__).resolve().parents[1] / "descriptor" / "weights" / "descriptor_d8.safetensors"
+
+
+class DenseDescriptor:
+    """A descriptor network in eval mode on ``device`` (cpu by default)."""
+
+    def __init__(self, net: DescriptorNet, device: str = "cpu"):
+        self.net, self.device = net.to(device).eval(), device
+
+    @property
+    def dim(self) -> int:
+        return self.net.config.descriptor_dim
+
+    @classmethod
+    def from_pretrained(cls, path: str | Path | None = None, device: str = "cpu") -> "DenseDescriptor":
+        """Load weights from ``path`` (a .safetensors file or a folder holding model.safetensors); None: shipped."""
+        p = Path(path) if path is not None else DEFAULT_WEIGHTS
+        if p.is_dir():
+            p = p / "model.safetensors"
+        if not p.is_file():
+            raise FileNotFoundError(f"no descriptor weights at {p}; train them with `lerobot-fold-descriptor train`")
+        with safe_open(str(p), framework="pt") as f:
+            meta = f.metadata() or {}
+        if meta.get("format") != "lerobot_fold.DescriptorNet":
+            raise ValueError(f"{p} does not hold lerobot_fold descriptor weights (metadata {meta})")
+        net = DescriptorNet(DescriptorNetConfig(descriptor_dim=int(meta["descriptor_dim"])))
+        net.load_state_dict(load_file(str(p)))
+        return cls(net, device)
+
+    @torch.no_grad()
+    def compute(self, rgb: np.ndarray) -> np.ndarray:
+        """Descriptors of every pixel: float32 H x W x D for an H x W x 3 uint8 RGB frame."""
+        x = torch.from_numpy(np.ascontiguousarray(require_rgb(rgb, "rgb"))).to(self.device)
+        x = x.permute(2, 0, 1)[None].float().div(255.0)
+        return self.net(x)[0].permute(1, 2, 0).cpu().numpy().astype(np.float32)
+
+    @staticmethod
+    def match(desc_a: np.ndarray, uv_a: np.ndarray, desc_b: np.ndarray, mask_b: np.ndarray | None = None) -> np.ndarray:
+        """For pixels ``uv_a`` (N x 2, u v) of image A, the pixel of B (N x 2) with the nearest descriptor
+        (L2), searched over ``mask_b`` (H x W bool) or the whole image."""
+        uv_a = np.asarray(uv_a).reshape(-1, 2).round().astype(int)
+        q = torch.from_numpy(desc_a[uv_a[:, 1], uv_a[:, 0]])
+        h, w, d = desc_b.shape
+        flat = torch.from_numpy(desc_b.reshape(-1, d))
+        idx = np.arange(h * w) if mask_b is None else np.flatnonzero(mask_b)
+        if len(idx) == 0:
+            raise ValueError("mask_b selects no pixel of image B")
+        best = torch.cdist(q, flat[idx]).argmin(1).numpy()
+        pick = idx[best]
+        return np.stack([pick % w, pick // w], -1)

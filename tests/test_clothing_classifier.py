@@ -1,0 +1,86 @@
+"""The clothing-state SVC: synthetic shapes with a known answer, persistence, bad input, the shipped model."""
+
+import cv2
+import numpy as np
+import pytest
+
+from lerobot_fold.classify import clothing_features
+from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassifier
+
+TSHIRT = np.array([[-40, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-40, 60], [-40, -15],
+                   [-55, -5], [-70, -30]], float)
+LEFT_FOLDED = np.array([[-15, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-15, 60]], float)
+
+
+def shape_mask(poly: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The polygon at a random rotation (±25°), scale (0.7-1.3) and position, with jittered vertices."""
+    a, s = np.deg2rad(rng.uniform(-25, 25)), rng.uniform(0.7, 1.3)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    pts = (poly + rng.normal(0, 2.0, poly.shape)) * s @ R.T + rng.uniform([120, 100], [200, 140])
+    m = np.zeros((240, 320), np.uint8)
+    cv2.fillPoly(m, [pts.round().astype(np.int32)], 1)
+    return m.astype(bool)
+
+
+def dataset(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    masks, labels = [], []
+    for i in range(n):
+        correct = i % 2 == 0
+        masks.append(shape_mask(LEFT_FOLDED if correct else TSHIRT, rng))
+        labels.append(correct)
+    X = np.stack([clothing_features(m) for m in masks])
+    return X, np.array(["left_fold"] * n), np.array(labels)
+
+
+def test_separates_folded_from_unfolded_shapes_on_held_out_samples(tmp_path):
+    X, folds, y = dataset(80, seed=0)
+    clf = ClothingStateClassifier.fit(X, folds, y)
+    Xt, ft, yt = dataset(60, seed=1)
+    assert (clf.predict(Xt, ft) == yt).mean() >= 0.95
+    # Persistence: the loaded model predicts the same.
+    path = clf.save(tmp_path / "svc.joblib")
+    again = ClothingStateClassifier.load(path)
+    assert np.array_equal(again.predict(Xt, ft), clf.predict(Xt, ft))
+    assert path.with_suffix(".json").exists()
+    rng = np.random.default_rng(5)
+    assert again.is_correct(shape_mask(LEFT_FOLDED, rng), "left_fold")
+    assert not again.is_correct(shape_mask(TSHIRT, rng), "left_fold")
+    with pytest.raises(ValueError, match="no model for fold"):
+        again.is_correct(shape_mask(TSHIRT, rng), "mid_fold")
+
+
+def test_bad_training_input_is_refused():
+    X, folds, y = dataset(10, seed=2)
+    with pytest.raises(ValueError, match="only correct"):
+        ClothingStateClassifier.fit(X, folds, np.ones(10, bool))
+    bad = X.copy()
+    bad[0, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        ClothingStateClassifier.fit(bad, folds, y)
+    with pytest.raises(ValueError, match="N x 67"):
+        ClothingStateClassifier.fit(X[:, :10], folds, y)
+    with pytest.raises(FileNotFoundError, match="lerobot-fold-classifier train"):
+        ClothingStateClassifier.load("/nonexistent/svc.joblib")
+
+
+def test_shipped_model_loads_and_knows_every_fold():
+    clf = ClothingStateClassifier.load()
+    assert DEFAULT_MODEL.is_file()
+    assert set(clf.models) == {"left_fold", "right_fold", "mid_fold"}
+    assert clf.meta["n_samples"] > 500
+
+
+@pytest.mark.slow
+def test_shipped_model_on_a_held_out_session():
+    """A garment session on seeds the shipped model never saw, named cameras and random views."""
+    from lerobot_fold.classify.dataset import render_session
+    import tempfile
+
+    clf = ClothingStateClassifier.load()
+    assert 300 not in clf.meta["seeds"]
+    with tempfile.TemporaryDirectory() as d:
+        with np.load(render_session(("tshirt", 300, 2, d))) as z:
+            pred = clf.predict(z["features"], z["fold"])
+            acc = (pred == z["correct"]).mean()
+    assert acc >= 0.9, acc  # one session (about 48 masks); the full held-out figure is in docs/benchmarks.md
