@@ -38,6 +38,7 @@ TASKS = ("left_fold", "right_fold")
 LAMBDAS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 RAW_THRESHOLDS = (0.25, 0.35, 0.5, 0.7, 1.0, 1.5, 2.0)
 MOVING_PX = 0.5
+SEGMENTATION_FLOWS = ("dis_ultrafast", "dis_medium")
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -65,20 +66,21 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
             next(gen, None)  # one more control step between the two frames
             frame = probe.after()
             moving = np.linalg.norm(frame.flow, axis=-1) >= MOVING_PX
-            rec = {}
+            rec, computed = {}, {}
             for name, cfg in FLOWS.items():
-                F = compute_flow(frame.rgb0, frame.rgb1, cfg)
+                F = computed[name] = compute_flow(frame.rgb0, frame.rgb1, cfg)
                 epe = np.linalg.norm(F - frame.flow, axis=-1)
                 rec[name] = (float(epe[frame.valid].mean()),
                              float(epe[moving].mean()) if moving.sum() >= 50 else float("nan"))
-                if name == "dis_medium":
-                    F_medium = F
             out["flow"].append(rec)
             if moving.sum() >= 100:
-                mag = np.linalg.norm(F_medium, axis=-1)
-                seg = {"raw": [iou(mag >= t, moving) for t in RAW_THRESHOLDS],
-                       "refined": [iou(refined_flow(frame.rgb0, frame.rgb1, RefinedFlowConfig(lam=lam), flow=F_medium).mask,
-                                       moving) for lam in LAMBDAS]}
+                seg = {}
+                for name in SEGMENTATION_FLOWS:
+                    F = computed[name]
+                    mag = np.linalg.norm(F, axis=-1)
+                    seg[name] = {"raw": [iou(mag >= t, moving) for t in RAW_THRESHOLDS],
+                                 "refined": [iou(refined_flow(frame.rgb0, frame.rgb1, RefinedFlowConfig(lam=lam),
+                                                              flow=F).mask, moving) for lam in LAMBDAS]}
                 out["segmentation"].append(seg)
         rgb, depth = world.render(camera)
         state = board.update(rgb, depth)
@@ -101,7 +103,7 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
     return out
 
 
-def summarise(sessions: list[dict], lam_index: int, raw_index: int) -> dict:
+def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
     flow = {name: [np.nanmean([r[name][0] for s in sessions for r in s["flow"]]),
                    np.nanmean([r[name][1] for s in sessions for r in s["flow"]])] for name in FLOWS}
     seg = [x for s in sessions for x in s["segmentation"]]
@@ -117,10 +119,13 @@ def summarise(sessions: list[dict], lam_index: int, raw_index: int) -> dict:
     during = np.concatenate([s["board_during_mm"] for s in sessions])
     return {
         "flow_epe_px": {k: {"all_pixels": round(float(v[0]), 3), "moving_pixels": round(float(v[1]), 3)} for k, v in flow.items()},
-        "segmentation_iou": {"frames": len(seg),
-                             "refined": {"lam": LAMBDAS[lam_index], "mean_iou": float(np.mean([x["refined"][lam_index] for x in seg]))},
-                             "raw_threshold": {"threshold_px": RAW_THRESHOLDS[raw_index],
-                                               "mean_iou": float(np.mean([x["raw"][raw_index] for x in seg]))}},
+        "segmentation_iou": {name: {
+            "frames": len(seg),
+            "refined": {"lam": LAMBDAS[li], "mean_iou": float(np.mean([x[name]["refined"][li] for x in seg]))},
+            "raw_threshold": {"threshold_px": RAW_THRESHOLDS[ri], "mean_iou": float(np.mean([x[name]["raw"][ri] for x in seg]))},
+            "refined_over_raw": float(np.mean([x[name]["refined"][li] for x in seg])
+                                      / max(np.mean([x[name]["raw"][ri] for x in seg]), 1e-9)),
+        } for name, (li, ri) in choice.items()},
         "tool_pose": tool,
         "board_vertices_mm": {"before_median": float(np.median(before)), "before_max": float(before.max()),
                               "during_median": float(np.median(during)), "during_p90": float(np.percentile(during, 90)),
@@ -147,14 +152,15 @@ def main() -> None:
     args = ap.parse_args()
     print("tuning λ and the raw threshold on seeds", args.tune_seeds)
     tune = [x for s in run(args.tune_seeds, args.every) for x in s["segmentation"]]
-    lam_index = int(np.argmax([np.mean([x["refined"][i] for x in tune]) for i in range(len(LAMBDAS))]))
-    raw_index = int(np.argmax([np.mean([x["raw"][i] for x in tune]) for i in range(len(RAW_THRESHOLDS))]))
-    print(f"chosen: λ = {LAMBDAS[lam_index]}, raw threshold = {RAW_THRESHOLDS[raw_index]} px")
+    choice = {}
+    for name in SEGMENTATION_FLOWS:
+        li = int(np.argmax([np.mean([x[name]["refined"][i] for x in tune]) for i in range(len(LAMBDAS))]))
+        ri = int(np.argmax([np.mean([x[name]["raw"][i] for x in tune]) for i in range(len(RAW_THRESHOLDS))]))
+        choice[name] = (li, ri)
+        print(f"{name}: chosen λ = {LAMBDAS[li]}, raw threshold = {RAW_THRESHOLDS[ri]} px")
     print("held-out seeds", args.seeds)
-    result = summarise(run(args.seeds, args.every), lam_index, raw_index)
+    result = summarise(run(args.seeds, args.every), choice)
     result["seeds"], result["tune_seeds"] = args.seeds, args.tune_seeds
-    seg = result["segmentation_iou"]
-    result["refined_over_raw_iou"] = seg["refined"]["mean_iou"] / max(seg["raw_threshold"]["mean_iou"], 1e-9)
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

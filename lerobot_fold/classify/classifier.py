@@ -14,6 +14,7 @@ from pathlib import Path
 
 import joblib
 import numpy as np
+from sklearn.model_selection import GridSearchCV, GroupKFold
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
@@ -26,12 +27,22 @@ DEFAULT_MODEL = Path(__file__).parent / "models" / "clothing_state_svc.joblib"
 
 @dataclass(frozen=True)
 class SVCConfig:
-    """Args: C, gamma, kernel: `sklearn.svm.SVC`'s; class_weight balanced: wrong states outnumber correct ones."""
+    """Args:
+    C, gamma, kernel: `sklearn.svm.SVC`'s (used as given when ``search`` is off).
+    class_weight: balanced, as wrong states outnumber correct ones.
+    search: choose C and gamma per fold by grouped cross-validation (groups: the sessions' seeds, so a
+        garment session is never split between training and validation).
+    C_grid, gamma_grid, cv_folds: the search grid and its number of folds.
+    """
 
     C: float = 10.0
     gamma: str | float = "scale"
     kernel: str = "rbf"
     class_weight: str | None = "balanced"
+    search: bool = True
+    C_grid: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0, 30.0)
+    gamma_grid: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1)
+    cv_folds: int = 4
 
 
 class ClothingStateClassifier:
@@ -42,13 +53,16 @@ class ClothingStateClassifier:
 
     @classmethod
     def fit(cls, features: np.ndarray, folds: np.ndarray, labels: np.ndarray, config: SVCConfig = SVCConfig(),
-            meta: dict | None = None) -> "ClothingStateClassifier":
-        """Train one SVC per fold from features (N x 67), the fold each sample follows, and correct/wrong labels."""
+            meta: dict | None = None, groups: np.ndarray | None = None) -> "ClothingStateClassifier":
+        """Train one SVC per fold from features (N x 67), the fold each sample follows, and correct/wrong labels.
+
+        ``groups`` (e.g. the session seed per sample) enables the grouped hyper-parameter search.
+        """
         X = _require_features(features)
         folds, labels = np.asarray(folds), np.asarray(labels, bool)
         if not (len(folds) == len(labels) == len(X)):
             raise ValueError(f"features ({len(X)}), folds ({len(folds)}) and labels ({len(labels)}) differ in length")
-        models = {}
+        models, chosen = {}, {}
         for fold in FOLDS:
             sel = folds == fold
             if sel.sum() == 0:
@@ -58,7 +72,20 @@ class ClothingStateClassifier:
                 raise ValueError(f"{fold}: the training data holds only {'correct' if y.all() else 'wrong'} states; "
                                  "an SVC needs both (render wrong folds too)")
             svc = SVC(C=config.C, gamma=config.gamma, kernel=config.kernel, class_weight=config.class_weight)
-            models[fold] = make_pipeline(StandardScaler(), svc).fit(X[sel], y)
+            pipe = make_pipeline(StandardScaler(), svc)
+            if config.search and groups is not None and len(np.unique(np.asarray(groups)[sel])) >= config.cv_folds:
+                grid = {"svc__C": list(config.C_grid), "svc__gamma": list(config.gamma_grid)}
+                search = GridSearchCV(pipe, grid, cv=GroupKFold(config.cv_folds), scoring="balanced_accuracy")
+                search.fit(X[sel], y, groups=np.asarray(groups)[sel])
+                pipe = search.best_estimator_
+                chosen[fold] = {"C": search.best_params_["svc__C"], "gamma": search.best_params_["svc__gamma"],
+                                "cv_balanced_accuracy": float(search.best_score_)}
+            else:
+                pipe.fit(X[sel], y)
+            models[fold] = pipe
+        meta = dict(meta or {})
+        if chosen:
+            meta["search"] = chosen
         return cls(models, config, meta)
 
     def predict(self, features: np.ndarray, folds: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ so training and evaluation reuse renders, and features can be recomputed without
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -75,7 +76,7 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
     missing = [j for j in jobs if not session_path(Path(data_dir), j[0], j[1], n_views).exists()]
     if missing:
         if num_workers > 1:
-            with ProcessPoolExecutor(num_workers) as pool:
+            with ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
                 list(tqdm(pool.map(render_session, missing), total=len(missing), desc="rendering fold states"))
         else:
             for j in tqdm(missing, desc="rendering fold states"):

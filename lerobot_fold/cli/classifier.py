@@ -84,7 +84,7 @@ def train(cfg: ClassifierTrainConfig) -> dict:
     data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
     meta = {"garments": cfg.garments, "seeds": cfg.seeds, "random_views": cfg.random_views, "n_samples": len(data),
             "colours": sorted(set(data.colour.tolist()))}
-    clf = ClothingStateClassifier.fit(data.features, data.fold, data.correct, cfg.svc, meta)
+    clf = ClothingStateClassifier.fit(data.features, data.fold, data.correct, cfg.svc, meta, groups=data.seed)
     path = clf.save(cfg.output)
     report = {"model": str(path), **meta, "training": accuracy_report(clf, data)}
     logging.info("trained on %d masks (%s): training accuracy %.3f -> %s", len(data), ", ".join(cfg.garments),

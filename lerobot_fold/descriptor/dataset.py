@@ -10,6 +10,7 @@ board frame in the world). The episode's task string names the scene.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,7 +67,7 @@ def write_dataset(specs: list[SceneSpec], root: str | Path, repo_id: str = "loca
                                use_videos=True)
     jobs = [(s, trajectory, width, height) for s in specs]
     try:
-        with ProcessPoolExecutor(num_workers) as pool:
+        with ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             for spec, views in tqdm(pool.map(_render, jobs), total=len(jobs), desc="rendering descriptor scenes"):
                 if len(views) < 2:
                     logging.warning("scene %s: only %d reachable views, skipped", spec.name, len(views))

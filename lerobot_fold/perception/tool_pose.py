@@ -53,7 +53,7 @@ class ToolPoseTracker:
     """Plate pose per frame of one calibrated camera (``T_world_cam`` in the OpenCV camera frame)."""
 
     def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None,
-                 ambiguity_px: float = 0.5):
+                 ambiguity_px: float = 0.5, window_fraction: float = 0.2):
         self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
@@ -62,6 +62,7 @@ class ToolPoseTracker:
         self.detector = _aruco_detector(cv2.aruco.CORNER_REFINE_SUBPIX)
         self.depth_detector = _aruco_detector(cv2.aruco.CORNER_REFINE_CONTOUR)
         self.intrinsics = intrinsics
+        self.window_fraction = window_fraction
         self.ambiguity_px = ambiguity_px
         self.min_depth_pixels, self.max_plane_rms_m, self.max_fit_rms_m = 12, 0.003, 0.005
         self.last: Pose | None = None
@@ -78,18 +79,64 @@ class ToolPoseTracker:
         the least reprojection error wins, ties (within ``ambiguity_px``, the planar flip of a small
         marker) going to the one nearest the last pose. With depth, each marker's plane from its depth
         pixels fixes that ambiguity: the corners cast onto it give the pose by one rigid fit (`_depth_pose`).
+        After a detection the next frame is searched in a window around the cube first
+        (``window_fraction`` of the image width on each side), the whole frame when that fails.
         """
         grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
         if depth is not None:
             depth = require_depth(depth, self.intrinsics)
-        found, ids, _ = (self.detector if depth is None else self.depth_detector).detectMarkers(grey)
-        used = [] if ids is None else [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), found)
-                                        if int(i) in self.corners]
+        detector = self.detector if depth is None else self.depth_detector
+        window = self._search_window() if self.last is not None and self.age == 0 else None
+        used = self._detect(detector, grey, window) if window is not None else []
+        if not used:  # no tracking window, or the tool left it: the whole frame
+            used = self._detect(detector, grey, None)
         if not used:
             self.age += 1
             return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
         obj = np.concatenate([self.corners[i] for i, _ in used])
         img = np.concatenate([c for _, c in used])
+        solved = self._depth_pose(used, depth) if depth is not None else None
+        if solved is None:
+            solved = self._pnp_pose(obj, img, used)
+        if solved is None:
+            self.age += 1
+            return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
+        rvec, tvec = solved
+        proj, _ = cv2.projectPoints(obj, rvec, tvec, self.K, None)
+        rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
+        R, _ = cv2.Rodrigues(rvec)
+        pose = self.T_world_cam @ Pose(tvec.ravel(), quat_from_matrix(R))
+        self.last, self.age = pose, 0
+        return ToolPoseEstimate(True, pose, 0, tuple(i for i, _ in used), rms)
+
+    def _search_window(self) -> tuple[int, int, int, int] | None:
+        """(u0, v0, u1, v1): a window around the cube where the last frame saw it."""
+        T_cam_plate = self.T_world_cam.inverse() @ self.last
+        centre = T_cam_plate.transform(self.tool.cube_pose().position)
+        if centre[2] <= 0:
+            return None
+        u, v = self.K[0, 0] * centre[0] / centre[2] + self.K[0, 2], self.K[1, 1] * centre[1] / centre[2] + self.K[1, 2]
+        half = self.window_fraction * self.intrinsics.width
+        u0, v0 = int(max(u - half, 0)), int(max(v - half, 0))
+        u1, v1 = int(min(u + half, self.intrinsics.width)), int(min(v + half, self.intrinsics.height))
+        return (u0, v0, u1, v1) if u1 - u0 > 16 and v1 - v0 > 16 else None
+
+    def _detect(self, detector, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
+        """Tool markers (id, 4 x 2 corners in full-frame pixels) in ``window`` (or the whole frame)."""
+        if window is None:
+            found, ids, _ = detector.detectMarkers(grey)
+            offset = np.zeros(2)
+        else:
+            u0, v0, u1, v1 = window
+            found, ids, _ = detector.detectMarkers(np.ascontiguousarray(grey[v0:v1, u0:u1]))
+            offset = np.array([u0, v0], float)
+        if ids is None:
+            return []
+        return [(int(i), c.reshape(4, 2).astype(np.float64) + offset) for i, c in zip(ids.ravel(), found)
+                if int(i) in self.corners]
+
+    def _pnp_pose(self, obj: np.ndarray, img: np.ndarray, used) -> tuple[np.ndarray, np.ndarray] | None:
+        """RGB-only T_cam_plate: each IPPE solution refined over every corner; ties go to the last pose."""
         candidates = []
         for rvec, tvec in self._planar_solutions(used):
             rvec, tvec = cv2.solvePnPRefineLM(obj, img, self.K, None, rvec, tvec)
@@ -98,20 +145,11 @@ class ToolPoseTracker:
             if np.isfinite(rms) and tvec[2, 0] > 0:
                 candidates.append((rms, rvec, tvec))
         if not candidates:
-            self.age += 1
-            return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
-        best_rms = min(c[0] for c in candidates)
-        close = [c for c in candidates if c[0] <= best_rms + self.ambiguity_px]
-        rms, rvec, tvec = min(close, key=lambda c: (self._rotation_from_last(c[1]), c[0]))
-        fused = self._depth_pose(used, depth) if depth is not None else None
-        if fused is not None:
-            rvec, tvec = fused
-            proj, _ = cv2.projectPoints(obj, rvec, tvec, self.K, None)
-            rms = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - img) ** 2, axis=1))))
-        R, _ = cv2.Rodrigues(rvec)
-        pose = self.T_world_cam @ Pose(tvec.ravel(), quat_from_matrix(R))
-        self.last, self.age = pose, 0
-        return ToolPoseEstimate(True, pose, 0, tuple(i for i, _ in used), rms)
+            return None
+        best = min(c[0] for c in candidates)
+        close = [c for c in candidates if c[0] <= best + self.ambiguity_px]
+        _, rvec, tvec = min(close, key=lambda c: (self._rotation_from_last(c[1]), c[0]))
+        return rvec, tvec
 
     def _planar_solutions(self, used) -> list[tuple[np.ndarray, np.ndarray]]:
         """T_cam_plate (rvec, tvec) from both IPPE_SQUARE solutions of every detected marker."""

@@ -1,0 +1,122 @@
+"""The dense descriptor: loss on hand-computed tensors, correspondences on a synthetic scene, shipped weights."""
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_fold.descriptor.correspondence import correspondences
+from lerobot_fold.descriptor.loss import ContrastiveLossConfig, pixelwise_contrastive_loss
+from lerobot_fold.perception.camera import CameraIntrinsics, camera_depth, intersect_plane, project
+from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
+
+
+def two_descriptor_images():
+    d_a = torch.tensor([[[0.0, 1.0, 0.0]], [[0.0, 0.0, 0.0]]])  # D=2, H=1, W=3
+    d_b = torch.tensor([[[0.0, 1.0, 0.3]], [[1.0, 0.0, 0.4]]])
+    matches_a = torch.tensor([[0, 0], [1, 0]])
+    matches_b = torch.tensor([[0, 0], [1, 0]])
+    non_a = torch.tensor([[2, 0], [0, 0]])
+    non_b = torch.tensor([[2, 0], [1, 0]])
+    return d_a, d_b, matches_a, matches_b, non_a, non_b
+
+
+@pytest.mark.parametrize("variant,scaled,expected", [
+    # matches: distances² 1 and 0 -> 0.5. Non-matches: distances 0.5 and 1 with margin 0.8.
+    ("paper", True, 0.5 + (0.8 - 0.5) ** 2),          # one hard negative: 0.09 / 1
+    ("paper", False, 0.5 + (0.8 - 0.5) ** 2 / 2),     # averaged over both non-matches
+    ("reference", True, 0.5 + (0.8 - 0.25)),          # hinge on the squared distance: 0.55 / 1
+    ("reference", False, 0.5 + (0.8 - 0.25) / 2),
+])
+def test_contrastive_loss_on_hand_computed_tensors(variant, scaled, expected):
+    cfg = ContrastiveLossConfig(variant=variant, margin=0.8, hard_negative_scaling=scaled)
+    loss, info = pixelwise_contrastive_loss(*two_descriptor_images(), cfg)
+    assert loss.item() == pytest.approx(expected, abs=1e-6)
+    assert info["match"] == pytest.approx(0.5) and info["hard_negatives"] == 1
+
+
+def test_contrastive_loss_gradients_pull_matches_and_push_non_matches():
+    d_a, d_b, ma, mb, na, nb = two_descriptor_images()
+    d_b = d_b.clone().requires_grad_(True)
+    loss, _ = pixelwise_contrastive_loss(d_a, d_b, ma, mb, na, nb, ContrastiveLossConfig(margin=0.8))
+    loss.backward()
+    # Descending the gradient moves b(0,0) towards a(0,0) = (0, 0) and b(2,0) away from a(2,0) = (0, 0).
+    assert d_b.grad[1, 0, 0] > 0
+    assert d_b.grad[0, 0, 2] < 0 and d_b.grad[1, 0, 2] < 0
+    with pytest.raises(ValueError, match="variant"):
+        ContrastiveLossConfig(variant="triplet")
+
+
+def plane_scene(T_cam: Pose, K: CameraIntrinsics) -> np.ndarray:
+    """Depth of the plane z = 0 seen by a camera (ray casting)."""
+    v, u = np.mgrid[0:K.height, 0:K.width]
+    p = intersect_plane(np.stack([u.ravel(), v.ravel()], -1), K, T_cam, np.zeros(3), [0, 0, 1.0])
+    return camera_depth(p, T_cam).reshape(K.height, K.width)
+
+
+def down_camera(x: float, tilt_deg: float) -> Pose:
+    R = axis_angle_matrix([1, 0, 0], np.deg2rad(tilt_deg)) @ np.diag([1.0, -1.0, -1.0])
+    return Pose([x, 0.0, 0.8], quat_from_matrix(R))
+
+
+def test_correspondences_on_a_plane_seen_from_two_poses():
+    K = CameraIntrinsics.from_fovy(160, 120)
+    Ta, Tb = down_camera(0.0, 0.0), down_camera(0.1, 15.0)
+    da, db = plane_scene(Ta, K), plane_scene(Tb, K)
+    v, u = np.mgrid[10:110:10, 10:150:10]
+    uv = np.stack([u.ravel(), v.ravel()], -1)
+    ua, ub = correspondences(uv, da, Ta, db, Tb, K)
+    truth = project(intersect_plane(ua, K, Ta, np.zeros(3), [0, 0, 1.0]), K, Tb)
+    assert len(ua) > 0.5 * len(uv)
+    np.testing.assert_allclose(ub, truth, atol=1e-6)
+    # A box in front of the plane in view B hides what lies behind it: those pixels have no match.
+    blocked = db.copy()
+    blocked[:, :80] -= 0.2
+    ua2, ub2 = correspondences(uv, da, Ta, blocked, Tb, K)
+    assert len(ua2) < len(ua) and np.all(ub2[:, 0] >= 79.5)
+    # Across scenes: the same board point under another board pose.
+    board_a, board_b = Pose(np.zeros(3), [1, 0, 0, 0]), Pose([0.05, 0.0, 0.0], [1, 0, 0, 0])
+    ua3, ub3 = correspondences(uv, da, Ta, db, Tb, K, board_a=board_a, board_b=board_b)
+    moved = intersect_plane(ua3, K, Ta, np.zeros(3), [0, 0, 1.0]) + [0.05, 0, 0]
+    np.testing.assert_allclose(ub3, project(moved, K, Tb), atol=1e-6)
+
+
+def test_shipped_weights_give_the_documented_shape():
+    from lerobot_fold.perception import DenseDescriptor
+
+    d = DenseDescriptor.from_pretrained()
+    out = d.compute(np.zeros((240, 320, 3), np.uint8))
+    assert out.shape == (240, 320, 8) and out.dtype == np.float32 and d.dim == 8
+    with pytest.raises(FileNotFoundError, match="lerobot-fold-descriptor train"):
+        DenseDescriptor.from_pretrained("/nonexistent.safetensors")
+    with pytest.raises(ValueError, match="uint8"):
+        d.compute(np.zeros((240, 320, 3), np.float32))
+
+
+@pytest.mark.slow
+def test_generate_train_resume_and_load_through_the_cli(tmp_path):
+    """A tiny dataset through `lerobot-fold-descriptor`: 4 steps at once equal 2 steps plus 2 resumed."""
+    from safetensors.torch import load_file
+
+    from lerobot_fold.cli.descriptor import run_command
+    from lerobot_fold.descriptor.dataset import load_scenes
+    from lerobot_fold.perception import DenseDescriptor
+
+    root = tmp_path / "views"
+    scenes = ["--scenes.seeds=[3]", "--scenes.states=[bare,flat]", "--scenes.frames=5", "--scenes.num_workers=1"]
+    run_command(["generate", f"--root={root}", *scenes])
+    loaded = load_scenes(root)
+    assert len(loaded) == 2 and all(len(s.rgb) >= 2 for s in loaded)
+    assert loaded[0].depth.dtype == np.float32 and 0.2 < np.median(loaded[0].depth) < 1.5  # metres
+    common = [f"--root={root}", "--train.log_every=1", "--train.checkpoint_every=2", "--train.matches=50",
+              "--train.non_matches_per_match=20", "--train.threads=1"]
+    run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'once'}"])
+    run_command(["train", *common, "--train.steps=2", f"--output_dir={tmp_path / 'twice'}"])
+    run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'twice'}", "--resume=true"])
+    a, b = load_file(tmp_path / "once" / "model.safetensors"), load_file(tmp_path / "twice" / "model.safetensors")
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6)
+    d = DenseDescriptor.from_pretrained(tmp_path / "once")
+    assert d.compute(loaded[0].rgb[0]).shape == (240, 320, 8)
+    assert (tmp_path / "once" / "logs").exists() and (tmp_path / "once" / "train_summary.json").exists()
+    with pytest.raises(FileExistsError, match="resume"):
+        run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'once'}"])
