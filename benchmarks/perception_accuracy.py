@@ -10,7 +10,9 @@ Each session folds one panel with the scripted demonstrator (demonstrator camera
   the tuning seeds, then both are scored on the held-out seeds;
 - tool pose at 640x480 and 320x240: median position / angle error and the detection rate over frames
   in which a marker face is visible;
-- board vertices: all 16 panel corners, before the fold (initialisation) and during/after it.
+- board vertices: all 16 panel corners, before the fold (initialisation) and during/after it (the
+  mid fold starts from the garment as the left and right folds left it; the garment's normal is
+  passed for the hidden upper middle corners).
 
     .venv/bin/python benchmarks/perception_accuracy.py [--seeds 61 62 63] [--tune_seeds 51 52]
 """
@@ -26,15 +28,19 @@ import numpy as np
 
 from lerobot_fold.perception import FlowConfig, RefinedFlowConfig, compute_flow, refined_flow
 from lerobot_fold.perception.board_vertices import PANELS, BoardVertexTracker
+from lerobot_fold.perception.garment_geometry import garment_geometry
+from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.perception.tool_pose import ToolPoseTracker
 from lerobot_fold.sim.ground_truth import MotionFieldProbe, expert_fold_steps, visible_marker_faces
+from lerobot_fold.sim.env import run_expert_fold
+from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.world import FoldWorld, WorldConfig
 from lerobot_fold.transforms import rotation_angle
 
 FLOWS = {"dis_ultrafast": FlowConfig(dis_preset="ultrafast"), "dis_fast": FlowConfig(dis_preset="fast"),
          "dis_medium": FlowConfig(dis_preset="medium"), "farneback": FlowConfig(method="farneback")}
-VIEWS = (("human", "demonstrator"), ("robot", "workspace"))
-TASKS = ("left_fold", "right_fold")
+SESSIONS = (("human", "demonstrator", "left_fold"), ("robot", "workspace", "right_fold"),
+            ("human", "demonstrator", "mid_fold"))
 LAMBDAS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 RAW_THRESHOLDS = (0.25, 0.35, 0.5, 0.7, 1.0, 1.5, 2.0)
 MOVING_PX = 0.5
@@ -48,6 +54,8 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 def session(seed: int, embodiment: str, camera: str, task: str, every: int, flows: bool) -> dict:
     world = FoldWorld(WorldConfig(seed=seed, embodiment=embodiment))
     world.step(100)
+    if task == "mid_fold":  # the garment as the left and right folds left it, panels open again
+        world.set_state({"physics": mid_fold_start(world, run_expert_fold), "plate_target": world.home_pose})
     rgb, depth = world.render(camera)
     board = BoardVertexTracker(world.intrinsics(), world.extrinsics(camera), world.board)
     truth = np.concatenate([world.panel_corners_world(p) for p in PANELS])
@@ -83,7 +91,13 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
                                                               flow=F).mask, moving) for lam in LAMBDAS]}
                 out["segmentation"].append(seg)
         rgb, depth = world.render(camera)
-        state = board.update(rgb, depth)
+        try:
+            garment = garment_geometry(garment_mask(rgb), depth, world.intrinsics(), world.extrinsics(camera))
+            normal = garment.normal_world if garment.detected else None
+        except ValueError:
+            normal = None
+        state = board.update(rgb, depth, garment_normal=normal)
+        out["hidden_upper_middle"] = out.get("hidden_upper_middle", 0) + int(state.hidden_upper_middle)
         truth = np.concatenate([world.panel_corners_world(p) for p in PANELS])
         out["board_during_mm"] += (np.linalg.norm(state.all_corners() - truth, axis=1) * 1e3).tolist()
         plate = world.plate_pose()
@@ -117,6 +131,7 @@ def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
                       "p90_position_mm": float(np.percentile(det[:, 1], 90)) if len(det) else float("nan")}
     before = np.concatenate([s["board_before_mm"] for s in sessions])
     during = np.concatenate([s["board_during_mm"] for s in sessions])
+    hidden = int(sum(s.get("hidden_upper_middle", 0) for s in sessions))
     return {
         "flow_epe_px": {k: {"all_pixels": round(float(v[0]), 3), "moving_pixels": round(float(v[1]), 3)} for k, v in flow.items()},
         "segmentation_iou": {name: {
@@ -129,14 +144,14 @@ def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
         "tool_pose": tool,
         "board_vertices_mm": {"before_median": float(np.median(before)), "before_max": float(before.max()),
                               "during_median": float(np.median(during)), "during_p90": float(np.percentile(during, 90)),
-                              "during_max": float(during.max())},
+                              "during_max": float(during.max()), "frames_with_hidden_upper_middle": hidden},
     }
 
 
 def run(seeds: list[int], every: int, flows: bool = True) -> list[dict]:
     sessions = []
     for seed in seeds:
-        for (embodiment, camera), task in zip(VIEWS, TASKS):
+        for embodiment, camera, task in SESSIONS:
             t = time.perf_counter()
             sessions.append(session(seed, embodiment, camera, task, every, flows))
             print(f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t:.0f} s", flush=True)

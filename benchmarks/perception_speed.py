@@ -61,7 +61,7 @@ def frames(camera: str = "workspace"):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", default="fast", help="DIS preset of the pipeline's flow")
+    ap.add_argument("--preset", default="ultrafast", help="DIS preset of the pipeline's flow")
     ap.add_argument("--repeats", type=int, default=50)
     ap.add_argument("--output", default="outputs/benchmarks/perception_speed.json")
     args = ap.parse_args()
@@ -108,7 +108,11 @@ def main() -> None:
     print("not per frame:")
     for name, ms in once.items():
         print(f"  {name:38s} {ms:7.2f} ms")
-    print("  dense descriptor                       not built yet (issue 5)")
+    from lerobot_fold.perception import DenseDescriptor
+
+    descriptor = DenseDescriptor.from_pretrained()
+    once["dense descriptor (shipped, D = 8)"] = median_ms(lambda: descriptor.compute(rgb), 10)
+    print(f"  {'dense descriptor (shipped, D = 8)':38s} {once['dense descriptor (shipped, D = 8)']:7.2f} ms")
     result = {"resolution": [320, 240], "preset": args.preset, "pipeline_ms": pipeline, "total_ms": total, "fps": fps,
               "ratio_vs_real_time": fps / REAL_TIME_FPS, "ratio_vs_goal": fps / GOAL_FPS, "flow_ms": flows, "once_ms": once}
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)

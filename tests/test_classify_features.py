@@ -51,10 +51,10 @@ def test_radial_bins_turn_with_the_garment():
     from lerobot_fold.classify.features import N_BINS, principal_direction
 
     ref = tshirt_mask(size=(400, 400), centre=(200, 200), angle_deg=10)
-    base = clothing_features(ref)
+    base = clothing_features(ref, bin_origin="principal")
     for angle in (55, 100, -70):
         turned = tshirt_mask(size=(400, 400), centre=(200, 200), angle_deg=10 + angle)
-        f = clothing_features(turned)
+        f = clothing_features(turned, bin_origin="principal")
         areas, ref_areas = f[:N_BINS * 5:5], base[:N_BINS * 5:5]
         assert np.abs(areas - ref_areas).max() < 0.01
         d = np.deg2rad(angle)  # image angles are clockwise (v down); principal_direction is counter-clockwise

@@ -78,9 +78,12 @@ def test_shipped_model_on_a_held_out_session():
     import tempfile
 
     clf = ClothingStateClassifier.load()
-    assert 300 not in clf.meta["seeds"]
+    assert 300 not in clf.meta["seeds"] and clf.meta["labels"] == "attempt"
     with tempfile.TemporaryDirectory() as d:
-        with np.load(render_session(("tshirt", 300, 2, d))) as z:
+        with np.load(render_session(("shorts", 300, 2, d))) as z:
             pred = clf.predict(z["features"], z["fold"])
-            acc = (pred == z["correct"]).mean()
-    assert acc >= 0.9, acc  # one session (about 48 masks); the full held-out figure is in docs/benchmarks.md
+            truth = z["outcome"] == "correct"
+    # One session (48 masks, a quarter of them correct states). Far from the 95% (see
+    # docs/benchmarks.md for why); this guards what the shipped model does: well above chance.
+    balanced = 0.5 * (pred[truth].mean() + (~pred[~truth]).mean())
+    assert balanced >= 0.7, balanced

@@ -39,7 +39,7 @@ class SVCConfig:
     gamma: str | float = "scale"
     kernel: str = "rbf"
     class_weight: str | None = "balanced"
-    search: bool = True
+    search: bool = False
     C_grid: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0, 30.0)
     gamma_grid: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1)
     cv_folds: int = 4

@@ -44,8 +44,11 @@ class FeatureSet:
         return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in ("features", *META)})
 
 
+DATA_VERSION = 2  # 2: labels from the simulator's fold metrics
+
+
 def session_path(data_dir: Path, garment: str, seed: int, n_views: int) -> Path:
-    return Path(data_dir) / f"{garment}_seed{seed}_v{n_views}.npz"
+    return Path(data_dir) / f"{garment}_seed{seed}_v{n_views}_d{DATA_VERSION}.npz"
 
 
 def render_session(args: tuple[str, int, int, str]) -> str:
@@ -66,12 +69,19 @@ def render_session(args: tuple[str, int, int, str]) -> str:
     return str(path)
 
 
+LABELS = ("attempt", "simulator")
+
+
 def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path,
-                      num_workers: int = 2, recompute: bool = True) -> FeatureSet:
+                      num_workers: int = 2, recompute: bool = True, labels: str = "attempt") -> FeatureSet:
     """Features of every (garment, seed) session, rendering the missing ones with ``num_workers`` processes.
 
     ``recompute``: compute the features from the stored masks (the cached ones may be from an older version).
+    ``labels``: ``attempt`` (correct = the expert's fold was run) or ``simulator`` (correct = the
+    simulator's fold metrics pass). See docs/perception.md for why they differ today.
     """
+    if labels not in LABELS:
+        raise ValueError(f"labels={labels!r}; choose one of {LABELS}")
     jobs = [(g, int(s), n_views, str(data_dir)) for g in garments for s in seeds]
     missing = [j for j in jobs if not session_path(Path(data_dir), j[0], j[1], n_views).exists()]
     if missing:
@@ -88,5 +98,7 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
             if recompute:  # features of this version from the stored masks
                 masks = np.unpackbits(z["masks"], axis=-1, count=int(z["mask_shape"][1])).astype(bool)
                 part.features = np.stack([clothing_features(m) for m in masks])
+            if labels == "attempt":
+                part.correct = part.outcome == "correct"
             parts.append(part)
     return FeatureSet.concat(parts)

@@ -54,13 +54,14 @@ def principal_direction(mask: np.ndarray) -> float:
     return float(theta if np.sum(along**3) >= 0 else theta + np.pi)
 
 
-def clothing_features(mask: np.ndarray, bin_origin: str = "principal") -> np.ndarray:
+def clothing_features(mask: np.ndarray, bin_origin: str = "image") -> np.ndarray:
     """1-D float64 features of a garment mask (H x W, bool or 0/1): 12 bins x 5 region features, then 7 Hu moments.
 
     Bins are 30° sectors around the mask centroid, counter-clockwise in the image (v down). They start
-    along the mask's principal direction (``bin_origin="principal"``, the default: the features then
-    turn with the garment, like the Hu moments, for views from any side of the board), or along the
-    image +u axis (``"image"``). A bin's orientation feature is measured from the same origin.
+    along the image +u axis (``bin_origin="image"``, the default), or along the mask's principal
+    direction (``"principal"``: the features then turn with the garment, like the Hu moments; on
+    held-out views it classified worse, 0.82 against 0.87, see docs/benchmarks.md). A bin's
+    orientation feature is measured from the same origin.
     ``ValueError`` for an empty or non-2-D mask.
     """
     m = np.asarray(mask)

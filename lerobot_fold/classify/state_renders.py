@@ -9,6 +9,11 @@ board. Wrong outcomes are made on purpose from the state before each fold:
 - ``dropped``: the panel is lifted half-way over and let fall (the tool is pulled away mid-rotation);
 - ``wrong_panel``: another panel was folded instead (left <-> right; for the mid fold, the left again).
 
+Labels come from the simulator, not from what was attempted: a state is correct after fold k when
+the garment part that lay on fold k's panel lies folded over the middle (`sim.phases.fold_metrics`
+with the env's success thresholds: >= 80% of it across the hinge, mirror error <= 0.5 of unfolded).
+A dropped attempt that still turned the cloth over is thus correct, as it would be on the bench.
+
 Each sample: the mask, the fold it was taken after (``left_fold``/``right_fold``/``mid_fold``), its
 label (True: the correct state after that fold), the outcome name, garment, colour, seed and view.
 """
@@ -24,7 +29,9 @@ from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.sim.cameras import look_at_quat
 from lerobot_fold.sim.env import run_expert_fold
 from lerobot_fold.sim.expert import plan_fold
+from lerobot_fold.sim.board import TASK_PANEL
 from lerobot_fold.sim.mid_fold_start import SETTLE_SECONDS, reopen_panels, send_tool_home
+from lerobot_fold.sim.phases import PhaseThresholds, fold_metrics, vertices_on_panel
 from lerobot_fold.sim.world import HOME_IN_BOARD, FoldWorld, WorldConfig
 
 FOLDS = ("left_fold", "right_fold", "mid_fold")
@@ -117,6 +124,14 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
     photo = StatePhotographer(world, random_views(rng, n_random_views), named_views)
     samples: list[StateSample] = []
 
+    thresholds = PhaseThresholds()
+
+    def folded(fold: str, before_board: np.ndarray) -> bool:
+        panel = TASK_PANEL[fold]
+        on = vertices_on_panel(before_board, world.board, panel, thresholds.hinge_band)
+        m = fold_metrics(before_board, world.garment_vertices_board(), world.board, panel, on, thresholds.hinge_band)
+        return m.fraction_folded >= thresholds.fold_fraction_min and m.relative_error <= thresholds.relative_fold_error_max
+
     def shoot(fold: str, correct: bool, outcome: str) -> None:
         for view, mask in photo.masks():
             if mask.sum() >= 50:
@@ -126,16 +141,17 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
         world.step(100)  # the cloth settles on the board
         for fold in FOLDS:
             before = world.get_state()
+            before_board = world.garment_vertices_board()
             shoot(fold, False, "not_folded")
             for outcome, run in (("dropped", lambda: dropped_fold(world, fold)),
                                  ("wrong_panel", lambda: run_expert_fold(world, WRONG_PANEL[fold]))):
                 run()
                 settle(world)
-                shoot(fold, False, outcome)
+                shoot(fold, folded(fold, before_board), outcome)
                 world.set_state(before)
             run_expert_fold(world, fold)
             settle(world)
-            shoot(fold, True, "correct")
+            shoot(fold, folded(fold, before_board), "correct")
     finally:
         world.close()
     return samples

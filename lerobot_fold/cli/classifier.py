@@ -13,7 +13,7 @@ view. ``eval`` without ``--model`` evaluates the shipped model.
 import json
 import logging
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import draccus
@@ -34,15 +34,18 @@ class ClassifierTrainConfig:
     data_dir: cache of rendered features.
     output: where the model goes (a JSON summary lands beside it).
     num_workers: rendering processes.
+    labels: attempt (a state is correct when the expert's fold was run) or simulator (when the
+        simulator's fold metrics pass).
     svc: the SVC's hyper-parameters.
     """
 
     garments: list[str] = field(default_factory=lambda: list(GARMENTS))
-    seeds: list[int] = field(default_factory=lambda: list(range(100, 114)))
+    seeds: list[int] = field(default_factory=lambda: list(range(100, 110)))
     random_views: int = 4
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/clothing_state_svc.joblib"
     num_workers: int = 2
+    labels: str = "attempt"
     svc: SVCConfig = field(default_factory=SVCConfig)
 
 
@@ -61,6 +64,7 @@ class ClassifierEvalConfig:
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/eval.json"
     num_workers: int = 2
+    labels: str = "attempt"
 
 
 def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:
@@ -81,8 +85,9 @@ def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:
 def train(cfg: ClassifierTrainConfig) -> dict:
     for g in cfg.garments:
         require_choice("garments", g, GARMENTS)
-    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
-    meta = {"garments": cfg.garments, "seeds": cfg.seeds, "random_views": cfg.random_views, "n_samples": len(data),
+    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers,
+                             labels=cfg.labels)
+    meta = {"labels": cfg.labels, "garments": cfg.garments, "seeds": cfg.seeds, "random_views": cfg.random_views, "n_samples": len(data),
             "colours": sorted(set(data.colour.tolist()))}
     clf = ClothingStateClassifier.fit(data.features, data.fold, data.correct, cfg.svc, meta, groups=data.seed)
     path = clf.save(cfg.output)
@@ -98,7 +103,8 @@ def evaluate(cfg: ClassifierEvalConfig) -> dict:
     overlap = sorted(seen & set(cfg.seeds))
     if overlap:
         logging.warning("seeds %s were used in training: this is not a held-out evaluation", overlap)
-    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
+    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers,
+                             labels=cfg.labels)
     report = {"model": cfg.model or str(DEFAULT_MODEL), "seeds": cfg.seeds, "held_out": not overlap,
               **accuracy_report(clf, data)}
     out = Path(cfg.output)

@@ -1,9 +1,10 @@
 """How well the descriptor finds the same board point in another view, against the simulator's truth.
 
 - `match_errors`: for view pairs of held-out scenes, pixels on the bare board in view A with a true
-  correspondence in B (`correspondences`); the prediction is B's pixel with the nearest descriptor
-  over the whole image. Reported: pixel error per query. The classical reference on the same pairs and
-  pixels: SIFT descriptors at the query pixels matched to SIFT descriptors on a stride-2 grid of B.
+  correspondence in B (`correspondences`); the prediction is the pixel of B's board region (the board
+  and what lies on it, `workspace_mask`) with the nearest descriptor. Reported: pixel error per query. The classical reference on the same pairs and
+  pixels: SIFT descriptors at the query pixels matched to SIFT descriptors on a stride-2 grid of B's
+  board region.
 - `transfer_board_corners`: the board's outline key points found in the demonstrator's view (Harris +
   structure prior, `BoardVertexTracker`) are carried to the robot's view by descriptor matching,
   snapped to the nearest Harris corner there, and cast onto the board plane: the 3-D error against the
@@ -17,9 +18,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from lerobot_fold.descriptor.correspondence import board_surface_mask, correspondences
+from lerobot_fold.descriptor.correspondence import board_surface_mask, correspondences, workspace_mask
 from lerobot_fold.descriptor.dataset import SceneViews
-from lerobot_fold.perception.board_vertices import BoardVertexTracker, outline_key_points
+from lerobot_fold.perception.board_vertices import BoardVertexTracker, harris_corners, outline_key_points
 from lerobot_fold.perception.camera import camera_depth, intersect_plane, project
 from lerobot_fold.perception.descriptor import DenseDescriptor
 
@@ -41,7 +42,9 @@ class MatchErrors:
 def dense_sift(grey: np.ndarray, uv: np.ndarray, size: float = 12.0) -> np.ndarray:
     """SIFT descriptors (N x 128) at pixels ``uv`` (keypoints of diameter ``size``, upright)."""
     kps = [cv2.KeyPoint(float(u), float(v), size) for u, v in uv]
-    _, desc = cv2.SIFT_create().compute(grey, kps)
+    kept, desc = cv2.SIFT_create().compute(grey, kps)
+    if len(kept) != len(kps):
+        raise RuntimeError(f"SIFT dropped {len(kps) - len(kept)} of {len(kps)} keypoints; keep queries off the border")
     return desc
 
 
@@ -62,12 +65,14 @@ def match_errors(descriptor: DenseDescriptor, scenes: list[SceneViews], pairs_pe
             if len(ua) < 10:
                 continue
             n_pairs += 1
+            region_b = workspace_mask(scene.depth[j], scene.K, scene.T_world_cam[j], scene.board_pose)
             da, db = descriptor.compute(scene.rgb[i]), descriptor.compute(scene.rgb[j])
-            pred = DenseDescriptor.match(da, ua, db)
+            pred = DenseDescriptor.match(da, ua, db, region_b)
             d_err.append(np.linalg.norm(pred - ub, axis=1))
             ga, gb = (cv2.cvtColor(scene.rgb[k], cv2.COLOR_RGB2GRAY) for k in (i, j))
             v, u = np.mgrid[0:scene.K.height:2, 0:scene.K.width:2]
             grid = np.stack([u.ravel(), v.ravel()], -1)
+            grid = grid[region_b[grid[:, 1], grid[:, 0]]]
             sa, sb = dense_sift(ga, ua), dense_sift(gb, grid)
             nn = cv2.BFMatcher(cv2.NORM_L2).match(sa, sb)
             s_pred = grid[[m.trainIdx for m in sorted(nn, key=lambda m: m.queryIdx)]]
@@ -128,7 +133,7 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     robot = BoardVertexTracker(K, T, robot_world.board)
     plane = robot.initialize(rgb, depth).board_pose  # the board plane from the robot's depth
     uv = DenseDescriptor.match(descriptor.compute(demo_rgb), uv_demo, descriptor.compute(rgb)).astype(float)
-    harris = robot._harris_corners(rgb, np.ones(depth.shape, bool))
+    harris = harris_corners(rgb)
     snapped = uv.copy()
     if len(harris):
         d = np.linalg.norm(uv[:, None] - harris[None], axis=-1)

@@ -1,9 +1,12 @@
-"""The descriptor network: a stride-8 fully convolutional ResNet trunk, upsampled to full resolution.
+"""The descriptor network: a fully convolutional ResNet with stride-8 output, upsampled to full resolution.
 
 torchvision's ResNet-18 built with ``weights=None`` (no ImageNet weights can be downloaded here; the
-reference code starts from ImageNet ResNet-34), cut after ``layer2`` (stride 8, 128 channels), a
-1x1 convolution to D channels, bilinear upsampling to the input size. Input: float RGB in [0, 1]
-(N x 3 x H x W, normalised inside); output N x D x H x W.
+reference code starts from an ImageNet ResNet-34 with dilated last stages), up to ``layer3``. Its
+``layer2`` (stride 8) and ``layer3`` (stride 16, a receptive field of about 200 pixels) outputs are
+projected to 64 channels (1x1), the coarser one upsampled and added at stride 8 (as FCN-8s / FPN do:
+context from most of the image at stride-8 detail),
+a 3x3 and a 1x1 convolution give D channels, and bilinear upsampling the input size. Input: float
+RGB in [0, 1] (N x 3 x H x W, normalised inside); output N x D x H x W.
 """
 
 from __future__ import annotations
@@ -30,12 +33,18 @@ class DescriptorNet(nn.Module):
         super().__init__()
         self.config = config
         trunk = resnet18(weights=None)
-        self.trunk = nn.Sequential(trunk.conv1, trunk.bn1, trunk.relu, trunk.maxpool, trunk.layer1, trunk.layer2)
-        self.head = nn.Conv2d(128, config.descriptor_dim, kernel_size=1)
+        self.stem = nn.Sequential(trunk.conv1, trunk.bn1, trunk.relu, trunk.maxpool, trunk.layer1, trunk.layer2)
+        self.layer3 = trunk.layer3
+        self.lateral = nn.ModuleList([nn.Conv2d(c, 64, kernel_size=1) for c in (128, 256)])
+        self.head = nn.Sequential(nn.Conv2d(64, 64, kernel_size=3, padding=1), nn.ReLU(inplace=True),
+                                  nn.Conv2d(64, config.descriptor_dim, kernel_size=1))
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
     def forward(self, rgb: torch.Tensor) -> torch.Tensor:
         h, w = rgb.shape[-2:]
-        x = self.head(self.trunk((rgb - self.mean) / self.std))
-        return nn.functional.interpolate(x, size=(h, w), mode="bilinear", align_corners=False)
+        c2 = self.stem((rgb - self.mean) / self.std)
+        c3 = self.layer3(c2)
+        up = nn.functional.interpolate(self.lateral[1](c3), size=c2.shape[-2:], mode="bilinear", align_corners=False)
+        x = self.lateral[0](c2) + up
+        return nn.functional.interpolate(self.head(x), size=(h, w), mode="bilinear", align_corners=False)

@@ -4,7 +4,8 @@ Each step draws image pairs: two views of one scene (matches on the board and th
 probability ``cross_scene``, views of two scenes (matches on the bare board through the board frame:
 the demonstrator's and the robot's boards are the same object). Matches come from
 `correspondence.correspondences`; non-matches are random pixels of the second view away from the
-true match. Adam (lr 1e-4, weight decay 1e-4, x0.9 every 250 steps: the reference settings).
+true match. Adam (lr 3e-4, weight decay 1e-4, x0.9 every 250 steps: the reference settings but
+the learning rate, which is 1e-4 there for an ImageNet-initialised trunk; ours starts from scratch).
 Checkpoints (model.safetensors + training_state.pt) every ``checkpoint_every`` steps; ``resume``
 continues from the last one exactly (model, optimiser, scheduler, random generators).
 """
@@ -41,13 +42,13 @@ class DescriptorTrainConfig:
     logger: csv or tensorboard.
     """
 
-    steps: int = 1500
+    steps: int = 1200
     pairs_per_step: int = 2
     matches: int = 400
     non_matches_per_match: int = 150
     min_non_match_px: float = 6.0
     cross_scene: float = 0.3
-    lr: float = 1e-4
+    lr: float = 3e-4
     weight_decay: float = 1e-4
     lr_decay: float = 0.9
     lr_decay_every: int = 250

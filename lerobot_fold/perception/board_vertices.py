@@ -96,6 +96,21 @@ class BoardVertices:
         return np.concatenate([self.corners[p] for p in PANELS])
 
 
+def harris_corners(rgb: np.ndarray, region: np.ndarray | None = None,
+                   config: BoardTrackerConfig = BoardTrackerConfig()) -> np.ndarray:
+    """Harris corners (N x 2, sub-pixel u v) of an RGB frame, inside ``region`` (dilated) if given."""
+    c = config
+    grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
+    mask = None if region is None else cv2.dilate(region.astype(np.uint8), np.ones((7, 7), np.uint8))
+    pts = cv2.goodFeaturesToTrack(grey, c.harris_max_corners, c.harris_quality, c.harris_min_distance_px,
+                                  mask=mask, blockSize=c.harris_block_size, useHarrisDetector=True, k=0.04)
+    if pts is None:
+        return np.zeros((0, 2))
+    pts = cv2.cornerSubPix(grey, pts.astype(np.float32), (3, 3), (-1, -1),
+                           (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01))
+    return pts.reshape(-1, 2).astype(np.float64)
+
+
 def outline_key_points(geom: BoardGeometry) -> np.ndarray:
     """Board-frame key points on the top plane that Harris can see: outer corners and hinge-line ends (N x 3)."""
     pts = [panel_corners(geom, p)[i] for p in HINGED for i in range(4)]
@@ -131,7 +146,7 @@ class BoardVertexTracker:
         depth = require_depth(depth, self.K)
         region = board_region(rgb, self.config.region)
         pose = self._coarse_pose(region, depth)
-        corners = self._harris_corners(rgb, region)
+        corners = harris_corners(rgb, region, self.config)
         matches = 0
         for _ in range(self.config.refine_iterations):
             pose, matches = self._refine(pose, corners)
@@ -168,18 +183,6 @@ class BoardVertexTracker:
         R = axis_angle_matrix([0, 0, 1], yaw)
         origin = np.array([cx, cy, height]) - R @ np.array([0.0, centre_y, 0.0])
         return Pose.from_matrix(_homogeneous(R, origin))
-
-    def _harris_corners(self, rgb: np.ndarray, region: np.ndarray) -> np.ndarray:
-        c = self.config
-        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-        mask = cv2.dilate(region.astype(np.uint8), np.ones((7, 7), np.uint8))
-        pts = cv2.goodFeaturesToTrack(grey, c.harris_max_corners, c.harris_quality, c.harris_min_distance_px,
-                                      mask=mask, blockSize=c.harris_block_size, useHarrisDetector=True, k=0.04)
-        if pts is None:
-            return np.zeros((0, 2))
-        pts = cv2.cornerSubPix(grey, pts.astype(np.float32), (3, 3), (-1, -1),
-                               (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.01))
-        return pts.reshape(-1, 2).astype(np.float64)
 
     def _refine(self, pose: Pose, harris: np.ndarray) -> tuple[Pose, int]:
         """Snap predicted key points to Harris corners, cast them on the board plane, fit a planar rigid motion."""
