@@ -16,12 +16,12 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import draccus
 import numpy as np
 
 from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassifier, SVCConfig
 from lerobot_fold.classify.dataset import FeatureSet, load_feature_sets
 from lerobot_fold.sim.garments import GARMENTS
+from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import require_choice
 
 
@@ -119,13 +119,7 @@ COMMANDS = {"train": (ClassifierTrainConfig, train), "eval": (ClassifierEvalConf
 
 def run_command(argv: list[str]) -> dict:
     """Run ``train`` or ``eval`` with draccus flags; returns the report."""
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    if not argv or argv[0] not in COMMANDS:
-        raise SystemExit(f"usage: lerobot-fold-classifier {{{'|'.join(COMMANDS)}}} [--flag=value ...]"
-                         " (--help after the command lists its flags)")
-    config_type, run = COMMANDS[argv[0]]
-    cfg = draccus.parse(config_type, args=argv[1:])
-    report = run(cfg)
+    report = run_subcommand("lerobot-fold-classifier", COMMANDS, argv)
     print(json.dumps({k: v for k, v in report.items() if not k.startswith("by_") and k != "training"} | {
         "by_fold": report.get("by_fold", report.get("training", {}).get("by_fold"))}, indent=2))
     return report

@@ -19,10 +19,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import draccus
-
 from lerobot_fold.descriptor.scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
 from lerobot_fold.descriptor.training import DescriptorTrainConfig, DescriptorTrainer, save_descriptor, write_summary
+from lerobot_fold.utils.subcommands import run_subcommand
 
 
 @dataclass
@@ -150,13 +149,8 @@ COMMANDS = {"generate": (GenerateConfig, generate), "train": (TrainConfig, train
 
 
 def run_command(argv: list[str]) -> dict:
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    if not argv or argv[0] not in COMMANDS:
-        raise SystemExit(f"usage: lerobot-fold-descriptor {{{'|'.join(COMMANDS)}}} [--flag=value ...]"
-                         " (--help after the command lists its flags)")
-    config_type, run = COMMANDS[argv[0]]
-    cfg = draccus.parse(config_type, args=argv[1:])
-    report = run(cfg)
+    """Run ``generate``, ``train`` or ``eval`` with draccus flags; returns the report."""
+    report = run_subcommand("lerobot-fold-descriptor", COMMANDS, argv)
     print(json.dumps(report, indent=2, default=str))
     return report
 
