@@ -45,24 +45,26 @@ def board_frame_points(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose
     return board_pose.inverse().transform(p).reshape(K.height, K.width, 3)
 
 
+def _inside_outline(p: np.ndarray, geometry: BoardGeometry, grow_m: float) -> np.ndarray:
+    """Board-frame points (H x W x 3) within the flat board's outline grown by ``grow_m`` (negative: shrunk)."""
+    corners = np.concatenate([panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")])
+    lo, hi = corners[:, :2].min(0) - grow_m, corners[:, :2].max(0) + grow_m
+    with np.errstate(invalid="ignore"):
+        return (p[..., 0] > lo[0]) & (p[..., 0] < hi[0]) & (p[..., 1] > lo[1]) & (p[..., 1] < hi[1])
+
+
 def board_surface_mask(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose,
                        geometry: BoardGeometry = BoardGeometry(), height_tolerance_m: float = 0.002,
                        margin_m: float = 0.004) -> np.ndarray:
     """Pixels showing the flat board's bare top surface (inside its outline, at its height: no cloth)."""
     p = board_frame_points(depth, K, T_world_cam, board_pose)
-    corners = np.concatenate([panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")])
-    lo, hi = corners[:, :2].min(0) + margin_m, corners[:, :2].max(0) - margin_m
     with np.errstate(invalid="ignore"):
-        return ((p[..., 0] > lo[0]) & (p[..., 0] < hi[0]) & (p[..., 1] > lo[1]) & (p[..., 1] < hi[1])
-                & (np.abs(p[..., 2]) < height_tolerance_m))
+        return _inside_outline(p, geometry, -margin_m) & (np.abs(p[..., 2]) < height_tolerance_m)
 
 
 def workspace_mask(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose,
                    geometry: BoardGeometry = BoardGeometry(), margin_m: float = 0.03) -> np.ndarray:
     """Pixels on the board or on what lies on it (the garment): the descriptor's training region."""
     p = board_frame_points(depth, K, T_world_cam, board_pose)
-    corners = np.concatenate([panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")])
-    lo, hi = corners[:, :2].min(0) - margin_m, corners[:, :2].max(0) + margin_m
     with np.errstate(invalid="ignore"):
-        return ((p[..., 0] > lo[0]) & (p[..., 0] < hi[0]) & (p[..., 1] > lo[1]) & (p[..., 1] < hi[1])
-                & (p[..., 2] > -0.004) & (p[..., 2] < 0.05))
+        return _inside_outline(p, geometry, margin_m) & (p[..., 2] > -0.004) & (p[..., 2] < 0.05)
