@@ -44,7 +44,7 @@ class FeatureSet:
         return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in ("features", *META)})
 
 
-DATA_VERSION = 2  # 2: labels from the simulator's fold metrics
+DATA_VERSION = 3  # 2: labels from the simulator's fold metrics; 3: outcomes photographed before reopening
 
 
 def session_path(data_dir: Path, garment: str, seed: int, n_views: int) -> Path:
@@ -73,7 +73,7 @@ LABELS = ("attempt", "simulator")
 
 
 def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path,
-                      num_workers: int = 2, recompute: bool = True, labels: str = "attempt") -> FeatureSet:
+                      num_workers: int = 2, recompute: bool = True, labels: str = "simulator") -> FeatureSet:
     """Features of every (garment, seed) session, rendering the missing ones with ``num_workers`` processes.
 
     ``recompute``: compute the features from the stored masks (the cached ones may be from an older version).

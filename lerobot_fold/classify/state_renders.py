@@ -1,9 +1,10 @@
 """Garment masks rendered in simulation after correct and deliberately wrong folds: the classifier's data.
 
 For one world (garment, seed) the demonstrator folds left, right, then mid, laying each panel open
-again as a person does; after every fold the garment is photographed (`garment_mask` on the render,
-the same perception as at run time) from the named cameras and from random viewpoints around the
-board. Wrong outcomes are made on purpose from the state before each fold:
+again before the next fold as a person does; after every fold the garment is photographed
+(`garment_mask` on the render, the same perception as at run time) from the named cameras and from
+random viewpoints around the board, with the panels drawn flat over the cloth as it lies
+(`panels_drawn_flat`). Wrong outcomes are made on purpose from the state before each fold:
 
 - ``not_folded``: the fold was never done (the state before it);
 - ``dropped``: the panel is lifted half-way over and let fall (the tool is pulled away mid-rotation);
@@ -20,6 +21,7 @@ label (True: the correct state after that fold), the outcome name, garment, colo
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
@@ -30,7 +32,7 @@ from lerobot_fold.sim.cameras import look_at_quat
 from lerobot_fold.sim.env import run_expert_fold
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.board import TASK_PANEL
-from lerobot_fold.sim.mid_fold_start import SETTLE_SECONDS, reopen_panels, send_tool_home
+from lerobot_fold.sim.mid_fold_start import lay_open, send_tool_home
 from lerobot_fold.sim.phases import PhaseThresholds, fold_metrics, vertices_on_panel
 from lerobot_fold.sim.world import HOME_IN_BOARD, FoldWorld, WorldConfig
 
@@ -51,11 +53,22 @@ class StateSample:
     view: str
 
 
-def settle(world: FoldWorld) -> None:
-    """Lay panels open, send the tool home and let the cloth come to rest."""
-    reopen_panels(world)
-    send_tool_home(world)
-    world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+@contextmanager
+def panels_drawn_flat(world: FoldWorld):
+    """Draw every hinged panel flat, the cloth as it lies: a panel lifted off a fold without disturbing it.
+
+    Kinematics only (no physics step), undone on exit. The simulated reopening (`lay_open`) often
+    drags or springs the folded cloth, so photographs of a fold's outcome are taken this way.
+    """
+    d, qpos = world.data, [world.hinge_qpos[p] for p in world.hinge_motor]
+    angles = d.qpos[qpos].copy()
+    d.qpos[qpos] = 0.0
+    mujoco.mj_forward(world.model, d)
+    try:
+        yield
+    finally:
+        d.qpos[qpos] = angles
+        mujoco.mj_forward(world.model, d)
 
 
 def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
@@ -144,14 +157,15 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
             before_board = world.garment_vertices_board()
             shoot(fold, False, "not_folded")
             for outcome, run in (("dropped", lambda: dropped_fold(world, fold)),
-                                 ("wrong_panel", lambda: run_expert_fold(world, WRONG_PANEL[fold]))):
+                                 ("wrong_panel", lambda: run_expert_fold(world, WRONG_PANEL[fold])),
+                                 ("correct", lambda: run_expert_fold(world, fold))):
                 run()
-                settle(world)
-                shoot(fold, folded(fold, before_board), outcome)
-                world.set_state(before)
-            run_expert_fold(world, fold)
-            settle(world)
-            shoot(fold, folded(fold, before_board), "correct")
+                send_tool_home(world)
+                with panels_drawn_flat(world):
+                    shoot(fold, folded(fold, before_board), outcome)
+                if outcome != "correct":
+                    world.set_state(before)
+            lay_open(world)  # for the next fold
     finally:
         world.close()
     return samples

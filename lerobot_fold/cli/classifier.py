@@ -45,7 +45,7 @@ class ClassifierTrainConfig:
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/clothing_state_svc.joblib"
     num_workers: int = 2
-    labels: str = "attempt"
+    labels: str = "simulator"
     svc: SVCConfig = field(default_factory=SVCConfig)
 
 
@@ -64,7 +64,7 @@ class ClassifierEvalConfig:
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/eval.json"
     num_workers: int = 2
-    labels: str = "attempt"
+    labels: str = "simulator"
 
 
 def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:

@@ -23,7 +23,7 @@ import lerobot_fold  # noqa: F401
 from lerobot_fold.sim.board import TASK_PANEL
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.expert import TASKS
-from lerobot_fold.sim.mid_fold_start import reopen_panels, send_tool_home
+from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.utils.video import write_mp4
 
 
@@ -65,8 +65,7 @@ def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np
             flip = frames[-1]
         if terminated or truncated:
             break
-    send_tool_home(env.world)  # the episode ends on success, with the plate still on the panel
-    reopen_panels(env.world)  # show the folded garment
+    lay_open(env.world)  # the episode ends with the plate on the panel: clear it, show the garment
     after = env.render()
     strip = np.concatenate([frames[0], flip if flip is not None else frames[len(frames) // 2], after], axis=1)
     summary = {"task": env.task, "garment": env.garment, "seed": seed, "embodiment": env.embodiment,

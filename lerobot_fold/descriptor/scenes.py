@@ -19,7 +19,7 @@ import numpy as np
 
 from lerobot_fold.kinematics import UR5Kinematics
 from lerobot_fold.sim.env import run_expert_fold
-from lerobot_fold.sim.mid_fold_start import SETTLE_SECONDS, reopen_panels, send_tool_home
+from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import WRIST_CAMERA_IN_TOOL0, FoldWorld, WorldConfig
 from lerobot_fold.transforms import Pose, quat_from_matrix
 
@@ -112,9 +112,7 @@ def prepare_scene(world: FoldWorld, spec: SceneSpec) -> None:
     folds = {"after_left": ("left_fold",), "after_left_right": ("left_fold", "right_fold")}.get(spec.state, ())
     for task in folds:
         run_expert_fold(world, task)
-        reopen_panels(world)
-        send_tool_home(world)
-        world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+        lay_open(world)
 
 
 def vary_lights(world: FoldWorld, rng: np.random.Generator, amount: float) -> None:

@@ -22,6 +22,9 @@ from lerobot_fold.sim.world import FoldWorld
 
 _MEMORY: dict[str, np.ndarray] = {}
 SETTLE_SECONDS = 0.5
+# Bumped whenever the way the start is made changes (3: the tool leaves first, flipped
+# panels lift off the fold without contacts).
+START_RECIPE = 3
 
 
 def cache_dir() -> Path:
@@ -34,7 +37,8 @@ def cache_key(world: FoldWorld) -> str:
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
-                          "expert": asdict(ExpertParams()), "sizes": sizes, "version": __version__},
+                          "expert": asdict(ExpertParams()), "sizes": sizes, "version": __version__,
+                          "recipe": START_RECIPE},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:20]
 
@@ -60,10 +64,13 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     world.reset()
     for task in ("left_fold", "right_fold"):
         run_fold(world, task)
-        # As with a real folding board, a flipped panel is laid open again before the next fold.
-        reopen_panels(world)
-        send_tool_home(world)
-        world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+        folded = world.get_state()
+        lay_open(world)  # as on a real folding board, before the next fold
+        if not garment_on_board(world):
+            # Cloth pressed flat under a panel can spring off the board once the panel lifts clear;
+            # then the panel is laid open again from the folded state with its contacts kept.
+            world.set_state(folded)
+            lay_open(world, contact_free_above=np.inf)
     state = world.get_state()["physics"]
     _MEMORY[key] = state
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -79,26 +86,65 @@ def _state_size(world: FoldWorld) -> int:
     return mujoco.mj_stateSize(world.model, mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
-def reopen_panels(world: FoldWorld, seconds: float = 2.0, kp: float = 6.0, kd: float = 0.6) -> None:
+def lay_open(world: FoldWorld, contact_free_above: float = np.pi / 2) -> None:
+    """After a fold: the tool goes home, flipped panels are laid open, the cloth comes to rest.
+
+    The tool leaves first: a fold ends with the plate pressing the flipped panel, and a panel swung
+    away from under it would leave the plate in the folded cloth. ``contact_free_above``: see
+    `reopen_panels`.
+    """
+    send_tool_home(world)
+    reopen_panels(world, contact_free_above=contact_free_above)
+    world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
+
+
+def garment_on_board(world: FoldWorld, share: float = 0.95, margin: float = 0.02) -> bool:
+    """Whether ``share`` of the garment's vertices lie over the board's footprint, none down on the table."""
+    b = world.board
+    v = world.garment_vertices_board()
+    inside = ((np.abs(v[:, 0]) <= b.total_width / 2 + margin)
+              & (v[:, 1] >= -(b.bottom_depth + b.hinge_gap) - margin) & (v[:, 1] <= b.middle_depth + margin)
+              & (v[:, 2] > -(b.base_height + 0.5 * b.panel_thickness)))
+    return bool(inside.mean() >= share)
+
+
+def reopen_panels(world: FoldWorld, seconds: float = 2.0, kp: float = 6.0, kd: float = 0.6,
+                  contact_free_above: float = np.pi / 2) -> None:
     """Lay flipped panels open again with their hinge motors, then idle the motors.
 
-    Each motor tracks a minimum-jerk path from the panel's angle down to flat (PD, torque-limited),
-    so the panel rides over the cloth that curls round its hinge instead of slamming into it.
-    Done through the physics, not by setting hinge angles: a panel teleported flat lands on that
-    cloth and pushes it through the board.
+    Each motor tracks a minimum-jerk path from the panel's angle down to flat (PD, torque-limited).
+    A flipped panel lies on the cloth it folded: it swings back without contacts until it stands
+    beyond ``contact_free_above`` (rad; upright by default), as a hand lifts a panel clear of the
+    fold, so its friction cannot drag the folded cloth open again. It then has its contacts back for
+    the way down, so cloth drooping over the hinge is pushed aside, not passed through. Done through
+    the physics, not by setting hinge angles: a panel teleported flat would land on that cloth.
     """
-    d, dt = world.data, world.model.opt.timestep
+    m, d, dt = world.model, world.data, world.model.opt.timestep
     start = {p: float(d.qpos[world.hinge_qpos[p]]) for p in world.hinge_motor}
+    lifted = {p: m.geom(f"board_{p}").id for p, angle in start.items() if angle > contact_free_above}
+    contacts = {g: (int(m.geom_contype[g]), int(m.geom_conaffinity[g])) for g in lifted.values()}
+    for g in lifted.values():
+        m.geom_contype[g], m.geom_conaffinity[g] = 0, 0
     n = int(round(seconds / dt))
-    for i in range(n + int(round(0.3 / dt))):
-        s = min(i / n, 1.0)
-        s = 10 * s**3 - 15 * s**4 + 6 * s**5
-        for panel, motor in world.hinge_motor.items():
-            ref = start[panel] * (1.0 - s)
-            d.ctrl[motor] = kp * (ref - d.qpos[world.hinge_qpos[panel]]) - kd * d.qvel[world.hinge_dof[panel]]
-        world.step()
-    for motor in world.hinge_motor.values():
-        d.ctrl[motor] = 0.0
+    try:
+        for i in range(n + int(round(0.3 / dt))):
+            s = min(i / n, 1.0)
+            s = 10 * s**3 - 15 * s**4 + 6 * s**5
+            for panel, motor in world.hinge_motor.items():
+                angle = d.qpos[world.hinge_qpos[panel]]
+                d.ctrl[motor] = kp * (start[panel] * (1.0 - s) - angle) - kd * d.qvel[world.hinge_dof[panel]]
+                if panel in lifted and angle < contact_free_above:
+                    _restore(m, lifted.pop(panel), contacts)
+            world.step()
+    finally:
+        for g in lifted.values():
+            _restore(m, g, contacts)
+        for motor in world.hinge_motor.values():
+            d.ctrl[motor] = 0.0
+
+
+def _restore(model, geom: int, contacts: dict[int, tuple[int, int]]) -> None:
+    model.geom_contype[geom], model.geom_conaffinity[geom] = contacts[geom]
 
 
 def send_tool_home(world: FoldWorld) -> None:
