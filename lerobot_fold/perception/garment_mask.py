@@ -35,8 +35,12 @@ class GarmentMaskConfig:
 
 def board_region(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
     """H x W bool: the filled convex hull of the largest board-coloured region; ``ValueError`` if none."""
-    hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
-    board = ((hsv[..., 1] <= config.board_max_saturation) & (hsv[..., 2] >= config.board_min_value)).astype(np.uint8)
+    return _board_region(cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV), config).astype(bool)
+
+
+def _board_region(hsv: np.ndarray, config: GarmentMaskConfig) -> np.ndarray:
+    """`board_region` of an HSV frame, as a 0/1 uint8 image."""
+    board = cv2.inRange(hsv, (0, 0, config.board_min_value), (180, config.board_max_saturation, 255))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(board, connectivity=8)
     if n < 2:
         raise ValueError("no board-coloured region in the frame (black, empty or overexposed image?)")
@@ -44,18 +48,21 @@ def board_region(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig(
     if stats[biggest, cv2.CC_STAT_AREA] < config.min_area_fraction * board.size:
         raise ValueError(f"the largest board-coloured region covers {stats[biggest, cv2.CC_STAT_AREA] / board.size:.1%}"
                          f" of the frame (< {config.min_area_fraction:.0%}): the board is not in view")
-    pts = cv2.findNonZero((labels == biggest).astype(np.uint8))
+    x, y = stats[biggest, cv2.CC_STAT_LEFT], stats[biggest, cv2.CC_STAT_TOP]
+    w, h = stats[biggest, cv2.CC_STAT_WIDTH], stats[biggest, cv2.CC_STAT_HEIGHT]
+    pts = cv2.findNonZero((labels[y:y + h, x:x + w] == biggest).astype(np.uint8)) + np.array([x, y], np.int32)
     hull = np.zeros(board.shape, np.uint8)
     cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
-    return hull.astype(bool)
+    return hull
 
 
 def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
     """H x W bool: the garment's pixels (saturated or dark pixels inside the board's region)."""
-    region = board_region(rgb, config)
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    cloth = region & ((hsv[..., 1] >= config.garment_min_saturation) | (hsv[..., 2] <= config.garment_max_value))
-    m = cloth.astype(np.uint8)
+    hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
+    region = _board_region(hsv, config)
+    saturated = cv2.inRange(hsv, (0, config.garment_min_saturation, 0), (180, 255, 255))
+    dark = cv2.inRange(hsv, (0, 0, 0), (180, 255, config.garment_max_value))
+    m = cv2.bitwise_and(cv2.bitwise_or(saturated, dark), region)
     if config.open_px > 0:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.open_px + 1,) * 2))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_to_hsv_image
+from lerobot_fold.perception.flow import FlowConfig, compute_flow
 from lerobot_fold.perception.saliency import spectral_residual_saliency
 
 
@@ -72,16 +72,29 @@ def flow_magnitude(flow: np.ndarray) -> np.ndarray:
 
 def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
     """C_t: the regions enclosed by Canny edges of the HSV-coded flow, edges included, H x W bool."""
-    f = np.where((flow_magnitude(flow) < config.min_flow_px)[..., None], np.float32(0), flow).astype(np.float32)
-    edges = cv2.Canny(flow_to_hsv_image(f, config.hsv_max_px), config.canny_low, config.canny_high)
+    return _motion_contours(*_polar(flow), config)
+
+
+def _polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """‖F‖ (px) and direction (degrees) per pixel."""
+    return cv2.cartToPolar(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True)
+
+
+def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
+    # The HSV coding of `flow.flow_to_hsv_image` on the fixed scale, flow below min_flow_px dark
+    # (beta = -0.5 turns the saturating cast's rounding into that function's truncation).
+    value = cv2.convertScaleAbs(magnitude, alpha=255.0 / config.hsv_max_px, beta=-0.5)
+    value[magnitude < config.min_flow_px] = 0
+    hue = cv2.convertScaleAbs(degrees, alpha=0.5, beta=-0.5)  # OpenCV hue is 0..179
+    hsv = cv2.merge([hue, np.full_like(hue, 255), value])
+    edges = cv2.Canny(cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR), config.canny_low, config.canny_high)
     if config.close_px > 0:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
         edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
-    # Enclosed: the still (edge-free) pixels the image border cannot reach without crossing an edge.
-    n, labels = cv2.connectedComponents((edges == 0).astype(np.uint8), connectivity=4)
-    outside = np.zeros(n, bool)
-    outside[np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])] = True
-    filled = ((edges > 0) | ~outside[labels]).astype(np.uint8)
+    # Enclosed: what the outer boundary of each edge component surrounds, the edges included.
+    outer, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros(edges.shape, np.uint8)
+    cv2.drawContours(filled, outer, -1, 1, thickness=cv2.FILLED)
     n, parts, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
     keep = stats[:, cv2.CC_STAT_AREA] >= config.min_area_px
     keep[0] = False  # the background
@@ -95,11 +108,12 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     if F.shape != (*np.shape(rgb)[:2], 2):
         raise ValueError(f"flow must be H x W x 2 for {np.shape(rgb)[:2]} frames, got {F.shape}")
     S = spectral_residual_saliency(rgb)
-    C = motion_contours(F, config)
-    R = F * (S * C)[..., None]
-    norm = flow_magnitude(R)
-    score = np.where(C, 1.0 - np.exp(-config.lam * norm), 0.0).astype(np.float32)
-    return RefinedFlow(F, S, C, R.astype(np.float32), score, C & (norm >= config.threshold))
+    magnitude, degrees = _polar(F)
+    C = _motion_contours(magnitude, degrees, config)
+    weight = S * C  # S_t inside C_t, 0 outside
+    norm = magnitude * weight  # ‖R_t‖ = S_t ‖F_t‖ inside C_t
+    score = (1.0 - np.exp(-config.lam * norm)).astype(np.float32)  # 0 where norm is 0
+    return RefinedFlow(F, S, C, (F * weight[..., None]).astype(np.float32), score, C & (norm >= config.threshold))
 
 
 def edge_flags(mask: np.ndarray, vertices_px: np.ndarray, edges: list[tuple[int, int]], radius_px: int = 3) -> np.ndarray:

@@ -11,6 +11,7 @@ When no marker is visible the tracker says so: ``detected=False`` with the last 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -42,10 +43,19 @@ def marker_corners_in_plate(tool: ToolGeometry) -> dict[int, np.ndarray]:
     return {mid: pose.transform(local) for mid, pose in tool.marker_poses().items()}
 
 
-def _aruco_detector(refinement: int) -> cv2.aruco.ArucoDetector:
+# Candidate quads with a shorter perimeter cannot be decoded (a 4x4 marker with its border is 6 cells
+# across: under 1 px a cell) and only cost time. OpenCV sets the limit as a rate of the searched
+# image's larger side, so a small tracking window would otherwise admit every speck.
+MIN_MARKER_PERIMETER_PX = 16
+
+
+@functools.cache
+def _aruco_detector(refinement: int, image_side_px: int) -> cv2.aruco.ArucoDetector:
+    """A detector for images whose larger side is ``image_side_px``."""
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = refinement
     params.cornerRefinementWinSize = 3
+    params.minMarkerPerimeterRate = max(MIN_MARKER_PERIMETER_PX / image_side_px, params.minMarkerPerimeterRate)
     return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), params)
 
 
@@ -59,8 +69,8 @@ class ToolPoseTracker:
         self.corners = marker_corners_in_plate(self.tool)
         # Sub-pixel corners keep the marker's scale unbiased, which RGB-only PnP needs for its depth;
         # with depth the scale comes from the depth image and contour line fits give finer directions.
-        self.detector = _aruco_detector(cv2.aruco.CORNER_REFINE_SUBPIX)
-        self.depth_detector = _aruco_detector(cv2.aruco.CORNER_REFINE_CONTOUR)
+        self.refinement = cv2.aruco.CORNER_REFINE_SUBPIX
+        self.depth_refinement = cv2.aruco.CORNER_REFINE_CONTOUR
         self.intrinsics = intrinsics
         self.window_fraction = window_fraction
         self.ambiguity_px = ambiguity_px
@@ -85,11 +95,11 @@ class ToolPoseTracker:
         grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
         if depth is not None:
             depth = require_depth(depth, self.intrinsics)
-        detector = self.detector if depth is None else self.depth_detector
+        refinement = self.refinement if depth is None else self.depth_refinement
         window = self._search_window() if self.last is not None and self.age == 0 else None
-        used = self._detect(detector, grey, window) if window is not None else []
+        used = self._detect(refinement, grey, window) if window is not None else []
         if not used:  # no tracking window, or the tool left it: the whole frame
-            used = self._detect(detector, grey, None)
+            used = self._detect(refinement, grey, None)
         if not used:
             self.age += 1
             return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
@@ -121,15 +131,14 @@ class ToolPoseTracker:
         u1, v1 = int(min(u + half, self.intrinsics.width)), int(min(v + half, self.intrinsics.height))
         return (u0, v0, u1, v1) if u1 - u0 > 16 and v1 - v0 > 16 else None
 
-    def _detect(self, detector, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
+    def _detect(self, refinement: int, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
         """Tool markers (id, 4 x 2 corners in full-frame pixels) in ``window`` (or the whole frame)."""
-        if window is None:
-            found, ids, _ = detector.detectMarkers(grey)
-            offset = np.zeros(2)
-        else:
+        if window is not None:
             u0, v0, u1, v1 = window
-            found, ids, _ = detector.detectMarkers(np.ascontiguousarray(grey[v0:v1, u0:u1]))
-            offset = np.array([u0, v0], float)
+            grey, offset = np.ascontiguousarray(grey[v0:v1, u0:u1]), np.array([u0, v0], float)
+        else:
+            offset = np.zeros(2)
+        found, ids, _ = _aruco_detector(refinement, max(grey.shape)).detectMarkers(grey)
         if ids is None:
             return []
         return [(int(i), c.reshape(4, 2).astype(np.float64) + offset) for i, c in zip(ids.ravel(), found)
@@ -171,11 +180,17 @@ class ToolPoseTracker:
         d = depth
         model, measured = [], []
         Kinv = np.linalg.inv(self.K)
+        h, w = d.shape
         for mid, corners in used:
-            mask = np.zeros(d.shape, np.uint8)
-            cv2.fillConvexPoly(mask, np.round(corners).astype(np.int32), 1)
+            # the marker's pixels, one pixel in from its outline, within its bounding box
+            u0, v0 = np.maximum(np.floor(corners.min(0)).astype(int) - 1, 0)
+            u1, v1 = np.minimum(np.ceil(corners.max(0)).astype(int) + 2, [w, h])
+            mask = np.zeros((v1 - v0, u1 - u0), np.uint8)
+            cv2.fillConvexPoly(mask, np.round(corners - [u0, v0]).astype(np.int32), 1)
             mask = cv2.erode(mask, np.ones((3, 3), np.uint8))
-            v, u = np.nonzero((mask > 0) & np.isfinite(d) & (d > 0))
+            box = d[v0:v1, u0:u1]
+            v, u = np.nonzero((mask > 0) & np.isfinite(box) & (box > 0))
+            v, u = v + v0, u + u0
             if len(u) < self.min_depth_pixels:
                 continue
             rays = np.stack([u, v, np.ones_like(u)], -1) @ Kinv.T
