@@ -27,12 +27,14 @@ from lerobot_fold.utils.subcommands import run_subcommand
 @dataclass
 class ScenesConfig:
     """Args: seeds: world seeds; states: scene states (bare, flat, after_left, after_left_right);
-    garments: garment per seed, cycled; frames: wrist-camera views per scene; num_workers: render processes."""
+    garments: garment per seed, cycled; frames: wrist-camera views per scene; free_frames: free-camera
+    views per scene, any azimuth (`TrajectoryConfig.free_frames`); num_workers: render processes."""
 
     seeds: list[int] = field(default_factory=lambda: list(range(10)))
     states: list[str] = field(default_factory=lambda: list(SCENE_STATES))
     garments: list[str] = field(default_factory=lambda: ["tshirt", "shorts"])
     frames: int = 30
+    free_frames: int = 15
     num_workers: int = 2
 
     def specs(self) -> list[SceneSpec]:
@@ -79,7 +81,7 @@ def generate(cfg: GenerateConfig) -> dict:
             raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
         shutil.rmtree(root)
     t = time.perf_counter()
-    ds = write_dataset(cfg.scenes.specs(), root, cfg.repo_id, TrajectoryConfig(frames=cfg.scenes.frames),
+    ds = write_dataset(cfg.scenes.specs(), root, cfg.repo_id, TrajectoryConfig(frames=cfg.scenes.frames, free_frames=cfg.scenes.free_frames),
                        num_workers=cfg.scenes.num_workers)
     return {"root": str(root), "episodes": ds.meta.total_episodes, "frames": ds.meta.total_frames,
             "seconds": time.perf_counter() - t}
@@ -133,13 +135,19 @@ def evaluate(cfg: EvalConfig) -> dict:
         transfers.append(transfer_board_corners(descriptor, demo, robot))
         demo.close()
         robot.close()
-    raw = np.concatenate([t["descriptor_only_m"] for t in transfers])
-    snapped = np.concatenate([t["with_harris_m"] for t in transfers])
+    def mm(key: str, q: float = 50) -> float:
+        return float(np.percentile(np.concatenate([t[key] for t in transfers]), q) * 1e3)
+
     report = {"weights": cfg.weights or "shipped", "match": errors.summary(),
-              "corner_transfer": {"pairs_of_worlds": len(transfers), "key_points": int(len(raw)),
-                                  "descriptor_only_median_mm": float(np.median(raw) * 1e3),
-                                  "with_harris_median_mm": float(np.median(snapped) * 1e3),
-                                  "with_harris_p90_mm": float(np.percentile(snapped, 90) * 1e3)},
+              "corner_transfer": {"pairs_of_worlds": len(transfers),
+                                  "key_points": int(sum(t["key_points"] for t in transfers)),
+                                  "descriptor_only_median_mm": mm("descriptor_only_m"),
+                                  "with_harris_median_mm": mm("with_harris_m"),
+                                  "voted_frame_median_mm": mm("pose_m"),
+                                  "transferred_median_mm": mm("transferred_m"),
+                                  "transferred_p90_mm": mm("transferred_m", 90),
+                                  "votes": [t["votes"] for t in transfers],
+                                  "matches": [t["matches"] for t in transfers]},
               "cdf_png": str(out / "match_error_cdf.png")}
     (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
     return report

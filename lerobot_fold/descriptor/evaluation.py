@@ -20,6 +20,7 @@ import numpy as np
 
 from lerobot_fold.descriptor.correspondence import board_surface_mask, correspondences, workspace_mask
 from lerobot_fold.descriptor.dataset import SceneViews
+from lerobot_fold.perception.board_transfer import View, transfer_board_pose
 from lerobot_fold.perception.board_vertices import BoardVertexTracker, harris_corners, outline_key_points
 from lerobot_fold.perception.camera import camera_depth, intersect_plane, project
 from lerobot_fold.perception.descriptor import DenseDescriptor
@@ -120,7 +121,13 @@ def visible_key_points(world, camera: str, tracker_state, tolerance_m: float = 0
 
 
 def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world, snap_px: float = 4.0) -> dict:
-    """3-D errors (m) of the demonstrator view's board key points transferred to the robot's view."""
+    """3-D errors (m) of the demonstrator view's board key points transferred to the robot's view.
+
+    Each key point matched on its own (``descriptor_only_m``; ``with_harris_m`` snaps it to the
+    nearest Harris corner), and the board frame that dense board matches vote for (``pose_m``), refined
+    on Harris corners by the structure prior (``transferred_m``: `board_transfer.transfer_board_pose`,
+    what perception uses).
+    """
     demo_rgb, demo_depth = demo_world.render("demonstrator")
     demo = BoardVertexTracker(demo_world.intrinsics(), demo_world.extrinsics("demonstrator"), demo_world.board)
     demo_state = demo.initialize(demo_rgb, demo_depth)
@@ -143,6 +150,13 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     normal = plane.rotation[:, 2]
     raw = intersect_plane(uv, K, T, plane.position, normal)
     final = intersect_plane(snapped, K, T, plane.position, normal)
+
+    reference = View(demo_rgb, demo_world.intrinsics(), demo_world.extrinsics("demonstrator"))
+    moved = transfer_board_pose(descriptor, reference, demo_state.board_pose, View(rgb, K, T, depth),
+                                BoardVertexTracker(K, T, robot_world.board))
     return {"key_points": int(len(idx)),
             "descriptor_only_m": np.linalg.norm(raw - truth, axis=1).tolist(),
-            "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist()}
+            "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist(),
+            "pose_m": np.linalg.norm(moved.descriptor_pose.transform(key_board) - truth, axis=1).tolist(),
+            "transferred_m": np.linalg.norm(moved.vertices.board_pose.transform(key_board) - truth, axis=1).tolist(),
+            "votes": list(moved.votes), "matches": moved.matches}

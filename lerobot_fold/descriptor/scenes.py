@@ -6,7 +6,9 @@ garment flat, after the left fold, or after the left and right folds (panels lai
 wrist camera's path passes through random viewpoints above the board (look-at keyframes, linearly
 interpolated); each view's arm configuration comes from inverse kinematics of the camera frame and
 its camera pose from forward kinematics (pinocchio), exactly as a real arm reports it. Views the arm
-cannot reach are skipped. Frames: RGB (uint8), metric depth (float32, m), T_world_cam (OpenCV frame),
+cannot reach are skipped. The wrist reaches only the robot's side of the board, while the workspace
+and demonstrator cameras look from the far side; ``TrajectoryConfig.free_frames`` adds views from a
+free camera on a path at any azimuth (a deviation from the paper, docs/deviations.md). Frames: RGB (uint8), metric depth (float32, m), T_world_cam (OpenCV frame),
 intrinsics, and the board pose (so points on the board can be matched across scenes).
 """
 
@@ -19,6 +21,7 @@ import numpy as np
 
 from lerobot_fold.kinematics import UR5Kinematics
 from lerobot_fold.sim.env import run_expert_fold
+from lerobot_fold.sim.cameras import CV_FROM_MUJOCO
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import WRIST_CAMERA_IN_TOOL0, FoldWorld, WorldConfig
 from lerobot_fold.transforms import Pose, quat_from_matrix
@@ -49,6 +52,9 @@ class TrajectoryConfig:
     target_jitter_m: the look-at target's spread around the board centre.
     roll_deg: random roll about the optical axis.
     light_jitter: relative change of the lights' brightness per scene.
+    free_frames: views per scene from a free camera on a second random path at any azimuth, the far
+        side of the board included, which the wrist cannot reach but where the workspace and
+        demonstrator cameras stand (0: wrist views only, as in the paper).
     """
 
     frames: int = 30
@@ -58,6 +64,7 @@ class TrajectoryConfig:
     target_jitter_m: float = 0.12
     roll_deg: float = 25.0
     light_jitter: float = 0.3
+    free_frames: int = 0
 
 
 @dataclass
@@ -81,17 +88,42 @@ def look_at(eye: np.ndarray, target: np.ndarray, roll: float) -> Pose:
     return Pose(eye, quat_from_matrix(np.column_stack([r, d, f])))
 
 
-def random_keyframes(rng: np.random.Generator, cfg: TrajectoryConfig) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """(eye, target, roll) in the board frame; azimuths on the robot's side of the board (it stands at -y)."""
+def random_keyframes(rng: np.random.Generator, cfg: TrajectoryConfig,
+                     azimuth_deg: tuple[float, float] = (-160.0, -20.0)) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """(eye, target, roll) in the board frame; by default azimuths on the robot's side of the board (it
+    stands at -y)."""
     keys = []
     for _ in range(cfg.keyframes):
         dist = rng.uniform(*cfg.distance_m)
         el = np.deg2rad(rng.uniform(*cfg.elevation_deg))
-        az = np.deg2rad(rng.uniform(-160.0, -20.0))
+        az = np.deg2rad(rng.uniform(*azimuth_deg))
         target = np.array([0.0, 0.07, 0.0]) + np.append(rng.uniform(-1, 1, 2) * cfg.target_jitter_m, 0.0)
         eye = target + dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         keys.append((eye, target, np.deg2rad(rng.uniform(-cfg.roll_deg, cfg.roll_deg))))
     return keys
+
+
+def path(keys: list[tuple[np.ndarray, np.ndarray, float]], frames: int):
+    """``frames`` (eye, target, roll) linearly interpolated through the keyframes."""
+    for x in np.linspace(0, len(keys) - 1, frames):
+        i = min(int(x), len(keys) - 2)
+        a = x - i
+        yield tuple((1 - a) * k0 + a * k1 for k0, k1 in zip(keys[i], keys[i + 1]))
+
+
+def _free_view(world: FoldWorld, T_world_cam: Pose, camera: str = "workspace") -> View:
+    """A view from ``camera`` moved to ``T_world_cam`` (OpenCV frame; the camera hangs on the world body)."""
+    m, cid = world.model, world.model.camera(camera).id
+    saved = m.cam_pos[cid].copy(), m.cam_quat[cid].copy()
+    m.cam_pos[cid] = T_world_cam.position
+    m.cam_quat[cid] = quat_from_matrix(T_world_cam.rotation @ CV_FROM_MUJOCO)  # the matrix is its own inverse
+    try:
+        mujoco.mj_forward(m, world.data)
+        rgb, depth = world.render(camera)
+        return View(rgb, depth, world.extrinsics(camera), world.board_pose, world.home_q.copy())
+    finally:
+        m.cam_pos[cid], m.cam_quat[cid] = saved
+        mujoco.mj_forward(m, world.data)
 
 
 def hide_garment(world: FoldWorld) -> None:
@@ -124,7 +156,8 @@ def vary_lights(world: FoldWorld, rng: np.random.Generator, amount: float) -> No
 
 def render_scene(spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), width: int = 320,
                  height: int = 240) -> list[View]:
-    """The wrist camera's views of one scene along a random trajectory (see the module docstring)."""
+    """The wrist camera's views of one scene along a random trajectory, then ``cfg.free_frames`` from a
+    free camera all round the board (see the module docstring)."""
     world = FoldWorld(WorldConfig(garment=spec.garment, seed=spec.seed, embodiment="robot", wrist_camera=True,
                                   image_width=width, image_height=height))
     rng = np.random.default_rng(10_000 + spec.seed * 7 + SCENE_STATES.index(spec.state))
@@ -132,17 +165,9 @@ def render_scene(spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), wi
         prepare_scene(world, spec)
         vary_lights(world, rng, cfg.light_jitter)
         kin = UR5Kinematics(WRIST_CAMERA_IN_TOOL0, world.robot_base_pose)
-        keys = random_keyframes(rng, cfg)
         views, q = [], world.home_q.copy()
-        s = np.linspace(0, len(keys) - 1, cfg.frames)
-        for x in s:
-            i = min(int(x), len(keys) - 2)
-            a = x - i
-            eye = (1 - a) * keys[i][0] + a * keys[i + 1][0]
-            target = (1 - a) * keys[i][1] + a * keys[i + 1][1]
-            roll = (1 - a) * keys[i][2] + a * keys[i + 1][2]
-            goal = world.board_pose @ look_at(eye, target, roll)
-            res = kin.ik(goal, q, max_iterations=150)
+        for eye, target, roll in path(random_keyframes(rng, cfg), cfg.frames):
+            res = kin.ik(world.board_pose @ look_at(eye, target, roll), q, max_iterations=150)
             if not res.converged:
                 continue
             q = res.q
@@ -150,6 +175,10 @@ def render_scene(spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), wi
             mujoco.mj_forward(world.model, world.data)
             rgb, depth = world.render("wrist")
             views.append(View(rgb, depth, kin.fk(q), world.board_pose, q.copy()))
+        if cfg.free_frames:
+            world.data.qpos[world.arm_qpos] = world.home_q
+            for eye, target, roll in path(random_keyframes(rng, cfg, (-180.0, 180.0)), cfg.free_frames):
+                views.append(_free_view(world, world.board_pose @ look_at(eye, target, roll)))
         return views
     finally:
         world.close()

@@ -140,12 +140,16 @@ class BoardVertexTracker:
         self._initial_normal: np.ndarray | None = None
 
     # ------------------------------------------------------------------ initial frame
-    def initialize(self, rgb: np.ndarray, depth: np.ndarray) -> BoardVertices:
-        """Board frame and all corners from the first frame (panels flat); ``ValueError`` if no board is in view."""
+    def initialize(self, rgb: np.ndarray, depth: np.ndarray, coarse_pose: Pose | None = None) -> BoardVertices:
+        """Board frame and all corners from the first frame (panels flat); ``ValueError`` if no board is in view.
+
+        ``coarse_pose``: a first board frame found otherwise (`board_transfer.transfer_board_pose`, by
+        descriptor matches from another view); without it the outline rectangle and ``prior_yaw`` give it.
+        """
         rgb = require_rgb(rgb, "rgb")
         depth = require_depth(depth, self.K)
         region = board_region(rgb, self.config.region)
-        pose = self._coarse_pose(region, depth)
+        pose = self.coarse_pose(region, depth) if coarse_pose is None else coarse_pose
         corners = harris_corners(rgb, region, self.config)
         matches = 0
         for _ in range(self.config.refine_iterations):
@@ -159,7 +163,8 @@ class BoardVertexTracker:
         self.state = state
         return state
 
-    def _coarse_pose(self, region: np.ndarray, depth: np.ndarray) -> Pose:
+    def coarse_pose(self, region: np.ndarray, depth: np.ndarray) -> Pose:
+        """A first board frame from the board region's depth: top plane, outline rectangle, ``prior_yaw``."""
         v, u = np.nonzero(region & np.isfinite(depth) & (depth > 0))
         if len(u) < 50:
             raise ValueError("the board region has no valid depth: check the depth stream and the camera's view")
@@ -202,7 +207,7 @@ class BoardVertexTracker:
         keep = np.all(np.isfinite(measured_board), axis=1) & (np.linalg.norm(measured_board - model_board, axis=1) < 0.03)
         if keep.sum() < 3:
             return pose, int(keep.sum())
-        R2, t2 = _kabsch_2d(model_board[keep, :2], measured_board[keep, :2])
+        R2, t2 = kabsch_2d(model_board[keep, :2], measured_board[keep, :2])
         correction = _homogeneous(np.block([[R2, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]),
                                   np.array([t2[0], t2[1], 0.0]))
         return Pose.from_matrix(pose.matrix() @ correction), int(keep.sum())
@@ -323,8 +328,7 @@ class BoardVertexTracker:
 
 def _board_coloured(rgb: np.ndarray) -> np.ndarray:
     """Pixels that may show the board's surface (lit or shaded): low saturation, not black."""
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-    return (hsv[..., 1] <= 60) & (hsv[..., 2] >= 60)
+    return cv2.inRange(cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV), (0, 0, 60), (180, 60, 255)) > 0
 
 
 def _wrap(angle: float, period: float) -> float:
@@ -338,7 +342,7 @@ def _homogeneous(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def _kabsch_2d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def kabsch_2d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation R (2 x 2) and translation t with b ≈ a R^T + t (least squares)."""
     ca, cb = a.mean(0), b.mean(0)
     H = (a - ca).T @ (b - cb)

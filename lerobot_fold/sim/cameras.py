@@ -47,5 +47,8 @@ def look_at_quat(eye: np.ndarray, target: np.ndarray, up=(0.0, 0.0, 1.0)) -> np.
 
 
 def camera_extrinsics(cam_pos: np.ndarray, cam_xmat: np.ndarray) -> Pose:
-    """``T_world_cam`` (OpenCV camera frame) from MuJoCo's camera position and 3x3 orientation."""
-    return Pose(cam_pos, quat_from_matrix(np.asarray(cam_xmat).reshape(3, 3) @ CV_FROM_MUJOCO))
+    """``T_world_cam`` (OpenCV camera frame) from MuJoCo's camera position and 3x3 orientation.
+
+    The position is copied: ``mjData.cam_xpos`` rows change with the next ``mj_forward``.
+    """
+    return Pose(np.array(cam_pos, float), quat_from_matrix(np.asarray(cam_xmat).reshape(3, 3) @ CV_FROM_MUJOCO))

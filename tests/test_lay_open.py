@@ -1,0 +1,63 @@
+"""Laying a panel open after a fold keeps the fold; photographs draw panels flat without moving cloth."""
+
+import numpy as np
+import pytest
+
+from lerobot_fold.classify.state_renders import panels_drawn_flat
+from lerobot_fold.descriptor.scenes import hide_garment
+from lerobot_fold.sim.board import TASK_PANEL
+from lerobot_fold.sim.env import run_expert_fold
+from lerobot_fold.sim.mid_fold_start import garment_on_board, lay_open
+from lerobot_fold.sim.phases import PhaseThresholds, fold_metrics, vertices_on_panel
+from lerobot_fold.sim.world import FoldWorld, WorldConfig
+
+
+def _fold_passes(world, before, task, th=PhaseThresholds()) -> tuple[bool, float]:
+    panel = TASK_PANEL[task]
+    on = vertices_on_panel(before, world.board, panel, th.hinge_band)
+    m = fold_metrics(before, world.garment_vertices_board(), world.board, panel, on, th.hinge_band)
+    return m.fraction_folded >= th.fold_fraction_min and m.relative_error <= th.relative_fold_error_max, m.fraction_folded
+
+
+@pytest.mark.slow
+def test_left_fold_survives_laying_the_panel_open():
+    # Seed 100 (demonstrator): the reopening used before dragged 87.5% folded down to 5%.
+    world = FoldWorld(WorldConfig(seed=100, embodiment="human", image_width=160, image_height=120))
+    try:
+        world.reset()
+        before = world.garment_vertices_board().copy()
+        run_expert_fold(world, "left_fold")
+        assert _fold_passes(world, before, "left_fold")[0]
+        lay_open(world)
+        assert abs(world.panel_angle("left")) < np.deg2rad(3)
+        passed, fraction = _fold_passes(world, before, "left_fold")
+        assert passed and fraction >= 0.95, fraction
+        assert garment_on_board(world)
+    finally:
+        world.close()
+
+
+def test_panels_drawn_flat_leave_the_cloth_and_come_back():
+    world = FoldWorld(WorldConfig(seed=0, image_width=160, image_height=120))
+    try:
+        world.data.qpos[world.hinge_qpos["right"]] = 2.5
+        cloth = world.garment_vertices().copy()
+        with panels_drawn_flat(world):
+            assert world.panel_angle("right") == 0.0
+            np.testing.assert_array_equal(world.garment_vertices(), cloth)
+            flat_corners = world.panel_corners_world("right")
+        assert world.panel_angle("right") == 2.5
+        assert np.ptp(flat_corners[:, 2]) < 1e-6  # drawn flat: its corners level
+        assert np.ptp(world.panel_corners_world("right")[:, 2]) > 0.1
+    finally:
+        world.close()
+
+
+def test_garment_off_the_board_is_noticed():
+    world = FoldWorld(WorldConfig(seed=0, image_width=160, image_height=120))
+    try:
+        assert garment_on_board(world)
+        hide_garment(world)  # the cloth half a metre down, under the table
+        assert not garment_on_board(world)
+    finally:
+        world.close()
