@@ -40,6 +40,8 @@ class DescriptorTrainConfig:
     checkpoint_every, log_every: in steps.
     seed; device: cpu (default) or cuda; threads: torch CPU threads (0 keeps torch's default).
     logger: csv or tensorboard.
+    init_weights: start from these weights (a .safetensors file or its folder; ``shipped`` for the
+        shipped descriptor) instead of a random initialisation: fine-tuning on new views.
     """
 
     steps: int = 1200
@@ -58,6 +60,7 @@ class DescriptorTrainConfig:
     device: str = "cpu"
     threads: int = 0
     logger: str = "csv"
+    init_weights: str = ""
     net: DescriptorNetConfig = field(default_factory=DescriptorNetConfig)
     loss: ContrastiveLossConfig = field(default_factory=ContrastiveLossConfig)
 
@@ -118,6 +121,14 @@ class DescriptorTrainer:
         self.rng = np.random.default_rng(cfg.seed)
         self.sampler = PairSampler(scenes, cfg, self.rng)
         self.net = DescriptorNet(cfg.net).to(cfg.device)
+        if cfg.init_weights:
+            from lerobot_fold.perception.descriptor import DenseDescriptor
+
+            start = DenseDescriptor.from_pretrained(None if cfg.init_weights == "shipped" else cfg.init_weights).net
+            if start.config.descriptor_dim != cfg.net.descriptor_dim:
+                raise ValueError(f"init_weights={cfg.init_weights!r} has D = {start.config.descriptor_dim}, the"
+                                 f" network is configured with D = {cfg.net.descriptor_dim}: set --train.net.descriptor_dim")
+            self.net.load_state_dict(start.state_dict())
         self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         self.sched = torch.optim.lr_scheduler.StepLR(self.opt, cfg.lr_decay_every, cfg.lr_decay)
         self.step = 0

@@ -50,12 +50,20 @@ MIN_MARKER_PERIMETER_PX = 16
 
 
 @functools.cache
-def _aruco_detector(refinement: int, image_side_px: int) -> cv2.aruco.ArucoDetector:
-    """A detector for images whose larger side is ``image_side_px``."""
+def _aruco_detector(refinement: int, image_side_px: int, small_markers: bool = False) -> cv2.aruco.ArucoDetector:
+    """A detector for images whose larger side is ``image_side_px``.
+
+    ``small_markers``: markers of about 2 px a cell (the cube at 320 x 240): each cell's bit is read
+    from 4 x 4 samples with 30% of the cell left out at its borders (OpenCV: 8 and 13%), where the
+    blur of neighbouring cells would otherwise flip it.
+    """
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = refinement
     params.cornerRefinementWinSize = 3
     params.minMarkerPerimeterRate = max(MIN_MARKER_PERIMETER_PX / image_side_px, params.minMarkerPerimeterRate)
+    if small_markers:
+        params.perspectiveRemovePixelPerCell = 4
+        params.perspectiveRemoveIgnoredMarginPerCell = 0.3
     return cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), params)
 
 
@@ -63,7 +71,7 @@ class ToolPoseTracker:
     """Plate pose per frame of one calibrated camera (``T_world_cam`` in the OpenCV camera frame)."""
 
     def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None,
-                 ambiguity_px: float = 0.5, window_fraction: float = 0.2):
+                 ambiguity_px: float = 0.5, window_fraction: float = 0.2, upsample_below_px: int = 480):
         self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
@@ -74,6 +82,10 @@ class ToolPoseTracker:
         self.intrinsics = intrinsics
         self.window_fraction = window_fraction
         self.ambiguity_px = ambiguity_px
+        # In frames narrower than this the cube's markers are 10-15 px wide (about 2 px a cell): they
+        # are read with finer bit sampling, and where none is found the search is repeated on the
+        # image upsampled 2x.
+        self.small_markers = intrinsics.width < upsample_below_px
         self.min_depth_pixels, self.max_plane_rms_m, self.max_fit_rms_m = 12, 0.003, 0.005
         self.last: Pose | None = None
         self.age = 0
@@ -90,16 +102,17 @@ class ToolPoseTracker:
         marker) going to the one nearest the last pose. With depth, each marker's plane from its depth
         pixels fixes that ambiguity: the corners cast onto it give the pose by one rigid fit (`_depth_pose`).
         After a detection the next frame is searched in a window around the cube first
-        (``window_fraction`` of the image width on each side), the whole frame when that fails.
+        (``window_fraction`` of the image width on each side), the whole frame when that fails; in
+        frames narrower than ``upsample_below_px`` each failed search is repeated at twice the size.
         """
         grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
         if depth is not None:
             depth = require_depth(depth, self.intrinsics)
         refinement = self.refinement if depth is None else self.depth_refinement
         window = self._search_window() if self.last is not None and self.age == 0 else None
-        used = self._detect(refinement, grey, window) if window is not None else []
+        used = self._search(refinement, grey, window) if window is not None else []
         if not used:  # no tracking window, or the tool left it: the whole frame
-            used = self._detect(refinement, grey, None)
+            used = self._search(refinement, grey, None)
         if not used:
             self.age += 1
             return ToolPoseEstimate(False, self.last, self.age if self.last is not None else 0)
@@ -131,6 +144,20 @@ class ToolPoseTracker:
         u1, v1 = int(min(u + half, self.intrinsics.width)), int(min(v + half, self.intrinsics.height))
         return (u0, v0, u1, v1) if u1 - u0 > 16 and v1 - v0 > 16 else None
 
+    def _search(self, refinement: int, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
+        """`_detect`, then (small frames) `_detect` at twice the size."""
+        used = self._detect(refinement, grey, window)
+        if used or not self.small_markers:
+            return used
+        if window is not None:
+            u0, v0, u1, v1 = window
+            grey, offset = grey[v0:v1, u0:u1], np.array([u0, v0], float)
+        else:
+            offset = np.zeros(2)
+        big = cv2.resize(grey, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC)
+        # pixel centres: (x + 0.5) * 2 - 0.5 in the upsampled image
+        return [(i, (c + 0.5) / 2 - 0.5 + offset) for i, c in self._detect(refinement, big, None)]
+
     def _detect(self, refinement: int, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
         """Tool markers (id, 4 x 2 corners in full-frame pixels) in ``window`` (or the whole frame)."""
         if window is not None:
@@ -138,7 +165,7 @@ class ToolPoseTracker:
             grey, offset = np.ascontiguousarray(grey[v0:v1, u0:u1]), np.array([u0, v0], float)
         else:
             offset = np.zeros(2)
-        found, ids, _ = _aruco_detector(refinement, max(grey.shape)).detectMarkers(grey)
+        found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(grey)
         if ids is None:
             return []
         return [(int(i), c.reshape(4, 2).astype(np.float64) + offset) for i, c in zip(ids.ravel(), found)

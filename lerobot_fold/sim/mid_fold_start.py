@@ -1,7 +1,8 @@
 """The state a ``mid_fold`` episode starts from: the garment as the left and right folds left it.
 
 The expert folds left, then right, in the same world (same seed and embodiment); after each fold
-the panel is laid open again, the tool is sent home and the cloth settles. The resulting physics state
+the tool is sent home, the panel is lifted off the fold and laid open again, and the cloth settles
+(`lay_open`). The resulting physics state
 is cached in memory and on disk (``$LEROBOT_FOLD_CACHE`` or ``~/.cache/lerobot_fold``), keyed by
 everything that shapes the world, so async eval workers and later runs reuse it.
 """
