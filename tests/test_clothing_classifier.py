@@ -78,12 +78,12 @@ def test_shipped_model_on_a_held_out_session():
     import tempfile
 
     clf = ClothingStateClassifier.load()
-    assert 300 not in clf.meta["seeds"] and clf.meta["labels"] == "attempt"
+    assert 300 not in clf.meta["seeds"] and clf.meta["labels"] == "simulator"
     with tempfile.TemporaryDirectory() as d:
         with np.load(render_session(("shorts", 300, 2, d))) as z:
             pred = clf.predict(z["features"], z["fold"])
-            truth = z["outcome"] == "correct"
-    # One session (48 masks, a quarter of them correct states). Far from the 95% (see
-    # docs/benchmarks.md for why); this guards what the shipped model does: well above chance.
+            truth = z["correct"]  # the simulator's fold metric
+    # One session (48 masks, a fifth to a quarter of them correct states). Short of the 95%
+    # (docs/benchmarks.md); this guards what the shipped model does: well above chance.
     balanced = 0.5 * (pred[truth].mean() + (~pred[~truth]).mean())
     assert balanced >= 0.7, balanced

@@ -136,6 +136,7 @@ class BoardVertexTracker:
         self.key_points = outline_key_points(self.geom)
         self.samples = {p: self._panel_samples(p) for p in HINGED}
         self.state: BoardVertices | None = None
+        self._camera_board_of: Pose | None = None  # the board pose `_camera_board` was computed for
         self._upper_offsets: np.ndarray | None = None
         self._initial_normal: np.ndarray | None = None
 
@@ -274,11 +275,18 @@ class BoardVertexTracker:
         R = np.eye(3) + sin * kx + (1 - cos) * (kx @ kx)  # A x 3 x 3, Rodrigues
         top = h.point + local @ R.transpose(0, 2, 1)
         normal = R[:, :, 2]
-        T_cam_board = self.T_world_cam.inverse() @ self.state.board_pose
-        cam_board = T_cam_board.inverse().position
+        T_cam_board, cam_board = self._camera_from_board()
         facing_top = np.sum((cam_board - top.mean(1)) * normal, axis=1) > 0
         surface = top - (~facing_top)[:, None, None] * self.geom.panel_thickness * normal[:, None, :]
         return surface @ T_cam_board.rotation.T + T_cam_board.position
+
+    def _camera_from_board(self) -> tuple[Pose, np.ndarray]:
+        """T_cam_board and the camera's position in the board frame (kept while the board pose is)."""
+        pose = self.state.board_pose
+        if self._camera_board_of is not pose:
+            T_cam_board = self.T_world_cam.inverse() @ pose
+            self._camera_board, self._camera_board_of = (T_cam_board, T_cam_board.inverse().position), pose
+        return self._camera_board
 
     def _panel_angle(self, panel: str, depth: np.ndarray, board_px: np.ndarray, previous: float) -> float | None:
         c = self.config
