@@ -135,8 +135,10 @@ def evaluate(cfg: EvalConfig) -> dict:
         transfers.append(transfer_board_corners(descriptor, demo, robot))
         demo.close()
         robot.close()
-    def mm(key: str, q: float = 50) -> float:
-        return float(np.percentile(np.concatenate([t[key] for t in transfers]), q) * 1e3)
+
+    def mm(key: str, q: float = 50) -> float | None:
+        errors = [t[key] for t in transfers if key in t]
+        return float(np.percentile(np.concatenate(errors), q) * 1e3) if errors else None
 
     report = {"weights": cfg.weights or "shipped", "match": errors.summary(),
               "corner_transfer": {"pairs_of_worlds": len(transfers),
@@ -146,8 +148,9 @@ def evaluate(cfg: EvalConfig) -> dict:
                                   "voted_frame_median_mm": mm("pose_m"),
                                   "transferred_median_mm": mm("transferred_m"),
                                   "transferred_p90_mm": mm("transferred_m", 90),
-                                  "votes": [t["votes"] for t in transfers],
-                                  "matches": [t["matches"] for t in transfers]},
+                                  "transfers_decided": sum("transferred_m" in t for t in transfers),
+                                  "votes": [t.get("votes") for t in transfers],
+                                  "failures": [t["transfer_error"] for t in transfers if "transfer_error" in t]},
               "cdf_png": str(out / "match_error_cdf.png")}
     (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
     return report

@@ -126,7 +126,7 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     Each key point matched on its own (``descriptor_only_m``; ``with_harris_m`` snaps it to the
     nearest Harris corner), and the board frame that dense board matches vote for (``pose_m``), refined
     on Harris corners by the structure prior (``transferred_m``: `board_transfer.transfer_board_pose`,
-    what perception uses).
+    what perception uses; ``transfer_error`` instead where the votes do not decide).
     """
     demo_rgb, demo_depth = demo_world.render("demonstrator")
     demo = BoardVertexTracker(demo_world.intrinsics(), demo_world.extrinsics("demonstrator"), demo_world.board)
@@ -151,12 +151,15 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     raw = intersect_plane(uv, K, T, plane.position, normal)
     final = intersect_plane(snapped, K, T, plane.position, normal)
 
+    out = {"key_points": int(len(idx)),
+           "descriptor_only_m": np.linalg.norm(raw - truth, axis=1).tolist(),
+           "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist()}
     reference = View(demo_rgb, demo_world.intrinsics(), demo_world.extrinsics("demonstrator"))
-    moved = transfer_board_pose(descriptor, reference, demo_state.board_pose, View(rgb, K, T, depth),
-                                BoardVertexTracker(K, T, robot_world.board))
-    return {"key_points": int(len(idx)),
-            "descriptor_only_m": np.linalg.norm(raw - truth, axis=1).tolist(),
-            "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist(),
-            "pose_m": np.linalg.norm(moved.descriptor_pose.transform(key_board) - truth, axis=1).tolist(),
+    try:
+        moved = transfer_board_pose(descriptor, reference, demo_state.board_pose, View(rgb, K, T, depth),
+                                    BoardVertexTracker(K, T, robot_world.board))
+    except ValueError as e:  # the votes did not decide: a failed transfer, counted as such
+        return {**out, "transfer_error": str(e)}
+    return {**out, "pose_m": np.linalg.norm(moved.descriptor_pose.transform(key_board) - truth, axis=1).tolist(),
             "transferred_m": np.linalg.norm(moved.vertices.board_pose.transform(key_board) - truth, axis=1).tolist(),
             "votes": list(moved.votes), "matches": moved.matches}

@@ -48,9 +48,15 @@ def _board_region(hsv: np.ndarray, config: GarmentMaskConfig) -> np.ndarray:
     if stats[biggest, cv2.CC_STAT_AREA] < config.min_area_fraction * board.size:
         raise ValueError(f"the largest board-coloured region covers {stats[biggest, cv2.CC_STAT_AREA] / board.size:.1%}"
                          f" of the frame (< {config.min_area_fraction:.0%}): the board is not in view")
-    x, y = stats[biggest, cv2.CC_STAT_LEFT], stats[biggest, cv2.CC_STAT_TOP]
-    w, h = stats[biggest, cv2.CC_STAT_WIDTH], stats[biggest, cv2.CC_STAT_HEIGHT]
-    pts = cv2.findNonZero((labels[y:y + h, x:x + w] == biggest).astype(np.uint8)) + np.array([x, y], np.int32)
+    box = tuple(int(v) for v in stats[biggest, :4])  # left, top, width, height
+    # The region's outer outline holds its extreme points and shares its bounding box.
+    outlines, _ = cv2.findContours(board, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    same_box = [c for c in outlines if cv2.boundingRect(c) == box]
+    if len(same_box) == 1:
+        pts = same_box[0]
+    else:  # two regions with one bounding box: take the region's pixels themselves
+        x, y, w, h = box
+        pts = cv2.findNonZero((labels[y:y + h, x:x + w] == biggest).astype(np.uint8)) + np.array([x, y], np.int32)
     hull = np.zeros(board.shape, np.uint8)
     cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
     return hull

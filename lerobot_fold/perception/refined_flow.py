@@ -91,14 +91,13 @@ def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: Refined
     if config.close_px > 0:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
         edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
-    # Enclosed: what the outer boundary of each edge component surrounds, the edges included.
-    outer, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    # Enclosed: what the outer boundary of each edge component surrounds, the edges included. Its
+    # pixel count is the boundary polygon's area + half its boundary pixels + 1 (Pick's theorem).
+    outer, _ = cv2.findContours(edges, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    big = [c for c in outer if cv2.contourArea(c) + len(c) / 2 + 1 >= config.min_area_px]
     filled = np.zeros(edges.shape, np.uint8)
-    cv2.drawContours(filled, outer, -1, 1, thickness=cv2.FILLED)
-    n, parts, stats, _ = cv2.connectedComponentsWithStats(filled, connectivity=8)
-    keep = stats[:, cv2.CC_STAT_AREA] >= config.min_area_px
-    keep[0] = False  # the background
-    return keep[parts]
+    cv2.drawContours(filled, big, -1, 1, thickness=cv2.FILLED)
+    return filled.view(bool)
 
 
 def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfig = RefinedFlowConfig(),
@@ -112,7 +111,8 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     C = _motion_contours(magnitude, degrees, config)
     weight = S * C  # S_t inside C_t, 0 outside
     norm = magnitude * weight  # ‖R_t‖ = S_t ‖F_t‖ inside C_t
-    score = (1.0 - np.exp(-config.lam * norm)).astype(np.float32)  # 0 where norm is 0
+    score = np.zeros(norm.shape, np.float32)
+    score[C] = -np.expm1(-config.lam * norm[C])  # 1 − exp(−λ‖R_t‖); 0 outside C_t
     return RefinedFlow(F, S, C, (F * weight[..., None]).astype(np.float32), score, C & (norm >= config.threshold))
 
 
