@@ -8,8 +8,9 @@ interpolated); each view's arm configuration comes from inverse kinematics of th
 its camera pose from forward kinematics (pinocchio), exactly as a real arm reports it. Views the arm
 cannot reach are skipped. The wrist reaches only the robot's side of the board, while the workspace
 and demonstrator cameras look from the far side; ``TrajectoryConfig.free_frames`` adds views from a
-free camera on a path at any azimuth (a deviation from the paper, docs/deviations.md). Frames: RGB (uint8), metric depth (float32, m), T_world_cam (OpenCV frame),
-intrinsics, and the board pose (so points on the board can be matched across scenes).
+free camera on a path at any azimuth (a deviation from the paper, docs/deviations.md). Frames: RGB
+(uint8), metric depth (float32, m), T_world_cam (OpenCV frame), intrinsics, and the board pose (so
+points on the board can be matched across scenes).
 """
 
 from __future__ import annotations

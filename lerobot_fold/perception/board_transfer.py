@@ -36,7 +36,8 @@ class BoardTransferConfig:
     grid_px: reference board pixels are sampled on this grid.
     max_queries: at most this many reference pixels are matched (a seeded random subset).
     vote_m: a match votes for a board frame when it lands this close to its reference position.
-    min_margin: the winning frame needs this many more votes than the other (else ``ValueError``).
+    min_margin, min_ratio: the winning frame needs this many more votes than the other, and this many
+        times as many (else ``ValueError``: better no transfer than a board back to front).
     seed: the subset's random generator.
     """
 
@@ -44,6 +45,7 @@ class BoardTransferConfig:
     max_queries: int = 600
     vote_m: float = 0.04
     min_margin: int = 5
+    min_ratio: float = 2.0
     seed: int = 0
 
 
@@ -95,7 +97,7 @@ def transfer_board_pose(descriptor: DenseDescriptor, reference: View, reference_
     votes = [int((np.linalg.norm(found - ref_board, axis=1) < config.vote_m).sum()),
              int((np.linalg.norm(2 * centre - found - ref_board, axis=1) < config.vote_m).sum())]
     best = int(np.argmax(votes))
-    if votes[best] - votes[1 - best] < config.min_margin:
+    if votes[best] - votes[1 - best] < config.min_margin or votes[best] < config.min_ratio * votes[1 - best]:
         raise ValueError(f"the descriptor matches do not tell the board's two ends apart ({votes[0]} vs {votes[1]}"
                          f" of {len(uv)} votes): the views may not share the board, or the descriptor does not fit"
                          " this scene (retrain it: lerobot-fold-descriptor train)")

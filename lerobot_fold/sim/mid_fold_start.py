@@ -92,7 +92,8 @@ def lay_open(world: FoldWorld, contact_free_above: float = np.pi / 2) -> None:
 
     The tool leaves first: a fold ends with the plate pressing the flipped panel, and a panel swung
     away from under it would leave the plate in the folded cloth. ``contact_free_above``: see
-    `reopen_panels`.
+    `reopen_panels`. Cloth pressed flat under a panel can spring off the board as the panel lifts
+    clear; `garment_on_board` tells, and `mid_fold_start` then lays the panel open with contacts.
     """
     send_tool_home(world)
     reopen_panels(world, contact_free_above=contact_free_above)
