@@ -145,30 +145,26 @@ class ToolPoseTracker:
         return (u0, v0, u1, v1) if u1 - u0 > 16 and v1 - v0 > 16 else None
 
     def _search(self, refinement: int, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
-        """`_detect`, then (small frames) `_detect` at twice the size."""
-        used = self._detect(refinement, grey, window)
-        if used or not self.small_markers:
-            return used
-        if window is not None:
-            u0, v0, u1, v1 = window
-            grey, offset = grey[v0:v1, u0:u1], np.array([u0, v0], float)
-        else:
-            offset = np.zeros(2)
-        big = cv2.resize(grey, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC)
-        # pixel centres: (x + 0.5) * 2 - 0.5 in the upsampled image
-        return [(i, (c + 0.5) / 2 - 0.5 + offset) for i, c in self._detect(refinement, big, None)]
-
-    def _detect(self, refinement: int, grey: np.ndarray, window) -> list[tuple[int, np.ndarray]]:
-        """Tool markers (id, 4 x 2 corners in full-frame pixels) in ``window`` (or the whole frame)."""
+        """Tool markers (id, 4 x 2 corners in full-frame pixels) in ``window`` (or the whole frame);
+        in small frames a failed search is repeated at twice the size."""
         if window is not None:
             u0, v0, u1, v1 = window
             grey, offset = np.ascontiguousarray(grey[v0:v1, u0:u1]), np.array([u0, v0], float)
         else:
             offset = np.zeros(2)
+        used = self._detect(refinement, grey)
+        if not used and self.small_markers:
+            big = cv2.resize(grey, None, fx=2, fy=2, interpolation=cv2.INTER_CUBIC)
+            # pixel centres: (x + 0.5) * 2 - 0.5 in the upsampled image
+            used = [(i, (c + 0.5) / 2 - 0.5) for i, c in self._detect(refinement, big)]
+        return [(i, c + offset) for i, c in used]
+
+    def _detect(self, refinement: int, grey: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """Tool markers (id, 4 x 2 corners in ``grey``'s pixels)."""
         found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(grey)
         if ids is None:
             return []
-        return [(int(i), c.reshape(4, 2).astype(np.float64) + offset) for i, c in zip(ids.ravel(), found)
+        return [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), found)
                 if int(i) in self.corners]
 
     def _pnp_pose(self, obj: np.ndarray, img: np.ndarray, used) -> tuple[np.ndarray, np.ndarray] | None:
