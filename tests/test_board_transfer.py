@@ -3,6 +3,7 @@
 The geometry is checked with a descriptor whose answer is known: each pixel's board-frame position
 (from the rendered depth), so every match is exact. The robot's structure prior is set wrong on purpose
 (prior_yaw = π): the outline alone then puts the board back to front, and the votes must turn it round.
+The shipped descriptor then does it for real on one pair of workspaces.
 """
 
 import numpy as np
@@ -80,3 +81,22 @@ def test_uninformative_descriptor_is_a_clear_error(views):
     reference, demo_board, view, tracker = _setup(demo, robot, descriptor)
     with pytest.raises(ValueError, match="two ends apart"):
         transfer_board_pose(descriptor, reference, demo_board, view, tracker())
+
+
+def test_shipped_descriptor_carries_the_board_across_workspaces():
+    """The real shipped weights: the demonstrator's board (seed 61) onto the UR5's (seed 1061), right end up."""
+    from lerobot_fold.descriptor.evaluation import transfer_board_corners
+    from lerobot_fold.perception.descriptor import DenseDescriptor
+
+    demo = FoldWorld(WorldConfig(seed=61, embodiment="human"))
+    robot = FoldWorld(WorldConfig(seed=1061, embodiment="robot"))
+    try:
+        demo.step(100)
+        robot.step(100)
+        result = transfer_board_corners(DenseDescriptor.from_pretrained(), demo, robot)
+    finally:
+        demo.close()
+        robot.close()
+    assert "transfer_error" not in result, result.get("transfer_error")
+    assert np.median(result["transferred_m"]) < 0.01 and max(result["transferred_m"]) < 0.02, result["transferred_m"]
+    assert np.median(result["descriptor_only_m"]) > 0.05  # single matches alone do not place corners

@@ -208,7 +208,7 @@ class BoardVertexTracker:
         keep = np.all(np.isfinite(measured_board), axis=1) & (np.linalg.norm(measured_board - model_board, axis=1) < 0.03)
         if keep.sum() < 3:
             return pose, int(keep.sum())
-        R2, t2 = kabsch_2d(model_board[keep, :2], measured_board[keep, :2])
+        R2, t2 = _kabsch_2d(model_board[keep, :2], measured_board[keep, :2])
         correction = _homogeneous(np.block([[R2, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]),
                                   np.array([t2[0], t2[1], 0.0]))
         return Pose.from_matrix(pose.matrix() @ correction), int(keep.sum())
@@ -350,7 +350,7 @@ def _homogeneous(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def kabsch_2d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _kabsch_2d(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation R (2 x 2) and translation t with b ≈ a R^T + t (least squares)."""
     ca, cb = a.mean(0), b.mean(0)
     H = (a - ca).T @ (b - cb)

@@ -76,10 +76,20 @@ def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowCo
 
 def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> np.ndarray:
     """The HSV colour coding of flow (hue = direction, value = magnitude), as uint8 BGR H x W x 3."""
-    mag, ang = cv2.cartToPolar(flow[..., 0], flow[..., 1])
-    top = max_magnitude if max_magnitude else max(float(mag.max()), 1e-6)
-    hsv = np.zeros((*flow.shape[:2], 3), np.uint8)
-    hsv[..., 0] = (ang * (90 / np.pi)).astype(np.uint8)  # OpenCV hue is 0..179
-    hsv[..., 1] = 255
-    hsv[..., 2] = np.clip(mag / top * 255, 0, 255).astype(np.uint8)
-    return cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)
+    mag, deg = flow_polar(flow)
+    return hsv_coded(mag, deg, max_magnitude if max_magnitude else max(float(mag.max()), 1e-6))
+
+
+def flow_polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """‖F‖ (px) and direction (degrees) per pixel of an H x W x 2 flow."""
+    return cv2.cartToPolar(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True)
+
+
+def hsv_coded(magnitude: np.ndarray, degrees: np.ndarray, max_magnitude: float, min_magnitude: float = 0.0) -> np.ndarray:
+    """`flow_to_hsv_image` from polar flow: ``max_magnitude`` is full brightness, below ``min_magnitude`` dark."""
+    # beta = -0.5 turns the saturating cast's rounding into truncation
+    value = cv2.convertScaleAbs(magnitude, alpha=255.0 / max_magnitude, beta=-0.5)
+    if min_magnitude > 0:
+        value[magnitude < min_magnitude] = 0
+    hue = cv2.convertScaleAbs(degrees, alpha=0.5, beta=-0.5)  # OpenCV hue is 0..179
+    return cv2.cvtColor(cv2.merge([hue, np.full_like(hue, 255), value]), cv2.COLOR_HSV2BGR)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from lerobot_fold.perception.flow import FlowConfig, compute_flow
+from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_polar, hsv_coded
 from lerobot_fold.perception.saliency import spectral_residual_saliency
 
 
@@ -65,29 +65,14 @@ class RefinedFlow:
     mask: np.ndarray
 
 
-def flow_magnitude(flow: np.ndarray) -> np.ndarray:
-    """‖F(x)‖ per pixel (H x W float32)."""
-    return cv2.magnitude(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]))
-
-
 def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
     """C_t: the regions enclosed by Canny edges of the HSV-coded flow, edges included, H x W bool."""
-    return _motion_contours(*_polar(flow), config)
-
-
-def _polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """‖F‖ (px) and direction (degrees) per pixel."""
-    return cv2.cartToPolar(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True)
+    return _motion_contours(*flow_polar(flow), config)
 
 
 def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
-    # The HSV coding of `flow.flow_to_hsv_image` on the fixed scale, flow below min_flow_px dark
-    # (beta = -0.5 turns the saturating cast's rounding into that function's truncation).
-    value = cv2.convertScaleAbs(magnitude, alpha=255.0 / config.hsv_max_px, beta=-0.5)
-    value[magnitude < config.min_flow_px] = 0
-    hue = cv2.convertScaleAbs(degrees, alpha=0.5, beta=-0.5)  # OpenCV hue is 0..179
-    hsv = cv2.merge([hue, np.full_like(hue, 255), value])
-    edges = cv2.Canny(cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR), config.canny_low, config.canny_high)
+    hsv = hsv_coded(magnitude, degrees, config.hsv_max_px, config.min_flow_px)  # fixed scale, noise dark
+    edges = cv2.Canny(hsv, config.canny_low, config.canny_high)
     if config.close_px > 0:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.close_px + 1,) * 2)
         edges = cv2.morphologyEx(edges, cv2.MORPH_CLOSE, k)
@@ -107,7 +92,7 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     if F.shape != (*np.shape(rgb)[:2], 2):
         raise ValueError(f"flow must be H x W x 2 for {np.shape(rgb)[:2]} frames, got {F.shape}")
     S = spectral_residual_saliency(rgb)
-    magnitude, degrees = _polar(F)
+    magnitude, degrees = flow_polar(F)
     C = _motion_contours(magnitude, degrees, config)
     weight = S * C  # S_t inside C_t, 0 outside
     norm = magnitude * weight  # ‖R_t‖ = S_t ‖F_t‖ inside C_t
