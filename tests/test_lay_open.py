@@ -28,7 +28,7 @@ def test_left_fold_survives_laying_the_panel_open():
         before = world.garment_vertices_board().copy()
         run_expert_fold(world, "left_fold")
         assert _fold_passes(world, before, "left_fold")[0]
-        lay_open(world)
+        assert lay_open(world)  # the garment stays on the board
         assert abs(world.panel_angle("left")) < np.deg2rad(3)
         passed, fraction = _fold_passes(world, before, "left_fold")
         assert passed and fraction >= 0.95, fraction

@@ -65,13 +65,7 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     world.reset()
     for task in ("left_fold", "right_fold"):
         run_fold(world, task)
-        folded = world.get_state()
         lay_open(world)  # as on a real folding board, before the next fold
-        if not garment_on_board(world):
-            # Cloth pressed flat under a panel can spring off the board once the panel lifts clear;
-            # then the panel is laid open again from the folded state with its contacts kept.
-            world.set_state(folded)
-            lay_open(world, contact_free_above=np.inf)
     state = world.get_state()["physics"]
     _MEMORY[key] = state
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -87,15 +81,26 @@ def _state_size(world: FoldWorld) -> int:
     return mujoco.mj_stateSize(world.model, mujoco.mjtState.mjSTATE_INTEGRATION)
 
 
-def lay_open(world: FoldWorld, contact_free_above: float = np.pi / 2) -> None:
+def lay_open(world: FoldWorld, contact_free_above: float = np.pi / 2) -> bool:
     """After a fold: the tool goes home, flipped panels are laid open, the cloth comes to rest.
 
     The tool leaves first: a fold ends with the plate pressing the flipped panel, and a panel swung
     away from under it would leave the plate in the folded cloth. ``contact_free_above``: see
     `reopen_panels`. Cloth pressed flat under a panel can spring off the board as the panel lifts
-    clear; `garment_on_board` tells, and `mid_fold_start` then lays the panel open with contacts.
+    clear (`garment_on_board` tells); then the panel is laid open again from the folded state with
+    its contacts kept all the way. Returns whether the garment ends on the board.
     """
     send_tool_home(world)
+    folded = world.get_state()
+    _reopen_and_settle(world, contact_free_above)
+    if garment_on_board(world) or not np.isfinite(contact_free_above):
+        return garment_on_board(world)
+    world.set_state(folded)
+    _reopen_and_settle(world, np.inf)
+    return garment_on_board(world)
+
+
+def _reopen_and_settle(world: FoldWorld, contact_free_above: float) -> None:
     reopen_panels(world, contact_free_above=contact_free_above)
     world.step(int(round(SETTLE_SECONDS / world.model.opt.timestep)))
 
