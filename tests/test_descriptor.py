@@ -80,6 +80,26 @@ def test_correspondences_on_a_plane_seen_from_two_poses():
     np.testing.assert_allclose(ub3, project(moved, K, Tb), atol=1e-6)
 
 
+def test_non_matches_come_from_the_board_near_the_match_and_anywhere_in_their_shares():
+    from lerobot_fold.descriptor.training import DescriptorTrainConfig, sample_non_matches
+
+    rng = np.random.default_rng(0)
+    board = np.argwhere(np.ones((40, 60), bool))[:, ::-1] + [200, 150]  # a 60 x 40 px board region
+    true_b = np.repeat([[100, 60]], 20000, axis=0)  # the true match lies off the board
+    cfg = DescriptorTrainConfig(masked_non_match_share=0.3, local_non_match_share=0.2, local_radius_px=24.0)
+    nb = sample_non_matches(true_b, board, 320, 240, cfg, rng)
+    on_board = (nb[:, 0] >= 200) & (nb[:, 0] < 260) & (nb[:, 1] >= 150) & (nb[:, 1] < 190)
+    dist = np.linalg.norm(nb - true_b, axis=1)
+    # Uniform draws land on the 2400 px board or within 24 px of the match only by chance (3% / 2.4% of 50%).
+    assert on_board.mean() == pytest.approx(0.3 + 0.5 * 2400 / 76800, abs=0.015)
+    assert (dist <= 24.5).mean() == pytest.approx(0.2 + 0.5 * np.pi * 24**2 / 76800, abs=0.015)
+    assert (dist < cfg.min_non_match_px - 0.71).mean() < 0.002  # local draws keep their distance (uniform: 0.07%)
+    assert nb.min() >= 0 and nb[:, 0].max() < 320 and nb[:, 1].max() < 240
+    with pytest.raises(ValueError, match="sum to <= 1"):
+        sample_non_matches(true_b, board, 320, 240, DescriptorTrainConfig(masked_non_match_share=0.8,
+                                                                          local_non_match_share=0.5), rng)
+
+
 def test_shipped_weights_give_the_documented_shape():
     from lerobot_fold.perception import DenseDescriptor
 

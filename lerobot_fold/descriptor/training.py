@@ -35,6 +35,12 @@ class DescriptorTrainConfig:
     steps: optimiser steps; pairs_per_step: image pairs per step.
     matches, non_matches_per_match: pixels per pair (the reference uses ~150 non-matches per match).
     min_non_match_px: a non-match lies at least this far from the true match.
+    masked_non_match_share: share of non-matches drawn from view B's board region (the reference's
+        masked non-matches: other board points, the ones a board match is confused with); the rest
+        are drawn over the whole image (background non-matches) or near the match.
+    local_non_match_share, local_radius_px: share of non-matches drawn within ``local_radius_px`` of
+        the true match (and beyond ``min_non_match_px``): they push neighbouring pixels apart, which
+        is what makes a match precise to a few pixels.
     cross_scene: share of pairs taken across two scenes (board matches only).
     lr, weight_decay, lr_decay, lr_decay_every: Adam and its step decay.
     checkpoint_every, log_every: in steps.
@@ -49,6 +55,9 @@ class DescriptorTrainConfig:
     matches: int = 400
     non_matches_per_match: int = 150
     min_non_match_px: float = 6.0
+    masked_non_match_share: float = 0.3
+    local_non_match_share: float = 0.2
+    local_radius_px: float = 24.0
     cross_scene: float = 0.3
     lr: float = 3e-4
     weight_decay: float = 1e-4
@@ -101,11 +110,36 @@ class PairSampler:
             ub[:, 0] = np.clip(ub[:, 0], 0, B.K.width - 1)
             ub[:, 1] = np.clip(ub[:, 1], 0, B.K.height - 1)
             n = cfg.non_matches_per_match
-            na = np.repeat(ua, n, axis=0)
-            nb = np.stack([rng.integers(B.K.width, size=len(na)), rng.integers(B.K.height, size=len(na))], -1)
-            far = np.linalg.norm(nb - np.repeat(ub, n, axis=0), axis=1) >= cfg.min_non_match_px
+            na, true_b = np.repeat(ua, n, axis=0), np.repeat(ub, n, axis=0)
+            nb = sample_non_matches(true_b, self.work[sb][j], B.K.width, B.K.height, cfg, rng)
+            far = np.linalg.norm(nb - true_b, axis=1) >= cfg.min_non_match_px
             return A.rgb[i], B.rgb[j], ua, ub, na[far], nb[far]
         raise RuntimeError("no view pair with enough correspondences in 50 draws: are the depth and poses right?")
+
+
+def sample_non_matches(true_b: np.ndarray, board_b: np.ndarray, width: int, height: int,
+                       cfg: DescriptorTrainConfig, rng: np.random.Generator) -> np.ndarray:
+    """One non-match pixel (u, v) in view B per row of ``true_b`` (the true matches, repeated).
+
+    A share (``cfg.masked_non_match_share``) from B's board region ``board_b`` (N x 2 pixels), a share
+    (``cfg.local_non_match_share``) at ``min_non_match_px`` to ``local_radius_px`` from the true match,
+    the rest anywhere in the ``width`` x ``height`` image.
+    """
+    shares = (cfg.masked_non_match_share, cfg.local_non_match_share)
+    if min(shares) < 0 or sum(shares) > 1:
+        raise ValueError(f"masked_non_match_share and local_non_match_share must be >= 0 and sum to <= 1, got {shares}")
+    n = len(true_b)
+    kind = rng.random(n)
+    masked = (kind < shares[0]) & (len(board_b) > 0)
+    local = (kind >= shares[0]) & (kind < sum(shares))
+    nb = np.stack([rng.integers(width, size=n), rng.integers(height, size=n)], -1)
+    nb[masked] = board_b[rng.integers(max(len(board_b), 1), size=int(masked.sum()))]
+    r = rng.uniform(cfg.min_non_match_px, max(cfg.local_radius_px, cfg.min_non_match_px), size=int(local.sum()))
+    a = rng.uniform(0, 2 * np.pi, size=len(r))
+    nb[local] = np.round(true_b[local] + np.column_stack([r * np.cos(a), r * np.sin(a)])).astype(int)
+    nb[:, 0] = np.clip(nb[:, 0], 0, width - 1)
+    nb[:, 1] = np.clip(nb[:, 1], 0, height - 1)
+    return nb
 
 
 def to_tensor(rgb: np.ndarray, device: str) -> torch.Tensor:
