@@ -23,7 +23,7 @@ from pathlib import Path  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lerobot_fold.classify import clothing_features  # noqa: E402
+from lerobot_fold.classify.board_frame import BoardView, mask_in_board_frame, state_features  # noqa: E402
 from lerobot_fold.perception import FlowConfig, RefinedFlowConfig, compute_flow, refined_flow  # noqa: E402
 from lerobot_fold.perception.board_vertices import BoardVertexTracker  # noqa: E402
 from lerobot_fold.perception.garment_geometry import garment_geometry  # noqa: E402
@@ -96,7 +96,8 @@ def main() -> None:
     total = sum(pipeline.values())
     fps = 1e3 / total
     once = {"board initialisation (first frame)": median_ms(lambda: BoardVertexTracker(K, T, world.board).initialize(rgb0, depth0), 10),
-            "clothing features (after each fold)": median_ms(lambda: clothing_features(mask), 10)}
+            "clothing state features (after each fold)": median_ms(
+                lambda: state_features(mask_in_board_frame(mask, BoardView.of_camera(K, T, board.state.board_pose))), 10)}
     print(f"per-frame perception at 320x240 on one core ({args.repeats} repeats, median ms):")
     for name, ms in pipeline.items():
         print(f"  {name:38s} {ms:7.2f} ms")

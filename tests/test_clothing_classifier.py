@@ -4,8 +4,16 @@ import cv2
 import numpy as np
 import pytest
 
-from lerobot_fold.classify import clothing_features
-from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassifier
+from lerobot_fold.classify.board_frame import BoardView, mask_in_board_frame, state_features
+from lerobot_fold.classify.classifier import DEFAULT_MODEL, N_FEATURES, ClothingStateClassifier
+from lerobot_fold.perception.camera import CameraIntrinsics
+from lerobot_fold.sim.cameras import camera_extrinsics, look_at_quat
+from lerobot_fold.transforms import matrix_from_quat
+
+# A camera 0.6 m straight above the middle panel: image right is the board's +x, image up its +y.
+EYE = np.array([0.0, 0.12, 0.6])
+OVERHEAD = BoardView(CameraIntrinsics.from_fovy(320, 240),
+                     camera_extrinsics(EYE, matrix_from_quat(look_at_quat(EYE, np.array([0.0, 0.12, 0.0])))).inverse())
 
 TSHIRT = np.array([[-40, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-40, 60], [-40, -15],
                    [-55, -5], [-70, -30]], float)
@@ -29,7 +37,7 @@ def dataset(n: int, seed: int):
         correct = i % 2 == 0
         masks.append(shape_mask(LEFT_FOLDED if correct else TSHIRT, rng))
         labels.append(correct)
-    X = np.stack([clothing_features(m) for m in masks])
+    X = np.stack([state_features(mask_in_board_frame(m, OVERHEAD)) for m in masks])
     return X, np.array(["left_fold"] * n), np.array(labels)
 
 
@@ -44,10 +52,13 @@ def test_separates_folded_from_unfolded_shapes_on_held_out_samples(tmp_path):
     assert np.array_equal(again.predict(Xt, ft), clf.predict(Xt, ft))
     assert path.with_suffix(".json").exists()
     rng = np.random.default_rng(5)
-    assert again.is_correct(shape_mask(LEFT_FOLDED, rng), "left_fold")
-    assert not again.is_correct(shape_mask(TSHIRT, rng), "left_fold")
+    assert again.is_correct(shape_mask(LEFT_FOLDED, rng), "left_fold", OVERHEAD)
+    assert not again.is_correct(shape_mask(TSHIRT, rng), "left_fold", OVERHEAD)
+    assert again.is_correct(mask_in_board_frame(shape_mask(LEFT_FOLDED, rng), OVERHEAD), "left_fold")  # board frame
     with pytest.raises(ValueError, match="no model for fold"):
-        again.is_correct(shape_mask(TSHIRT, rng), "mid_fold")
+        again.is_correct(shape_mask(TSHIRT, rng), "mid_fold", OVERHEAD)
+    with pytest.raises(ValueError, match="no view was given"):  # a camera's mask needs its view
+        again.is_correct(shape_mask(TSHIRT, rng), "left_fold")
 
 
 def test_bad_training_input_is_refused():
@@ -58,7 +69,7 @@ def test_bad_training_input_is_refused():
     bad[0, 3] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         ClothingStateClassifier.fit(bad, folds, y)
-    with pytest.raises(ValueError, match="N x 67"):
+    with pytest.raises(ValueError, match=f"N x {N_FEATURES}"):
         ClothingStateClassifier.fit(X[:, :10], folds, y)
     with pytest.raises(FileNotFoundError, match="lerobot-fold-classifier train"):
         ClothingStateClassifier.load("/nonexistent/svc.joblib")
@@ -74,14 +85,14 @@ def test_shipped_model_loads_and_knows_every_fold():
 @pytest.mark.slow
 def test_shipped_model_on_a_held_out_session():
     """A garment session on seeds the shipped model never saw, named cameras and random views."""
-    from lerobot_fold.classify.dataset import render_session
+    from lerobot_fold.classify.dataset import render_session, session_features
     import tempfile
 
     clf = ClothingStateClassifier.load()
     assert 300 not in clf.meta["seeds"] and clf.meta["labels"] == "simulator"
     with tempfile.TemporaryDirectory() as d:
         with np.load(render_session(("shorts", 300, 2, d))) as z:
-            pred = clf.predict(z["features"], z["fold"])
+            pred = clf.predict(session_features(z), z["fold"])
             truth = z["correct"]  # the simulator's fold metric
     # One session (48 masks, a fifth to a quarter of them correct states). Short of the issue's 95%
     # (docs/benchmarks.md); this guards what the shipped model does: well above chance.

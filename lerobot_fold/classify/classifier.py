@@ -1,9 +1,12 @@
-"""The clothing-state classifier (paper Sec. III-A-3): one scikit-learn SVC per fold on `clothing_features`.
+"""The clothing-state classifier (paper Sec. III-A-3): one scikit-learn SVC per fold on the garment's top-down mask.
 
-``ClothingStateClassifier.is_correct(mask, fold)`` says whether the garment in ``mask`` is in the
-correct state after ``fold``. Each fold's model is ``StandardScaler -> SVC(rbf)``, trained on masks
-rendered after correct and deliberately wrong folds (`state_renders`). Saved with joblib, as
-scikit-learn recommends; the shipped model (`DEFAULT_MODEL`) is trained by `lerobot-fold-classifier train`.
+``ClothingStateClassifier.is_correct(mask, fold, view)`` says whether the garment in ``mask`` is in
+the correct state after ``fold``. The camera's mask is first warped into the board's frame
+(`board_frame.mask_in_board_frame`); its features are the paper's `clothing_features` plus the
+board-region features (`board_frame.state_features`). Each fold's model is ``StandardScaler ->
+board-feature weighting -> SVC(rbf)``, trained on masks rendered after correct and deliberately wrong
+folds (`state_renders`). Saved with joblib, as scikit-learn recommends; the shipped model
+(`DEFAULT_MODEL`) is trained by `lerobot-fold-classifier train`.
 """
 
 from __future__ import annotations
@@ -16,11 +19,14 @@ import joblib
 import numpy as np
 from sklearn.model_selection import GridSearchCV, GroupKFold
 from sklearn.pipeline import Pipeline, make_pipeline
-from sklearn.preprocessing import StandardScaler
+from sklearn.preprocessing import FunctionTransformer, StandardScaler
 from sklearn.svm import SVC
 
-from lerobot_fold.classify.features import N_FEATURES, clothing_features
+from lerobot_fold.classify.board_frame import (BOARD_FEATURES, N_STATE_FEATURES, BoardFrameGrid, BoardView,
+                                               mask_in_board_frame, state_features)
 from lerobot_fold.classify.state_renders import FOLDS
+
+N_FEATURES = N_STATE_FEATURES
 
 DEFAULT_MODEL = Path(__file__).parent / "models" / "clothing_state_svc.joblib"
 
@@ -30,31 +36,54 @@ class SVCConfig:
     """Args:
     C, gamma, kernel: `sklearn.svm.SVC`'s (used as given when ``search`` is off).
     class_weight: balanced, as wrong states outnumber correct ones.
-    search: choose C and gamma per fold by grouped cross-validation (groups: the sessions' seeds, so a
-        garment session is never split between training and validation).
-    C_grid, gamma_grid, cv_folds: the search grid and its number of folds.
+    board_weight: the board-region features' scale after standardisation, against 1 for each of the
+        paper's 67 (eight features among 75 would barely move an RBF kernel's distances otherwise).
+    search: choose C, gamma and board_weight per fold by grouped cross-validation (groups: the
+        sessions' seeds, so a garment session is never split between training and validation).
+    C_grid, gamma_grid, board_weight_grid, cv_folds: the search grid and its number of folds.
     """
 
     C: float = 10.0
     gamma: str | float = "scale"
     kernel: str = "rbf"
     class_weight: str | None = "balanced"
+    board_weight: float = 4.0
     search: bool = False
     C_grid: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0, 30.0)
     gamma_grid: tuple[float, ...] = (0.003, 0.01, 0.03, 0.1)
+    board_weight_grid: tuple[float, ...] = (1.0, 2.0, 4.0, 6.0)
     cv_folds: int = 4
 
 
-class ClothingStateClassifier:
-    """Per-fold binary SVCs on the 67 clothing features."""
+def weigh_columns(X: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Scale each feature column (the pipeline's weighting step)."""
+    return X * weights
 
-    def __init__(self, models: dict[str, Pipeline], config: SVCConfig = SVCConfig(), meta: dict | None = None):
-        self.models, self.config, self.meta = models, config, meta or {}
+
+def feature_weights(board_weight: float) -> np.ndarray:
+    w = np.ones(N_FEATURES)
+    w[N_FEATURES - len(BOARD_FEATURES):] = board_weight
+    return w
+
+
+def make_model(config: "SVCConfig") -> Pipeline:
+    """One fold's ``StandardScaler -> board-feature weighting -> SVC`` pipeline."""
+    weigh = FunctionTransformer(weigh_columns, kw_args={"weights": feature_weights(config.board_weight)})
+    return make_pipeline(StandardScaler(), weigh, SVC(C=config.C, gamma=config.gamma, kernel=config.kernel,
+                                                      class_weight=config.class_weight))
+
+
+class ClothingStateClassifier:
+    """Per-fold binary SVCs on the 75 state features of a garment's top-down mask (on ``grid``)."""
+
+    def __init__(self, models: dict[str, Pipeline], config: SVCConfig = SVCConfig(), meta: dict | None = None,
+                 grid: BoardFrameGrid = BoardFrameGrid()):
+        self.models, self.config, self.meta, self.grid = models, config, meta or {}, grid
 
     @classmethod
     def fit(cls, features: np.ndarray, folds: np.ndarray, labels: np.ndarray, config: SVCConfig = SVCConfig(),
             meta: dict | None = None, groups: np.ndarray | None = None) -> "ClothingStateClassifier":
-        """Train one SVC per fold from features (N x 67), the fold each sample follows, and correct/wrong labels.
+        """Train one SVC per fold from `state_features` (N x 75), the fold each sample follows, and correct/wrong labels.
 
         ``groups`` (e.g. the session seed per sample) enables the grouped hyper-parameter search.
         """
@@ -71,14 +100,17 @@ class ClothingStateClassifier:
             if y.all() or not y.any():
                 raise ValueError(f"{fold}: the training data holds only {'correct' if y.all() else 'wrong'} states; "
                                  "an SVC needs both (render wrong folds too)")
-            svc = SVC(C=config.C, gamma=config.gamma, kernel=config.kernel, class_weight=config.class_weight)
-            pipe = make_pipeline(StandardScaler(), svc)
+            pipe = make_model(config)
             if config.search and groups is not None and len(np.unique(np.asarray(groups)[sel])) >= config.cv_folds:
-                grid = {"svc__C": list(config.C_grid), "svc__gamma": list(config.gamma_grid)}
+                grid = {"svc__C": list(config.C_grid), "svc__gamma": list(config.gamma_grid),
+                        "functiontransformer__kw_args": [{"weights": feature_weights(w)}
+                                                         for w in config.board_weight_grid]}
                 search = GridSearchCV(pipe, grid, cv=GroupKFold(config.cv_folds), scoring="balanced_accuracy")
                 search.fit(X[sel], y, groups=np.asarray(groups)[sel])
                 pipe = search.best_estimator_
-                chosen[fold] = {"C": search.best_params_["svc__C"], "gamma": search.best_params_["svc__gamma"],
+                best = search.best_params_
+                chosen[fold] = {"C": best["svc__C"], "gamma": best["svc__gamma"],
+                                "board_weight": float(best["functiontransformer__kw_args"]["weights"][-1]),
                                 "cv_balanced_accuracy": float(search.best_score_)}
             else:
                 pipe.fit(X[sel], y)
@@ -96,9 +128,18 @@ class ClothingStateClassifier:
             out[folds == fold] = self._model(str(fold)).predict(X[folds == fold])
         return out
 
-    def is_correct(self, mask: np.ndarray, fold: str) -> bool:
-        """Whether the garment in ``mask`` (H x W bool) is in the correct state after ``fold``."""
-        return bool(self._model(fold).predict(clothing_features(mask)[None])[0])
+    def is_correct(self, mask: np.ndarray, fold: str, view: BoardView | None = None) -> bool:
+        """Whether the garment in ``mask`` is in the correct state after ``fold``.
+
+        ``mask``: the camera's garment mask (H x W bool, `perception.garment_mask`) with ``view``, how
+        that camera sees the board (intrinsics and ``T_cam_board`` from board tracking); or, with
+        ``view=None``, a mask already in the board's frame (`mask_in_board_frame`, ``grid.shape``).
+        """
+        top = mask_in_board_frame(mask, view, self.grid) if view is not None else np.asarray(mask, bool)
+        if top.shape != self.grid.shape:
+            raise ValueError(f"mask has shape {top.shape} but no view was given: pass view=BoardView(intrinsics, "
+                             f"T_cam_board) for a camera's mask, or a board-frame mask of shape {self.grid.shape}")
+        return bool(self._model(fold).predict(state_features(top, self.grid)[None])[0])
 
     def _model(self, fold: str) -> Pipeline:
         if fold not in self.models:
@@ -109,8 +150,9 @@ class ClothingStateClassifier:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         joblib.dump({"models": self.models, "config": asdict(self.config), "meta": self.meta,
-                     "n_features": N_FEATURES}, path)
-        path.with_suffix(".json").write_text(json.dumps({"config": asdict(self.config), **self.meta}, indent=2) + "\n")
+                     "n_features": N_FEATURES, "grid": asdict(self.grid)}, path)
+        path.with_suffix(".json").write_text(json.dumps({"config": asdict(self.config), "grid": asdict(self.grid),
+                                                         **self.meta}, indent=2) + "\n")
         return path
 
     @classmethod
@@ -124,13 +166,14 @@ class ClothingStateClassifier:
         if blob.get("n_features") != N_FEATURES:
             raise ValueError(f"{path} was trained on {blob.get('n_features')} features, this version computes "
                              f"{N_FEATURES}; retrain it with `lerobot-fold-classifier train`")
-        return cls(blob["models"], SVCConfig(**blob["config"]), blob.get("meta", {}))
+        grid = BoardFrameGrid(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["grid"].items()})
+        return cls(blob["models"], SVCConfig(**blob["config"]), blob.get("meta", {}), grid)
 
 
 def _require_features(features: np.ndarray) -> np.ndarray:
     X = np.asarray(features, dtype=np.float64)
     if X.ndim != 2 or X.shape[1] != N_FEATURES:
-        raise ValueError(f"features must be N x {N_FEATURES} (clothing_features per mask), got shape {X.shape}")
+        raise ValueError(f"features must be N x {N_FEATURES} (board_frame.state_features per mask), got shape {X.shape}")
     if not np.all(np.isfinite(X)):
         raise ValueError("features contain NaN or inf: an empty or broken mask reached the classifier")
     return X

@@ -1,8 +1,10 @@
-"""Clothing-state feature sets: rendered fold states turned into `clothing_features`, cached per session.
+"""Clothing-state feature sets: rendered fold states turned into the classifier's `state_features`, cached per session.
 
 One session (garment, seed) is rendered by `state_renders.render_fold_states` and stored as
-``<data_dir>/<garment>_seed<seed>_v<views>.npz`` (the masks, bit-packed, their features and metadata),
-so training and evaluation reuse renders, and features can be recomputed without rendering again. Sessions render in parallel worker processes.
+``<data_dir>/<garment>_seed<seed>_v<views>_d<version>.npz``: the camera masks (bit-packed), each
+view's ``T_cam_board``, the intrinsics and the metadata. Loading warps every mask into the board's
+frame and computes its features, so features can change without rendering again. Sessions render in
+parallel worker processes.
 """
 
 from __future__ import annotations
@@ -16,15 +18,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from lerobot_fold.classify.features import clothing_features
+from lerobot_fold.classify.board_frame import BoardFrameGrid, BoardView, mask_in_board_frame, state_features
 from lerobot_fold.classify.state_renders import render_fold_states
+from lerobot_fold.perception.camera import CameraIntrinsics
+from lerobot_fold.transforms import Pose, axis_angle_matrix, quat_from_matrix
 
 META = ("fold", "correct", "outcome", "garment", "colour", "seed", "view")
 
 
 @dataclass
 class FeatureSet:
-    features: np.ndarray  # N x 67
+    features: np.ndarray  # N x 75 (state_features)
     fold: np.ndarray
     correct: np.ndarray
     outcome: np.ndarray
@@ -44,11 +48,37 @@ class FeatureSet:
         return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in ("features", *META)})
 
 
-DATA_VERSION = 3  # 2: labels from the simulator's fold metrics; 3: outcomes photographed before reopening
+# 2: labels from the simulator's fold metrics; 3: outcomes photographed before reopening;
+# 4: each view's T_cam_board stored, sessions stop where the garment left the board
+DATA_VERSION = 4
 
 
 def session_path(data_dir: Path, garment: str, seed: int, n_views: int) -> Path:
     return Path(data_dir) / f"{garment}_seed{seed}_v{n_views}_d{DATA_VERSION}.npz"
+
+
+WIDTH, HEIGHT = 320, 240
+
+
+def session_features(z, grid: BoardFrameGrid = BoardFrameGrid(), board_pose_noise: tuple[float, float] = (0.0, 0.0),
+                     seed: int = 0) -> np.ndarray:
+    """`state_features` of every stored mask of one session file (an open ``np.load``), in the board's frame.
+
+    ``board_pose_noise`` (metres, degrees): each view's board pose is moved by a random in-plane shift
+    and turn of these standard deviations, as board tracking would misplace it (0: the true pose).
+    """
+    masks = np.unpackbits(z["masks"], axis=-1, count=int(z["mask_shape"][1])).astype(bool)
+    K = CameraIntrinsics(*(int(v) if k < 2 else float(v) for k, v in enumerate(z["intrinsics"])))
+    rng = np.random.default_rng(seed)
+    out = []
+    for m, T in zip(masks, z["T_cam_board"]):
+        T_cam_board = Pose.from_matrix(T)
+        if any(board_pose_noise):
+            shift = np.r_[rng.normal(0.0, board_pose_noise[0], 2), 0.0]
+            turn = axis_angle_matrix([0.0, 0.0, 1.0], np.deg2rad(rng.normal(0.0, board_pose_noise[1])))
+            T_cam_board = T_cam_board @ Pose(shift, quat_from_matrix(turn))
+        out.append(state_features(mask_in_board_frame(m, BoardView(K, T_cam_board), grid), grid))
+    return np.stack(out)
 
 
 def render_session(args: tuple[str, int, int, str]) -> str:
@@ -57,14 +87,14 @@ def render_session(args: tuple[str, int, int, str]) -> str:
     path = session_path(Path(data_dir), garment, seed, n_views)
     if path.exists():
         return str(path)
-    samples = render_fold_states(garment, seed, n_random_views=n_views)
+    samples = render_fold_states(garment, seed, n_random_views=n_views, width=WIDTH, height=HEIGHT)
     masks = np.stack([s.mask for s in samples])
-    feats = np.stack([clothing_features(m) for m in masks])
     meta = {k: np.array([getattr(s, k) for s in samples]) for k in META}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-    np.savez_compressed(tmp, features=feats, masks=np.packbits(masks, axis=-1), mask_shape=np.array(masks.shape[1:]),
-                        **meta)
+    np.savez_compressed(tmp, masks=np.packbits(masks, axis=-1), mask_shape=np.array(masks.shape[1:]),
+                        T_cam_board=np.stack([s.T_cam_board for s in samples]),
+                        intrinsics=np.array(list(CameraIntrinsics.from_fovy(WIDTH, HEIGHT).to_dict().values())), **meta)
     os.replace(tmp, path)
     return str(path)
 
@@ -73,12 +103,13 @@ LABELS = ("attempt", "simulator")
 
 
 def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path,
-                      num_workers: int = 2, recompute: bool = True, labels: str = "simulator") -> FeatureSet:
+                      num_workers: int = 2, labels: str = "simulator",
+                      board_pose_noise: tuple[float, float] = (0.0, 0.0)) -> FeatureSet:
     """Features of every (garment, seed) session, rendering the missing ones with ``num_workers`` processes.
 
-    ``recompute``: compute the features from the stored masks (the cached ones may be from an older version).
+    ``board_pose_noise``: see `session_features`.
     ``labels``: ``attempt`` (correct = the expert's fold was run) or ``simulator`` (correct = the
-    simulator's fold metrics pass). See docs/perception.md for why they differ today.
+    simulator's fold metrics pass). See docs/perception.md for why they differ.
     """
     if labels not in LABELS:
         raise ValueError(f"labels={labels!r}; choose one of {LABELS}")
@@ -93,12 +124,15 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
                 render_session(j)
     parts = []
     for g, s, v, d in jobs:
-        with np.load(session_path(Path(d), g, s, v)) as z:
-            part = FeatureSet(**{k: z[k] for k in ("features", *META)})
-            if recompute:  # features of this version from the stored masks
-                masks = np.unpackbits(z["masks"], axis=-1, count=int(z["mask_shape"][1])).astype(bool)
-                part.features = np.stack([clothing_features(m) for m in masks])
-            if labels == "attempt":
-                part.correct = part.outcome == "correct"
-            parts.append(part)
+        path = session_path(Path(d), g, s, v)
+        try:
+            with np.load(path) as z:
+                part = FeatureSet(features=session_features(z, board_pose_noise=board_pose_noise, seed=s),
+                                  **{k: z[k] for k in META})
+        except (KeyError, ValueError, OSError) as e:
+            raise ValueError(f"{path} is not a fold-state session of this version ({e}); delete it and it is "
+                             "rendered again") from e
+        if labels == "attempt":
+            part.correct = part.outcome == "correct"
+        parts.append(part)
     return FeatureSet.concat(parts)

@@ -15,13 +15,17 @@ the garment part that lay on fold k's panel lies folded over the middle (`sim.ph
 with the env's success thresholds: >= 80% of it across the hinge, mirror error <= 0.5 of unfolded).
 A dropped attempt that still turned the cloth over is thus correct, as it would be on the bench.
 
-Each sample: the mask, the fold it was taken after (``left_fold``/``right_fold``/``mid_fold``), its
-label (True: the correct state after that fold), the outcome name, garment, colour, seed and view.
+Each sample: the mask, how its camera saw the board (``T_cam_board``; the intrinsics are the world's),
+the fold it was taken after (``left_fold``/``right_fold``/``mid_fold``), its label (True: the correct
+state after that fold), the outcome name, garment, colour, seed and view. A session whose garment
+ends off the board after a reopening (`lay_open` could not keep it there) stops at that fold: the
+states after it would not be a folding board's.
 """
 
 from __future__ import annotations
 
 from contextlib import contextmanager
+import logging
 from dataclasses import dataclass
 
 import mujoco
@@ -51,6 +55,7 @@ class StateSample:
     colour: str
     seed: int
     view: str
+    T_cam_board: np.ndarray  # 4 x 4, board frame -> OpenCV camera frame
 
 
 @contextmanager
@@ -103,9 +108,10 @@ class StatePhotographer:
         self.world, self.views, self.named = world, views, named
         self.cam = world.model.camera("demonstrator").id
 
-    def masks(self) -> list[tuple[str, np.ndarray]]:
+    def masks(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(view name, garment mask, ``T_cam_board`` 4 x 4) per view."""
         w, m = self.world, self.world.model
-        out = [(name, self._mask(name)) for name in self.named]
+        out = [(name, self._mask(name), self._camera_from_board(name)) for name in self.named]
         pos, quat = m.cam_pos[self.cam].copy(), m.cam_quat[self.cam].copy()
         body_pose = w.board_pose  # cameras hang on the world body: board-frame views map through the board pose
         try:
@@ -113,11 +119,14 @@ class StatePhotographer:
                 e, t = body_pose.transform(eye), body_pose.transform(target)
                 m.cam_pos[self.cam], m.cam_quat[self.cam] = e, look_at_quat(e, t)
                 mujoco.mj_forward(m, w.data)
-                out.append((f"random{k}", self._mask("demonstrator")))
+                out.append((f"random{k}", self._mask("demonstrator"), self._camera_from_board("demonstrator")))
         finally:
             m.cam_pos[self.cam], m.cam_quat[self.cam] = pos, quat
             mujoco.mj_forward(m, w.data)
         return out
+
+    def _camera_from_board(self, camera: str) -> np.ndarray:
+        return (self.world.extrinsics(camera).inverse() @ self.world.board_pose).matrix()
 
     def _mask(self, camera: str) -> np.ndarray:
         rgb, _ = self.world.render(camera, depth=False)
@@ -146,9 +155,9 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
         return m.fraction_folded >= thresholds.fold_fraction_min and m.relative_error <= thresholds.relative_fold_error_max
 
     def shoot(fold: str, correct: bool, outcome: str) -> None:
-        for view, mask in photo.masks():
+        for view, mask, T_cam_board in photo.masks():
             if mask.sum() >= 50:
-                samples.append(StateSample(mask, fold, correct, outcome, garment, colour, seed, view))
+                samples.append(StateSample(mask, fold, correct, outcome, garment, colour, seed, view, T_cam_board))
 
     try:
         world.step(100)  # the cloth settles on the board
@@ -165,7 +174,10 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
                     shoot(fold, folded(fold, before_board), outcome)
                 if outcome != "correct":
                     world.set_state(before)
-            lay_open(world)  # for the next fold
+            if fold != FOLDS[-1] and not lay_open(world):  # for the next fold
+                logging.warning("%s seed %d: the garment left the board when the panels were laid open after %s;"
+                                " the session stops there", garment, seed, fold)
+                break
     finally:
         world.close()
     return samples

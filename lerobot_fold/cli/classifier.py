@@ -55,16 +55,20 @@ class ClassifierEvalConfig:
     model: a saved classifier; empty for the shipped one.
     garments, seeds, random_views, data_dir, num_workers: as for train (use seeds it never saw).
     output: the JSON report.
+    board_pose_noise: (metres, degrees) standard deviations of a random in-plane error put on each
+        view's board pose before its mask is warped into the board's frame, as board tracking would
+        make it; (0, 0) uses the true pose.
     """
 
     model: str = ""
     garments: list[str] = field(default_factory=lambda: list(GARMENTS))
-    seeds: list[int] = field(default_factory=lambda: [200, 201, 202])
+    seeds: list[int] = field(default_factory=lambda: list(range(200, 206)))
     random_views: int = 4
     data_dir: str = "outputs/classifier/data"
     output: str = "outputs/classifier/eval.json"
     num_workers: int = 2
     labels: str = "simulator"
+    board_pose_noise: tuple[float, float] = (0.0, 0.0)
 
 
 def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:
@@ -104,8 +108,9 @@ def evaluate(cfg: ClassifierEvalConfig) -> dict:
     if overlap:
         logging.warning("seeds %s were used in training: this is not a held-out evaluation", overlap)
     data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers,
-                             labels=cfg.labels)
+                             labels=cfg.labels, board_pose_noise=tuple(cfg.board_pose_noise))
     report = {"model": cfg.model or str(DEFAULT_MODEL), "seeds": cfg.seeds, "held_out": not overlap,
+              "board_pose_noise": list(cfg.board_pose_noise),
               **accuracy_report(clf, data)}
     out = Path(cfg.output)
     out.parent.mkdir(parents=True, exist_ok=True)
