@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from lerobot_fold.classify.board_frame import BoardView, mask_in_board_frame, state_features
-from lerobot_fold.classify.classifier import DEFAULT_MODEL, N_FEATURES, ClothingStateClassifier
+from lerobot_fold.classify.board_frame import N_STATE_FEATURES, BoardView, mask_in_board_frame, state_features
+from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassifier
 from lerobot_fold.perception.camera import CameraIntrinsics
 from lerobot_fold.sim.cameras import camera_extrinsics, look_at_quat
 from lerobot_fold.transforms import matrix_from_quat
@@ -69,7 +69,7 @@ def test_bad_training_input_is_refused():
     bad[0, 3] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         ClothingStateClassifier.fit(bad, folds, y)
-    with pytest.raises(ValueError, match=f"N x {N_FEATURES}"):
+    with pytest.raises(ValueError, match=f"N x {N_STATE_FEATURES}"):
         ClothingStateClassifier.fit(X[:, :10], folds, y)
     with pytest.raises(FileNotFoundError, match="lerobot-fold-classifier train"):
         ClothingStateClassifier.load("/nonexistent/svc.joblib")
@@ -98,3 +98,12 @@ def test_shipped_model_on_a_held_out_session():
     # (docs/benchmarks.md); this guards what the shipped model does: well above chance.
     balanced = 0.5 * (pred[truth].mean() + (~pred[~truth]).mean())
     assert balanced >= 0.7, balanced
+
+
+def test_a_session_file_of_an_older_version_is_named_not_misread(tmp_path):
+    from lerobot_fold.classify.dataset import load_feature_sets, session_path
+
+    path = session_path(tmp_path, "tshirt", 1, 4)
+    np.savez(path, masks=np.zeros((1, 240, 40), np.uint8), mask_shape=np.array([240, 320]))  # no board poses
+    with pytest.raises(ValueError, match=r"lacks \['T_cam_board'.*delete it"):
+        load_feature_sets(["tshirt"], [1], 4, tmp_path, num_workers=1)

@@ -26,7 +26,6 @@ from lerobot_fold.classify.board_frame import (BOARD_FEATURES, N_STATE_FEATURES,
                                                mask_in_board_frame, state_features)
 from lerobot_fold.classify.state_renders import FOLDS
 
-N_FEATURES = N_STATE_FEATURES
 
 DEFAULT_MODEL = Path(__file__).parent / "models" / "clothing_state_svc.joblib"
 
@@ -61,8 +60,8 @@ def weigh_columns(X: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 
 def feature_weights(board_weight: float) -> np.ndarray:
-    w = np.ones(N_FEATURES)
-    w[N_FEATURES - len(BOARD_FEATURES):] = board_weight
+    w = np.ones(N_STATE_FEATURES)
+    w[N_STATE_FEATURES - len(BOARD_FEATURES):] = board_weight
     return w
 
 
@@ -150,7 +149,7 @@ class ClothingStateClassifier:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         joblib.dump({"models": self.models, "config": asdict(self.config), "meta": self.meta,
-                     "n_features": N_FEATURES, "grid": asdict(self.grid)}, path)
+                     "n_features": N_STATE_FEATURES, "grid": asdict(self.grid)}, path)
         path.with_suffix(".json").write_text(json.dumps({"config": asdict(self.config), "grid": asdict(self.grid),
                                                          **self.meta}, indent=2) + "\n")
         return path
@@ -163,17 +162,17 @@ class ClothingStateClassifier:
             raise FileNotFoundError(f"no clothing-state classifier at {path}; train one with "
                                     "`lerobot-fold-classifier train --output=PATH`")
         blob = joblib.load(path)
-        if blob.get("n_features") != N_FEATURES:
+        if blob.get("n_features") != N_STATE_FEATURES:
             raise ValueError(f"{path} was trained on {blob.get('n_features')} features, this version computes "
-                             f"{N_FEATURES}; retrain it with `lerobot-fold-classifier train`")
+                             f"{N_STATE_FEATURES}; retrain it with `lerobot-fold-classifier train`")
         grid = BoardFrameGrid(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["grid"].items()})
         return cls(blob["models"], SVCConfig(**blob["config"]), blob.get("meta", {}), grid)
 
 
 def _require_features(features: np.ndarray) -> np.ndarray:
     X = np.asarray(features, dtype=np.float64)
-    if X.ndim != 2 or X.shape[1] != N_FEATURES:
-        raise ValueError(f"features must be N x {N_FEATURES} (board_frame.state_features per mask), got shape {X.shape}")
+    if X.ndim != 2 or X.shape[1] != N_STATE_FEATURES:
+        raise ValueError(f"features must be N x {N_STATE_FEATURES} (board_frame.state_features per mask), got shape {X.shape}")
     if not np.all(np.isfinite(X)):
         raise ValueError("features contain NaN or inf: an empty or broken mask reached the classifier")
     return X

@@ -125,13 +125,13 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
     parts = []
     for g, s, v, d in jobs:
         path = session_path(Path(d), g, s, v)
-        try:
-            with np.load(path) as z:
-                part = FeatureSet(features=session_features(z, board_pose_noise=board_pose_noise, seed=s),
-                                  **{k: z[k] for k in META})
-        except (KeyError, ValueError, OSError) as e:
-            raise ValueError(f"{path} is not a fold-state session of this version ({e}); delete it and it is "
-                             "rendered again") from e
+        with np.load(path) as z:
+            missing = sorted({"masks", "mask_shape", "T_cam_board", "intrinsics", *META} - set(z.files))
+            if missing:
+                raise ValueError(f"{path} lacks {missing}: it is not a fold-state session of this version; delete it "
+                                 "and it is rendered again")
+            part = FeatureSet(features=session_features(z, board_pose_noise=board_pose_noise, seed=s),
+                              **{k: z[k] for k in META})
         if labels == "attempt":
             part.correct = part.outcome == "correct"
         parts.append(part)
