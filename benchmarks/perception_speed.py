@@ -75,6 +75,7 @@ def main() -> None:
     board.initialize(rgb0, depth0)
     tool = ToolPoseTracker(K, T, world.tool)
     mask = garment_mask(rgb)
+    flat_mask = garment_mask(rgb0)  # the garment as the classifier sees it: nothing over the board
     flow_cfg = FlowConfig(dis_preset=args.preset)
     flow = compute_flow(prev, rgb, flow_cfg)
     r = args.repeats
@@ -97,7 +98,7 @@ def main() -> None:
     fps = 1e3 / total
     once = {"board initialisation (first frame)": median_ms(lambda: BoardVertexTracker(K, T, world.board).initialize(rgb0, depth0), 10),
             "clothing state features (after each fold)": median_ms(
-                lambda: state_features(mask_in_board_frame(mask, BoardView.of_camera(K, T, board.state.board_pose))), 10)}
+                lambda: state_features(mask_in_board_frame(flat_mask, BoardView.of_camera(K, T, board.state.board_pose))), 10)}
     print(f"per-frame perception at 320x240 on one core ({args.repeats} repeats, median ms):")
     for name, ms in pipeline.items():
         print(f"  {name:38s} {ms:7.2f} ms")
