@@ -100,6 +100,23 @@ def test_non_matches_come_from_the_board_near_the_match_and_anywhere_in_their_sh
                                                                           local_non_match_share=0.5), rng)
 
 
+def test_a_stride_32_stage_grown_onto_trained_weights_starts_where_they_were():
+    from lerobot_fold.descriptor.network import DescriptorNet, DescriptorNetConfig
+
+    torch.manual_seed(0)
+    small, grown = DescriptorNet(DescriptorNetConfig(top_layer=3)), DescriptorNet(DescriptorNetConfig(top_layer=4))
+    missing, unexpected = grown.load_state_dict(small.state_dict(), strict=False)
+    assert not unexpected and all(k.startswith(("layer4.", "lateral.2.")) for k in missing)
+    small.eval(), grown.eval()
+    x = torch.rand(1, 3, 64, 96)
+    with torch.no_grad():
+        assert torch.equal(grown(x), small(x))  # the new stage's projection starts at zero
+        grown.lateral[2].weight.add_(0.1)
+        assert (grown(x) - small(x)).abs().max() > 1e-3  # and it is wired in
+    with pytest.raises(ValueError, match="top_layer"):
+        DescriptorNetConfig(top_layer=5)
+
+
 def test_shipped_weights_give_the_documented_shape():
     from lerobot_fold.perception import DenseDescriptor
 

@@ -162,7 +162,10 @@ class DescriptorTrainer:
             if start.config.descriptor_dim != cfg.net.descriptor_dim:
                 raise ValueError(f"init_weights={cfg.init_weights!r} has D = {start.config.descriptor_dim}, the"
                                  f" network is configured with D = {cfg.net.descriptor_dim}: set --train.net.descriptor_dim")
-            self.net.load_state_dict(start.state_dict())
+            missing, unexpected = self.net.load_state_dict(start.state_dict(), strict=False)
+            if unexpected or any(not k.startswith(("layer4.", "lateral.2.")) for k in missing):
+                raise ValueError(f"init_weights={cfg.init_weights!r} does not fit this network (missing {missing}, "
+                                 f"unexpected {unexpected}); --train.net.top_layer may only grow from 3 to 4")
         self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         self.sched = torch.optim.lr_scheduler.StepLR(self.opt, cfg.lr_decay_every, cfg.lr_decay)
         self.step = 0
@@ -246,7 +249,8 @@ class DescriptorTrainer:
 def save_descriptor(net: DescriptorNet, path: str | Path) -> None:
     """Weights as safetensors, with the descriptor dimension in the metadata."""
     save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(path),
-              metadata={"descriptor_dim": str(net.config.descriptor_dim), "format": "lerobot_fold.DescriptorNet"})
+              metadata={"descriptor_dim": str(net.config.descriptor_dim), "top_layer": str(net.config.top_layer),
+                        "format": "lerobot_fold.DescriptorNet"})
 
 
 def write_summary(out: Path, cfg: DescriptorTrainConfig, result: dict, extra: dict) -> None:

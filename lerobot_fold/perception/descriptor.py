@@ -44,7 +44,8 @@ class DenseDescriptor:
             meta = f.metadata() or {}
         if meta.get("format") != "lerobot_fold.DescriptorNet":
             raise ValueError(f"{p} does not hold lerobot_fold descriptor weights (metadata {meta})")
-        net = DescriptorNet(DescriptorNetConfig(descriptor_dim=int(meta["descriptor_dim"])))
+        net = DescriptorNet(DescriptorNetConfig(descriptor_dim=int(meta["descriptor_dim"]),
+                                                top_layer=int(meta.get("top_layer", 3))))
         net.load_state_dict(load_file(str(p)))
         return cls(net, device)
 
