@@ -24,8 +24,8 @@ states after it would not be a folding board's.
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 import logging
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
