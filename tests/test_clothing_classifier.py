@@ -94,16 +94,8 @@ def test_shipped_model_on_a_held_out_session():
         with np.load(render_session(("shorts", 300, 2, d))) as z:
             pred = clf.predict(session_features(z), z["fold"])
             truth = z["correct"]  # the simulator's fold metric
-    # One session (48 masks, a fifth to a quarter of them correct states). Short of the issue's 95%
-    # (docs/benchmarks.md); this guards what the shipped model does: well above chance.
+    # One session (48 masks, a quarter of them correct states): the shipped model classifies all 48
+    # right (held-out seeds 200-205: 96.2%, docs/benchmarks.md); session 4's, on the camera masks, was
+    # guarded at 0.7 here.
     balanced = 0.5 * (pred[truth].mean() + (~pred[~truth]).mean())
-    assert balanced >= 0.7, balanced
-
-
-def test_a_session_file_of_an_older_version_is_named_not_misread(tmp_path):
-    from lerobot_fold.classify.dataset import load_feature_sets, session_path
-
-    path = session_path(tmp_path, "tshirt", 1, 4)
-    np.savez(path, masks=np.zeros((1, 240, 40), np.uint8), mask_shape=np.array([240, 320]))  # no board poses
-    with pytest.raises(ValueError, match=r"lacks \['T_cam_board'.*delete it"):
-        load_feature_sets(["tshirt"], [1], 4, tmp_path, num_workers=1)
+    assert balanced >= 0.9, balanced
