@@ -12,7 +12,9 @@ Each session folds one panel with the scripted demonstrator (demonstrator camera
   in which a marker face is visible;
 - board vertices: all 16 panel corners, before the fold (initialisation) and during/after it (the
   mid fold starts from the garment as the left and right folds left it; the garment's normal is
-  passed for the hidden upper middle corners).
+  passed for the hidden upper middle corners);
+- garment mask: IoU against the garment's pixels in the simulator's segmentation, from colour alone
+  and from colour and depth against the tracked board (`BoardSpace`); the latter gives the normal.
 
     .venv/bin/python benchmarks/perception_accuracy.py [--seeds 61 62 63] [--tune_seeds 51 52]
 """
@@ -31,7 +33,8 @@ from lerobot_fold.perception.board_vertices import PANELS, BoardVertexTracker
 from lerobot_fold.perception.garment_geometry import garment_geometry
 from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.perception.tool_pose import ToolPoseTracker
-from lerobot_fold.sim.ground_truth import MotionFieldProbe, expert_fold_steps, visible_marker_faces
+from lerobot_fold.sim.ground_truth import (OBJ_FLEX, MotionFieldProbe, expert_fold_steps, render_segmentation,
+                                           visible_marker_faces)
 from lerobot_fold.sim.env import run_expert_fold
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.world import FoldWorld, WorldConfig
@@ -61,7 +64,8 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
     truth = np.concatenate([world.panel_corners_world(p) for p in PANELS])
     init = board.initialize(rgb, depth)
     out = {"board_before_mm": (np.linalg.norm(init.all_corners() - truth, axis=1) * 1e3).tolist(),
-           "board_during_mm": [], "flow": [], "segmentation": [], "tool": {"640": [], "320": []}}
+           "board_during_mm": [], "flow": [], "segmentation": [], "tool": {"640": [], "320": []},
+           "garment_iou": {"colour": [], "colour_depth": []}}
     trackers = {str(w): ToolPoseTracker(world.intrinsics(w, h), world.extrinsics(camera), world.tool)
                 for w, h in ((640, 480), (320, 240))}
     probe = MotionFieldProbe(world, camera, 320, 240)
@@ -91,12 +95,16 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
                                                               flow=F).mask, moving) for lam in LAMBDAS]}
                 out["segmentation"].append(seg)
         rgb, depth = world.render(camera)
+        seen = render_segmentation(world, camera, rgb.shape[1], rgb.shape[0])[1] == OBJ_FLEX
         try:
-            garment = garment_geometry(garment_mask(rgb), depth, world.intrinsics(), world.extrinsics(camera))
-            normal = garment.normal_world if garment.detected else None
-        except ValueError:
-            normal = None
-        state = board.update(rgb, depth, garment_normal=normal)
+            colour_only = garment_mask(rgb)
+        except ValueError:  # the board's colour region is lost (the arm over it)
+            colour_only = np.zeros_like(seen)
+        mask = garment_mask(rgb, depth=depth, board=board.board_space())  # the board as the last frame left it
+        out["garment_iou"]["colour"].append(iou(colour_only, seen))
+        out["garment_iou"]["colour_depth"].append(iou(mask, seen))
+        garment = garment_geometry(mask, depth, world.intrinsics(), world.extrinsics(camera))
+        state = board.update(rgb, depth, garment_normal=garment.normal_world if garment.detected else None)
         out["hidden_upper_middle"] = out.get("hidden_upper_middle", 0) + int(state.hidden_upper_middle)
         truth = np.concatenate([world.panel_corners_world(p) for p in PANELS])
         out["board_during_mm"] += (np.linalg.norm(state.all_corners() - truth, axis=1) * 1e3).tolist()
@@ -132,6 +140,7 @@ def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
     before = np.concatenate([s["board_before_mm"] for s in sessions])
     during = np.concatenate([s["board_during_mm"] for s in sessions])
     hidden = int(sum(s.get("hidden_upper_middle", 0) for s in sessions))
+    garment = {k: np.concatenate([s["garment_iou"][k] for s in sessions]) for k in ("colour", "colour_depth")}
     return {
         "flow_epe_px": {k: {"all_pixels": round(float(v[0]), 3), "moving_pixels": round(float(v[1]), 3)} for k, v in flow.items()},
         "segmentation_iou": {name: {
@@ -145,6 +154,9 @@ def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
         "board_vertices_mm": {"before_median": float(np.median(before)), "before_max": float(before.max()),
                               "during_median": float(np.median(during)), "during_p90": float(np.percentile(during, 90)),
                               "during_max": float(during.max()), "frames_with_hidden_upper_middle": hidden},
+        "garment_mask_iou": {k: {"frames": len(v), "median": float(np.median(v)), "p10": float(np.percentile(v, 10)),
+                                 "min": float(v.min()), "share_below_0.9": float(np.mean(v < 0.9))}
+                             for k, v in garment.items()},
     }
 
 

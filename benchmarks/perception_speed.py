@@ -3,7 +3,7 @@
 Frames: the workspace camera during a simulated left fold (the UR5 lifting the panel), RGB-D. Every
 component runs on the same frame pair ``--repeats`` times; the figure is the median time. The
 pipeline is what runs on every frame: flow, saliency, refined flow (motion contours + painting),
-ArUco tool pose (RGB-D), board tracking, garment mask and geometry. Reference figures in the same run:
+ArUco tool pose (RGB-D), board tracking, garment mask (colour and depth against the tracked board) and geometry. Reference figures in the same run:
 the L515's 30 frames per second (real time) and the 100 fps goal (several cameras in real time).
 
     .venv/bin/python benchmarks/perception_speed.py [--preset fast] [--repeats 50]
@@ -74,24 +74,26 @@ def main() -> None:
     board = BoardVertexTracker(K, T, world.board)
     board.initialize(rgb0, depth0)
     tool = ToolPoseTracker(K, T, world.tool)
-    mask = garment_mask(rgb)
+    board.update(rgb, depth)
+    mask = garment_mask(rgb, depth=depth, board=board.board_space())
     flat_mask = garment_mask(rgb0)  # the garment as the classifier sees it: nothing over the board
     flow_cfg = FlowConfig(dis_preset=args.preset)
     flow = compute_flow(prev, rgb, flow_cfg)
     r = args.repeats
 
-    flows = {f"flow: DIS {p}": median_ms(lambda p=p: compute_flow(prev, rgb, FlowConfig(dis_preset=p)), r)
+    alternatives = {f"flow: DIS {p}": median_ms(lambda p=p: compute_flow(prev, rgb, FlowConfig(dis_preset=p)), r)
              for p in ("ultrafast", "fast", "medium")}
-    flows["flow: Farneback"] = median_ms(lambda: compute_flow(prev, rgb, FlowConfig(method="farneback")), r)
+    alternatives["flow: Farneback"] = median_ms(lambda: compute_flow(prev, rgb, FlowConfig(method="farneback")), r)
+    alternatives["garment mask, colour only"] = median_ms(lambda: garment_mask(rgb), r)
     saliency_ms = median_ms(lambda: spectral_residual_saliency(rgb), r)
     refined_total = median_ms(lambda: refined_flow(prev, rgb, RefinedFlowConfig(), flow=flow), r)
     pipeline = {
-        f"flow (DIS {args.preset})": flows[f"flow: DIS {args.preset}"],
+        f"flow (DIS {args.preset})": alternatives[f"flow: DIS {args.preset}"],
         "saliency (spectral residual)": saliency_ms,
         "refined flow (contours + painting)": max(refined_total - saliency_ms, 0.0),
         "tool pose (ArUco, RGB-D)": median_ms(lambda: tool.update(rgb, depth), r),
         "board tracking": median_ms(lambda: board.update(rgb, depth), r),
-        "garment mask": median_ms(lambda: garment_mask(rgb), r),
+        "garment mask (colour + depth)": median_ms(lambda: garment_mask(rgb, depth=depth, board=board.board_space()), r),
         "garment contour + normal": median_ms(lambda: garment_geometry(mask, depth, K, T), r),
     }
     total = sum(pipeline.values())
@@ -104,8 +106,8 @@ def main() -> None:
         print(f"  {name:38s} {ms:7.2f} ms")
     print(f"  {'total':38s} {total:7.2f} ms  -> {fps:.0f} fps")
     print(f"  vs real time ({REAL_TIME_FPS:.0f} fps): {fps / REAL_TIME_FPS:.1f}x   vs the {GOAL_FPS:.0f} fps goal: {fps / GOAL_FPS:.2f}x")
-    print("flow alternatives:")
-    for name, ms in flows.items():
+    print("alternatives:")
+    for name, ms in alternatives.items():
         print(f"  {name:38s} {ms:7.2f} ms")
     print("not per frame:")
     for name, ms in once.items():
@@ -116,7 +118,7 @@ def main() -> None:
     once["dense descriptor (shipped, D = 8)"] = median_ms(lambda: descriptor.compute(rgb), 10)
     print(f"  {'dense descriptor (shipped, D = 8)':38s} {once['dense descriptor (shipped, D = 8)']:7.2f} ms")
     result = {"resolution": [320, 240], "preset": args.preset, "pipeline_ms": pipeline, "total_ms": total, "fps": fps,
-              "ratio_vs_real_time": fps / REAL_TIME_FPS, "ratio_vs_goal": fps / GOAL_FPS, "flow_ms": flows, "once_ms": once}
+              "ratio_vs_real_time": fps / REAL_TIME_FPS, "ratio_vs_goal": fps / GOAL_FPS, "alternatives_ms": alternatives, "once_ms": once}
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
     world.close()

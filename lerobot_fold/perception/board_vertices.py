@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from lerobot_fold.perception.board_space import BoardSpace, BoardSpaceConfig
 from lerobot_fold.perception.camera import (
     CameraIntrinsics, camera_depth, intersect_plane, project, require_depth, require_extrinsics,
 )
@@ -236,6 +237,12 @@ class BoardVertexTracker:
             state.hidden_upper_middle = True
         self.state = state
         return state
+
+    def board_space(self, config: BoardSpaceConfig = BoardSpaceConfig()) -> BoardSpace:
+        """The board as last tracked, for this camera: which pixels stand on a panel (`garment_mask`'s depth test)."""
+        if self.state is None:
+            raise RuntimeError("call initialize() on a frame with the board flat before board_space()")
+        return BoardSpace(self.K, self.T_world_cam, self.state.board_pose, self.state.angles, self.geom, config)
 
     def infer_upper_middle(self, front_corners: np.ndarray, garment_normal: np.ndarray) -> np.ndarray:
         """The middle's hidden upper corners (2 x 3: back-left, back-right): the front (hinge-line) corners

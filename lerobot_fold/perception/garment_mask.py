@@ -1,7 +1,11 @@
-"""The garment's pixels from colour alone: not-board colours inside the board's image region.
+"""The garment's pixels: not-board colours where the garment can lie.
 
-The board is the largest bright, unsaturated region of the frame; its filled convex hull is where the
-garment can lie. Inside it, the garment is what is saturated or dark (the board is near-white).
+The garment is what is saturated or dark (the board is near-white). Where it can lie:
+- colour only: inside the filled convex hull of the largest bright, unsaturated region of the frame
+  (the board). Right while nothing stands over the board; the arm over it, or the plate pushing
+  a panel, can be taken for board or garment.
+- colour and depth (the tracked board, `BoardSpace`): where the pixel's depth puts it on a panel,
+  above its top surface and below the arm. Right through the folds.
 HSV thresholds are config fields; OpenCV HSV ranges (S, V in 0..255).
 """
 
@@ -12,6 +16,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from lerobot_fold.perception.board_space import BoardSpace
 from lerobot_fold.perception.images import require_rgb
 
 
@@ -62,16 +67,28 @@ def _board_region(hsv: np.ndarray, config: GarmentMaskConfig) -> np.ndarray:
     return hull
 
 
-def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
-    """H x W bool: the garment's pixels (saturated or dark pixels inside the board's region)."""
+def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig(),
+                 depth: np.ndarray | None = None, board: BoardSpace | None = None) -> np.ndarray:
+    """H x W bool: the garment's pixels, saturated or dark, inside the board's image region (colour
+    only) or, given the frame's ``depth`` (metres) and the tracked ``board``, standing on a panel."""
     hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
-    region = _board_region(hsv, config)
     saturated = cv2.inRange(hsv, (0, config.garment_min_saturation, 0), (180, 255, 255))
     dark = cv2.inRange(hsv, (0, 0, 0), (180, 255, config.garment_max_value))
-    m = cv2.bitwise_and(cv2.bitwise_or(saturated, dark), region)
+    coloured = cv2.bitwise_or(saturated, dark)
+    if board is None:
+        if depth is not None:
+            raise ValueError("depth without the tracked board: pass board=BoardVertexTracker.board_space() as well")
+        m = cv2.bitwise_and(coloured, _board_region(hsv, config))
+    else:
+        v, u = np.nonzero(cv2.bitwise_and(coloured, board.footprint()).view(bool))
+        on = board.pixels_on_board(np.stack([u, v], -1), depth)
+        m = np.zeros(coloured.shape, np.uint8)
+        m[v[on], u[on]] = 1
     if config.open_px > 0:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.open_px + 1,) * 2))
+    if board is not None:  # every part: the arm or a folded panel may split the visible garment
+        return m.view(bool)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n < 2:
         return np.zeros(m.shape, bool)
-    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))  # colour alone: the largest part
