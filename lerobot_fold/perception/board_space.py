@@ -3,9 +3,9 @@
 A point can be garment when it stands on a panel: inside the panel's outline (grown by a margin,
 except on a hinged panel's hinge side) and between ``min_height_m`` and ``max_height_m`` above the
 panel's top surface, measured along the panel's own normal (a lifted panel carries its cloth with
-it). Points on a panel's bare surface, on its back or under it (the tool plate lifting it, the tool
-on the back of a folded panel), below the middle panel's top (the table) or high above the board
-(the arm) are not. Board pose and hinge angles come from `BoardVertexTracker`; metres, radians.
+it). Points on a panel's bare surface, on its back or under it (the tool plate lifting it, the plate
+pushing a folded panel's back), below the middle panel's top (the table) or high above the board
+(the arm) are not; nor is cloth that drapes over a folded panel's free edge onto its back. Board pose and hinge angles come from `BoardVertexTracker`; metres, radians.
 """
 
 from __future__ import annotations
@@ -25,14 +25,15 @@ class BoardSpaceConfig:
     """Args:
     min_height_m: above a panel's top surface by less than this is the bare panel (the simulated
         cloth lies 3-9 mm high; a real sensor's depth noise needs a larger value).
-    max_height_m: above a panel by more than this is not the garment (the arm, the tool above it).
+    max_height_m: above a panel by more than this is not the garment (the arm, the tool above it); the
+        cloth's arc over the mid fold's hinge rises about 10 cm.
     margin_m: the outline is grown by this much (a garment edge hanging over), hinge sides excepted.
     behind_m: this far behind a panel's top surface, inside its outline, is hidden by the panel or
         on its back.
     """
 
     min_height_m: float = 0.002
-    max_height_m: float = 0.05
+    max_height_m: float = 0.10
     margin_m: float = 0.02
     behind_m: float = 0.15
 
