@@ -52,7 +52,7 @@ def test_colour_and_depth_keep_the_garment_while_the_arm_folds():
     board = BoardVertexTracker(K, T, world.board)
     board.initialize(*world.render("workspace"))
     colour, depth_aware = [], []
-    for k, phase in expert_fold_steps(world, "left_fold"):
+    for k, _ in expert_fold_steps(world, "left_fold"):
         if k % 6:
             continue
         rgb, depth = world.render("workspace")
