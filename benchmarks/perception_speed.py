@@ -3,8 +3,9 @@
 Frames: the workspace camera during a simulated left fold (the UR5 lifting the panel), RGB-D. Every
 component runs on the same frame pair ``--repeats`` times; the figure is the median time. The
 pipeline is what runs on every frame: flow, saliency, refined flow (motion contours + painting),
-ArUco tool pose (RGB-D), board tracking, garment mask (colour and depth against the tracked board) and geometry. Reference figures in the same run:
-the L515's 30 frames per second (real time) and the 100 fps goal (several cameras in real time).
+ArUco tool pose (RGB-D), board tracking, garment mask (colour and depth against the tracked board)
+and geometry. Reference figures in the same run: the L515's 30 frames per second (real time) and
+the 100 fps goal (several cameras in real time).
 
     .venv/bin/python benchmarks/perception_speed.py [--preset fast] [--repeats 50]
 """
@@ -74,7 +75,7 @@ def main() -> None:
     board = BoardVertexTracker(K, T, world.board)
     board.initialize(rgb0, depth0)
     tool = ToolPoseTracker(K, T, world.tool)
-    board.update(rgb, depth)
+    board.update(rgb, depth)  # the board as tracked on this frame, for the garment mask's depth test
     mask = garment_mask(rgb, depth=depth, board=board.board_space())
     flat_mask = garment_mask(rgb0)  # the garment as the classifier sees it: nothing over the board
     flow_cfg = FlowConfig(dis_preset=args.preset)
@@ -82,7 +83,7 @@ def main() -> None:
     r = args.repeats
 
     alternatives = {f"flow: DIS {p}": median_ms(lambda p=p: compute_flow(prev, rgb, FlowConfig(dis_preset=p)), r)
-             for p in ("ultrafast", "fast", "medium")}
+                    for p in ("ultrafast", "fast", "medium")}
     alternatives["flow: Farneback"] = median_ms(lambda: compute_flow(prev, rgb, FlowConfig(method="farneback")), r)
     alternatives["garment mask, colour only"] = median_ms(lambda: garment_mask(rgb), r)
     saliency_ms = median_ms(lambda: spectral_residual_saliency(rgb), r)

@@ -5,7 +5,8 @@ except on a hinged panel's hinge side) and between ``min_height_m`` and ``max_he
 panel's top surface, measured along the panel's own normal (a lifted panel carries its cloth with
 it). Points on a panel's bare surface, on its back or under it (the tool plate lifting it, the plate
 pushing a folded panel's back), below the middle panel's top (the table) or high above the board
-(the arm) are not; nor is cloth that drapes over a folded panel's free edge onto its back. Board pose and hinge angles come from `BoardVertexTracker`; metres, radians.
+(the arm) are not; nor is cloth that drapes over a folded panel's free edge onto its back. Board
+pose and hinge angles come from `BoardVertexTracker`; metres, radians.
 """
 
 from __future__ import annotations
@@ -70,8 +71,9 @@ class BoardSpace:
     def _panel_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every panel's flat coordinates as one affine map of board-frame points, and their bounds.
 
-        Returns A (12 x 3), b (12,), lo, hi (4 x 3): rows 3k..3k+2 give panel k's (along its
-        outline, across it, up from its top surface); the middle first, whose coordinates are the board frame's.
+        Returns A (12 x 3), b (12,) and lo, hi (4 x 2): rows 3k..3k+2 of A p + b give panel k's
+        (along its outline, across it, up from its top surface), the middle first (the board frame's
+        own coordinates); lo and hi bound the first two.
         """
         g, m = self.geometry, self.config.margin_m
         rows, offsets = [np.eye(3)], [np.zeros(3)]
