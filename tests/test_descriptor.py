@@ -100,6 +100,38 @@ def test_non_matches_come_from_the_board_near_the_match_and_anywhere_in_their_sh
                                                                           local_non_match_share=0.5), rng)
 
 
+def test_augmented_pairs_keep_their_correspondences():
+    """Each pixel of a coded image holds its own position (u / 2, v); after both views are warped, a kept
+    match reads the same code in both, and the warp is a similarity of the drawn rotation and scale."""
+    from lerobot_fold.descriptor.augmentation import AugmentConfig, PairAugmenter, random_similarity, warp_pixels
+
+    v, u = np.mgrid[0:240, 0:320]
+    coded = np.stack([u // 2, v, np.zeros_like(u)], -1).astype(np.uint8)  # smooth, so interpolation keeps it
+    cfg = AugmentConfig(enabled=True, rotate_deg=20, scale=(0.8, 1.25), shift=0.1,
+                        brightness=0, contrast=0, saturation=0, hue=0)
+    rng = np.random.default_rng(1)
+    M = random_similarity(rng, cfg, 320, 240)
+    s = np.sqrt(np.linalg.det(M[:, :2]))
+    assert 0.8 <= s <= 1.25 and np.allclose(M[:, :2] @ M[:, :2].T, s**2 * np.eye(2))
+    pix = rng.integers([20, 20], [300, 220], size=(500, 2))
+    aug = PairAugmenter(cfg, rng)
+    out_a, out_b, ma, mb, na, nb = aug(coded, coded, pix, pix, pix[:100], pix[::-1][:100])
+    assert 150 < len(ma) <= 500 and len(ma) == len(mb) and len(na) == len(nb)
+
+    def position(img, uv):  # the (u, v) a warped pixel came from, to within the 2-px code
+        c = img[uv[:, 1], uv[:, 0]].astype(int)
+        return np.column_stack([2 * c[:, 0], c[:, 1]])
+
+    # Rounding to pixels, bilinear sampling and the code's 2-px step move a read-back by a few pixels;
+    # a wrong warp moves it by tens.
+    assert np.abs(position(out_a, ma) - position(out_b, mb)).max() <= 4
+    # and what they read is a pixel the pair was drawn at: the image moved with its pixels.
+    assert np.linalg.norm(position(out_a, ma)[:, None] - pix[None], axis=-1).min(1).max() <= 3.5
+    np.testing.assert_allclose(warp_pixels([[160.0, 120.0]], np.hstack([np.eye(2), [[5.0], [-3.0]]])), [[165, 117]])
+    with pytest.raises(ValueError, match="scale"):
+        AugmentConfig(scale=(1.2, 0.9))
+
+
 def test_a_stride_32_stage_grown_onto_trained_weights_starts_where_they_were():
     from lerobot_fold.descriptor.network import DescriptorNet, DescriptorNetConfig
 
@@ -131,7 +163,8 @@ def test_shipped_weights_give_the_documented_shape():
 
 @pytest.mark.slow
 def test_generate_train_resume_and_load_through_the_cli(tmp_path):
-    """A tiny dataset through `lerobot-fold-descriptor`: 4 steps at once equal 2 steps plus 2 resumed."""
+    """A tiny dataset through `lerobot-fold-descriptor`: merged with itself it is twice as long; 4
+    augmented steps at once equal 2 steps plus 2 resumed."""
     from safetensors.torch import load_file
 
     from lerobot_fold.cli.descriptor import run_command
@@ -144,8 +177,16 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     loaded = load_scenes(root)
     assert len(loaded) == 2 and all(len(s.rgb) >= 2 for s in loaded)
     assert loaded[0].depth.dtype == np.float32 and 0.2 < np.median(loaded[0].depth) < 1.5  # metres
+    merged = tmp_path / "merged"
+    report = run_command(["merge", f"--sources=[{root},{root}]", f"--root={merged}"])
+    assert report["episodes"] == 4 and report["frames"] == 2 * sum(len(s.rgb) for s in loaded)
+    twice = load_scenes(merged)
+    assert [s.name for s in twice] == [s.name for s in loaded] * 2
+    np.testing.assert_array_equal(twice[3].rgb, loaded[1].rgb)
+    with pytest.raises(FileNotFoundError, match="not a LeRobot dataset"):
+        run_command(["merge", f"--sources=[{root},{tmp_path / 'nothing'}]", f"--root={tmp_path / 'm2'}"])
     common = [f"--root={root}", "--train.log_every=1", "--train.checkpoint_every=2", "--train.matches=50",
-              "--train.non_matches_per_match=20", "--train.threads=1"]
+              "--train.non_matches_per_match=20", "--train.threads=1", "--train.augment.enabled=true"]
     run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'once'}"])
     run_command(["train", *common, "--train.steps=2", f"--output_dir={tmp_path / 'twice'}"])
     run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'twice'}", "--resume=true"])

@@ -1,11 +1,13 @@
 """`lerobot-fold-descriptor`: generate views, train and evaluate the dense correspondence descriptor.
 
     lerobot-fold-descriptor generate --root=data/descriptor_train
+    lerobot-fold-descriptor merge --sources='[data/views_a,data/views_b]' --root=data/descriptor_train
     lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor
     lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor --resume=true
     lerobot-fold-descriptor eval --weights=outputs/descriptor/model.safetensors --output_dir=outputs/descriptor_eval
 
-``generate`` renders wrist-camera views of scenes (seeds x states) into a LeRobot dataset; ``train``
+``generate`` renders wrist-camera views of scenes (seeds x states) into a LeRobot dataset; ``merge``
+joins such datasets into one (LeRobot's dataset aggregation); ``train``
 generates the default training scenes first when ``--root`` does not exist; ``eval`` (held-out
 seeds; the shipped weights without ``--weights``) writes ``eval.json`` and ``match_error_cdf.png``.
 """
@@ -51,6 +53,16 @@ class GenerateConfig:
 
 
 @dataclass
+class MergeConfig:
+    """Args: sources: descriptor datasets (roots) to merge; root: the merged dataset; repo_id: its id."""
+
+    sources: list[str] = field(default_factory=list)
+    root: str = "data/descriptor_train"
+    repo_id: str = "local/fold_descriptor_views"
+    overwrite: bool = False
+
+
+@dataclass
 class TrainConfig:
     root: str = "data/descriptor_train"
     repo_id: str = "local/fold_descriptor_views"
@@ -85,6 +97,38 @@ def generate(cfg: GenerateConfig) -> dict:
                        num_workers=cfg.scenes.num_workers)
     return {"root": str(root), "episodes": ds.meta.total_episodes, "frames": ds.meta.total_frames,
             "seconds": time.perf_counter() - t}
+
+
+def merge(cfg: MergeConfig) -> dict:
+    """Several descriptor datasets as one (LeRobot's `aggregate_datasets`): more worlds without re-rendering."""
+    from lerobot.datasets import LeRobotDatasetMetadata
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    from lerobot_fold.descriptor.dataset import CAMERA, features
+
+    if len(cfg.sources) < 2:
+        raise ValueError(f"--sources={cfg.sources}: name at least two descriptor datasets to merge")
+    root = Path(cfg.root)
+    if root.exists():
+        if not cfg.overwrite:
+            raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
+        shutil.rmtree(root)
+    ids, shapes = [f"local/merge_source_{k}" for k in range(len(cfg.sources))], []
+    for repo_id, source in zip(ids, cfg.sources):
+        if not (Path(source) / "meta" / "info.json").exists():
+            raise FileNotFoundError(f"{source} is not a LeRobot dataset (no meta/info.json); write one with "
+                                    "`lerobot-fold-descriptor generate`")
+        meta = LeRobotDatasetMetadata(repo_id, root=source)
+        missing = [k for k in features(1, 1) if k not in meta.features]
+        if missing:
+            raise ValueError(f"{source} is not a descriptor dataset: it lacks {missing}")
+        shapes.append(tuple(meta.features[f"observation.images.{CAMERA}"]["shape"]))
+        if shapes[-1] != shapes[0]:
+            raise ValueError(f"{source} has {shapes[-1][1]} x {shapes[-1][0]} views, {cfg.sources[0]} "
+                             f"{shapes[0][1]} x {shapes[0][0]}: merge views of one size")
+    aggregate_datasets(ids, cfg.repo_id, roots=[Path(s) for s in cfg.sources], aggr_root=root)
+    merged = LeRobotDatasetMetadata(cfg.repo_id, root=root)
+    return {"root": str(root), "sources": cfg.sources, "episodes": merged.total_episodes, "frames": merged.total_frames}
 
 
 def _ensure_dataset(root: str, repo_id: str, scenes: ScenesConfig) -> None:
@@ -156,11 +200,12 @@ def evaluate(cfg: EvalConfig) -> dict:
     return report
 
 
-COMMANDS = {"generate": (GenerateConfig, generate), "train": (TrainConfig, train), "eval": (EvalConfig, evaluate)}
+COMMANDS = {"generate": (GenerateConfig, generate), "merge": (MergeConfig, merge), "train": (TrainConfig, train),
+            "eval": (EvalConfig, evaluate)}
 
 
 def run_command(argv: list[str]) -> dict:
-    """Run ``generate``, ``train`` or ``eval`` with draccus flags; returns the report."""
+    """Run ``generate``, ``merge``, ``train`` or ``eval`` with draccus flags; returns the report."""
     report = run_subcommand("lerobot-fold-descriptor", COMMANDS, argv)
     print(json.dumps(report, indent=2, default=str))
     return report

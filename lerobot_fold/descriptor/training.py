@@ -23,6 +23,7 @@ import torch
 from safetensors.torch import load_file, save_file
 from tqdm import tqdm
 
+from lerobot_fold.descriptor.augmentation import AugmentConfig, PairAugmenter
 from lerobot_fold.descriptor.correspondence import board_surface_mask, correspondences, workspace_mask
 from lerobot_fold.descriptor.dataset import SceneViews
 from lerobot_fold.descriptor.loss import ContrastiveLossConfig, pixelwise_contrastive_loss
@@ -48,6 +49,7 @@ class DescriptorTrainConfig:
     logger: csv or tensorboard.
     init_weights: start from these weights (a .safetensors file or its folder; ``shipped`` for the
         shipped descriptor) instead of a random initialisation: fine-tuning on new views.
+    augment: colour jitter and similarity warps of each view (`augmentation.AugmentConfig`).
     """
 
     steps: int = 1200
@@ -72,6 +74,7 @@ class DescriptorTrainConfig:
     init_weights: str = ""
     net: DescriptorNetConfig = field(default_factory=DescriptorNetConfig)
     loss: ContrastiveLossConfig = field(default_factory=ContrastiveLossConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
 
 
 class PairSampler:
@@ -81,9 +84,14 @@ class PairSampler:
         if not scenes or min(len(s.rgb) for s in scenes) < 2:
             raise ValueError("the descriptor needs scenes with at least two views each")
         self.scenes, self.cfg, self.rng = scenes, cfg, rng
-        self.work = [[np.argwhere(workspace_mask(d, s.K, T, s.board_pose))[:, ::-1] for d, T in zip(s.depth, s.T_world_cam)]
+        self.augment = PairAugmenter(cfg.augment, rng) if cfg.augment.enabled else None
+
+        def pixels(mask: np.ndarray) -> np.ndarray:  # int16: thousands of views' pixel lists stay in memory
+            return np.argwhere(mask)[:, ::-1].astype(np.int16)
+
+        self.work = [[pixels(workspace_mask(d, s.K, T, s.board_pose)) for d, T in zip(s.depth, s.T_world_cam)]
                      for s in scenes]
-        self.board = [[np.argwhere(board_surface_mask(d, s.K, T, s.board_pose))[:, ::-1] for d, T in zip(s.depth, s.T_world_cam)]
+        self.board = [[pixels(board_surface_mask(d, s.K, T, s.board_pose)) for d, T in zip(s.depth, s.T_world_cam)]
                       for s in scenes]
 
     def sample(self):
@@ -101,7 +109,7 @@ class PairSampler:
             pool = (self.board if cross else self.work)[sa][i]
             if len(pool) < 50:
                 continue
-            uv = pool[rng.integers(len(pool), size=min(cfg.matches * 3, len(pool)))]
+            uv = pool[rng.integers(len(pool), size=min(cfg.matches * 3, len(pool)))].astype(np.int64)
             ua, ub = correspondences(uv, A.depth[i], A.T_world_cam[i], B.depth[j], B.T_world_cam[j], A.K,
                                      board_a=A.board_pose if cross else None, board_b=B.board_pose if cross else None)
             if len(ua) < 20:
@@ -113,7 +121,12 @@ class PairSampler:
             na, true_b = np.repeat(ua, n, axis=0), np.repeat(ub, n, axis=0)
             nb = sample_non_matches(true_b, self.work[sb][j], B.K.width, B.K.height, cfg, rng)
             far = np.linalg.norm(nb - true_b, axis=1) >= cfg.min_non_match_px
-            return A.rgb[i], B.rgb[j], ua, ub, na[far], nb[far]
+            pair = A.rgb[i], B.rgb[j], ua, ub, na[far], nb[far]
+            if self.augment is not None:
+                pair = self.augment(*pair)
+                if len(pair[2]) < 20:
+                    continue
+            return pair
         raise RuntimeError("no view pair with enough correspondences in 50 draws: are the depth and poses right?")
 
 
