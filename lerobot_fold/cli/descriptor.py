@@ -104,7 +104,7 @@ def merge(cfg: MergeConfig) -> dict:
     from lerobot.datasets import LeRobotDatasetMetadata
     from lerobot.datasets.aggregate import aggregate_datasets
 
-    from lerobot_fold.descriptor.dataset import CAMERA, features
+    from lerobot_fold.descriptor.dataset import CAMERA, require_descriptor_features
 
     if len(cfg.sources) < 2:
         raise ValueError(f"--sources={cfg.sources}: name at least two descriptor datasets to merge")
@@ -119,9 +119,7 @@ def merge(cfg: MergeConfig) -> dict:
             raise FileNotFoundError(f"{source} is not a LeRobot dataset (no meta/info.json); write one with "
                                     "`lerobot-fold-descriptor generate`")
         meta = LeRobotDatasetMetadata(repo_id, root=source)
-        missing = [k for k in features(1, 1) if k not in meta.features]
-        if missing:
-            raise ValueError(f"{source} is not a descriptor dataset: it lacks {missing}")
+        require_descriptor_features(meta.features, source)
         shapes.append(tuple(meta.features[f"observation.images.{CAMERA}"]["shape"]))
         if shapes[-1] != shapes[0]:
             raise ValueError(f"{source} has {shapes[-1][1]} x {shapes[-1][0]} views, {cfg.sources[0]} "

@@ -91,15 +91,20 @@ def write_dataset(specs: list[SceneSpec], root: str | Path, repo_id: str = "loca
     return ds
 
 
+def require_descriptor_features(dataset_features: dict, root: str | Path) -> None:
+    """A ValueError naming what is missing where ``dataset_features`` lack a descriptor dataset's."""
+    missing = [k for k in features(1, 1) if k not in dataset_features]
+    if missing:
+        raise ValueError(f"{root} is not a descriptor dataset: it lacks {missing}; write one with "
+                         "`lerobot-fold-descriptor generate`")
+
+
 def load_scenes(root: str | Path, repo_id: str = "local/fold_descriptor_views") -> list[SceneViews]:
     """Every episode of a descriptor dataset as `SceneViews` (decoded once into memory)."""
     from lerobot.datasets import LeRobotDataset
 
     ds = LeRobotDataset(repo_id, root=root, video_backend="pyav")
-    missing = [k for k in features(1, 1) if k not in ds.meta.features]
-    if missing:
-        raise ValueError(f"{root} is not a descriptor dataset: it lacks {missing}; write one with "
-                         "`lerobot-fold-descriptor generate`")
+    require_descriptor_features(ds.meta.features, root)
     h, w = ds.meta.features[f"observation.images.{CAMERA}"]["shape"][:2]
     scenes = []
     for ep in range(ds.meta.total_episodes):
