@@ -198,3 +198,22 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     assert (tmp_path / "once" / "logs").exists() and (tmp_path / "once" / "train_summary.json").exists()
     with pytest.raises(FileExistsError, match="resume"):
         run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'once'}"])
+
+
+def test_a_dataset_without_the_descriptor_features_is_named_in_the_error(tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    from lerobot_fold.cli.descriptor import run_command
+    from lerobot_fold.descriptor.dataset import load_scenes
+
+    other = tmp_path / "other"
+    ds = LeRobotDataset.create("local/other", fps=10, root=other, use_videos=False,
+                               features={"observation.state": {"dtype": "float32", "shape": (6,), "names": None}})
+    ds.add_frame({"observation.state": np.zeros(6, np.float32), "task": "t"})
+    ds.save_episode()
+    ds.finalize()
+    with pytest.raises(ValueError, match="not a descriptor dataset: it lacks .*observation.images.wrist"):
+        load_scenes(other, "local/other")
+    with pytest.raises(ValueError, match=f"{other} is not a descriptor dataset"):
+        run_command(["merge", f"--sources=[{other},{other}]", f"--root={tmp_path / 'merged'}"])
+    assert not (tmp_path / "merged").exists()
