@@ -149,6 +149,25 @@ def test_a_stride_32_stage_grown_onto_trained_weights_starts_where_they_were():
         DescriptorNetConfig(top_layer=5)
 
 
+def test_bfloat16_training_runs_the_trunk_in_bfloat16_and_keeps_the_descriptor_float32():
+    from lerobot_fold.descriptor.network import DescriptorNet
+    from lerobot_fold.descriptor.training import DescriptorTrainConfig, DescriptorTrainer
+
+    torch.manual_seed(0)
+    net, x, seen = DescriptorNet(), torch.rand(2, 3, 64, 96), {}
+    net.layer3.register_forward_hook(lambda m, i, o: seen.update(trunk=o.dtype))
+    full = net(x)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        mixed = net(x)
+    assert seen["trunk"] == torch.bfloat16 and mixed.dtype == torch.float32
+    rel = (mixed - full).abs().max() / full.abs().max()
+    assert 0 < rel < 0.05  # bfloat16 rounding (8-bit mantissa), not a different network
+    mixed.pow(2).mean().backward()
+    assert net.stem[0].weight.grad.dtype == torch.float32 and net.stem[0].weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="precision"):
+        DescriptorTrainer([], DescriptorTrainConfig(precision="fp16"), "/nonexistent")
+
+
 def test_shipped_weights_give_the_documented_shape():
     from lerobot_fold.perception import DenseDescriptor
 

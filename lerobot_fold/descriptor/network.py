@@ -62,7 +62,9 @@ class DescriptorNet(nn.Module):
         x = self.lateral[0](c2) + self._up(self.lateral[1](c3), c2)
         if self.config.top_layer == 4:
             x = x + self._up(self.lateral[2](self.layer4(c3)), c2)
-        return nn.functional.interpolate(self.head(x), size=(h, w), mode="bilinear", align_corners=False)
+        with torch.autocast(rgb.device.type, enabled=False):  # the descriptor itself in float32, under autocast too
+            desc = self.head(x.float())
+            return nn.functional.interpolate(desc, size=(h, w), mode="bilinear", align_corners=False)
 
     @staticmethod
     def _up(x: torch.Tensor, like: torch.Tensor) -> torch.Tensor:

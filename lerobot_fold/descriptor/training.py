@@ -46,6 +46,8 @@ class DescriptorTrainConfig:
     lr, weight_decay, lr_decay, lr_decay_every: Adam and its step decay.
     checkpoint_every, log_every: in steps.
     seed; device: cpu (default) or cuda; threads: torch CPU threads (0 keeps torch's default).
+    precision: fp32 (default) or bf16: the trunk under ``torch.autocast`` in bfloat16 (the head and
+        the loss stay float32). About 2x faster on CPUs with AMX or AVX512-BF16; slower without them.
     logger: csv or tensorboard.
     init_weights: start from these weights (a .safetensors file or its folder; ``shipped`` for the
         shipped descriptor) instead of a random initialisation: fine-tuning on new views.
@@ -70,6 +72,7 @@ class DescriptorTrainConfig:
     seed: int = 0
     device: str = "cpu"
     threads: int = 0
+    precision: str = "fp32"
     logger: str = "csv"
     init_weights: str = ""
     net: DescriptorNetConfig = field(default_factory=DescriptorNetConfig)
@@ -162,6 +165,8 @@ def to_tensor(rgb: np.ndarray, device: str) -> torch.Tensor:
 class DescriptorTrainer:
     def __init__(self, scenes: list[SceneViews], cfg: DescriptorTrainConfig, output_dir: str | Path):
         self.cfg, self.out = cfg, Path(output_dir)
+        if cfg.precision not in ("fp32", "bf16"):
+            raise ValueError(f"precision={cfg.precision!r}; choose fp32 or bf16")
         if cfg.threads > 0:
             torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
@@ -227,7 +232,8 @@ class DescriptorTrainer:
         while self.step < end:
             batch = [self.sampler.sample() for _ in range(cfg.pairs_per_step)]
             imgs = torch.stack([to_tensor(x, cfg.device) for a, b, *_ in batch for x in (a, b)])
-            desc = self.net(imgs)
+            with torch.autocast(torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.precision == "bf16"):
+                desc = self.net(imgs)
             losses, parts = [], []
             for k, (_, _, ma, mb, na, nb) in enumerate(batch):
                 t = lambda a: torch.from_numpy(a).to(cfg.device)  # noqa: E731
