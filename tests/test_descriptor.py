@@ -149,7 +149,7 @@ def test_a_stride_32_stage_grown_onto_trained_weights_starts_where_they_were():
         DescriptorNetConfig(top_layer=5)
 
 
-def test_bfloat16_training_runs_the_trunk_in_bfloat16_and_keeps_the_descriptor_float32():
+def test_under_bfloat16_autocast_the_trunk_runs_in_bfloat16_and_the_descriptor_stays_float32():
     from lerobot_fold.descriptor.network import DescriptorNet
     from lerobot_fold.descriptor.training import DescriptorTrainConfig, DescriptorTrainer
 
