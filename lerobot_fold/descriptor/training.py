@@ -47,7 +47,8 @@ class DescriptorTrainConfig:
     checkpoint_every, log_every: in steps.
     seed; device: cpu (default) or cuda; threads: torch CPU threads (0 keeps torch's default).
     precision: fp32 (default) or bf16: the trunk under ``torch.autocast`` in bfloat16 (the head and
-        the loss stay float32). The trunk about 2x, a step 1.6x as fast on a CPU with AMX; slower without bfloat16 instructions.
+        the loss stay float32). The trunk about 2x, a step 1.6x as fast on a CPU with AMX; slower
+        without bfloat16 instructions.
     logger: csv or tensorboard.
     init_weights: start from these weights (a .safetensors file or its folder; ``shipped`` for the
         shipped descriptor) instead of a random initialisation: fine-tuning on new views.
