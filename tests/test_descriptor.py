@@ -183,11 +183,12 @@ def test_shipped_weights_give_the_documented_shape():
 @pytest.mark.slow
 def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     """A tiny dataset through `lerobot-fold-descriptor`: merged with itself it is twice as long; 4
-    augmented steps at once equal 2 steps plus 2 resumed."""
+    augmented steps at once equal 2 steps plus 2 resumed; 2 steps in bfloat16 differ by rounding only."""
     from safetensors.torch import load_file
 
     from lerobot_fold.cli.descriptor import run_command
     from lerobot_fold.descriptor.dataset import load_scenes
+    from lerobot_fold.descriptor.training import DescriptorTrainConfig
     from lerobot_fold.perception import DenseDescriptor
 
     root = tmp_path / "views"
@@ -212,6 +213,12 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     a, b = load_file(tmp_path / "once" / "model.safetensors"), load_file(tmp_path / "twice" / "model.safetensors")
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6)
+    # the same 2 steps in bfloat16: the trainer honours --train.precision (weights differ by rounding only)
+    run_command(["train", *common, "--train.steps=2", "--train.precision=bf16", f"--output_dir={tmp_path / 'bf16'}"])
+    fp32 = load_file(tmp_path / "twice" / "checkpoints" / "step_000002" / "model.safetensors")
+    bf16 = load_file(tmp_path / "bf16" / "model.safetensors")
+    gap = max(float((fp32[k] - bf16[k]).abs().max()) for k in fp32 if "running_" not in k)  # BatchNorm statistics aside
+    assert 0 < gap < 2 * 2 * 2 * DescriptorTrainConfig().lr  # 2 runs x 2 Adam steps of about lr (up to ~2 lr) each
     d = DenseDescriptor.from_pretrained(tmp_path / "once")
     assert d.compute(loaded[0].rgb[0]).shape == (240, 320, 8)
     assert (tmp_path / "once" / "logs").exists() and (tmp_path / "once" / "train_summary.json").exists()
