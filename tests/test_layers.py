@@ -28,10 +28,10 @@ ALLOWED = {
     "pilqr": {"utils"},
     "stg": {"perception", "geometry", "utils"},
     "sim": {"geometry", "utils", "lerobot_fold"},
-    "learn": {"pilqr", "sim", "geometry", "utils"},
+    "learn": {"pilqr", "stg", "sim", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
-    "cli": {"sim", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
+    "cli": {"sim", "stg", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
             "lerobot_fold"},
     "lerobot_fold": set(),
 }

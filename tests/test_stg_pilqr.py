@@ -11,10 +11,10 @@ import pytest
 import torch
 
 from lerobot_fold.geometry.board import panel_corners
-from lerobot_fold.learn.fold_state import FOLD_STATE_DIM, STATE_KEYS, assemble_state, state_parts
 from lerobot_fold.learn.fold_task import ExpertReference, FoldPILQREnv, OracleCostWeights, oracle_cost_model
 from lerobot_fold.pilqr import TVLG
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
+from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, assemble_state, state_parts
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -8,3 +8,9 @@ TASK_PANEL = {"left_fold": "left", "right_fold": "right", "mid_fold": "bottom"}
 PHASES = ("approaching", "lifting", "rotating", "pushing")
 # The garments the bench folds (their cloth models are `lerobot_fold.sim.garments`).
 GARMENTS = ("tshirt", "shorts")
+# The task string a recorded episode carries (LeRobot's ``task``), per fold.
+TASK_DESCRIPTIONS = {
+    "left_fold": "Fold the left side of the garment over the middle with the folding board.",
+    "right_fold": "Fold the right side of the garment over the middle with the folding board.",
+    "mid_fold": "Fold the bottom of the garment up over the middle with the folding board.",
+}

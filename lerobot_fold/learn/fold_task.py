@@ -5,7 +5,7 @@ per step t, the robot's plate-to-anchor relations, anchor positions and plate or
 demonstration's, all in the board frame and all from simulator state:
 l_t = ½ w_rel Σ_j ‖(p − a_j) − (p^E_t − a^E_{j,t})‖² + ½ w_anchor Σ_j ‖a_j − a^E_{j,t}‖²
       + ½ w_rot ‖q − q^E_t‖² + ½ w_action ‖u‖².
-It is quadratic in the state x (`lerobot_fold.learn.fold_state`), so the same expression is also the
+It is quadratic in the state x (`lerobot_fold.stg.state`), so the same expression is also the
 analytic cost model of the LQR step; the contact dynamics are what the model cannot capture.
 """
 
@@ -20,11 +20,11 @@ from gymnasium import spaces
 
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import GRAPH_STATE, N_ANCHORS
-from lerobot_fold.learn.fold_state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
+from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
 from lerobot_fold.utils.validation import require_choice, require_non_negative
 
 log = logging.getLogger(__name__)
@@ -130,7 +130,7 @@ def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights) ->
 class FoldPILQREnv(gym.Wrapper):
     """A `FoldEnv` (no pixels, oracle graph state) as a PILQR training env.
 
-    Observation: the named state entries of `fold_state` (float32); reward = −(oracle cost of x_t, u_t);
+    Observation: the named state entries of `lerobot_fold.stg.state` (float32); reward = −(oracle cost of x_t, u_t);
     never terminates (the horizon is the trainer's StepCounter). A step that raises (a diverged
     simulation) is logged and turns the rest of the episode into NaN costs, which the trainer skips.
     """

@@ -33,7 +33,7 @@ from lerobot_fold.geometry.action import (
 )
 from lerobot_fold.geometry.board import panel_corners
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM, N_ANCHORS
-from lerobot_fold.geometry.tasks import GARMENTS, TASK_PANEL, TASKS
+from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.expert_steps import run_expert_fold
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
@@ -42,11 +42,6 @@ from lerobot_fold.sim.world import EMBODIMENTS, HOME_IN_BOARD, FoldWorld, WorldC
 from lerobot_fold.utils.validation import require_choice
 
 DEFAULT_CAMERA = {"robot": "workspace", "human": "demonstrator"}
-TASK_DESCRIPTIONS = {
-    "left_fold": "Fold the left side of the garment over the middle with the folding board.",
-    "right_fold": "Fold the right side of the garment over the middle with the folding board.",
-    "mid_fold": "Fold the bottom of the garment up over the middle with the folding board.",
-}
 
 
 @dataclass(frozen=True)

@@ -139,7 +139,10 @@ class PerceptionGraphSource:
         self._normal: np.ndarray | None = None
         self._k = 0
 
-    def update(self, rgb: np.ndarray, depth: np.ndarray) -> list[GraphFrame]:
+    def update(self, rgb: np.ndarray, depth: np.ndarray, plate_world: Pose | None = None) -> list[GraphFrame]:
+        """The frames this video frame completes. ``plate_world``: the plate's pose in the world from the
+        arm's own kinematics, when the camera is a robot's (it replaces the marker, never missing);
+        None: the plate from the ArUco cube (a demonstrator's tool has no joints)."""
         t, self._k = self._k * self.dt, self._k + 1
         if self.board.state is None:
             state = self.board.initialize(rgb, depth, coarse_pose=self._coarse_board)
@@ -168,6 +171,10 @@ class PerceptionGraphSource:
         flags = self._flags.update(moving)
         board_age = self._ages.update(observed)
         rest = (to_board.transform(corners_world), BOARD_IDS, self._cloth.copy())
+        if plate_world is not None:
+            plate = to_board @ plate_world
+            return [GraphFrame(t, plate.position[None], plate.quat[None], *rest, flags=flags,
+                               ee_age=np.zeros(1, np.int64), board_age=board_age)]
         tool = self.tool.update(rgb, depth)
         if tool.pose_world is None:
             self._held.append((t, rest, flags, board_age))

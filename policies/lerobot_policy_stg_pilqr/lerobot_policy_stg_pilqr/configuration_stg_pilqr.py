@@ -7,7 +7,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
-from lerobot_fold.learn.fold_state import FOLD_STATE_DIM
+from lerobot_fold.stg.state import FOLD_STATE_DIM
 from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin, identity_normalization
 from lerobot_fold.utils.validation import require_choice
 
@@ -19,7 +19,7 @@ GRAPH_SOURCES = ("oracle",)
 class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     """Args:
     horizon: T, the controller's time steps; past T the policy sends zero deltas (holds the pose).
-    state_dim: dX = 21 (`lerobot_fold.learn.fold_state`), assembled by the preprocessor.
+    state_dim: dX = 21 (`lerobot_fold.stg.state`), assembled by the preprocessor.
     action_dim: 7, the delta pose.
     graph_source: where observation.environment_state (plate and anchor vertices, board frame) comes
         from: ``oracle`` (simulator state, ``--env.graph_state=oracle``); perception replaces it.

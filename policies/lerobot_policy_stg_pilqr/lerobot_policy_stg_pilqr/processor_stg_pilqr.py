@@ -1,6 +1,6 @@
 """Processors of stg_pilqr: assemble the 21-D fold state from observation.state and environment_state.
 
-The state s_t of the paper's Sec. III-C (`lerobot_fold.learn.fold_state`).
+The state s_t of the paper's Sec. III-C (`lerobot_fold.stg.state`).
 """
 
 from dataclasses import dataclass
@@ -14,7 +14,7 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
-from lerobot_fold.learn.fold_state import FOLD_STATE_DIM, assemble_state
+from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
 
 PILQR_STATE = "observation.pilqr_state"
 

@@ -1,0 +1,116 @@
+"""STG-encoded observations: one camera's RGB-D stream -> the graph's vertices, flags and PILQR state per frame.
+
+The one code path of the offline dataset transform (`lerobot-fold-encode`) and the online processor
+step (``stg_encoder`` in the stg_pilqr policy's preprocessor). Each encoded frame holds, flat, in the
+board's frame (metres):
+
+- ``observation.stg.ee`` (7): the plate centre and its quaternion (w, x, y, z; w >= 0);
+- ``observation.stg.board`` (48): the 16 board vertices in `BOARD_IDS` order, x-y-z each;
+- ``observation.stg.cloth`` (3 n_cloth): the garment's outline vertices;
+- ``observation.stg.flags`` (16): F of the edges (plate, board vertex j), 1.0 kept, 0.0 dropped;
+- ``observation.stg.age`` (17): frames since the plate, then each board vertex, was last measured;
+- ``observation.stg.state`` (21): the PILQR state of Sec. III-C (`lerobot_fold.stg.state`).
+
+The plate comes from the ArUco cube (``ee_source="marker"``, a demonstrator's video) or from the arm's
+own kinematics in ``observation.state`` (``"kinematics"``, a robot's: it knows where its tool is).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lerobot_fold.geometry.camera import CameraIntrinsics
+from lerobot_fold.geometry.layout import AGENT_POS, N_ANCHORS
+from lerobot_fold.geometry.transforms import Pose
+from lerobot_fold.stg.graph import GraphFrame
+from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, PerceptionGraphSource, anchor_mask
+from lerobot_fold.stg.state import STATE_KEYS, STATE_SIZES, state_parts
+from lerobot_fold.utils.validation import require_choice
+
+EE_SOURCES = ("marker", "kinematics")
+STG_PREFIX = "observation.stg"
+_XYZ = ("x", "y", "z")
+
+
+def stg_feature_names(n_cloth: int) -> dict[str, tuple[str, ...]]:
+    """The names of each ``observation.stg.*`` entry, in order (their count is the feature's shape)."""
+    return {
+        f"{STG_PREFIX}.ee": ("plate.x", "plate.y", "plate.z", "plate.qw", "plate.qx", "plate.qy", "plate.qz"),
+        f"{STG_PREFIX}.board": tuple(f"{b}.{a}" for b in BOARD_IDS for a in _XYZ),
+        f"{STG_PREFIX}.cloth": tuple(f"cloth.{k}.{a}" for k in range(n_cloth) for a in _XYZ),
+        f"{STG_PREFIX}.flags": tuple(f"plate-{b}" for b in BOARD_IDS),
+        f"{STG_PREFIX}.age": ("plate",) + BOARD_IDS,
+        f"{STG_PREFIX}.state": tuple(f"{k}.{i}" for k in STATE_KEYS for i in range(STATE_SIZES[k])),
+    }
+
+
+def stg_features(n_cloth: int) -> dict[str, dict]:
+    """LeRobot dataset feature descriptions of the encoded entries (float32 vectors with names)."""
+    return {key: {"dtype": "float32", "shape": (len(names),), "names": list(names)}
+            for key, names in stg_feature_names(n_cloth).items()}
+
+
+@dataclass(frozen=True)
+class StgEncoderConfig:
+    """Args:
+    graph: the graph source's settings (task, cloth vertex count, flag rule, refined flow).
+    ee_source: marker (the ArUco cube; a demonstrator's video) or kinematics (the arm's own plate
+        pose from ``observation.state``; a robot's camera).
+    """
+
+    graph: GraphSourceConfig = field(default_factory=GraphSourceConfig)
+    ee_source: str = "marker"
+
+    def __post_init__(self):
+        require_choice("StgEncoderConfig.ee_source", self.ee_source, EE_SOURCES)
+
+
+def graph_state(frame: GraphFrame, task: str) -> np.ndarray:
+    """The 13-D graph state of one frame: plate position, quaternion (w >= 0) and the task's two anchor
+    vertices (the free edge of the panel it folds), board frame, as `GRAPH_STATE` lays it out."""
+    q = frame.ee_quat[0] if frame.ee_quat[0, 0] >= 0 else -frame.ee_quat[0]
+    anchors = frame.board[anchor_mask(task)]
+    return np.concatenate([frame.ee[0], q, anchors[:N_ANCHORS].ravel()])
+
+
+def encode_frame(frame: GraphFrame, agent_pos: np.ndarray, task: str) -> dict[str, np.ndarray]:
+    """One graph frame (and the arm's ``observation.state`` then) as the ``observation.stg.*`` entries."""
+    g = graph_state(frame, task)
+    parts = state_parts(agent_pos, g)
+    return {
+        f"{STG_PREFIX}.ee": g[:7].astype(np.float32),
+        f"{STG_PREFIX}.board": frame.board.ravel().astype(np.float32),
+        f"{STG_PREFIX}.cloth": frame.cloth.ravel().astype(np.float32),
+        f"{STG_PREFIX}.flags": frame.flags[0].astype(np.float32),
+        f"{STG_PREFIX}.age": np.concatenate([frame.ee_age, frame.board_age]).astype(np.float32),
+        f"{STG_PREFIX}.state": np.concatenate([parts[k] for k in STATE_KEYS]).astype(np.float32),
+    }
+
+
+class StgEncoder:
+    """The STG of one camera's stream, frame by frame: ``update(rgb, depth, agent_pos)`` returns the
+    encoded frames completed by this one (with ``ee_source="marker"`` the frames before the marker's
+    first sighting come out with it, back-filled; with ``"kinematics"`` always exactly this frame).
+    ``close()`` at the end of the video raises if frames are still held."""
+
+    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, config: StgEncoderConfig | None = None,
+                 fps: float = 10.0):
+        self.config = config or StgEncoderConfig()
+        self.source = PerceptionGraphSource(intrinsics, T_world_cam, self.config.graph, fps=fps)
+        self._agent_pos: list[np.ndarray] = []
+
+    def update(self, rgb: np.ndarray, depth: np.ndarray, agent_pos: np.ndarray) -> list[dict[str, np.ndarray]]:
+        agent_pos = np.asarray(agent_pos, np.float64).reshape(-1)
+        plate = None
+        if self.config.ee_source == "kinematics":
+            plate = Pose(agent_pos[AGENT_POS["plate_position"]], agent_pos[AGENT_POS["plate_quat"]])
+        self._agent_pos.append(agent_pos)
+        frames = self.source.update(rgb, depth, plate_world=plate)
+        done, self._agent_pos = self._agent_pos[:len(frames)], self._agent_pos[len(frames):]
+        return [encode_frame(f, a, self.config.graph.task) for f, a in zip(frames, done, strict=True)]
+
+    def close(self) -> None:
+        self.source.close()
+
