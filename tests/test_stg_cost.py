@@ -103,6 +103,28 @@ def test_the_expansion_matches_finite_differences_and_eq1():
     assert np.all(np.linalg.eigvalsh(H) > -1e-9)  # positive semi-definite
 
 
+def test_fixed_vertices_add_their_edges_through_the_end_effector_only():
+    x0, ee, anchors, demo_ee, demo_anchors = _state_problem(5)
+    rng = np.random.default_rng(6)
+    demo_fixed, robot_fixed = rng.normal(size=(4, 3, 3)), rng.normal(size=(4, 3, 3))
+    fw, ff = np.array([0.5, 1.0, 2.0]), rng.random((4, 3)) > 0.3
+    kw = dict(demo_fixed=demo_fixed, robot_fixed=robot_fixed, fixed_weights=fw, fixed_flags=ff)
+    v, g, H = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, alpha=1e-9, **kw)
+    # Eq. (1) over all five board vertices, the fixed ones at their given robot positions
+    robot_board = np.concatenate([x0[:, anchors].reshape(4, -1, 3), robot_fixed], axis=1)
+    eq1 = graph_cost(demo_ee[:, None], np.concatenate([demo_anchors, demo_fixed], axis=1), x0[:, None, ee],
+                     robot_board, weights=np.concatenate([np.ones(2), fw])[None],
+                     flags=np.concatenate([np.ones((4, 2), bool), ff], axis=1)[:, None])
+    np.testing.assert_allclose(v, eq1, rtol=1e-6)
+    v0, g0, H0 = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, alpha=1e-9)
+    other = np.setdiff1d(np.arange(x0.shape[1]), np.arange(3))
+    np.testing.assert_allclose((g - g0)[:, other], 0.0, atol=1e-12)  # only the end-effector entries move
+    assert np.abs(g - g0)[:, :3].max() > 1e-3
+    with pytest.raises(ValueError, match="robot_fixed"):
+        graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, demo_fixed=demo_fixed,
+                             robot_fixed=robot_fixed[:, :2])
+
+
 def test_the_quadratic_model_reproduces_the_expansion_around_its_point():
     x0, ee, anchors, demo_ee, demo_anchors = _state_problem(3)
     v, g, H = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors)

@@ -160,3 +160,38 @@ def test_lerobot_fold_train_then_lerobot_eval(tmp_path):
     assert ev.returncode == 0, ev.stderr[-3000:]
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
+
+
+def _batched(obs: dict) -> dict:
+    """One env's observation as a vector env of one sends it."""
+    return {k: ({c: v[None] for c, v in val.items()} if isinstance(val, dict) else val[None]) for k, val in obs.items()}
+
+
+@pytest.mark.slow
+def test_stg_encoder_step_reads_the_state_from_the_camera():
+    """The online encoder on the robot's camera through a left fold: its PILQR state against simulator state."""
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_fold.sim.env import FoldEnv, FoldExpert
+    from lerobot_policy_stg_pilqr.processor_stg_pilqr import StgEncoderProcessorStep
+
+    env = FoldEnv(task="left_fold", cameras=("workspace",), flat_keys=True, oracle_state=True, seed=3)
+    step = StgEncoderProcessorStep(camera="workspace", task="left_fold")
+    errors, first_encoder = [], None
+    for episode in range(2):
+        obs, _ = env.reset(seed=3 + episode)
+        expert = FoldExpert(env)
+        while not expert.done() and (episode == 0 or len(errors) < 100):
+            o = step.observation(preprocess_observation(_batched(obs)))
+            first_encoder = first_encoder or step._encoders[0]
+            x = o["observation.pilqr_state"][0].numpy()
+            ref = assemble_state(o["observation.state"], o["observation.environment_state"])[0].numpy()
+            errors.append([np.linalg.norm(x[:3] - ref[:3]), np.linalg.norm(x[9:12] - ref[9:12]),
+                           np.linalg.norm(x[12:15] - ref[12:15]), np.abs(x[3:9] - ref[3:9]).max()])
+            obs, *_ = env.step(expert.act())
+    env.close()
+    e = np.array(errors)
+    assert step._encoders[0] is not first_encoder  # frame_index 0 started a new graph
+    assert np.median(e[:, 0]) < 0.008 and np.median(e[:, 1:3]) < 0.005 and e[:, 3].max() < 1e-6
+    # the flags and vertices entries are there, with their shapes
+    assert tuple(o["observation.stg.board"].shape) == (1, 48) and tuple(o["observation.stg.flags"].shape) == (1, 16)

@@ -25,6 +25,7 @@ from torchrl.envs import (
     ParallelEnv,
     SerialEnv,
     StepCounter,
+    Transform,
     TransformedEnv,
 )
 from torchrl.envs.gym_like import default_info_dict_reader
@@ -55,6 +56,8 @@ class TrainingTask:
         initial_policy: the TVLG the first iteration samples with.
         success_key: a boolean ``info`` entry of the env; the share of rollouts where it was ever
             true is logged as ``success_rate`` (None: not logged).
+        transforms: builds the TorchRL transforms applied to each env after its step counter and
+            before the state is concatenated (e.g. one that computes the state and cost from pixels).
     """
 
     name: str
@@ -64,6 +67,7 @@ class TrainingTask:
     cost_model: CostModel
     initial_policy: Callable[[], TVLG]
     success_key: str | None = None
+    transforms: Callable[[], list[Transform]] | None = None
 
 
 @dataclass
@@ -103,14 +107,15 @@ class TrainerConfig:
 
 
 def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool) -> EnvBase:
-    """The task's gymnasium env under GymWrapper, StepCounter(T) and CatTensors(state_keys -> observation)."""
+    """The task's gymnasium env under GymWrapper, StepCounter(T), the task's transforms and
+    CatTensors(state_keys -> observation)."""
 
     def make() -> EnvBase:
         base = GymWrapper(task.make_env())
         if task.success_key:
             base.set_info_dict_reader(default_info_dict_reader([task.success_key]))
         return TransformedEnv(base, Compose(
-            StepCounter(max_steps=task.horizon),
+            StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []),
             CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)))
 
     cls = ParallelEnv if parallel and num_envs > 1 else SerialEnv

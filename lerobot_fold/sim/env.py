@@ -9,6 +9,11 @@ Observations:
   quaternion (w, x, y, z; w >= 0) + the two free-edge corners of the panel this task folds (2 x 3, m).
   This is the explicit ``oracle`` ablation; perception from pixels replaces it.
 ``pixels=False`` skips rendering (``pixels``/``depth`` are then absent), for fast training rollouts.
+With ``flat_keys=True`` (the LeRobot env plugin's layout) each camera's depth is a top-level
+``depth.<camera>`` instead of an entry of ``depth``, beside ``intrinsics.<camera>`` (fx, fy, cx, cy)
+and ``extrinsics.<camera>`` (T_world_cam: position + quaternion, OpenCV frame) and ``frame_index``
+(the step within the episode, (1,) int64): LeRobot's ``preprocess_observation`` passes such arrays
+through as ``observation.<key>``, the names our datasets use.
 Action: the paper's 7-D delta pose (`lerobot_fold.geometry.action`), one per ``control_dt`` seconds.
 ``info``: ``is_success``, ``phases`` {approaching, lifting, rotating, pushing: bool},
 ``fold_fraction``, ``fold_error_m``, ``clipped`` (why the action was limited, empty if it was not).
@@ -60,6 +65,7 @@ class FoldEnvOptions:
         timestep: physics step (s). cloth_spacing: garment mesh spacing (m).
         pixels: render observations (off for fast training rollouts). oracle_state: also observe the
             simulator's graph state (``environment_state``; the labelled ablation).
+        flat_keys: depth, calibration and the step index as top-level arrays (see the module docstring).
     """
 
     task: str = "left_fold"
@@ -80,6 +86,7 @@ class FoldEnvOptions:
     cloth_spacing: float = 0.03
     pixels: bool = True
     oracle_state: bool = False
+    flat_keys: bool = False
 
     def __post_init__(self):
         owner = "FoldEnvOptions"
@@ -123,6 +130,7 @@ class FoldEnv(gym.Env):
         self.pixels_enabled = config.pixels
         self.depth_enabled = config.depth and config.pixels
         self.oracle_state = config.oracle_state
+        self.flat_keys = config.flat_keys
         self.control_dt = config.control_dt
         self.render_mode = config.render_mode
         self._max_episode_steps = config.max_episode_steps
@@ -141,8 +149,15 @@ class FoldEnv(gym.Env):
             obs["pixels"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), np.uint8) for c in self.cameras})
         if config.oracle_state:
             obs["environment_state"] = spaces.Box(-np.inf, np.inf, (GRAPH_STATE_DIM,), np.float32)
-        if self.depth_enabled:
+        if self.depth_enabled and not config.flat_keys:
             obs["depth"] = spaces.Dict({c: spaces.Box(0, np.inf, (h, w, 1), np.float32) for c in self.cameras})
+        if config.flat_keys:
+            obs["frame_index"] = spaces.Box(0, np.iinfo(np.int64).max, (1,), np.int64)
+            for c in self.cameras:
+                if self.depth_enabled:
+                    obs[f"depth.{c}"] = spaces.Box(0, np.inf, (h, w, 1), np.float32)
+                obs[f"intrinsics.{c}"] = spaces.Box(0, np.inf, (4,), np.float32)
+                obs[f"extrinsics.{c}"] = spaces.Box(-np.inf, np.inf, (7,), np.float32)
         self.observation_space = spaces.Dict(obs)
         lim = np.array([self.limits.max_linear_step] * 3 + [1.0] * 4, dtype=np.float32)
         self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
@@ -213,8 +228,17 @@ class FoldEnv(gym.Env):
                 obs["pixels"][cam] = rgb
                 if self.depth_enabled:
                     depth[cam] = d[..., None]
-            if self.depth_enabled:
+            if self.depth_enabled and not self.flat_keys:
                 obs["depth"] = depth
+        if self.flat_keys:
+            obs["frame_index"] = np.array([self._steps], np.int64)
+            K = w.intrinsics()
+            for cam in self.cameras:
+                if self.depth_enabled:
+                    obs[f"depth.{cam}"] = depth[cam]
+                T = w.extrinsics(cam)
+                obs[f"intrinsics.{cam}"] = np.array([K.fx, K.fy, K.cx, K.cy], np.float32)
+                obs[f"extrinsics.{cam}"] = np.concatenate([T.position, T.quat]).astype(np.float32)
         if self.oracle_state:
             obs["environment_state"] = self.oracle_graph_state()
         return obs

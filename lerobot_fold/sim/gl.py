@@ -4,7 +4,8 @@ MuJoCo reads ``MUJOCO_GL`` when it is imported, and every module that imports Mu
 `lerobot_fold.sim`, whose ``__init__`` calls `configure_gl`. On a machine without a display we pick EGL
 (Mesa ``libEGL``) when it is present, else OSMesa. With neither, nothing is set and the simulator
 still loads (physics runs, nothing renders): `rendering_help` says what to install, and the world's
-renderer raises with it when a frame is asked for.
+renderer raises with it when a frame is asked for. Where mujoco was imported first (torchrl and
+lerobot import it), the off-screen context class is bound to it late (`_bind_late`).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ def configure_gl() -> str:
     if chosen:
         return chosen
     if "mujoco" in sys.modules:
-        # Too late to choose: mujoco already picked its backend at import.
-        return ""
+        # mujoco picked its context class at import (torchrl and lerobot import it before us)
+        return _bind_late()
     if os.environ.get("DISPLAY"):
         return "glfw"
     backends = available_backends()
@@ -51,4 +52,24 @@ def configure_gl() -> str:
     os.environ["MUJOCO_GL"] = backends[0]
     # PyOpenGL reads its own variable; keep the two in step.
     os.environ.setdefault("PYOPENGL_PLATFORM", backends[0])
+    return backends[0]
+
+
+def _bind_late() -> str:
+    """Give an already imported mujoco the off-screen context it would have picked with ``MUJOCO_GL``
+    set: its renderer reads ``gl_context.GLContext`` when it is created. Only while PyOpenGL has not
+    chosen its platform yet, and without a display; returns the backend ("" when none could be bound)."""
+    if os.environ.get("DISPLAY") or "OpenGL" in sys.modules:
+        return ""
+    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context") or sys.modules.get("mujoco.gl_context")
+    backends = available_backends()
+    if gl_context is None or not backends:
+        return ""
+    os.environ["MUJOCO_GL"] = backends[0]
+    os.environ.setdefault("PYOPENGL_PLATFORM", backends[0])
+    if backends[0] == "egl":
+        from mujoco.egl import GLContext
+    else:
+        from mujoco.osmesa import GLContext
+    gl_context.GLContext = GLContext
     return backends[0]

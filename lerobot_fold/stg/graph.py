@@ -80,6 +80,16 @@ class GraphFrame:
         return len(self.ee), self.board_ids, len(self.cloth)
 
 
+def resample_index(n: int, steps: int) -> np.ndarray:
+    """The frame of ``n`` that each of ``steps`` evenly spread instants takes: the nearest index to
+    k (n − 1) / (steps − 1), first and last kept (the uniform time warp of `SpatioTemporalGraph.resample`)."""
+    if steps < 1 or n < 1:
+        raise ValueError(f"steps={steps} and n={n} must be >= 1")
+    if steps == 1:
+        return np.zeros(1, int)
+    return np.rint(np.arange(steps) * (n - 1) / (steps - 1)).astype(int)
+
+
 @dataclass(frozen=True, eq=False)
 class SpatioTemporalGraph:
     """A sequence of `GraphFrame` of one structure, in time order (Sec. II's G_t, t = 1..N)."""
@@ -116,12 +126,7 @@ class SpatioTemporalGraph:
         """The graph at ``steps`` instants spread evenly over its duration: step k takes the frame whose
         index is nearest to k (N − 1) / (steps − 1), so the first and last frames are kept (uniform time
         warping of the demonstration to the controller's horizon)."""
-        if steps < 1:
-            raise ValueError(f"steps={steps} must be >= 1")
-        n = len(self.frames)
-        index = (np.zeros(1, int) if steps == 1
-                 else np.rint(np.arange(steps) * (n - 1) / (steps - 1)).astype(int))
-        return SpatioTemporalGraph(tuple(self.frames[i] for i in index))
+        return SpatioTemporalGraph(tuple(self.frames[i] for i in resample_index(len(self.frames), steps)))
 
     def interpolate_lost_ee(self) -> SpatioTemporalGraph:
         """A recorded video's graph with each held end-effector vertex (age > 0) replaced by the

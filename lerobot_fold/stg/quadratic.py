@@ -26,7 +26,9 @@ def _edge_rows(dim: int, ee: slice, anchor: slice, j: int) -> np.ndarray:
 def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.ndarray,
                          demo_anchors: np.ndarray,
                          weights: np.ndarray | None = None, flags: np.ndarray | None = None,
-                         alpha: float = 1e-6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         alpha: float = 1e-6, demo_fixed: np.ndarray | None = None,
+                         robot_fixed: np.ndarray | None = None, fixed_weights: np.ndarray | None = None,
+                         fixed_flags: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Value, gradient and Hessian in x of the smoothed Eq. (1) along a trajectory, one end-effector vertex.
 
     Args:
@@ -35,6 +37,10 @@ def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.
         demo_ee: the demonstration's end-effector vertex per step [T, 3]; demo_anchors: [T, n_b, 3].
         weights: w_j [n_b] (default ones). flags: F_j bool [T, n_b] (default all True).
         alpha: smoothing (m²), > 0.
+        demo_fixed, robot_fixed: [T, m, 3], the board vertices that are not entries of x (Eq. (1) sums
+            over every board vertex; the state holds only the anchors): the robot's are held at these
+            positions, so their edges depend on x through the end-effector vertex alone.
+        fixed_weights [m] and fixed_flags bool [T, m]: their w_j and F_j (default ones / all True).
 
     Returns:
         value [T], gradient [T, dX], Hessian [T, dX, dX] of Σ_j w_j F_j sqrt(‖r_j‖² + α).
@@ -55,6 +61,25 @@ def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.
     for j in range(n_b):
         D = _edge_rows(dim, ee, anchors, j)
         r = (demo_ee - demo_anchors[:, j]) - x0 @ D.T  # [T, 3]
+        rho = np.sqrt(np.sum(r**2, axis=1) + alpha)
+        scale = w[j] * F[:, j]
+        value += scale * rho
+        grad -= (scale / rho)[:, None] * (r @ D)
+        inner = np.eye(3)[None] - r[:, :, None] * r[:, None, :] / rho[:, None, None] ** 2
+        hess += (scale / rho)[:, None, None] * np.einsum("ai,tab,bj->tij", D, inner, D)
+    if demo_fixed is None and robot_fixed is None:
+        return value, grad, hess
+    demo_fixed, robot_fixed = np.asarray(demo_fixed, np.float64), np.asarray(robot_fixed, np.float64)
+    m = demo_fixed.shape[1] if demo_fixed.ndim == 3 else -1
+    if demo_fixed.shape != (T, m, 3) or robot_fixed.shape != (T, m, 3):
+        raise ValueError(f"demo_fixed {demo_fixed.shape} and robot_fixed {robot_fixed.shape} must both be "
+                         f"({T}, m, 3)")
+    w = np.ones(m) if fixed_weights is None else np.asarray(fixed_weights, np.float64)
+    F = np.ones((T, m), bool) if fixed_flags is None else np.broadcast_to(np.asarray(fixed_flags, bool), (T, m))
+    D = np.zeros((3, dim))
+    D[:, ee] = np.eye(3)
+    for j in range(m):
+        r = (demo_ee - demo_fixed[:, j] + robot_fixed[:, j]) - x0 @ D.T
         rho = np.sqrt(np.sum(r**2, axis=1) + alpha)
         scale = w[j] * F[:, j]
         value += scale * rho

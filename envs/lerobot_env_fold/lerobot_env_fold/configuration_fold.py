@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE, OBS_STR
 
 # Registers lerobot_fold/Fold-v0; the simulator picks its GL backend before anything imports mujoco.
 import lerobot_fold.sim  # noqa: F401
@@ -30,9 +30,14 @@ class FoldEnvConfig(EnvConfig):
     randomize: randomise colour, board pose, garment pose and cameras from the seed.
     observation_width, observation_height: rendered size in pixels.
     episode_length: steps before truncation (10 Hz).
+    depth: also send the camera's metric depth, ``observation.depth.<camera>`` (H, W, 1) metres.
     graph_state: none, or oracle: also send ``environment_state`` (13,), the plate position and
         quaternion and the folded panel's two free-edge corners in the board frame, from simulator
-        state (the explicit oracle ablation the stg_pilqr policy needs until perception provides it).
+        state (the explicit oracle ablation; an stg_pilqr policy trained from pixels reads the
+        camera instead, through its ``stg_encoder`` step).
+
+    Every episode also sends the camera's calibration, ``observation.intrinsics.<camera>`` (fx, fy,
+    cx, cy) and ``observation.extrinsics.<camera>`` (T_world_cam), and ``observation.frame_index``.
     """
 
     task: str | None = "left_fold"
@@ -45,6 +50,7 @@ class FoldEnvConfig(EnvConfig):
     observation_width: int = 320
     observation_height: int = 240
     episode_length: int = 120
+    depth: bool = True
     graph_state: str = "none"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
@@ -67,6 +73,12 @@ class FoldEnvConfig(EnvConfig):
                                   shape=(self.observation_height, self.observation_width, 3)),
         }
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, pixels: f"{OBS_IMAGES}.{self.camera}"}
+        flat = {f"intrinsics.{self.camera}": (4,), f"extrinsics.{self.camera}": (7,), "frame_index": (1,)}
+        if self.depth:
+            flat[f"depth.{self.camera}"] = (self.observation_height, self.observation_width, 1)
+        for key, shape in flat.items():
+            self.features[key] = PolicyFeature(type=FeatureType.ENV, shape=shape)
+            self.features_map[key] = f"{OBS_STR}.{key}"
         if self.graph_state == "oracle":
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,))
             self.features_map["environment_state"] = OBS_ENV_STATE
@@ -84,6 +96,6 @@ class FoldEnvConfig(EnvConfig):
         return {
             "task": self.task, "garment": self.garment, "embodiment": self.embodiment, "seed": self.seed,
             "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
-            "image_height": self.observation_height, "depth": False, "max_episode_steps": self.episode_length,
-            "oracle_state": self.graph_state == "oracle",
+            "image_height": self.observation_height, "depth": self.depth, "max_episode_steps": self.episode_length,
+            "oracle_state": self.graph_state == "oracle", "flat_keys": True,
         }

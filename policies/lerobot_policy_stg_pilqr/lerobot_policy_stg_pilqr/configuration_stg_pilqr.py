@@ -10,8 +10,12 @@ from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
 from lerobot_fold.stg.state import FOLD_STATE_DIM
 from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin, identity_normalization
 from lerobot_fold.utils.validation import require_choice
+from lerobot_policy_stg_pilqr.keys import camera_keys
 
-GRAPH_SOURCES = ("oracle",)
+# perception: the robot's camera through the stg_encoder step; oracle: simulator state (the ablation).
+GRAPH_SOURCES = ("perception", "oracle")
+# graph: refined Eq. (1) from pixels; stg: pure STG (every edge); oracle: the simulator-state ablation.
+COSTS = ("graph", "stg", "oracle")
 
 
 @PreTrainedConfig.register_subclass("stg_pilqr")
@@ -21,8 +25,12 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     horizon: T, the controller's time steps; past T the policy sends zero deltas (holds the pose).
     state_dim: dX = 21 (`lerobot_fold.stg.state`), assembled by the preprocessor.
     action_dim: 7, the delta pose.
-    graph_source: where observation.environment_state (plate and anchor vertices, board frame) comes
-        from: ``oracle`` (simulator state, ``--env.graph_state=oracle``); perception replaces it.
+    graph_source: where the graph state comes from: ``perception`` (the robot's RGB-D camera and
+        kinematics through the ``stg_encoder`` preprocessor step, or a dataset's
+        ``observation.stg.state``), or ``oracle`` (observation.environment_state from simulator state,
+        ``--env.graph_state=oracle``: the ablation).
+    camera: the camera the stg_encoder reads (perception).
+    cost: the cost the controller was trained with (graph, stg or oracle; informative).
     sample: draw u ~ N(K x + k, Σ) instead of the mean action (evaluation uses the mean).
     task: the fold the controller was trained for (informative).
     """
@@ -30,7 +38,9 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     horizon: int = 80
     state_dim: int = FOLD_STATE_DIM
     action_dim: int = ACTION_DIM
-    graph_source: str = "oracle"
+    graph_source: str = "perception"
+    camera: str = "workspace"
+    cost: str = "graph"
     sample: bool = False
     task: str = "left_fold"
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=identity_normalization)
@@ -38,16 +48,23 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     def __post_init__(self):
         super().__post_init__()
         require_choice("graph_source", self.graph_source, GRAPH_SOURCES)
+        require_choice("cost", self.cost, COSTS)
         if self.horizon < 1:
             raise ValueError(f"horizon={self.horizon} must be >= 1")
         if self.state_dim != FOLD_STATE_DIM or self.action_dim != ACTION_DIM:
             raise ValueError(f"state_dim={self.state_dim}, action_dim={self.action_dim}: stg_pilqr acts on the "
                              f"{FOLD_STATE_DIM}-D fold state with the {ACTION_DIM}-D delta pose")
         if not self.input_features:
-            self.input_features = {
-                OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM,)),
-                OBS_ENV_STATE: PolicyFeature(type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,)),
-            }
+            self.input_features = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM,))}
+            if self.graph_source == "oracle":
+                self.input_features[OBS_ENV_STATE] = PolicyFeature(type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,))
+            else:
+                keys = camera_keys(self.camera)
+                self.input_features |= {
+                    keys["rgb"]: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 240, 320)),
+                    keys["depth"]: PolicyFeature(type=FeatureType.ENV, shape=(240, 320, 1)),
+                    keys["intrinsics"]: PolicyFeature(type=FeatureType.ENV, shape=(4,)),
+                    keys["extrinsics"]: PolicyFeature(type=FeatureType.ENV, shape=(7,))}
         if not self.output_features:
             self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.action_dim,))}
 
@@ -55,7 +72,14 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         action = self.output_features.get(ACTION)
         if action is None or tuple(action.shape) != (self.action_dim,):
             raise ValueError(f"stg_pilqr needs a ({self.action_dim},) action feature, got {action}")
-        missing = [k for k in (OBS_STATE, OBS_ENV_STATE) if k not in self.input_features]
+        if self.graph_source == "oracle":
+            missing = [k for k in (OBS_STATE, OBS_ENV_STATE) if k not in self.input_features]
+            if missing:
+                raise ValueError(f"stg_pilqr (graph_source=oracle) needs input features {missing}: evaluate it "
+                                 "with --env.type=fold --env.graph_state=oracle (the env then sends "
+                                 "observation.environment_state)")
+            return
+        missing = [k for k in (OBS_STATE, *camera_keys(self.camera).values()) if k not in self.input_features]
         if missing:
-            raise ValueError(f"stg_pilqr needs input features {missing}: evaluate it with --env.type=fold "
-                             "--env.graph_state=oracle (the env then sends observation.environment_state)")
+            raise ValueError(f"stg_pilqr (graph_source=perception) needs input features {missing}: the camera "
+                             f"{self.camera!r} with depth and calibration, as --env.type=fold sends them")

@@ -10,7 +10,7 @@ from torch import Tensor
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.lerobot_policy import TimeIndexedPolicyMixin
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
-from lerobot_policy_stg_pilqr.processor_stg_pilqr import PILQR_STATE
+from lerobot_policy_stg_pilqr.keys import PILQR_STATE
 
 
 class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):

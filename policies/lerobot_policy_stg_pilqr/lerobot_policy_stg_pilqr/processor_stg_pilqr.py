@@ -1,10 +1,18 @@
-"""Processors of stg_pilqr: assemble the 21-D fold state from observation.state and environment_state.
+"""Processors of stg_pilqr: the 21-D PILQR state, from the camera (``stg_encoder``) or the oracle ablation.
+
+- ``stg_encoder`` (graph source ``perception``): the robot's own RGB-D camera and calibration, and its
+  kinematics, through `lerobot_fold.stg.encoder.StgEncoder` (the code path of `lerobot-fold-encode`)
+  into ``observation.stg.*`` and ``observation.pilqr_state``. A batch that already holds
+  ``observation.stg.state`` (an encoded dataset) passes through unchanged.
+- ``stg_pilqr_state`` (graph source ``oracle``): the state from ``observation.environment_state``.
 
 The state s_t of the paper's Sec. III-C (`lerobot_fold.stg.state`).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+import torch
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.processor import (
     ObservationProcessorStep,
@@ -14,9 +22,12 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
+from lerobot_fold.geometry.camera import CameraIntrinsics
+from lerobot_fold.geometry.transforms import Pose
+from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
+from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
-
-PILQR_STATE = "observation.pilqr_state"
+from lerobot_policy_stg_pilqr.keys import FRAME_INDEX, PILQR_STATE, camera_keys
 
 
 @ProcessorStepRegistry.register("stg_pilqr_state")
@@ -39,9 +50,97 @@ class PilqrStateProcessorStep(ObservationProcessorStep):
         return features
 
 
+@ProcessorStepRegistry.register("stg_encoder")
+@dataclass
+class StgEncoderProcessorStep(ObservationProcessorStep):
+    """The spatio-temporal graph of the robot's camera, online: adds ``observation.stg.*`` and
+    ``observation.pilqr_state`` to every observation.
+
+    One `StgEncoder` per batch entry, started anew where ``observation.frame_index`` is 0 (the fold
+    env sends it; ``reset()`` also restarts them, for a robot's episode loop). The plate comes from
+    the arm's kinematics (``observation.state``); the board, cloth and flags from the pixels.
+
+    Args: camera: whose stream; task: the fold (its anchor edge); n_cloth: cloth vertices; fps: the
+    stream's rate; ee_source: kinematics (a robot) or marker.
+    """
+
+    camera: str = "workspace"
+    task: str = "left_fold"
+    n_cloth: int = 16
+    fps: float = 10.0
+    ee_source: str = "kinematics"
+    _encoders: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self):
+        StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth), ee_source=self.ee_source)
+        if self.ee_source == "marker":
+            raise ValueError("stg_encoder runs online, frame by frame: the plate must come from the arm's "
+                             "kinematics (ee_source=kinematics); a marker-only video is encoded offline with "
+                             "lerobot-fold-encode")
+
+    def get_config(self) -> dict:
+        return {"camera": self.camera, "task": self.task, "n_cloth": self.n_cloth, "fps": self.fps,
+                "ee_source": self.ee_source}
+
+    def reset(self) -> None:
+        self._encoders = {}
+
+    def observation(self, observation: dict) -> dict:
+        if f"{STG_PREFIX}.state" in observation:  # already encoded (a dataset written by lerobot-fold-encode)
+            observation = dict(observation)
+            observation[PILQR_STATE] = observation[f"{STG_PREFIX}.state"]
+            return observation
+        keys = camera_keys(self.camera)
+        missing = [k for k in (*keys.values(), OBS_STATE) if k not in observation]
+        if missing:
+            raise KeyError(f"stg_encoder needs {missing} in the observation (got {sorted(observation)}): the "
+                           f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), or "
+                           "a dataset encoded by lerobot-fold-encode")
+        rgb = observation[keys["rgb"]]
+        device = rgb.device
+        batch = rgb.shape[0]
+        frame_index = observation.get(FRAME_INDEX)
+        out: dict[str, list[np.ndarray]] = {}
+        for b in range(batch):
+            if b not in self._encoders or (frame_index is not None and int(frame_index[b].reshape(-1)[0]) == 0):
+                self._encoders[b] = self._new_encoder(observation, b)
+            image = rgb[b].permute(1, 2, 0).cpu().numpy()
+            image = (image * 255).round().clip(0, 255).astype(np.uint8) if image.dtype != np.uint8 else image
+            depth = observation[keys["depth"]][b].cpu().numpy().astype(np.float32)
+            depth = depth.reshape(image.shape[:2])
+            (frame,) = self._encoders[b].update(image, depth, observation[OBS_STATE][b].cpu().numpy())
+            for key, value in frame.items():
+                out.setdefault(key, []).append(value)
+        observation = dict(observation)
+        for key, values in out.items():
+            observation[key] = torch.as_tensor(np.stack(values), device=device)
+        observation[PILQR_STATE] = observation[f"{STG_PREFIX}.state"]
+        return observation
+
+    def _new_encoder(self, observation: dict, b: int) -> StgEncoder:
+        keys = camera_keys(self.camera)
+        height, width = observation[keys["rgb"]].shape[-2:]
+        k = observation[keys["intrinsics"]][b].double().cpu().numpy()
+        e = observation[keys["extrinsics"]][b].double().cpu().numpy()
+        config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth),
+                                  ee_source=self.ee_source)
+        return StgEncoder(CameraIntrinsics(int(width), int(height), *k), Pose(e[:3], e[3:]), config, fps=self.fps)
+
+    def transform_features(self, features: dict) -> dict:
+        obs = features[PipelineFeatureType.OBSERVATION]
+        for key, info in stg_features(self.n_cloth).items():
+            obs[key] = PolicyFeature(type=FeatureType.STATE, shape=info["shape"])
+        obs[PILQR_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(FOLD_STATE_DIM,))
+        return features
+
+
 def make_stg_pilqr_pre_post_processors(config, dataset_stats=None):
     s = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
+    if config.graph_source == "oracle":
+        state = PilqrStateProcessorStep()
+    else:
+        state = StgEncoderProcessorStep(camera=config.camera, task=config.task)
     return make_policy_processor_pipelines(
-        input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, PilqrStateProcessorStep()],
+        input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, state],
         output_steps=[s.unnormalize, s.to_cpu],
     )

@@ -2,14 +2,23 @@
 
 The command lives in the policy plugin it writes, so the core library never imports a plugin.
 
-    lerobot-fold-train --task=left_fold --cost=oracle --output_dir=outputs/train/left_fold_oracle
-    lerobot-eval --policy.path=outputs/train/left_fold_oracle/pretrained_model --env.type=fold \\
-        --env.task=left_fold --env.graph_state=oracle --eval.n_episodes=8 --eval.batch_size=2 --policy.device=cpu
+    lerobot-fold-train --task=left_fold --demo.repo_id=local/fold_demo --demo.root=data/fold_demo \\
+        --output_dir=outputs/train/left_fold_graph
+    lerobot-eval --policy.path=outputs/train/left_fold_graph/pretrained_model --env.type=fold \\
+        --env.task=left_fold --eval.n_episodes=8 --eval.batch_size=2 --policy.device=cpu
 
-``--cost=oracle`` is the explicit ablation (plate-to-anchor relations against the demonstration's, from
-simulator state; `lerobot_fold.learn.fold_task`); the refined-flow graph cost plugs in here once it exists.
+Costs (`lerobot_fold.learn.graph_task`, the paper's Eq. (1)):
+
+- ``graph`` (default): refined Eq. (1), the demonstration's graph from its video against the robot's
+  from its own camera, with the demonstration's refined-flow edge flags;
+- ``stg``: pure STG, the same with every edge kept;
+- ``oracle``: the ablation, plate-to-anchor relations from simulator state against the scripted
+  demonstrator's (`lerobot_fold.learn.fold_task`; evaluate with ``--env.graph_state=oracle``).
+
+The demonstration is a LeRobot dataset (``--demo.root``; without it the scripted demonstrator records
+one into ``output_dir/demo``), STG-encoded once into ``output_dir/demo_stg`` unless it already is.
 Resume an interrupted run with the same flags plus ``--resume=true``. PILQR: Chebotar et al., arXiv
-1703.03078 (the paper's Sec. III-C); the graph cost is the paper's Eq. (1).
+1703.03078 (the paper's Sec. III-C).
 """
 
 import json
@@ -23,6 +32,13 @@ import numpy as np
 
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
+from lerobot_fold.learn.graph_task import (
+    GRAPH_COSTS,
+    GRAPH_INITS,
+    DemoGraph,
+    GraphCostWeights,
+    make_graph_task,
+)
 from lerobot_fold.pilqr.algorithm import PILQRConfig
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -31,7 +47,21 @@ from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
 
-COSTS = ("oracle",)
+COSTS = (*GRAPH_COSTS, "oracle")
+
+
+@dataclass
+class DemoArgs:
+    """Args:
+    repo_id: the demonstration dataset's id.
+    root: its folder (recorded with lerobot-record --robot.type=fold_demonstrator, or already encoded
+        by lerobot-fold-encode); None: the scripted demonstrator records one (seed ``demo_seed``).
+    episode: the episode that is the demonstration.
+    """
+
+    repo_id: str = "local/fold_demo"
+    root: Path | None = None
+    episode: int = 0
 
 
 @dataclass
@@ -39,19 +69,26 @@ class FoldTrainConfig:
     """Args:
     task: left_fold, right_fold or mid_fold.
     garment: tshirt or shorts.
-    cost: oracle (ablation, simulator state); the graph cost is a later stage.
-    init: hold (K = 0, k = 0: stay, explore around it) or demo (k_t = the demonstrator's delta poses).
+    cost: graph (refined Eq. 1 from pixels), stg (pure STG) or oracle (the simulator-state ablation).
+    demo: the demonstration (graph and stg costs).
+    init: the initial controller: hold (K = 0, k = 0), video (k_t follows the demonstration video's
+        plate; graph, stg) or demo (the scripted demonstrator's delta poses; oracle only). Default:
+        video for graph and stg, demo for oracle.
+    horizon: the controller's T (default: the demonstration's length; the oracle's is its own).
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
-    demo_seed: world seed of the scripted demonstration the cost compares with.
+    demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
     iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
+    weights: the oracle cost's; graph_weights: the graph costs'.
     """
 
     task: str = "left_fold"
     garment: str = "tshirt"
-    cost: str = "oracle"
-    init: str = "demo"
+    cost: str = "graph"
+    demo: DemoArgs = field(default_factory=DemoArgs)
+    init: str | None = None
+    horizon: int | None = None
     init_std_position: float = 0.003
     init_std_orientation: float = 0.003
     demo_seed: int = 0
@@ -64,13 +101,19 @@ class FoldTrainConfig:
     resume: bool = False
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
+    graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
     pilqr: PILQRConfig = field(default_factory=lambda: PILQRConfig(damping=10.0, pi2_kl_step=1.0))
 
     def __post_init__(self):
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
-        require_choice("--init", self.init, INITS)
+        if self.init is None:
+            self.init = "demo" if self.cost == "oracle" else "video"
+        require_choice(f"--init (with --cost={self.cost})", self.init,
+                       INITS if self.cost == "oracle" else GRAPH_INITS)
+        if self.horizon is not None and self.horizon < 2:
+            raise ValueError(f"--horizon={self.horizon} must be >= 2")
         if self.init_std_position <= 0 or self.init_std_orientation <= 0:
             raise ValueError("--init_std_position and --init_std_orientation must be > 0")
 
@@ -78,16 +121,24 @@ class FoldTrainConfig:
 def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     """Run PILQR for ``cfg`` and save the stg_pilqr policy; returns the training summary."""
     t0 = time.perf_counter()
-    reference = record_expert_reference(cfg.task, garment=cfg.garment, seed=cfg.demo_seed)
-    std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
-    task = make_fold_task(cfg.task, reference, cfg.weights, std, garment=cfg.garment, init=cfg.init)
     trainer_cfg = TrainerConfig(iterations=cfg.iterations, rollouts_per_iteration=cfg.rollouts_per_iteration,
                                 num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
                                 output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume, pilqr=cfg.pilqr)
+    std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
+    demo_info = {}
+    if cfg.cost == "oracle":
+        reference = record_expert_reference(cfg.task, garment=cfg.garment, seed=cfg.demo_seed)
+        task = make_fold_task(cfg.task, reference, cfg.weights, std, garment=cfg.garment, init=cfg.init)
+    else:
+        repo_id, root = encoded_demonstration(cfg)
+        demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
+        demo_info = {"demo_root": str(root), "demo_frames": len(demo), "demo_measured": int(demo.measured.sum())}
+        task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon, garment=cfg.garment,
+                               init=cfg.init, seed=cfg.seed)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost)
-    summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "horizon": tvlg.T,
+    summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "horizon": tvlg.T, **demo_info,
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
                "wall_time_s": round(time.perf_counter() - t0, 1),
                "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
@@ -98,9 +149,36 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     return summary
 
 
+def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
+    """The STG-encoded demonstration (repo_id, root): ``--demo.root`` if it is encoded, else its encoding
+    in output_dir/demo_stg (made once; a resumed run finds it), recording it first without a root."""
+    from lerobot_fold.recording import RecordingSpec, record_expert_dataset
+    from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset
+    from lerobot_fold.stg.sources import GraphSourceConfig
+
+    out = Path(cfg.output_dir)
+    encoded = out / "demo_stg"
+    repo_id, root = cfg.demo.repo_id, cfg.demo.root
+    if encoded.exists():
+        return f"{repo_id}_stg", encoded
+    if root is None:
+        root = out / "demo"
+        if not root.exists():
+            record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=cfg.task, garment=cfg.garment,
+                                                embodiment="human", episodes=1, seed0=cfg.demo_seed))
+    info = json.loads((Path(root) / "meta" / "info.json").read_text()) if (Path(root) / "meta").exists() else {}
+    if any(k.startswith("observation.stg.") for k in info.get("features", {})):
+        return repo_id, Path(root)
+    encode_dataset(repo_id, root, encoded, f"{repo_id}_stg",
+                   EncodeOptions(task=cfg.task, graph=GraphSourceConfig(task=cfg.task)))
+    return f"{repo_id}_stg", encoded
+
+
 def save_policy(tvlg: TVLG, out: Path, task: str, cost: str) -> Path:
-    """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors)."""
-    policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, graph_source=cost)
+    """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
+    graph and stg costs make a policy that reads pixels (graph source perception)."""
+    policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, cost=cost,
+                                graph_source="oracle" if cost == "oracle" else "perception")
     policy = StgPilqrPolicy.from_tvlg(policy_cfg, tvlg)
     policy.save_pretrained(out)
     pre, post = make_stg_pilqr_pre_post_processors(policy_cfg)

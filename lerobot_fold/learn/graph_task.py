@@ -1,0 +1,340 @@
+"""PILQR on a fold with the paper's cost: Eq. (1) between the demonstration's graph and the robot's.
+
+The demonstration is an STG-encoded LeRobot dataset (`lerobot-fold-encode` of a demonstrator's video:
+the graph from its pixels, the plate from its ArUco cube); the robot's graph comes from its own
+camera and kinematics, frame by frame, through `StgGraphTransform` (a TorchRL transform running the
+same `StgEncoder` as the ``stg_encoder`` policy step). The per-step loss (the paper's Eq. (8)):
+
+    l_t = w_graph · Eq1(G^E_t, G^R_t; F^E_t) + ½ w_action ‖u_t‖² (+ ½ w_rotation ‖q_t − q^E_t‖², off by default)
+
+with the demonstration's refined-flow flags F^E_t (``cost=graph``) or every edge kept (``cost=stg``,
+pure STG). The demonstration graph is resampled to the controller's horizon by `resample_index`. The
+LQR step's cost model is Eq. (1)'s local quadratic expansion (`graph_cost_expansion`) around the
+batch's mean state; the board vertices that are not state entries are held where the demonstration
+has them.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Unbounded
+from torchrl.envs import ExcludeTransform, RemoveEmptySpecs, Transform
+
+from lerobot_fold.geometry.action import ACTION_DIM, delta_between
+from lerobot_fold.geometry.camera import CameraIntrinsics
+from lerobot_fold.geometry.transforms import Pose, slerp
+from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.trainer import TrainingTask
+from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.sim.env import FoldEnv
+from lerobot_fold.stg.cost import graph_cost
+from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig
+from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph, resample_index
+from lerobot_fold.stg.quadratic import graph_cost_expansion, quadratic_model
+from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, anchor_mask
+from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_slices
+from lerobot_fold.utils.validation import require_choice, require_non_negative, require_positive
+
+log = logging.getLogger(__name__)
+GRAPH_COSTS = ("graph", "stg")
+# Initial controllers: hold the pose, or follow the demonstration video's plate motion.
+GRAPH_INITS = ("hold", "video")
+N_BOARD = len(BOARD_IDS)
+
+
+@dataclass
+class DemoGraph:
+    """The demonstration's graph per frame, board frame: plate [N, 3] and quaternion [N, 4], board
+    vertices [N, 16, 3], flags F [N, 16], and ``measured`` [N]: whether the plate vertex of that
+    frame comes from a sighting of the marker (or from interpolating between two sightings)."""
+
+    task: str
+    ee: np.ndarray
+    quat: np.ndarray
+    board: np.ndarray
+    flags: np.ndarray
+    measured: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.ee)
+
+    @classmethod
+    def from_graph(cls, graph: SpatioTemporalGraph, task: str) -> DemoGraph:
+        """A recorded graph, its lost plate vertices between sightings interpolated
+        (`SpatioTemporalGraph.interpolate_lost_ee`); those before the first sighting and after the last
+        stay unmeasured."""
+        age = graph.stack("ee_age")[:, 0]
+        seen = np.flatnonzero(age == 0)
+        if not len(seen):
+            raise ValueError("the demonstration's marker is never seen: its graph has no end-effector vertex")
+        measured = np.zeros(len(graph), bool)
+        measured[seen[0]:seen[-1] + 1] = True
+        filled = graph.interpolate_lost_ee()
+        return cls(task, filled.stack("ee")[:, 0], filled.stack("ee_quat")[:, 0], filled.stack("board"),
+                   filled.stack("flags")[:, 0], measured)
+
+    @classmethod
+    def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0, task: str | None = None) -> DemoGraph:
+        """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`)."""
+        from lerobot.datasets import LeRobotDataset
+
+        from lerobot_fold.stg.dataset_transform import task_of
+
+        ds = LeRobotDataset(repo_id, root=root, episodes=[episode], video_backend="pyav")
+        missing = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")
+                   if f"{STG_PREFIX}.{k}" not in ds.meta.features]
+        if missing:
+            raise ValueError(f"the demonstration at {root} has no {missing}: encode it first with "
+                             f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>")
+        columns = ds.hf_dataset.with_format("numpy")
+        stg = {k: np.stack(columns[f"{STG_PREFIX}.{k}"]).astype(np.float64)
+               for k in ("ee", "board", "cloth", "flags", "age")}
+        times = np.asarray(columns["timestamp"], np.float64)
+        frames = tuple(
+            GraphFrame(t, stg["ee"][i, None, :3], stg["ee"][i, None, 3:], stg["board"][i].reshape(N_BOARD, 3),
+                       BOARD_IDS, stg["cloth"][i].reshape(-1, 3), flags=stg["flags"][i, None] > 0.5,
+                       ee_age=stg["age"][i, :1].astype(np.int64), board_age=stg["age"][i, 1:].astype(np.int64))
+            for i, t in enumerate(times))
+        return cls.from_graph(SpatioTemporalGraph(frames), task_of(str(ds[0]["task"]), task))
+
+    def resample(self, steps: int) -> DemoGraph:
+        """The graph at the controller's ``steps`` (`resample_index`: nearest frame, ends kept)."""
+        i = resample_index(len(self), steps)
+        return DemoGraph(self.task, self.ee[i], self.quat[i], self.board[i], self.flags[i], self.measured[i])
+
+    def with_lead_in(self, start: Pose) -> DemoGraph:
+        """The frames before the marker's first sighting (held at it: no measurement) replaced by the
+        straight path from ``start`` (the robot's own plate, board frame) to that sighting, so that the
+        initial controller gets there in the demonstrator's time; they stay unmeasured (no cost)."""
+        first = int(np.argmax(self.measured))
+        ee, quat = self.ee.copy(), self.quat.copy()
+        for k in range(first):
+            s = k / first
+            ee[k] = (1 - s) * start.position + s * self.ee[first]
+            quat[k] = slerp(start.quat, self.quat[first], s)
+        return DemoGraph(self.task, ee, quat, self.board, self.flags, self.measured)
+
+
+@dataclass
+class GraphCostWeights:
+    """Weights of the per-step loss. Args:
+    graph: per metre of Eq. (1).
+    action: per unit² of ½‖u‖² (keeps the LQR step's action block positive definite).
+    rotation: per unit² of ½‖q − q^E‖², the plate quaternion against the demonstration's (not in
+        Eq. (1); 0, off, by default).
+    smoothing_m: the cost model's smoothing of each edge norm, sqrt(‖r‖² + smoothing_m²).
+    """
+
+    graph: float = 10.0
+    action: float = 1.0
+    rotation: float = 0.0
+    smoothing_m: float = 0.01
+
+    def __post_init__(self):
+        require_non_negative("GraphCostWeights", graph=self.graph, action=self.action, rotation=self.rotation)
+        require_positive("GraphCostWeights", smoothing_m=self.smoothing_m)
+
+
+class GraphCost:
+    """The per-step loss of one fold against one demonstration graph (already resampled to T)."""
+
+    def __init__(self, demo: DemoGraph, weights: GraphCostWeights, use_flags: bool = True):
+        self.demo, self.weights, self.use_flags = demo, weights, use_flags
+        self.anchors = anchor_mask(demo.task)
+
+    @property
+    def horizon(self) -> int:
+        return len(self.demo)
+
+    def flags(self, t: int) -> np.ndarray:
+        """F of step t: the demonstration's (refined), or all kept (pure STG); none where it is unmeasured."""
+        f = self.demo.flags[t] if self.use_flags else np.ones(N_BOARD, bool)
+        return f & self.demo.measured[t]
+
+    def step_cost(self, t: int, robot_ee: np.ndarray, robot_board: np.ndarray, quat: np.ndarray,
+                  u: np.ndarray) -> float:
+        """l_t for the robot's plate [3], board vertices [16, 3], plate quaternion [4] and action u [7]."""
+        d = self.demo
+        eq1 = graph_cost(d.ee[t][None], d.board[t], robot_ee[None], robot_board, flags=self.flags(t)[None])
+        eq1 = eq1 if d.measured[t] else 0.0
+        w = self.weights
+        return float(w.graph * eq1 + 0.5 * w.action * u @ u + 0.5 * w.rotation * np.sum((quat - d.quat[t]) ** 2))
+
+    def model(self, X: np.ndarray) -> QuadraticCost:
+        """The LQR step's quadratic model around the mean of the rollouts' states X [N, T, 21]."""
+        sl, w, d = state_slices(), self.weights, self.demo
+        x0 = X.mean(axis=0)
+        flags = np.stack([self.flags(t) for t in range(self.horizon)])
+        others = ~self.anchors
+        v, g, H = graph_cost_expansion(
+            x0, sl["plate_position"], sl["anchor_points"], d.ee, d.board[:, self.anchors], flags=flags[:, self.anchors],
+            alpha=w.smoothing_m**2, demo_fixed=d.board[:, others], robot_fixed=d.board[:, others],
+            fixed_flags=flags[:, others])
+        C, c, cc = quadratic_model(x0, w.graph * v, w.graph * g, w.graph * H)
+        n = FOLD_STATE_DIM + ACTION_DIM
+        CC, c_full = np.zeros((self.horizon, n, n)), np.zeros((self.horizon, n))
+        CC[:, :FOLD_STATE_DIM, :FOLD_STATE_DIM], c_full[:, :FOLD_STATE_DIM] = C, c
+        CC[:, FOLD_STATE_DIM:, FOLD_STATE_DIM:] = w.action * np.eye(ACTION_DIM)
+        q = sl["plate_orientation"]
+        CC[:, q, q] += w.rotation * np.eye(4)
+        c_full[:, q] -= w.rotation * d.quat
+        cc = cc + 0.5 * w.rotation * np.sum(d.quat**2, axis=1)
+        return QuadraticCost(CC, c_full, cc)
+
+
+def _keys(camera: str) -> dict:
+    return {"rgb": ("pixels", camera), "depth": f"depth.{camera}", "intrinsics": f"intrinsics.{camera}",
+            "extrinsics": f"extrinsics.{camera}"}
+
+
+class StgGraphTransform(Transform):
+    """The robot's graph from its camera in a TorchRL rollout: the PILQR state entries (`STATE_KEYS`) and
+    the reward −l_t from Eq. (1) against the demonstration.
+
+    Reads, from a `FoldEnv` with ``flat_keys=True`` under `GymWrapper`: ``("pixels", camera)``,
+    ``depth.<camera>``, the camera's calibration, ``agent_pos`` and ``frame_index``. Writes each state
+    entry, plus ``stg_ee`` [3], ``stg_quat`` [4] and ``stg_board`` [48] (the graph the next step's cost
+    reads). The reward of step t is the loss of the state x_t before the action and of u_t (as PILQR
+    pairs them); a NaN reward from the env (a crashed rollout) stays NaN. One env, unbatched.
+    """
+
+    def __init__(self, cost: GraphCost, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16):
+        self.keys = _keys(camera)
+        out = [*STATE_KEYS, "stg_ee", "stg_quat", "stg_board"]
+        super().__init__(in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"], out_keys=out)
+        self.cost, self.fps, self.n_cloth = cost, fps, n_cloth
+        self.encoder: StgEncoder | None = None
+
+    def _encode(self, td: TensorDictBase) -> TensorDictBase:
+        k = td[self.keys["intrinsics"]].double().numpy()
+        if self.encoder is None:
+            e = td[self.keys["extrinsics"]].double().numpy()
+            rgb = td[self.keys["rgb"]]
+            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.demo.task, n_cloth=self.n_cloth),
+                                      ee_source="kinematics")
+            K = CameraIntrinsics(int(rgb.shape[-2]), int(rgb.shape[-3]), *k)
+            self.encoder = StgEncoder(K, Pose(e[:3], e[3:]), config, fps=self.fps)
+        depth = td[self.keys["depth"]].numpy()
+        (frame,) = self.encoder.update(td[self.keys["rgb"]].numpy(), depth.reshape(depth.shape[:2]),
+                                       td["agent_pos"].double().numpy())
+        x = frame[f"{STG_PREFIX}.state"]
+        for key, part in state_slices().items():
+            td.set(key, torch.as_tensor(x[part]))
+        td.set("stg_ee", torch.as_tensor(frame[f"{STG_PREFIX}.ee"][:3]))
+        td.set("stg_quat", torch.as_tensor(frame[f"{STG_PREFIX}.ee"][3:]))
+        td.set("stg_board", torch.as_tensor(frame[f"{STG_PREFIX}.board"]))
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        self.encoder = None
+        return self._encode(tensordict_reset)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        t = min(int(tensordict["frame_index"].reshape(-1)[0]), self.cost.horizon - 1)
+        u = tensordict["action"].double().numpy()
+        c = self.cost.step_cost(t, tensordict["stg_ee"].double().numpy(),
+                                tensordict["stg_board"].double().numpy().reshape(N_BOARD, 3),
+                                tensordict["stg_quat"].double().numpy(), u)
+        crashed = not torch.isfinite(next_tensordict["reward"]).all()
+        next_tensordict.set("reward", torch.full_like(next_tensordict["reward"], float("nan") if crashed else -c))
+        return next_tensordict if crashed else self._encode(next_tensordict)
+
+    def transform_observation_spec(self, observation_spec):
+        sizes = {**STATE_SIZES, "stg_ee": 3, "stg_quat": 4, "stg_board": 3 * N_BOARD}
+        for key, size in sizes.items():
+            observation_spec[key] = Unbounded(shape=(size,), dtype=torch.float32, device=observation_spec.device)
+        return observation_spec
+
+
+class TrainingRollout(gym.Wrapper):
+    """A `FoldEnv` as PILQR samples it: it never terminates (the horizon is the trainer's), and a step
+    that raises (a diverged simulation) is logged and ends the rollout's usefulness: the last
+    observation is repeated with NaN rewards, which the trainer skips."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self._obs, self._crashed = None, False
+
+    def reset(self, **kwargs):
+        self._obs, info = self.env.reset(**kwargs)
+        self._crashed = False
+        return self._obs, _numpy_success(info)
+
+    def step(self, action):
+        failed = {"crashed": True, "is_success": np.asarray(False)}
+        if self._crashed:
+            return self._obs, float("nan"), False, False, failed
+        try:
+            self._obs, reward, _, _, info = self.env.step(np.asarray(action, np.float32))
+        except (RuntimeError, ValueError) as exc:
+            log.warning("rollout crashed (%s): the rest of this rollout is skipped", exc)
+            self._crashed = True
+            return self._obs, float("nan"), False, False, failed
+        return self._obs, float(reward), False, False, _numpy_success(info)
+
+
+def _numpy_success(info: dict) -> dict:
+    return {**info, "is_success": np.asarray(bool(info.get("is_success", False)))}
+
+
+def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:
+    """k_t from the video: the delta poses [T, 7] that move the plate along the demonstration's plate
+    trajectory, mapped to the world by the robot's perceived ``board_pose`` (the last step holds)."""
+    poses = [board_pose @ Pose(p, q) for p, q in zip(demo.ee, demo.quat, strict=True)]
+    deltas = [delta_between(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True)]
+    return np.array(deltas + [np.zeros(ACTION_DIM)])
+
+
+def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -> tuple[Pose, Pose]:
+    """What the robot knows at the first frame of a reset with ``seed``: the board pose its camera
+    sees (T_world_board) and its plate in that board frame (from its kinematics)."""
+    env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True)
+    try:
+        obs, _ = env.reset(seed=seed)
+        k, e = obs[f"intrinsics.{camera}"].astype(float), obs[f"extrinsics.{camera}"].astype(float)
+        rgb = obs["pixels"][camera]
+        encoder = StgEncoder(CameraIntrinsics(rgb.shape[1], rgb.shape[0], *k), Pose(e[:3], e[3:]),
+                             StgEncoderConfig(graph=GraphSourceConfig(task=task), ee_source="kinematics"))
+        (frame,) = encoder.update(rgb, obs[f"depth.{camera}"][..., 0], obs["agent_pos"])
+        ee = frame[f"{STG_PREFIX}.ee"].astype(np.float64)
+        return encoder.source.board.state.board_pose, Pose(ee[:3], ee[3:])
+    finally:
+        env.close()
+
+
+def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
+                    horizon: int | None = None, garment: str = "tshirt", init: str = "video",
+                    camera: str = "workspace", seed: int = 0) -> TrainingTask:
+    """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
+    ``stg``: pure STG) on the robot's own camera; ``init``: hold, or video (`video_actions`). The frames
+    before the demonstration's first sighting of the marker become the lead-in from the robot's
+    start (`DemoGraph.with_lead_in`)."""
+    require_choice("cost", cost, GRAPH_COSTS)
+    require_choice("init", init, GRAPH_INITS)
+    T = horizon or len(demo)
+    task = demo.task
+    board_pose, start = robot_start(task, garment, seed, camera)
+    resampled = demo.with_lead_in(start).resample(T)
+    loss = GraphCost(resampled, weights, use_flags=cost == "graph")
+
+    def make_env():
+        return TrainingRollout(FoldEnv(task=task, garment=garment, cameras=(camera,), flat_keys=True,
+                                       max_episode_steps=T + 10))
+
+    def transforms():
+        drop = ExcludeTransform(("pixels", camera), f"depth.{camera}")  # encoded: no frames in the rollouts
+        return [StgGraphTransform(loss, camera=camera), drop, RemoveEmptySpecs()]
+
+    def initial():
+        k = video_actions(resampled, board_pose) if init == "video" else None
+        return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
+
+    return TrainingTask(f"{task}_{cost}", make_env, STATE_KEYS, T, lambda X, U, c: loss.model(X), initial,
+                        success_key="is_success", transforms=transforms)
