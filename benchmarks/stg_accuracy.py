@@ -9,7 +9,9 @@ demonstrator's mid fold from the side folds' result), every control step at 10 H
   frames interpolated between sightings (`SpatioTemporalGraph.interpolate_lost_ee`, offline);
 - flags: agreement of the perception flags with the oracle's, per edge;
 - speed: the perception source's time per frame (tool pose, board, garment, refined flow, graph,
-  flags) on one core, against 30 fps and the 100 fps goal.
+  flags) on one core, against 30 fps and the 100 fps goal (the marker sessions).
+A fourth session builds the UR5's left fold with the plate from its kinematics (the training
+rollouts' and the stg_encoder step's rule).
 
     .venv/bin/python benchmarks/stg_accuracy.py [--seeds 61 62]
 """
@@ -35,11 +37,14 @@ from lerobot_fold.sim.world import FoldWorld, WorldConfig  # noqa: E402
 from lerobot_fold.stg.graph import SpatioTemporalGraph  # noqa: E402
 from lerobot_fold.stg.sources import GraphSourceConfig, OracleGraphSource, PerceptionGraphSource  # noqa: E402
 
-SESSIONS = (("human", "demonstrator", "left_fold"), ("robot", "workspace", "right_fold"),
-            ("human", "demonstrator", "mid_fold"))
+# (embodiment, camera, task, where the plate comes from): the demonstrator's tool only has its marker;
+# the robot's graph is built from the marker too, and, as training and the policy build it, from its
+# kinematics.
+SESSIONS = (("human", "demonstrator", "left_fold", "marker"), ("robot", "workspace", "right_fold", "marker"),
+            ("human", "demonstrator", "mid_fold", "marker"), ("robot", "workspace", "left_fold", "kinematics"))
 
 
-def session(seed: int, embodiment: str, camera: str, task: str) -> dict:
+def session(seed: int, embodiment: str, camera: str, task: str, ee_source: str = "marker") -> dict:
     world = FoldWorld(WorldConfig(seed=seed, embodiment=embodiment))
     try:
         world.step(100)
@@ -54,7 +59,7 @@ def session(seed: int, embodiment: str, camera: str, task: str) -> dict:
             rgb, depth = world.render(camera)
             truth.extend(oracle.update(world))
             start = time.perf_counter()
-            built.extend(source.update(rgb, depth))
+            built.extend(source.update(rgb, depth, plate_world=world.plate_pose() if ee_source == "kinematics" else None))
             seconds.append(time.perf_counter() - start)
             corners = np.concatenate([world.panel_corners_world(p) for p in PANELS])
             board_world_mm.extend(np.linalg.norm(source.board.state.all_corners() - corners, axis=1) * 1e3)
@@ -86,16 +91,16 @@ def main() -> None:
     cv2.setNumThreads(1)
     results = {}
     for seed in args.seeds:
-        for embodiment, camera, task in SESSIONS:
+        for embodiment, camera, task, ee_source in SESSIONS:
             t0 = time.perf_counter()
-            r = session(seed, embodiment, camera, task)
-            results[f"{seed}/{camera}/{task}"] = r
+            r = session(seed, embodiment, camera, task, ee_source)
+            results[f"{seed}/{camera}/{task}/{ee_source}"] = r
             print(f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t0:.0f} s, {r['frames']} frames, "
                   f"Ve median {np.median(r['ee_mm']):.1f} mm, Vb median {np.median(r['vb_mm']):.1f} mm, "
                   f"flags agree {r['flag_agreement']:.1%}")
     summary = {}
-    for name, part in (("all", results), *((task, {k: v for k, v in results.items() if k.endswith(task)})
-                                          for _, _, task in SESSIONS)):
+    names = [f"{camera}/{task}/{ee}" for _, camera, task, ee in SESSIONS]
+    for name, part in (("all", results), *((n, {k: v for k, v in results.items() if k.endswith(n)}) for n in names)):
         ee = np.concatenate([v["ee_mm"] for v in part.values()])
         vb = np.concatenate([v["vb_mm"] for v in part.values()])
         seen = np.concatenate([v["ee_seen"] for v in part.values()])
@@ -111,7 +116,7 @@ def main() -> None:
                          "flag_agreement": float(np.mean([v["flag_agreement"] for v in part.values()])),
                          "flag_recall": float(np.mean([v["flag_recall"] for v in part.values()])),
                          "flag_precision": float(np.mean([v["flag_precision"] for v in part.values()]))}
-    per_frame = float(np.median(np.concatenate([v["seconds"] for v in results.values()])))
+    per_frame = float(np.median(np.concatenate([v["seconds"] for k, v in results.items() if k.endswith("marker")])))
     summary["speed"] = {"per_frame_ms": per_frame * 1e3, "fps": 1 / per_frame,
                         "vs_30_fps": 1 / per_frame / 30, "vs_100_fps": 1 / per_frame / 100}
     print(json.dumps(summary, indent=2))

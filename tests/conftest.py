@@ -26,3 +26,28 @@ def human_world():
     w = FoldWorld(WorldConfig(seed=1, embodiment="human"))
     yield w
     w.close()
+
+
+@pytest.fixture
+def synthetic_graph():
+    """A graph of len(ages) frames on the flat board: the plate moving on a line, random flags, the
+    given plate ages (0: the marker seen)."""
+    import numpy as np
+
+    from lerobot_fold.geometry.board import HINGED, BoardGeometry, board_corners
+    from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph
+    from lerobot_fold.stg.sources import BOARD_IDS
+
+    board = board_corners(BoardGeometry(), dict.fromkeys(HINGED, 0.0))
+
+    def _synthetic_graph(ages):
+        rng = np.random.default_rng(0)
+        frames = []
+        for k, age in enumerate(ages):
+            ee = np.array([[0.01 * k, 0.1, 0.3 - 0.01 * k]])
+            flags = rng.random((1, 16)) > 0.5
+            frames.append(GraphFrame(0.1 * k, ee, [[1.0, 0, 0, 0]], board + 0.001 * k, BOARD_IDS, np.zeros((4, 3)),
+                                     flags=flags, ee_age=[age]))
+        return SpatioTemporalGraph(tuple(frames))
+
+    return _synthetic_graph

@@ -31,7 +31,8 @@ ALLOWED = {
     "learn": {"pilqr", "stg", "sim", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
-    "cli": {"sim", "stg", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
+    "evaluation": {"sim", "stg", "learn", "geometry", "utils"},
+    "cli": {"sim", "stg", "evaluation", "learn", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
             "lerobot_fold"},
     "lerobot_fold": set(),
 }

@@ -206,3 +206,33 @@ def test_oracle_graph_state_feature_reaches_the_policy_keys():
     assert cfg.features_map["environment_state"] == "observation.environment_state"
     assert cfg.gym_kwargs["oracle_state"] is True
     assert "environment_state" not in FoldEnvConfig().features
+
+
+def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_env_fold import FoldEnvConfig
+    from lerobot_fold.sim.env import FoldEnv
+
+    cfg = FoldEnvConfig()
+    assert cfg.gym_kwargs["flat_keys"] and cfg.gym_kwargs["depth"]
+    assert {cfg.features_map[k] for k in ("depth.workspace", "intrinsics.workspace", "extrinsics.workspace",
+                                          "frame_index")} == {
+        "observation.depth.workspace", "observation.intrinsics.workspace", "observation.extrinsics.workspace",
+        "observation.frame_index"}
+    env = FoldEnv(**{k: v for k, v in cfg.gym_kwargs.items() if k != "max_episode_steps"}, max_episode_steps=5)
+    try:
+        obs, _ = env.reset(seed=2)
+        assert "depth" not in obs and obs["frame_index"].tolist() == [0]
+        K, T = env.world.intrinsics(), env.world.extrinsics("workspace")
+        np.testing.assert_allclose(obs["intrinsics.workspace"], [K.fx, K.fy, K.cx, K.cy], rtol=1e-6)
+        np.testing.assert_allclose(obs["extrinsics.workspace"][:3], T.position, atol=1e-6)
+        obs, *_ = env.step(np.zeros(7, np.float32))
+        assert obs["frame_index"].tolist() == [1]
+        batched = preprocess_observation({k: ({c: v[None] for c, v in val.items()} if isinstance(val, dict)
+                                              else val[None]) for k, val in obs.items()})
+        assert tuple(batched["observation.depth.workspace"].shape) == (1, 240, 320, 1)
+        assert 0.3 < float(batched["observation.depth.workspace"].median()) < 3.0  # metres
+        assert tuple(batched["observation.intrinsics.workspace"].shape) == (1, 4)
+    finally:
+        env.close()

@@ -176,3 +176,27 @@ def test_an_interrupted_encode_leaves_no_dataset(demonstration, tmp_path, monkey
         encode_dataset("local/fold_demo", demonstration, tmp_path / "out",
                        options=EncodeOptions(graph=GraphSourceConfig(n_cloth=4)), progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstration, tmp_path):
+    """--cost=graph from the recorded demonstration video, then lerobot-eval of a policy that reads the
+    robot's camera through stg_encoder (no --env.graph_state)."""
+    out = tmp_path / "train"
+    res = subprocess.run([str(BIN / "lerobot-fold-train"), "--task=left_fold", "--cost=graph",
+                          "--demo.repo_id=local/fold_demo", f"--demo.root={demonstration}", "--iterations=1",
+                          "--rollouts_per_iteration=3", "--num_envs=2", "--parallel=true", f"--output_dir={out}",
+                          "--logger=csv"], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((out / "train_summary.json").read_text())
+    assert summary["cost"] == "graph" and summary["rollouts_used"] == 3
+    assert summary["horizon"] == summary["demo_frames"] and 0 < summary["demo_measured"] <= summary["demo_frames"]
+    assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
+    config = json.loads((out / "pretrained_model" / "config.json").read_text())
+    assert (config["graph_source"], config["cost"]) == ("perception", "graph")
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={out / 'pretrained_model'}", "--env.type=fold",
+                         "--env.task=left_fold", "--eval.n_episodes=1", "--eval.batch_size=1",
+                         "--env.episode_length=15", "--seed=0", "--policy.device=cpu",
+                         f"--output_dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=600)
+    assert ev.returncode == 0, ev.stderr[-3000:]
+    assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1

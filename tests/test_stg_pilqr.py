@@ -144,11 +144,11 @@ def test_lerobot_fold_train_then_lerobot_eval(tmp_path):
     """The CLI path a user takes: a tiny PILQR run, resumed, then lerobot-eval of its policy folder."""
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     out = tmp_path / "train"
-    args = [str(BIN / "lerobot-fold-train"), "--task=left_fold", "--iterations=1", "--rollouts_per_iteration=3",
+    args = [str(BIN / "lerobot-fold-train"), "--task=left_fold", "--cost=oracle", "--rollouts_per_iteration=3",
             "--num_envs=3", "--parallel=false", f"--output_dir={out}", "--logger=csv"]
-    subprocess.run(args, check=True, env=env, cwd=ROOT, capture_output=True, timeout=600)
-    subprocess.run(args[:2] + ["--iterations=2"] + args[3:] + ["--resume=true"], check=True, env=env, cwd=ROOT,
-                   capture_output=True, timeout=600)
+    subprocess.run([*args, "--iterations=1"], check=True, env=env, cwd=ROOT, capture_output=True, timeout=600)
+    subprocess.run([*args, "--iterations=2", "--resume=true"], check=True, env=env, cwd=ROOT, capture_output=True,
+                   timeout=600)
     summary = json.loads((out / "train_summary.json").read_text())
     assert summary["iterations"] == 2 and summary["rollouts_used"] == 6
     assert (out / "checkpoints" / "iteration_0002" / "tvlg.safetensors").exists()

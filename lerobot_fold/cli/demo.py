@@ -3,9 +3,11 @@
 1. Demonstrate: the scripted expert folds the T-shirt in the paper's order (left, right, then mid
    from the garment the side folds left), with the demonstrator's hand-held tool and with the UR5;
    per fold a summary, a video and a picture strip (before, mid-flip, after, panel laid open again).
-2. Learn: PILQR learns ``learn_task`` from the demonstration (`lerobot-fold-train`, oracle cost:
-   the graph cost from pixels is a later stage) and writes an stg_pilqr LeRobot policy folder.
-3. Evaluate: ``lerobot-eval`` scores that policy in the fold env (eval_info.json, videos).
+2. Learn: PILQR learns ``learn_task`` from a demonstration video (`lerobot-fold-train`: the scripted
+   demonstrator records one, it is STG-encoded, and the refined Eq. (1) between its graph and the
+   robot's, both from pixels, is the cost) and writes an stg_pilqr LeRobot policy folder.
+3. Evaluate: ``lerobot-eval`` scores that policy in the fold env (eval_info.json, videos); the
+   policy reads the robot's camera through its ``stg_encoder`` step.
 
     lerobot-fold-demo --output_dir=outputs/demo
 """
@@ -37,6 +39,7 @@ class DemoConfig:
     embodiments: which embodiments fold (robot, human).
     tasks: which folds, in order.
     learn_task: the fold PILQR learns and lerobot-eval scores ("" skips stages 2 and 3).
+    learn_cost: graph (refined Eq. 1 from pixels), stg (pure STG) or oracle (the simulator-state ablation).
     learn_iterations, learn_rollouts: PILQR iterations and rollouts per iteration.
     eval_episodes: lerobot-eval episodes (seeds 0 .. n-1).
     """
@@ -47,6 +50,7 @@ class DemoConfig:
     embodiments: list[str] = field(default_factory=lambda: ["human", "robot"])
     tasks: list[str] = field(default_factory=lambda: list(TASKS))
     learn_task: str = "left_fold"
+    learn_cost: str = "graph"
     learn_iterations: int = 3
     learn_rollouts: int = 10
     eval_episodes: int = 4
@@ -61,6 +65,7 @@ class DemoConfig:
         if self.learn_task and self.learn_task not in TASKS:
             raise ValueError(f"DemoConfig.learn_task={self.learn_task!r} is not one of {', '.join(TASKS)} "
                              "or '' (no learning)")
+        require_choice("DemoConfig.learn_cost", self.learn_cost, ("graph", "stg", "oracle"))
         require_at_least("DemoConfig", 1, learn_iterations=self.learn_iterations,
                          learn_rollouts=self.learn_rollouts, eval_episodes=self.eval_episodes)
 
@@ -113,26 +118,27 @@ def run(cfg: DemoConfig) -> list[dict]:
 
 
 def learn_and_evaluate(cfg: DemoConfig) -> dict:
-    """PILQR on ``cfg.learn_task`` (oracle cost) with `lerobot-fold-train`, then `lerobot-eval` of the
+    """PILQR on ``cfg.learn_task`` with `lerobot-fold-train` (``cfg.learn_cost``), then `lerobot-eval` of the
     policy."""
     out = Path(cfg.output_dir)
     train_dir = out / f"train_{cfg.learn_task}"
     bin_dir = Path(sys.executable).parent
     cmd = [str(bin_dir / "lerobot-fold-train"), f"--task={cfg.learn_task}", f"--garment={cfg.garment}",
-           f"--iterations={cfg.learn_iterations}", f"--rollouts_per_iteration={cfg.learn_rollouts}",
-           f"--output_dir={train_dir}"]
+           f"--cost={cfg.learn_cost}", f"--demo_seed={cfg.seed}", f"--iterations={cfg.learn_iterations}",
+           f"--rollouts_per_iteration={cfg.learn_rollouts}", f"--output_dir={train_dir}"]
     print(" ".join(cmd))
     subprocess.run(cmd, check=True)
     train = json.loads((train_dir / "train_summary.json").read_text())
     eval_dir = out / f"eval_{cfg.learn_task}"
     cmd = [str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}",
            "--env.type=fold", f"--env.task={cfg.learn_task}", f"--env.garment={cfg.garment}",
-           "--env.graph_state=oracle", f"--eval.n_episodes={cfg.eval_episodes}", "--eval.batch_size=2",
+           *(["--env.graph_state=oracle"] if cfg.learn_cost == "oracle" else []),
+           f"--eval.n_episodes={cfg.eval_episodes}", "--eval.batch_size=2",
            "--seed=0", "--policy.device=cpu", f"--output_dir={eval_dir}"]
     print(" ".join(cmd))
     subprocess.run(cmd, check=True)
     overall = json.loads((eval_dir / "eval_info.json").read_text())["overall"]
-    result = {"task": cfg.learn_task, "rollouts_used": train["rollouts_used"], "train_wall_time_s": train["wall_time_s"],
+    result = {"task": cfg.learn_task, "cost": cfg.learn_cost, "rollouts_used": train["rollouts_used"], "train_wall_time_s": train["wall_time_s"],
               "pc_success": overall["pc_success"], "n_episodes": overall["n_episodes"],
               "policy_path": train["policy_path"], "eval_dir": str(eval_dir)}
     (out / "learned_policy.json").write_text(json.dumps(result, indent=2))

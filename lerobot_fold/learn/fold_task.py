@@ -11,7 +11,6 @@ analytic cost model of the LQR step; the contact dynamics are what the model can
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -20,6 +19,7 @@ from gymnasium import spaces
 
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import GRAPH_STATE, N_ANCHORS
+from lerobot_fold.learn.rollout_env import TrainingRollout
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -27,7 +27,6 @@ from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
 from lerobot_fold.utils.validation import require_choice, require_non_negative
 
-log = logging.getLogger(__name__)
 # Initial controllers: hold the pose (K = 0, k = 0) or replay the demonstrator's delta poses.
 INITS = ("hold", "demo")
 
@@ -128,22 +127,21 @@ def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights) ->
 
 
 class FoldPILQREnv(gym.Wrapper):
-    """A `FoldEnv` (no pixels, oracle graph state) as a PILQR training env.
+    """A `FoldEnv` (no pixels, oracle graph state) under `TrainingRollout`, as a PILQR training env.
 
-    Observation: the named state entries of `lerobot_fold.stg.state` (float32); reward = −(oracle cost of x_t, u_t);
-    never terminates (the horizon is the trainer's StepCounter). A step that raises (a diverged
-    simulation) is logged and turns the rest of the episode into NaN costs, which the trainer skips.
+    Observation: the named state entries of `lerobot_fold.stg.state` (float32); reward = −(oracle cost
+    of x_t, u_t); never terminates (the horizon is the trainer's StepCounter); a crashed rollout's
+    rewards are NaN (`TrainingRollout`), which the trainer skips.
     """
 
     def __init__(self, env, cost: QuadraticCost):
-        super().__init__(env)
+        super().__init__(TrainingRollout(env))
         self.cost = cost
         self.observation_space = spaces.Dict({k: spaces.Box(-np.inf, np.inf, (STATE_SIZES[k],), np.float32)
                                               for k in STATE_KEYS})
         self._t = 0
         self._x: np.ndarray | None = None
         self._obs: dict | None = None
-        self._crashed = False
 
     def _parts(self, obs) -> dict:
         parts = state_parts(obs["agent_pos"], obs["environment_state"])
@@ -152,30 +150,20 @@ class FoldPILQREnv(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self._t, self._crashed = 0, False
+        self._t = 0
         self._obs = self._parts(obs)
-        return self._obs, _numpy_success(info)
+        return self._obs, info
 
     def step(self, action):
         u = np.asarray(action, dtype=np.float64)
         t = min(self._t, self.cost.T - 1)
         self._t += 1
-        if self._crashed:
-            return self._obs, float("nan"), False, False, {"crashed": True, "is_success": np.asarray(False)}
         c = self.cost.step_cost(t, self._x, u)
-        try:
-            obs, _, _, _, info = self.env.step(u)
-        except (RuntimeError, ValueError) as exc:
-            log.warning("rollout crashed at step %d (%s): the rest of this rollout is skipped", t, exc)
-            self._crashed = True
-            return self._obs, float("nan"), False, False, {"crashed": True, "is_success": np.asarray(False)}
+        obs, _, _, _, info = self.env.step(u)
+        if info.get("crashed"):
+            return self._obs, float("nan"), False, False, info
         self._obs = self._parts(obs)
-        return self._obs, -c, False, False, _numpy_success(info)
-
-
-def _numpy_success(info: dict) -> dict:
-    """``info`` with ``is_success`` as a numpy bool (TorchRL's info reader needs arrays)."""
-    return {**info, "is_success": np.asarray(bool(info.get("is_success", False)))}
+        return self._obs, -c, False, False, info
 
 
 def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWeights, init_std: np.ndarray,

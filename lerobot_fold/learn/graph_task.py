@@ -16,11 +16,9 @@ has them.
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch
 from tensordict import TensorDictBase
@@ -30,6 +28,7 @@ from torchrl.envs import ExcludeTransform, RemoveEmptySpecs, Transform
 from lerobot_fold.geometry.action import ACTION_DIM, delta_between
 from lerobot_fold.geometry.camera import CameraIntrinsics
 from lerobot_fold.geometry.transforms import Pose, slerp
+from lerobot_fold.learn.rollout_env import TrainingRollout
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -42,7 +41,6 @@ from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, anchor_mask
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_slices
 from lerobot_fold.utils.validation import require_choice, require_non_negative, require_positive
 
-log = logging.getLogger(__name__)
 GRAPH_COSTS = ("graph", "stg")
 # Initial controllers: hold the pose, or follow the demonstration video's plate motion.
 GRAPH_INITS = ("hold", "video")
@@ -251,37 +249,6 @@ class StgGraphTransform(Transform):
         for key, size in sizes.items():
             observation_spec[key] = Unbounded(shape=(size,), dtype=torch.float32, device=observation_spec.device)
         return observation_spec
-
-
-class TrainingRollout(gym.Wrapper):
-    """A `FoldEnv` as PILQR samples it: it never terminates (the horizon is the trainer's), and a step
-    that raises (a diverged simulation) is logged and ends the rollout's usefulness: the last
-    observation is repeated with NaN rewards, which the trainer skips."""
-
-    def __init__(self, env):
-        super().__init__(env)
-        self._obs, self._crashed = None, False
-
-    def reset(self, **kwargs):
-        self._obs, info = self.env.reset(**kwargs)
-        self._crashed = False
-        return self._obs, _numpy_success(info)
-
-    def step(self, action):
-        failed = {"crashed": True, "is_success": np.asarray(False)}
-        if self._crashed:
-            return self._obs, float("nan"), False, False, failed
-        try:
-            self._obs, reward, _, _, info = self.env.step(np.asarray(action, np.float32))
-        except (RuntimeError, ValueError) as exc:
-            log.warning("rollout crashed (%s): the rest of this rollout is skipped", exc)
-            self._crashed = True
-            return self._obs, float("nan"), False, False, failed
-        return self._obs, float(reward), False, False, _numpy_success(info)
-
-
-def _numpy_success(info: dict) -> dict:
-    return {**info, "is_success": np.asarray(bool(info.get("is_success", False)))}
 
 
 def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:

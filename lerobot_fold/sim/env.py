@@ -260,15 +260,19 @@ class FoldEnv(gym.Env):
 
 
 class FoldExpert:
-    """The scripted expert as a policy over a `FoldEnv`: the delta pose to the plan's next waypoint."""
+    """The scripted expert as a policy over a `FoldEnv`: the delta pose to the plan's next waypoint.
 
-    def __init__(self, env: FoldEnv):
+    ``planner(task, start, board, tool) -> FoldPlan`` makes the plan (default `plan_fold`; e.g. a
+    mistaken one, `lerobot_fold.sim.imitations`)."""
+
+    def __init__(self, env: FoldEnv, planner=plan_fold):
         self.env = env.unwrapped if hasattr(env, "unwrapped") else env
+        self.planner = planner
         self.reset()
 
     def reset(self) -> None:
         w = self.env.world
-        self.plan = plan_fold(self.env.task, HOME_IN_BOARD, w.board, w.tool)
+        self.plan = self.planner(self.env.task, HOME_IN_BOARD, w.board, w.tool)
         self.t = 0.0
 
     @property

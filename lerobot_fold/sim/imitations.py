@@ -1,0 +1,49 @@
+"""Wrong imitations of a fold: the scripted expert's plan with one mistake, for the cost's
+discrimination test (correct vs wrong executions, the paper's Fig. 4(e)).
+
+Every mistaken plan lasts as long as the correct one, so the two are compared step by step:
+
+- ``other_side``: the other panel's fold (left <-> right; the mid fold gets the left one);
+- ``stall``: the panel lifted and turned to the push's start, then held there (no push);
+- ``short_flip``: the push stops at 70 degrees, short of the flip: the panel falls back;
+- ``wrong_push``: from the push's start the plate moves away from the hinge instead of over it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from lerobot_fold.geometry.board import BoardGeometry, hinges
+from lerobot_fold.geometry.tasks import TASK_PANEL
+from lerobot_fold.geometry.tool import ToolGeometry
+from lerobot_fold.geometry.transforms import Pose
+from lerobot_fold.sim.expert import ExpertParams, FoldPlan, Waypoint, plan_fold
+from lerobot_fold.utils.validation import require_choice
+
+MISTAKES = ("other_side", "stall", "short_flip", "wrong_push")
+OTHER_SIDE = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
+_PUSH_START = 4  # the waypoint where the push begins (the plate aligned under the lifted panel)
+
+
+def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
+                  params: ExpertParams | None = None) -> FoldPlan:
+    """``task``'s plan from ``start`` (board frame) with ``mistake`` (one of `MISTAKES`)."""
+    require_choice("mistake", mistake, MISTAKES)
+    p = params or ExpertParams()
+    if mistake == "other_side":
+        return plan_fold(OTHER_SIDE[task], start, board, tool, p)
+    if mistake == "short_flip":
+        return plan_fold(task, start, board, tool, replace(p, push_angle=np.deg2rad(70.0)))
+    plan = plan_fold(task, start, board, tool, p)
+    kept = plan.waypoints[:_PUSH_START + 1]
+    aligned = kept[-1].pose
+    rest = plan.duration - float(plan.times[_PUSH_START + 1])
+    if mistake == "stall":
+        return FoldPlan([*kept, Waypoint(aligned, rest, "rotating")], start)
+    outward = hinges(board)[TASK_PANEL[task]].outward
+    pulled = Pose(aligned.position + 0.12 * outward, aligned.quat)
+    up = Pose(pulled.position + [0.0, 0.0, 0.10], aligned.quat)
+    return FoldPlan([*kept, Waypoint(pulled, p.t_push, "pushing"), Waypoint(up, p.t_retreat, "pushing"),
+                     Waypoint(up, rest - p.t_push - p.t_retreat, "pushing")], start)

@@ -1,0 +1,90 @@
+"""The graph cost of PILQR (`lerobot_fold.learn.graph_task`): the demonstration's graph, Eq. (1) per step,
+its quadratic model and the initial controller taken from the video."""
+
+import numpy as np
+import pytest
+
+from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, quat_from_matrix
+from lerobot_fold.learn.graph_task import DemoGraph, GraphCost, GraphCostWeights, video_actions
+from lerobot_fold.stg.cost import graph_cost
+from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph
+from lerobot_fold.stg.sources import anchor_mask
+from lerobot_fold.stg.state import FOLD_STATE_DIM, state_slices
+
+AGES = [3, 2, 1, 0, 1, 0, 0, 1, 2]
+
+
+def test_demo_graph_marks_what_the_marker_measured_and_fills_gaps_between_sightings(synthetic_graph):
+    g = synthetic_graph(AGES)
+    # as a live source holds them: before the first sighting its pose, a gap the last sighting's
+    held = [g.frames[3].ee if k < 3 else (g.frames[3].ee if k == 4 else f.ee) for k, f in enumerate(g.frames)]
+    g = SpatioTemporalGraph(tuple(GraphFrame(f.t, e, f.ee_quat, f.board, f.board_ids, f.cloth, f.flags, f.ee_age)
+                                  for f, e in zip(g.frames, held, strict=True)))
+    demo = DemoGraph.from_graph(g, "left_fold")
+    np.testing.assert_array_equal(demo.measured, [False, False, False, True, True, True, True, False, False])
+    np.testing.assert_allclose(demo.ee[4], [0.04, 0.1, 0.26])  # halfway between sightings 3 and 5
+    with pytest.raises(ValueError, match="never seen"):
+        DemoGraph.from_graph(synthetic_graph([1, 2, 3]), "left_fold")
+
+
+def test_lead_in_runs_from_the_robot_to_the_first_sighting_and_resampling_keeps_the_ends(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    start = Pose([0.0, 0.0, 0.5], [1.0, 0, 0, 0])
+    led = demo.with_lead_in(start)
+    np.testing.assert_allclose(led.ee[0], start.position)
+    np.testing.assert_allclose(led.ee[1], start.position + (demo.ee[3] - start.position) / 3)
+    np.testing.assert_allclose(led.ee[3:], demo.ee[3:])
+    np.testing.assert_array_equal(led.measured, demo.measured)
+    long = led.resample(17)
+    assert len(long) == 17
+    np.testing.assert_allclose(long.ee[[0, -1]], led.ee[[0, -1]])
+
+
+def test_step_cost_is_eq1_on_measured_steps_and_pure_stg_bounds_refined(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    w = GraphCostWeights(graph=10.0, action=2.0)
+    refined, pure = GraphCost(demo, w), GraphCost(demo, w, use_flags=False)
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=7) * 0.01
+    for t in range(len(demo)):
+        ee, board = demo.ee[t] + rng.normal(size=3) * 0.02, demo.board[t] + rng.normal(size=(16, 3)) * 0.01
+        c = refined.step_cost(t, ee, board, demo.quat[t], u)
+        eq1 = graph_cost(demo.ee[t][None], demo.board[t], ee[None], board, flags=demo.flags[t][None])
+        want = (10.0 * eq1 if demo.measured[t] else 0.0) + u @ u
+        assert c == pytest.approx(want)
+        assert pure.step_cost(t, ee, board, demo.quat[t], u) >= c - 1e-12
+    assert refined.step_cost(0, demo.ee[0] + 1.0, demo.board[0], demo.quat[0], 0 * u) == 0.0  # unmeasured
+
+
+def test_the_cost_model_is_the_smoothed_cost_at_its_expansion_point(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    w = GraphCostWeights(graph=10.0, action=1.0, rotation=3.0, smoothing_m=1e-5)
+    loss = GraphCost(demo, w)
+    sl, rng = state_slices(), np.random.default_rng(2)
+    X = np.zeros((3, len(demo), FOLD_STATE_DIM))
+    X[..., sl["plate_position"]] = demo.ee + rng.normal(size=(3, len(demo), 3)) * 0.03
+    X[..., sl["anchor_points"]] = demo.board[:, anchor_mask("left_fold")].reshape(len(demo), 6) + 0.01
+    X[..., sl["plate_orientation"]] = [1.0, 0, 0, 0.05]
+    model = loss.model(X)
+    x0, u = X.mean(0), rng.normal(size=(len(demo), 7)) * 0.01
+    board = demo.board.copy()
+    board[:, anchor_mask("left_fold")] = x0[:, sl["anchor_points"]].reshape(len(demo), 2, 3)
+    want = [loss.step_cost(t, x0[t, sl["plate_position"]], board[t], x0[t, sl["plate_orientation"]], u[t])
+            for t in range(len(demo))]
+    np.testing.assert_allclose(model.evaluate(x0[None], u[None])[0], want, rtol=1e-4, atol=1e-6)
+
+
+def test_video_actions_retrace_the_demonstrated_plate_in_the_world(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph([0] * 6), "left_fold")
+    rot = quat_from_matrix(axis_angle_matrix([0, 0, 1], 0.3))
+    demo.quat[:] = [quat_from_matrix(axis_angle_matrix([1, 0, 0], 0.1 * k)) for k in range(6)]
+    board_pose = Pose([0.4, -0.2, 0.8], rot)
+    k = video_actions(demo, board_pose)
+    pose = board_pose @ Pose(demo.ee[0], demo.quat[0])
+    for t in range(5):
+        position, quat = pose.position + k[t, :3], pose.quat + k[t, 3:]
+        pose = Pose(position, quat / np.linalg.norm(quat))
+        want = board_pose @ Pose(demo.ee[t + 1], demo.quat[t + 1])
+        np.testing.assert_allclose(pose.position, want.position, atol=1e-12)
+        assert abs(pose.quat @ want.quat) == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_array_equal(k[-1], 0.0)
