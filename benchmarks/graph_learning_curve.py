@@ -5,7 +5,8 @@ rollouts' mean cost (refined Eq. (1) + action term) and share of folds per itera
 rollouts used, and prints the last iteration's cost as a ratio of the first's.
 
     .venv/bin/python benchmarks/graph_learning_curve.py --config configs/train/left_fold_graph.json
-    .venv/bin/python benchmarks/graph_learning_curve.py --summary outputs/train/left_fold_graph/train_summary.json
+    .venv/bin/python benchmarks/graph_learning_curve.py \\
+        --summary outputs/train/left_fold_graph/train_summary.json
 """
 
 from __future__ import annotations
@@ -48,17 +49,19 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=Path("docs/images/left_fold_graph_learning_curve.png"))
     args = parser.parse_args()
     if args.summary is None:
-        subprocess.run([str(Path(sys.executable).parent / "lerobot-fold-train"), f"--config_path={args.config}"],
-                       check=True)
+        subprocess.run([str(Path(sys.executable).parent / "lerobot-fold-train"),
+                        f"--config_path={args.config}"], check=True)
         out = json.loads(args.config.read_text())["output_dir"]
         args.summary = Path(out) / "train_summary.json"
     summary = json.loads(args.summary.read_text())
     plot(summary, args.output)
     costs = summary["mean_cost_per_iteration"]
     print(json.dumps({"rollouts_used": summary["rollouts_used"], "wall_time_s": summary["wall_time_s"],
-                      "first_cost": costs[0], "last_cost": costs[-1], "last_over_first": round(costs[-1] / costs[0], 3),
+                      "first_cost": costs[0], "last_cost": costs[-1],
+                      "last_over_first": round(costs[-1] / costs[0], 3),
                       "success_first": summary["rollout_success_per_iteration"][0],
-                      "success_last": summary["rollout_success_per_iteration"][-1], "figure": str(args.output)}))
+                      "success_last": summary["rollout_success_per_iteration"][-1],
+                      "figure": str(args.output)}))
 
 
 if __name__ == "__main__":

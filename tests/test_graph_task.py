@@ -18,7 +18,8 @@ def test_demo_graph_marks_what_the_marker_measured_and_fills_gaps_between_sighti
     g = synthetic_graph(AGES)
     # as a live source holds them: before the first sighting its pose, a gap the last sighting's
     held = [g.frames[3].ee if k < 3 else (g.frames[3].ee if k == 4 else f.ee) for k, f in enumerate(g.frames)]
-    g = SpatioTemporalGraph(tuple(GraphFrame(f.t, e, f.ee_quat, f.board, f.board_ids, f.cloth, f.flags, f.ee_age)
+    g = SpatioTemporalGraph(tuple(GraphFrame(f.t, e, f.ee_quat, f.board, f.board_ids, f.cloth, f.flags,
+                                             f.ee_age)
                                   for f, e in zip(g.frames, held, strict=True)))
     demo = DemoGraph.from_graph(g, "left_fold")
     np.testing.assert_array_equal(demo.measured, [False, False, False, True, True, True, True, False, False])
@@ -88,3 +89,30 @@ def test_video_actions_retrace_the_demonstrated_plate_in_the_world(synthetic_gra
         np.testing.assert_allclose(pose.position, want.position, atol=1e-12)
         assert abs(pose.quat @ want.quat) == pytest.approx(1.0, abs=1e-9)
     np.testing.assert_array_equal(k[-1], 0.0)
+
+
+def test_the_rollout_transform_pairs_the_cost_with_the_state_before_the_action(synthetic_graph):
+    import torch
+    from tensordict import TensorDict
+
+    from lerobot_fold.learn.graph_task import StgGraphTransform
+    from lerobot_fold.stg.state import STATE_SIZES
+
+    demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
+    loss = GraphCost(demo, GraphCostWeights(graph=10.0, action=1.0))
+    transform = StgGraphTransform(loss)
+    transform._encode = lambda td: td.set("stg_ee", torch.zeros(3))  # no camera here: mark the re-encoding
+    rng = np.random.default_rng(3)
+    ee, board, u = demo.ee[2] + 0.01, demo.board[2] + 0.002, rng.normal(size=7) * 0.01
+    before = TensorDict({**{k: torch.full((n,), 0.5) for k, n in STATE_SIZES.items()},
+                         "stg_ee": torch.tensor(ee), "stg_quat": torch.tensor(demo.quat[2]),
+                         "stg_board": torch.tensor(board.ravel()), "frame_index": torch.tensor([2]),
+                         "action": torch.tensor(u)}, batch_size=[])
+    after = transform._step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
+    want = loss.step_cost(2, ee, board, demo.quat[2], u)
+    assert (float(after["reward"]) == pytest.approx(-want, rel=1e-6)
+            and float(after["stg_ee"].abs().sum()) == 0)
+    crashed = transform._step(before, TensorDict({"reward": torch.tensor([float("nan")])}, batch_size=[]))
+    assert torch.isnan(crashed["reward"]).all()
+    for key in (*STATE_SIZES, "stg_ee", "stg_board"):  # the last graph repeated, as the env repeats its frame
+        assert torch.equal(crashed[key], before[key]), key

@@ -1,4 +1,5 @@
-"""The STG dataset transform (`lerobot-fold-encode`): refusals by name, a fresh-process load, atomic writes."""
+"""The STG dataset transform (`lerobot-fold-encode`): refusals by name, a fresh-process load, atomic
+writes."""
 
 import json
 import subprocess
@@ -30,7 +31,8 @@ def test_find_stream_reads_both_recorder_layouts():
     record = {"observation.state": _state(*(f"workspace.{n}" for n in CALIBRATION_NAMES)),
               "observation.images.workspace": VIDEO, "observation.images.workspace_depth": DEPTH}
     s = find_stream(record)
-    assert (s.camera, s.depth_key, s.intrinsics_key) == ("workspace", "observation.images.workspace_depth", None)
+    assert (s.camera, s.depth_key, s.intrinsics_key) == ("workspace", "observation.images.workspace_depth",
+                                                         None)
     state = np.arange(13 + 11, dtype=np.float64)
     np.testing.assert_array_equal(s.agent_pos(state), np.arange(13))
     expert = {"observation.state": _state(), "observation.images.demonstrator": VIDEO,
@@ -120,7 +122,8 @@ def _check_v3_layout(root: Path, new_features: dict) -> None:
         for stat in ("mean", "std", "min", "max"):
             assert len(stats[key][stat]) == feature["shape"][0], (key, stat)
         np.testing.assert_allclose(stats[key]["mean"], values.mean(0), rtol=1e-4, atol=1e-6)
-    episodes = pd.concat([pd.read_parquet(p) for p in sorted((root / "meta" / "episodes").glob("*/*.parquet"))])
+    episodes = pd.concat([pd.read_parquet(p)
+                          for p in sorted((root / "meta" / "episodes").glob("*/*.parquet"))])
     assert int(episodes["length"].sum()) == info["total_frames"]
 
 
@@ -185,18 +188,19 @@ def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstrat
     out = tmp_path / "train"
     res = subprocess.run([str(BIN / "lerobot-fold-train"), "--task=left_fold", "--cost=graph",
                           "--demo.repo_id=local/fold_demo", f"--demo.root={demonstration}", "--iterations=1",
-                          "--rollouts_per_iteration=3", "--num_envs=2", "--parallel=true", f"--output_dir={out}",
-                          "--logger=csv"], capture_output=True, text=True, timeout=900)
+                          "--rollouts_per_iteration=3", "--num_envs=2", "--parallel=true",
+                          f"--output_dir={out}", "--logger=csv"], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "train_summary.json").read_text())
     assert summary["cost"] == "graph" and summary["rollouts_used"] == 3
-    assert summary["horizon"] == summary["demo_frames"] and 0 < summary["demo_measured"] <= summary["demo_frames"]
+    assert (summary["horizon"] == summary["demo_frames"]
+            and 0 < summary["demo_measured"] <= summary["demo_frames"])
     assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
     config = json.loads((out / "pretrained_model" / "config.json").read_text())
     assert (config["graph_source"], config["cost"]) == ("perception", "graph")
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={out / 'pretrained_model'}", "--env.type=fold",
-                         "--env.task=left_fold", "--eval.n_episodes=1", "--eval.batch_size=1",
-                         "--env.episode_length=15", "--seed=0", "--policy.device=cpu",
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={out / 'pretrained_model'}",
+                         "--env.type=fold", "--env.task=left_fold", "--eval.n_episodes=1",
+                         "--eval.batch_size=1", "--env.episode_length=15", "--seed=0", "--policy.device=cpu",
                          f"--output_dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=600)
     assert ev.returncode == 0, ev.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1

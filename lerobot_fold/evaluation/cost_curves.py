@@ -23,9 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_fold.geometry.camera import CameraIntrinsics
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
-from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.learn.graph_task import N_BOARD, DemoGraph, GraphCost, GraphCostWeights
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.expert import plan_fold
@@ -82,10 +80,10 @@ def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mista
     try:
         obs, _ = env.reset(seed=seed)
         expert = FoldExpert(env, planner)
-        k, e = obs[f"intrinsics.{camera}"].astype(float), obs[f"extrinsics.{camera}"].astype(float)
         h, w = obs["pixels"][camera].shape[:2]
         config = StgEncoderConfig(graph=GraphSourceConfig(task=task), ee_source=ee_source)
-        encoder = StgEncoder(CameraIntrinsics(w, h, *k), Pose(e[:3], e[3:]), config, fps=1 / env.control_dt)
+        encoder = StgEncoder.from_calibration(obs[f"intrinsics.{camera}"], obs[f"extrinsics.{camera}"], w, h,
+                                              config, fps=1 / env.control_dt)
         while True:
             for f in encoder.update(obs["pixels"][camera], obs[f"depth.{camera}"][..., 0], obs["agent_pos"]):
                 frames.append(_frame(len(frames) * env.control_dt, f))
@@ -109,7 +107,8 @@ def _frame(t: float, encoded: dict) -> GraphFrame:
 def step_costs(demo: DemoGraph, execution: SpatioTemporalGraph) -> dict[str, np.ndarray]:
     """Eq. (1) per demonstration step of ``execution`` (resampled to it), refined and pure [T] each."""
     index = resample_index(len(execution), len(demo))
-    ee, quat, board = execution.stack("ee")[index, 0], execution.stack("ee_quat")[index, 0], execution.stack("board")[index]
+    ee, quat, board = (execution.stack("ee")[index, 0], execution.stack("ee_quat")[index, 0],
+                       execution.stack("board")[index])
     weights = GraphCostWeights(graph=1.0, action=0.0)
     zero = np.zeros(7)
     out = {}
@@ -119,24 +118,24 @@ def step_costs(demo: DemoGraph, execution: SpatioTemporalGraph) -> dict[str, np.
     return out
 
 
-def _execution(job: tuple) -> dict:
-    task, seed, garment, camera, mistake = job
-    graph = film(task, seed, garment, "robot", camera, mistake)
-    return {"task": task, "seed": seed, "camera": camera, "mistake": mistake, "graph": graph}
+def _film(job: tuple) -> SpatioTemporalGraph:
+    return film(*job)
 
 
 def run_cost_curves(cfg: CostCurvesConfig) -> dict:
     """Film every demonstration and execution, score them, and return the report (curves and AUCs)."""
     jobs = []
     for task in cfg.tasks:
-        jobs += [(task, s, cfg.garment, "workspace", None) for s in cfg.correct_seeds]
-        jobs += [(task, s, cfg.garment, "demonstrator", None) for s in cfg.viewpoint_seeds]
-        jobs += [(task, s, cfg.garment, "workspace", m) for m in MISTAKES for s in cfg.wrong_seeds]
-    demo_jobs = [(task, cfg.demo_seed, cfg.garment, "human", "demonstrator") for task in cfg.tasks]
+        jobs += [(task, s, cfg.garment, "robot", "workspace", None) for s in cfg.correct_seeds]
+        jobs += [(task, s, cfg.garment, "robot", "demonstrator", None) for s in cfg.viewpoint_seeds]
+        jobs += [(task, s, cfg.garment, "robot", "workspace", m) for m in MISTAKES for s in cfg.wrong_seeds]
+    demo_jobs = [(task, cfg.demo_seed, cfg.garment, "human", "demonstrator", None) for task in cfg.tasks]
     with ProcessPoolExecutor(cfg.workers, mp_context=get_context("spawn")) as pool:
-        demos = list(pool.map(_film_demo, demo_jobs))
-        executions = list(pool.map(_execution, jobs))
-    report = {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}, "tasks": {}}
+        demos = list(pool.map(_film, demo_jobs))
+        executions = [{"task": job[0], "seed": job[1], "camera": job[4], "mistake": job[5], "graph": graph}
+                      for job, graph in zip(jobs, pool.map(_film, jobs), strict=True)]
+    report = {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+              "tasks": {}}
     for task, graph in zip(cfg.tasks, demos, strict=True):
         demo = DemoGraph.from_graph(graph, task)
         runs = []
@@ -144,13 +143,19 @@ def run_cost_curves(cfg: CostCurvesConfig) -> dict:
             costs = step_costs(demo, ex["graph"])
             runs.append({"seed": ex["seed"], "camera": ex["camera"], "mistake": ex["mistake"],
                          "correct": ex["mistake"] is None, **{m: costs[m].tolist() for m in METHODS}})
-        report["tasks"][task] = {"dt": 0.1, "demo_frames": len(demo), "demo_measured": int(demo.measured.sum()),
-                                 "runs": runs, **discrimination(runs)}
+        report["tasks"][task] = {"dt": float(demo_graph_dt(graph)), "demo_frames": len(demo),
+                                 "demo_measured": int(demo.measured.sum()), "runs": runs,
+                                 **discrimination(runs)}
         entry = report["tasks"][task]
         log.info("%s: ROC AUC refined %.3f, pure %.3f; separation %.2f, %.2f (%d runs)", task,
                  entry["auc"]["refined"], entry["auc"]["pure"], entry["separation"]["refined"],
                  entry["separation"]["pure"], len(runs))
     return report
+
+
+def demo_graph_dt(graph: SpatioTemporalGraph) -> float:
+    """Seconds between a filmed graph's frames."""
+    return float(np.diff(graph.times).mean()) if len(graph) > 1 else 0.0
 
 
 def discrimination(runs: list[dict]) -> dict:
@@ -163,11 +168,6 @@ def discrimination(runs: list[dict]) -> dict:
     return {"auc": {m: float(roc_auc_score(labels, -totals[m])) for m in METHODS},
             "separation": {m: float(totals[m][~labels].min() / max(totals[m][labels].max(), 1e-12))
                            for m in METHODS}}
-
-
-def _film_demo(job: tuple) -> SpatioTemporalGraph:
-    task, seed, garment, embodiment, camera = job
-    return film(task, seed, garment, embodiment, camera)
 
 
 def plot_cost_curves(report: dict, path: Path) -> Path:
@@ -198,7 +198,8 @@ def plot_cost_curves(report: dict, path: Path) -> Path:
                 ax.set_xlabel("time (s)")
     handles = [plt.Line2D([], [], color="tab:green", label="correct (robot camera)"),
                plt.Line2D([], [], color="tab:green", ls=(0, (4, 1)), label="correct (other viewpoint)")]
-    handles += [plt.Line2D([], [], color="tab:red", ls=styles[m], label=m.replace("_", " ")) for m in MISTAKES]
+    handles += [plt.Line2D([], [], color="tab:red", ls=styles[m], label=m.replace("_", " "))
+                for m in MISTAKES]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     path = Path(path)

@@ -5,7 +5,8 @@ the graph from its pixels, the plate from its ArUco cube); the robot's graph com
 camera and kinematics, frame by frame, through `StgGraphTransform` (a TorchRL transform running the
 same `StgEncoder` as the ``stg_encoder`` policy step). The per-step loss (the paper's Eq. (8)):
 
-    l_t = w_graph · Eq1(G^E_t, G^R_t; F^E_t) + ½ w_action ‖u_t‖² (+ ½ w_rotation ‖q_t − q^E_t‖², off by default)
+    l_t = w_graph · Eq1(G^E_t, G^R_t; F^E_t) + ½ w_action ‖u_t‖²
+          (+ ½ w_rotation ‖q_t − q^E_t‖², off by default)
 
 with the demonstration's refined-flow flags F^E_t (``cost=graph``) or every edge kept (``cost=stg``,
 pure STG). The demonstration graph is resampled to the controller's horizon by `resample_index`. The
@@ -26,13 +27,12 @@ from torchrl.data import Unbounded
 from torchrl.envs import ExcludeTransform, RemoveEmptySpecs, Transform
 
 from lerobot_fold.geometry.action import ACTION_DIM, delta_between
-from lerobot_fold.geometry.camera import CameraIntrinsics
 from lerobot_fold.geometry.transforms import Pose, slerp
 from lerobot_fold.learn.rollout_env import TrainingRollout
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
-from lerobot_fold.sim.env import FoldEnv
+from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions
 from lerobot_fold.stg.cost import graph_cost
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig
 from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph, resample_index
@@ -79,7 +79,8 @@ class DemoGraph:
                    filled.stack("flags")[:, 0], measured)
 
     @classmethod
-    def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0, task: str | None = None) -> DemoGraph:
+    def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0,
+                     task: str | None = None) -> DemoGraph:
         """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`)."""
         from lerobot.datasets import LeRobotDataset
 
@@ -98,7 +99,8 @@ class DemoGraph:
         frames = tuple(
             GraphFrame(t, stg["ee"][i, None, :3], stg["ee"][i, None, 3:], stg["board"][i].reshape(N_BOARD, 3),
                        BOARD_IDS, stg["cloth"][i].reshape(-1, 3), flags=stg["flags"][i, None] > 0.5,
-                       ee_age=stg["age"][i, :1].astype(np.int64), board_age=stg["age"][i, 1:].astype(np.int64))
+                       ee_age=stg["age"][i, :1].astype(np.int64),
+                       board_age=stg["age"][i, 1:].astype(np.int64))
             for i, t in enumerate(times))
         return cls.from_graph(SpatioTemporalGraph(frames), task_of(str(ds[0]["task"]), task))
 
@@ -124,7 +126,7 @@ class DemoGraph:
 class GraphCostWeights:
     """Weights of the per-step loss. Args:
     graph: per metre of Eq. (1).
-    action: per unit² of ½‖u‖² (keeps the LQR step's action block positive definite).
+    action: per unit² of ½‖u‖² (> 0 keeps the LQR step's action block positive definite).
     rotation: per unit² of ½‖q − q^E‖², the plate quaternion against the demonstration's (not in
         Eq. (1); 0, off, by default).
     smoothing_m: the cost model's smoothing of each edge norm, sqrt(‖r‖² + smoothing_m²).
@@ -161,9 +163,9 @@ class GraphCost:
         """l_t for the robot's plate [3], board vertices [16, 3], plate quaternion [4] and action u [7]."""
         d = self.demo
         eq1 = graph_cost(d.ee[t][None], d.board[t], robot_ee[None], robot_board, flags=self.flags(t)[None])
-        eq1 = eq1 if d.measured[t] else 0.0
         w = self.weights
-        return float(w.graph * eq1 + 0.5 * w.action * u @ u + 0.5 * w.rotation * np.sum((quat - d.quat[t]) ** 2))
+        return float(w.graph * eq1 + 0.5 * w.action * u @ u
+                     + 0.5 * w.rotation * np.sum((quat - d.quat[t]) ** 2))
 
     def model(self, X: np.ndarray) -> QuadraticCost:
         """The LQR step's quadratic model around the mean of the rollouts' states X [N, T, 21]."""
@@ -172,9 +174,9 @@ class GraphCost:
         flags = np.stack([self.flags(t) for t in range(self.horizon)])
         others = ~self.anchors
         v, g, H = graph_cost_expansion(
-            x0, sl["plate_position"], sl["anchor_points"], d.ee, d.board[:, self.anchors], flags=flags[:, self.anchors],
-            alpha=w.smoothing_m**2, demo_fixed=d.board[:, others], robot_fixed=d.board[:, others],
-            fixed_flags=flags[:, others])
+            x0, sl["plate_position"], sl["anchor_points"], d.ee, d.board[:, self.anchors],
+            flags=flags[:, self.anchors], alpha=w.smoothing_m**2, demo_fixed=d.board[:, others],
+            robot_fixed=d.board[:, others], fixed_flags=flags[:, others])
         C, c, cc = quadratic_model(x0, w.graph * v, w.graph * g, w.graph * H)
         n = FOLD_STATE_DIM + ACTION_DIM
         CC, c_full = np.zeros((self.horizon, n, n)), np.zeros((self.horizon, n))
@@ -187,7 +189,8 @@ class GraphCost:
         return QuadraticCost(CC, c_full, cc)
 
 
-def _keys(camera: str) -> dict:
+def _gym_keys(camera: str) -> dict:
+    """Where a `FoldEnv` with ``flat_keys=True`` puts ``camera``'s stream, under TorchRL's `GymWrapper`."""
     return {"rgb": ("pixels", camera), "depth": f"depth.{camera}", "intrinsics": f"intrinsics.{camera}",
             "extrinsics": f"extrinsics.{camera}"}
 
@@ -197,28 +200,29 @@ class StgGraphTransform(Transform):
     the reward −l_t from Eq. (1) against the demonstration.
 
     Reads, from a `FoldEnv` with ``flat_keys=True`` under `GymWrapper`: ``("pixels", camera)``,
-    ``depth.<camera>``, the camera's calibration, ``agent_pos`` and ``frame_index``. Writes each state
-    entry, plus ``stg_ee`` [3], ``stg_quat`` [4] and ``stg_board`` [48] (the graph the next step's cost
-    reads). The reward of step t is the loss of the state x_t before the action and of u_t (as PILQR
-    pairs them); a NaN reward from the env (a crashed rollout) stays NaN. One env, unbatched.
+    ``depth.<camera>``, ``intrinsics.<camera>`` and ``extrinsics.<camera>`` (at a reset),
+    ``agent_pos``, and at a step ``frame_index``, ``action`` and the previous entries. Writes each
+    state entry, plus ``stg_ee`` [3], ``stg_quat`` [4] and ``stg_board`` [48] (the graph the next
+    step's cost reads). The reward of step t is the loss of the state x_t before the action and of
+    u_t (as PILQR pairs them); a NaN reward from the env (a crashed rollout) stays NaN and the last
+    graph is repeated. One env, unbatched.
     """
 
     def __init__(self, cost: GraphCost, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16):
-        self.keys = _keys(camera)
+        self.keys = _gym_keys(camera)
         out = [*STATE_KEYS, "stg_ee", "stg_quat", "stg_board"]
         super().__init__(in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"], out_keys=out)
         self.cost, self.fps, self.n_cloth = cost, fps, n_cloth
         self.encoder: StgEncoder | None = None
 
     def _encode(self, td: TensorDictBase) -> TensorDictBase:
-        k = td[self.keys["intrinsics"]].double().numpy()
         if self.encoder is None:
-            e = td[self.keys["extrinsics"]].double().numpy()
             rgb = td[self.keys["rgb"]]
             config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.demo.task, n_cloth=self.n_cloth),
                                       ee_source="kinematics")
-            K = CameraIntrinsics(int(rgb.shape[-2]), int(rgb.shape[-3]), *k)
-            self.encoder = StgEncoder(K, Pose(e[:3], e[3:]), config, fps=self.fps)
+            self.encoder = StgEncoder.from_calibration(td[self.keys["intrinsics"]].double().numpy(),
+                                                       td[self.keys["extrinsics"]].double().numpy(),
+                                                       rgb.shape[-2], rgb.shape[-3], config, self.fps)
         depth = td[self.keys["depth"]].numpy()
         (frame,) = self.encoder.update(td[self.keys["rgb"]].numpy(), depth.reshape(depth.shape[:2]),
                                        td["agent_pos"].double().numpy())
@@ -241,19 +245,27 @@ class StgGraphTransform(Transform):
                                 tensordict["stg_board"].double().numpy().reshape(N_BOARD, 3),
                                 tensordict["stg_quat"].double().numpy(), u)
         crashed = not torch.isfinite(next_tensordict["reward"]).all()
-        next_tensordict.set("reward", torch.full_like(next_tensordict["reward"], float("nan") if crashed else -c))
-        return next_tensordict if crashed else self._encode(next_tensordict)
+        next_tensordict.set("reward", torch.full_like(next_tensordict["reward"],
+                                                      float("nan") if crashed else -c))
+        if not crashed:
+            return self._encode(next_tensordict)
+        for key in self.out_keys:  # the env repeats its last observation: so does the graph
+            next_tensordict.set(key, tensordict[key].clone())
+        return next_tensordict
 
     def transform_observation_spec(self, observation_spec):
         sizes = {**STATE_SIZES, "stg_ee": 3, "stg_quat": 4, "stg_board": 3 * N_BOARD}
         for key, size in sizes.items():
-            observation_spec[key] = Unbounded(shape=(size,), dtype=torch.float32, device=observation_spec.device)
+            observation_spec[key] = Unbounded(shape=(size,), dtype=torch.float32,
+                                              device=observation_spec.device)
         return observation_spec
 
 
 def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:
     """k_t from the video: the delta poses [T, 7] that move the plate along the demonstration's plate
-    trajectory, mapped to the world by the robot's perceived ``board_pose`` (the last step holds)."""
+    trajectory, mapped to the world by the robot's perceived ``board_pose`` (the last step holds).
+    The deltas are fixed in the world: in a rollout whose board lies elsewhere (seeds move it by up
+    to 2 cm / 4 degrees) they are off by as much, which the learned feedback K_t has to take up."""
     poses = [board_pose @ Pose(p, q) for p, q in zip(demo.ee, demo.quat, strict=True)]
     deltas = [delta_between(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True)]
     return np.array(deltas + [np.zeros(ACTION_DIM)])
@@ -265,13 +277,14 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
     env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True)
     try:
         obs, _ = env.reset(seed=seed)
-        k, e = obs[f"intrinsics.{camera}"].astype(float), obs[f"extrinsics.{camera}"].astype(float)
         rgb = obs["pixels"][camera]
-        encoder = StgEncoder(CameraIntrinsics(rgb.shape[1], rgb.shape[0], *k), Pose(e[:3], e[3:]),
-                             StgEncoderConfig(graph=GraphSourceConfig(task=task), ee_source="kinematics"))
+        encoder = StgEncoder.from_calibration(obs[f"intrinsics.{camera}"], obs[f"extrinsics.{camera}"],
+                                              rgb.shape[1], rgb.shape[0],
+                                              StgEncoderConfig(graph=GraphSourceConfig(task=task),
+                                                               ee_source="kinematics"))
         (frame,) = encoder.update(rgb, obs[f"depth.{camera}"][..., 0], obs["agent_pos"])
         ee = frame[f"{STG_PREFIX}.ee"].astype(np.float64)
-        return encoder.source.board.state.board_pose, Pose(ee[:3], ee[3:])
+        return encoder.board_pose, Pose(ee[:3], ee[3:])
     finally:
         env.close()
 
@@ -291,13 +304,16 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
     resampled = demo.with_lead_in(start).resample(T)
     loss = GraphCost(resampled, weights, use_flags=cost == "graph")
 
+    options = FoldEnvOptions(task=task, garment=garment, cameras=(camera,), flat_keys=True,
+                             max_episode_steps=T + 10)
+
     def make_env():
-        return TrainingRollout(FoldEnv(task=task, garment=garment, cameras=(camera,), flat_keys=True,
-                                       max_episode_steps=T + 10))
+        return TrainingRollout(FoldEnv(options))
 
     def transforms():
         drop = ExcludeTransform(("pixels", camera), f"depth.{camera}")  # encoded: no frames in the rollouts
-        return [StgGraphTransform(loss, camera=camera), drop, RemoveEmptySpecs()]
+        return [StgGraphTransform(loss, camera=camera, fps=1.0 / options.control_dt), drop,
+                RemoveEmptySpecs()]
 
     def initial():
         k = video_actions(resampled, board_pose) if init == "video" else None

@@ -31,7 +31,7 @@ class TrainingRollout(gym.Wrapper):
         try:
             self._obs, reward, _, _, info = self.env.step(np.asarray(action, np.float32))
         except (RuntimeError, ValueError) as exc:
-            log.warning("rollout crashed (%s): the rest of this rollout is skipped", exc)
+            log.warning("rollout crashed (%s): the rest of this rollout is skipped", exc, exc_info=True)
             self._crashed = True
             return self._obs, float("nan"), False, False, failed
         return self._obs, float(reward), False, False, _numpy_success(info)

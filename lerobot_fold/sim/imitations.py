@@ -24,7 +24,6 @@ from lerobot_fold.utils.validation import require_choice
 
 MISTAKES = ("other_side", "stall", "short_flip", "wrong_push")
 OTHER_SIDE = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
-_PUSH_START = 4  # the waypoint where the push begins (the plate aligned under the lifted panel)
 
 
 def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
@@ -37,9 +36,11 @@ def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, to
     if mistake == "short_flip":
         return plan_fold(task, start, board, tool, replace(p, push_angle=np.deg2rad(70.0)))
     plan = plan_fold(task, start, board, tool, p)
-    kept = plan.waypoints[:_PUSH_START + 1]
+    # the push starts where the rotating phase ends: the plate aligned under the lifted panel
+    push_start = max(i for i, w in enumerate(plan.waypoints) if w.phase == "rotating")
+    kept = plan.waypoints[:push_start + 1]
     aligned = kept[-1].pose
-    rest = plan.duration - float(plan.times[_PUSH_START + 1])
+    rest = plan.duration - float(plan.times[push_start + 1])
     if mistake == "stall":
         return FoldPlan([*kept, Waypoint(aligned, rest, "rotating")], start)
     outward = hinges(board)[TASK_PANEL[task]].outward

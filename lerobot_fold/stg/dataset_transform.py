@@ -16,7 +16,6 @@ It reads both layouts our recorders write:
 
 from __future__ import annotations
 
-import logging
 import os
 import shutil
 from dataclasses import dataclass, field, replace
@@ -33,7 +32,6 @@ from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, s
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.utils.validation import require_choice
 
-log = logging.getLogger(__name__)
 EE_SOURCE_CHOICES = ("auto", "marker", "kinematics")
 # Recordings of an arm-less tool: the plate is only known from its marker.
 MARKER_ROBOT_TYPES = ("fold_demonstrator",)
@@ -93,7 +91,8 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
                              "observation.depth.<camera> and observation.images.<camera>_depth): the graph "
                              "needs RGB-D, record with depth on")
         if len(depth) > 1:
-            raise ValueError(f"the dataset has several RGB-D cameras {sorted(depth)}: choose one with --camera")
+            raise ValueError(f"the dataset has several RGB-D cameras {sorted(depth)}: choose one with "
+                             "--camera")
         camera = next(iter(depth))
     missing_state = [n for n in AGENT_POS_NAMES if n not in index]
     if missing_state:
@@ -107,6 +106,11 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
         raise ValueError(f"camera {camera!r} has no calibration: neither {intr} + {extr} features nor "
                          f"{missing} in observation.state; the graph back-projects depth with them")
     return CameraStream(camera, rgb[camera], depth[camera], None, None, index)
+
+
+def is_stg_encoded(features: dict) -> bool:
+    """Whether a dataset's features hold the STG observations (`lerobot-fold-encode` wrote them)."""
+    return any(k.startswith(f"{STG_PREFIX}.") for k in features)
 
 
 def task_of(description: str, task: str | None = None) -> str:
@@ -179,7 +183,9 @@ def encode_episodes(dataset, options: EncodeOptions, progress: bool = True) -> d
         try:
             encoder.close()
         except ValueError as exc:
-            raise ValueError(f"episode {ep}: {exc}") from None
+            raise ValueError(f"episode {ep}: {exc}") from exc
+        if row != stop:
+            raise RuntimeError(f"episode {ep}: {row - start} graph frames for {stop - start} video frames")
     bar.close()
     return out
 
@@ -197,14 +203,15 @@ def encode_dataset(repo_id: str, root: str | Path, output_root: str | Path, outp
     options = options or EncodeOptions()
     root, output_root = Path(root), Path(output_root)
     if output_root.exists():
-        raise ValueError(f"--output_root={output_root} exists: the encoded dataset is written to a new folder")
+        raise ValueError(f"--output_root={output_root} exists: the encoded dataset is written to a new "
+                         "folder")
     if not (root / "meta" / "info.json").exists():
         raise ValueError(f"--dataset.root={root} holds no LeRobot dataset (no meta/info.json)")
-    source = LeRobotDataset(repo_id, root=root, video_backend="pyav", return_uint8=True, depth_output_unit="m")
-    done = sorted(k for k in source.meta.features if k.startswith(f"{STG_PREFIX}."))
-    if done:
-        raise ValueError(f"the dataset at {root} is already STG-encoded ({done}): encode the original")
-    find_stream(source.meta.features, options.camera)  # refuse before any work
+    source = LeRobotDataset(repo_id, root=root, video_backend="pyav", return_uint8=True,
+                            depth_output_unit="m")
+    if is_stg_encoded(source.meta.features):
+        raise ValueError(f"the dataset at {root} is already STG-encoded (observation.stg.*): encode the "
+                         "original")
     arrays = encode_episodes(source, options, progress)
     infos = stg_features(options.graph.n_cloth)
     partial = output_root.with_name(f".{output_root.name}.partial-{os.getpid()}")

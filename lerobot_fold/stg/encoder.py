@@ -1,4 +1,5 @@
-"""STG-encoded observations: one camera's RGB-D stream -> the graph's vertices, flags and PILQR state per frame.
+"""STG-encoded observations: one camera's RGB-D stream -> the graph's vertices, flags and PILQR state
+per frame.
 
 The one code path of the offline dataset transform (`lerobot-fold-encode`) and the online processor
 step (``stg_encoder`` in the stg_pilqr policy's preprocessor). Each encoded frame holds, flat, in the
@@ -22,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_fold.geometry.camera import CameraIntrinsics
-from lerobot_fold.geometry.layout import AGENT_POS, N_ANCHORS
+from lerobot_fold.geometry.layout import AGENT_POS, N_ANCHORS, PLATE_POSE_NAMES
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.graph import GraphFrame
 from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, PerceptionGraphSource, anchor_mask
@@ -37,7 +38,7 @@ _XYZ = ("x", "y", "z")
 def stg_feature_names(n_cloth: int) -> dict[str, tuple[str, ...]]:
     """The names of each ``observation.stg.*`` entry, in order (their count is the feature's shape)."""
     return {
-        f"{STG_PREFIX}.ee": ("plate.x", "plate.y", "plate.z", "plate.qw", "plate.qx", "plate.qy", "plate.qz"),
+        f"{STG_PREFIX}.ee": PLATE_POSE_NAMES,
         f"{STG_PREFIX}.board": tuple(f"{b}.{a}" for b in BOARD_IDS for a in _XYZ),
         f"{STG_PREFIX}.cloth": tuple(f"cloth.{k}.{a}" for k in range(n_cloth) for a in _XYZ),
         f"{STG_PREFIX}.flags": tuple(f"plate-{b}" for b in BOARD_IDS),
@@ -95,13 +96,27 @@ class StgEncoder:
     first sighting come out with it, back-filled; with ``"kinematics"`` always exactly this frame).
     ``close()`` at the end of the video raises if frames are still held."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, config: StgEncoderConfig | None = None,
-                 fps: float = 10.0):
+    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose,
+                 config: StgEncoderConfig | None = None, fps: float = 10.0):
         self.config = config or StgEncoderConfig()
         self.source = PerceptionGraphSource(intrinsics, T_world_cam, self.config.graph, fps=fps)
         self._agent_pos: list[np.ndarray] = []
 
-    def update(self, rgb: np.ndarray, depth: np.ndarray, agent_pos: np.ndarray) -> list[dict[str, np.ndarray]]:
+    @classmethod
+    def from_calibration(cls, intrinsics: np.ndarray, extrinsics: np.ndarray, width: int, height: int,
+                         config: StgEncoderConfig | None = None, fps: float = 10.0) -> StgEncoder:
+        """From the recorded calibration vectors: (fx, fy, cx, cy) and T_world_cam as position +
+        quaternion (w, x, y, z), OpenCV camera frame."""
+        k, e = np.asarray(intrinsics, np.float64), np.asarray(extrinsics, np.float64)
+        return cls(CameraIntrinsics(int(width), int(height), *k), Pose(e[:3], e[3:]), config, fps)
+
+    @property
+    def board_pose(self) -> Pose:
+        """T_world_board as the camera perceives it (after the first frame)."""
+        return self.source.board.state.board_pose
+
+    def update(self, rgb: np.ndarray, depth: np.ndarray,
+               agent_pos: np.ndarray) -> list[dict[str, np.ndarray]]:
         agent_pos = np.asarray(agent_pos, np.float64).reshape(-1)
         plate = None
         if self.config.ee_source == "kinematics":

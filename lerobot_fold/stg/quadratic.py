@@ -23,6 +23,17 @@ def _edge_rows(dim: int, ee: slice, anchor: slice, j: int) -> np.ndarray:
     return D
 
 
+def _add_edge(r: np.ndarray, D: np.ndarray, scale: np.ndarray, alpha: float, value: np.ndarray,
+              grad: np.ndarray, hess: np.ndarray) -> None:
+    """Add one edge's smoothed norm, scale_t sqrt(‖r_t‖² + α), to value, gradient and Hessian in place
+    (r [T, 3] the residual at x0, D [3, dX] how x moves the robot's edge vector)."""
+    rho = np.sqrt(np.sum(r**2, axis=1) + alpha)
+    value += scale * rho
+    grad -= (scale / rho)[:, None] * (r @ D)
+    inner = np.eye(3)[None] - r[:, :, None] * r[:, None, :] / rho[:, None, None] ** 2
+    hess += (scale / rho)[:, None, None] * np.einsum("ai,tab,bj->tij", D, inner, D)
+
+
 def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.ndarray,
                          demo_anchors: np.ndarray,
                          weights: np.ndarray | None = None, flags: np.ndarray | None = None,
@@ -60,13 +71,7 @@ def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.
     value, grad, hess = np.zeros(T), np.zeros((T, dim)), np.zeros((T, dim, dim))
     for j in range(n_b):
         D = _edge_rows(dim, ee, anchors, j)
-        r = (demo_ee - demo_anchors[:, j]) - x0 @ D.T  # [T, 3]
-        rho = np.sqrt(np.sum(r**2, axis=1) + alpha)
-        scale = w[j] * F[:, j]
-        value += scale * rho
-        grad -= (scale / rho)[:, None] * (r @ D)
-        inner = np.eye(3)[None] - r[:, :, None] * r[:, None, :] / rho[:, None, None] ** 2
-        hess += (scale / rho)[:, None, None] * np.einsum("ai,tab,bj->tij", D, inner, D)
+        _add_edge((demo_ee - demo_anchors[:, j]) - x0 @ D.T, D, w[j] * F[:, j], alpha, value, grad, hess)
     if demo_fixed is None and robot_fixed is None:
         return value, grad, hess
     demo_fixed, robot_fixed = np.asarray(demo_fixed, np.float64), np.asarray(robot_fixed, np.float64)
@@ -75,17 +80,13 @@ def graph_cost_expansion(x0: np.ndarray, ee: slice, anchors: slice, demo_ee: np.
         raise ValueError(f"demo_fixed {demo_fixed.shape} and robot_fixed {robot_fixed.shape} must both be "
                          f"({T}, m, 3)")
     w = np.ones(m) if fixed_weights is None else np.asarray(fixed_weights, np.float64)
-    F = np.ones((T, m), bool) if fixed_flags is None else np.broadcast_to(np.asarray(fixed_flags, bool), (T, m))
+    F = (np.ones((T, m), bool) if fixed_flags is None
+         else np.broadcast_to(np.asarray(fixed_flags, bool), (T, m)))
     D = np.zeros((3, dim))
     D[:, ee] = np.eye(3)
     for j in range(m):
-        r = (demo_ee - demo_fixed[:, j] + robot_fixed[:, j]) - x0 @ D.T
-        rho = np.sqrt(np.sum(r**2, axis=1) + alpha)
-        scale = w[j] * F[:, j]
-        value += scale * rho
-        grad -= (scale / rho)[:, None] * (r @ D)
-        inner = np.eye(3)[None] - r[:, :, None] * r[:, None, :] / rho[:, None, None] ** 2
-        hess += (scale / rho)[:, None, None] * np.einsum("ai,tab,bj->tij", D, inner, D)
+        _add_edge((demo_ee - demo_fixed[:, j] + robot_fixed[:, j]) - x0 @ D.T, D, w[j] * F[:, j], alpha,
+                  value, grad, hess)
     return value, grad, hess
 
 

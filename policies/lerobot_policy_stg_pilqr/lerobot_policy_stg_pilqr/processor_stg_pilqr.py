@@ -3,7 +3,7 @@
 - ``stg_encoder`` (graph source ``perception``): the robot's own RGB-D camera and calibration, and its
   kinematics, through `lerobot_fold.stg.encoder.StgEncoder` (the code path of `lerobot-fold-encode`)
   into ``observation.stg.*`` and ``observation.pilqr_state``. A batch that already holds
-  ``observation.stg.state`` (an encoded dataset) passes through unchanged.
+  ``observation.stg.state`` (an encoded dataset) is not encoded again: its state is copied.
 - ``stg_pilqr_state`` (graph source ``oracle``): the state from ``observation.environment_state``.
 
 The state s_t of the paper's Sec. III-C (`lerobot_fold.stg.state`).
@@ -22,8 +22,6 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
-from lerobot_fold.geometry.camera import CameraIntrinsics
-from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
@@ -33,13 +31,14 @@ from lerobot_policy_stg_pilqr.keys import FRAME_INDEX, PILQR_STATE, camera_keys
 @ProcessorStepRegistry.register("stg_pilqr_state")
 @dataclass
 class PilqrStateProcessorStep(ObservationProcessorStep):
-    """Adds ``observation.pilqr_state`` [B, 21]: plate position, joints, anchors, distances, plate quaternion."""
+    """Adds ``observation.pilqr_state`` [B, 21]: plate position, joints, anchors, distances, plate
+    quaternion."""
 
     def observation(self, observation: dict) -> dict:
         missing = [k for k in (OBS_STATE, OBS_ENV_STATE) if k not in observation]
         if missing:
-            raise KeyError(f"stg_pilqr needs {missing} in the observation (got {sorted(observation)}): run the fold "
-                           "env with --env.graph_state=oracle so it sends environment_state")
+            raise KeyError(f"stg_pilqr needs {missing} in the observation (got {sorted(observation)}): run "
+                           "the fold env with --env.graph_state=oracle so it sends environment_state")
         observation = dict(observation)
         observation[PILQR_STATE] = assemble_state(observation[OBS_STATE], observation[OBS_ENV_STATE])
         return observation
@@ -61,26 +60,22 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     the arm's kinematics (``observation.state``); the board, cloth and flags from the pixels.
 
     Args: camera: whose stream; task: the fold (its anchor edge); n_cloth: cloth vertices; fps: the
-    stream's rate; ee_source: kinematics (a robot) or marker.
+    stream's rate. (A marker-only video, a demonstrator's, is encoded offline by lerobot-fold-encode:
+    its first frames wait for the marker's first sighting.)
     """
 
     camera: str = "workspace"
     task: str = "left_fold"
     n_cloth: int = 16
     fps: float = 10.0
-    ee_source: str = "kinematics"
     _encoders: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
-        StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth), ee_source=self.ee_source)
-        if self.ee_source == "marker":
-            raise ValueError("stg_encoder runs online, frame by frame: the plate must come from the arm's "
-                             "kinematics (ee_source=kinematics); a marker-only video is encoded offline with "
-                             "lerobot-fold-encode")
+        self._config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth),
+                                        ee_source="kinematics")
 
     def get_config(self) -> dict:
-        return {"camera": self.camera, "task": self.task, "n_cloth": self.n_cloth, "fps": self.fps,
-                "ee_source": self.ee_source}
+        return {"camera": self.camera, "task": self.task, "n_cloth": self.n_cloth, "fps": self.fps}
 
     def reset(self) -> None:
         self._encoders = {}
@@ -94,15 +89,16 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
         missing = [k for k in (*keys.values(), OBS_STATE) if k not in observation]
         if missing:
             raise KeyError(f"stg_encoder needs {missing} in the observation (got {sorted(observation)}): the "
-                           f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), or "
-                           "a dataset encoded by lerobot-fold-encode")
+                           f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), "
+                           "or a dataset encoded by lerobot-fold-encode")
         rgb = observation[keys["rgb"]]
         device = rgb.device
         batch = rgb.shape[0]
         frame_index = observation.get(FRAME_INDEX)
         out: dict[str, list[np.ndarray]] = {}
         for b in range(batch):
-            if b not in self._encoders or (frame_index is not None and int(frame_index[b].reshape(-1)[0]) == 0):
+            if b not in self._encoders or (frame_index is not None
+                                           and int(frame_index[b].reshape(-1)[0]) == 0):
                 self._encoders[b] = self._new_encoder(observation, b)
             image = rgb[b].permute(1, 2, 0).cpu().numpy()
             image = (image * 255).round().clip(0, 255).astype(np.uint8) if image.dtype != np.uint8 else image
@@ -120,11 +116,9 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     def _new_encoder(self, observation: dict, b: int) -> StgEncoder:
         keys = camera_keys(self.camera)
         height, width = observation[keys["rgb"]].shape[-2:]
-        k = observation[keys["intrinsics"]][b].double().cpu().numpy()
-        e = observation[keys["extrinsics"]][b].double().cpu().numpy()
-        config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth),
-                                  ee_source=self.ee_source)
-        return StgEncoder(CameraIntrinsics(int(width), int(height), *k), Pose(e[:3], e[3:]), config, fps=self.fps)
+        return StgEncoder.from_calibration(observation[keys["intrinsics"]][b].double().cpu().numpy(),
+                                           observation[keys["extrinsics"]][b].double().cpu().numpy(),
+                                           width, height, self._config, self.fps)
 
     def transform_features(self, features: dict) -> dict:
         obs = features[PipelineFeatureType.OBSERVATION]

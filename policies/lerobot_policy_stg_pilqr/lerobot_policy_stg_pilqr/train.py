@@ -114,6 +114,10 @@ class FoldTrainConfig:
                        INITS if self.cost == "oracle" else GRAPH_INITS)
         if self.horizon is not None and self.horizon < 2:
             raise ValueError(f"--horizon={self.horizon} must be >= 2")
+        if self.cost == "oracle" and (self.horizon is not None or self.demo.root is not None):
+            raise ValueError("--horizon and --demo.root belong to the graph costs: --cost=oracle compares "
+                             "with the scripted demonstrator's own run (seed --demo_seed) over its own "
+                             "length")
         if self.init_std_position <= 0 or self.init_std_orientation <= 0:
             raise ValueError("--init_std_position and --init_std_orientation must be > 0")
 
@@ -123,7 +127,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     t0 = time.perf_counter()
     trainer_cfg = TrainerConfig(iterations=cfg.iterations, rollouts_per_iteration=cfg.rollouts_per_iteration,
                                 num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
-                                output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume, pilqr=cfg.pilqr)
+                                output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume,
+                                pilqr=cfg.pilqr)
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
@@ -132,9 +137,10 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     else:
         repo_id, root = encoded_demonstration(cfg)
         demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
-        demo_info = {"demo_root": str(root), "demo_frames": len(demo), "demo_measured": int(demo.measured.sum())}
-        task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon, garment=cfg.garment,
-                               init=cfg.init, seed=cfg.seed)
+        demo_info = {"demo_root": str(root), "demo_frames": len(demo),
+                     "demo_measured": int(demo.measured.sum())}
+        task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
+                               garment=cfg.garment, init=cfg.init, seed=cfg.seed)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost)
@@ -151,26 +157,38 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
 
 def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     """The STG-encoded demonstration (repo_id, root): ``--demo.root`` if it is encoded, else its encoding
-    in output_dir/demo_stg (made once; a resumed run finds it), recording it first without a root."""
+    in output_dir/demo_stg, made once (a resumed run finds it; ``demo_stg_source.json`` says what it
+    encodes, and another demonstration there is refused). Without a root the scripted demonstrator
+    records one first, into output_dir/demo."""
     from lerobot_fold.recording import RecordingSpec, record_expert_dataset
-    from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset
+    from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset, is_stg_encoded
     from lerobot_fold.stg.sources import GraphSourceConfig
 
     out = Path(cfg.output_dir)
-    encoded = out / "demo_stg"
     repo_id, root = cfg.demo.repo_id, cfg.demo.root
-    if encoded.exists():
-        return f"{repo_id}_stg", encoded
-    if root is None:
+    if root is not None:
+        info = Path(root) / "meta" / "info.json"
+        if not info.exists():
+            raise ValueError(f"--demo.root={root} holds no LeRobot dataset (no meta/info.json)")
+        if is_stg_encoded(json.loads(info.read_text())["features"]):
+            return repo_id, Path(root)
+    else:
         root = out / "demo"
-        if not root.exists():
-            record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=cfg.task, garment=cfg.garment,
-                                                embodiment="human", episodes=1, seed0=cfg.demo_seed))
-    info = json.loads((Path(root) / "meta" / "info.json").read_text()) if (Path(root) / "meta").exists() else {}
-    if any(k.startswith("observation.stg.") for k in info.get("features", {})):
-        return repo_id, Path(root)
+    source = {"root": str(Path(root).resolve()), "repo_id": repo_id, "task": cfg.task,
+              "demo_seed": cfg.demo_seed if cfg.demo.root is None else None}
+    encoded, record = out / "demo_stg", out / "demo_stg_source.json"
+    if encoded.exists():
+        if not record.exists() or json.loads(record.read_text()) != source:
+            raise ValueError(f"{encoded} encodes another demonstration "
+                             f"({record.read_text() if record.exists() else '?'}"
+                             f", not {source}): use another --output_dir")
+        return f"{repo_id}_stg", encoded
+    if cfg.demo.root is None and not root.exists():
+        record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=cfg.task, garment=cfg.garment,
+                                            embodiment="human", episodes=1, seed0=cfg.demo_seed))
     encode_dataset(repo_id, root, encoded, f"{repo_id}_stg",
                    EncodeOptions(task=cfg.task, graph=GraphSourceConfig(task=cfg.task)))
+    record.write_text(json.dumps(source))
     return f"{repo_id}_stg", encoded
 
 
