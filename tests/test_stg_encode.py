@@ -204,3 +204,14 @@ def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstrat
                          f"--output_dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=600)
     assert ev.returncode == 0, ev.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+
+
+def test_decode_frame_inverts_encode_frame(synthetic_graph):
+    from lerobot_fold.stg.encoder import decode_frame, encode_frame
+
+    frame = synthetic_graph([0, 2]).frames[1]
+    back = decode_frame(frame.t, encode_frame(frame, np.zeros(13), "left_fold"))
+    for name in ("ee", "ee_quat", "board", "cloth"):
+        np.testing.assert_allclose(getattr(back, name), getattr(frame, name), atol=1e-6)
+    np.testing.assert_array_equal(back.flags, frame.flags)
+    assert back.ee_age.tolist() == [2] and back.board_ids == frame.board_ids

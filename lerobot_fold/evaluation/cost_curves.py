@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
-from lerobot_fold.learn.graph_task import N_BOARD, DemoGraph, GraphCost, GraphCostWeights
+from lerobot_fold.learn.graph_task import DemoGraph, GraphCost, GraphCostWeights
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.imitations import MISTAKES, mistaken_plan
-from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig
+from lerobot_fold.stg.encoder import StgEncoder, StgEncoderConfig, decode_frame
 from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph, resample_index
-from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig
+from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
@@ -86,7 +86,7 @@ def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mista
                                               config, fps=1 / env.control_dt)
         while True:
             for f in encoder.update(obs["pixels"][camera], obs[f"depth.{camera}"][..., 0], obs["agent_pos"]):
-                frames.append(_frame(len(frames) * env.control_dt, f))
+                frames.append(decode_frame(len(frames) * env.control_dt, f))
             if expert.done():
                 break
             obs, *_ = env.step(expert.act())
@@ -94,14 +94,6 @@ def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mista
     finally:
         env.close()
     return SpatioTemporalGraph(tuple(frames))
-
-
-def _frame(t: float, encoded: dict) -> GraphFrame:
-    ee = encoded[f"{STG_PREFIX}.ee"].astype(np.float64)
-    age = encoded[f"{STG_PREFIX}.age"].astype(np.int64)
-    return GraphFrame(t, ee[None, :3], ee[None, 3:], encoded[f"{STG_PREFIX}.board"].reshape(N_BOARD, 3),
-                      BOARD_IDS, encoded[f"{STG_PREFIX}.cloth"].reshape(-1, 3),
-                      flags=encoded[f"{STG_PREFIX}.flags"][None] > 0.5, ee_age=age[:1], board_age=age[1:])
 
 
 def step_costs(demo: DemoGraph, execution: SpatioTemporalGraph) -> dict[str, np.ndarray]:

@@ -34,8 +34,8 @@ from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions
 from lerobot_fold.stg.cost import graph_cost
-from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig
-from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph, resample_index
+from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, decode_frame
+from lerobot_fold.stg.graph import SpatioTemporalGraph, resample_index
 from lerobot_fold.stg.quadratic import graph_cost_expansion, quadratic_model
 from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, anchor_mask
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_slices
@@ -93,15 +93,10 @@ class DemoGraph:
             raise ValueError(f"the demonstration at {root} has no {missing}: encode it first with "
                              f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>")
         columns = ds.hf_dataset.with_format("numpy")
-        stg = {k: np.stack(columns[f"{STG_PREFIX}.{k}"]).astype(np.float64)
-               for k in ("ee", "board", "cloth", "flags", "age")}
+        keys = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")]
+        stg = {k: np.stack(columns[k]) for k in keys}
         times = np.asarray(columns["timestamp"], np.float64)
-        frames = tuple(
-            GraphFrame(t, stg["ee"][i, None, :3], stg["ee"][i, None, 3:], stg["board"][i].reshape(N_BOARD, 3),
-                       BOARD_IDS, stg["cloth"][i].reshape(-1, 3), flags=stg["flags"][i, None] > 0.5,
-                       ee_age=stg["age"][i, :1].astype(np.int64),
-                       board_age=stg["age"][i, 1:].astype(np.int64))
-            for i, t in enumerate(times))
+        frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))
         return cls.from_graph(SpatioTemporalGraph(frames), task_of(str(ds[0]["task"]), task))
 
     def resample(self, steps: int) -> DemoGraph:

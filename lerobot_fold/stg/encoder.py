@@ -90,6 +90,18 @@ def encode_frame(frame: GraphFrame, agent_pos: np.ndarray, task: str) -> dict[st
     }
 
 
+def decode_frame(t: float, encoded: dict) -> GraphFrame:
+    """The graph frame at ``t`` seconds back from its ``observation.stg.*`` entries (`encode_frame`'s
+    inverse, but for the state)."""
+    ee = np.asarray(encoded[f"{STG_PREFIX}.ee"], np.float64)
+    age = np.asarray(encoded[f"{STG_PREFIX}.age"]).astype(np.int64)
+    return GraphFrame(t, ee[None, :3], ee[None, 3:],
+                      np.asarray(encoded[f"{STG_PREFIX}.board"], np.float64).reshape(len(BOARD_IDS), 3),
+                      BOARD_IDS, np.asarray(encoded[f"{STG_PREFIX}.cloth"], np.float64).reshape(-1, 3),
+                      flags=np.asarray(encoded[f"{STG_PREFIX}.flags"])[None] > 0.5, ee_age=age[:1],
+                      board_age=age[1:])
+
+
 class StgEncoder:
     """The STG of one camera's stream, frame by frame: ``update(rgb, depth, agent_pos)`` returns the
     encoded frames completed by this one (with ``ee_source="marker"`` the frames before the marker's
