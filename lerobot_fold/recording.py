@@ -3,7 +3,7 @@
 One episode per (seed, task): RGB video and metric depth of the chosen cameras, the 13-D state
 (`lerobot_fold.geometry.layout.AGENT_POS_NAMES`, as the robot plugins record it),
 the 7-D delta-pose action, and each camera's intrinsics (fx, fy, cx, cy in pixels) and extrinsics
-(``T_world_cam`` as position + quaternion w-x-y-z, OpenCV camera frame) as per-frame features, so
+(``T_base_cam``, calibrated to the robot's base: position + quaternion w-x-y-z, OpenCV camera frame) as per-frame features, so
 every frame carries what a perception stage needs to back-project it. Each episode is saved as soon
 as it ends: a recording interrupted later leaves the episodes before it on disk, loadable.
 """
@@ -86,7 +86,7 @@ def _frame(env: FoldEnv, obs: dict, action: np.ndarray, depth: bool) -> dict:
         if depth:
             mm = np.clip(obs["depth"][cam] * 1000.0, 0, DEPTH_MAX_M * 1000.0).astype(np.uint16)
             frame[f"observation.depth.{cam}"] = mm
-        T = w.extrinsics(cam)
+        T = w.camera_in_base(cam)
         frame[f"observation.intrinsics.{cam}"] = np.array([K.fx, K.fy, K.cx, K.cy], np.float32)
         frame[f"observation.extrinsics.{cam}"] = np.concatenate([T.position, T.quat]).astype(np.float32)
     return frame

@@ -37,37 +37,35 @@ def test_delta_pose_action_moves_the_plate(env):
     after = w.plate_pose()
     assert info["clipped"] == []
     assert after.position[2] - before.position[2] == pytest.approx(-0.12, abs=0.01)
-    assert np.allclose(obs["agent_pos"][6:9], after.position, atol=1e-6)
+    assert np.allclose(obs["agent_pos"][6:9], w.in_base(after).position, atol=1e-6)
     assert not any(info["phases"].values()) and reward == 0.0
 
 
 def test_quaternion_delta_is_renormalised():
-    board = Pose(np.zeros(3), [1, 0, 0, 0])
     start = Pose([0.0, 0.0, 0.3], [1, 0, 0, 0])
     goal = Pose([0.01, 0.0, 0.3], [np.cos(0.1), 0.0, 0.0, np.sin(0.1)])
-    new, clipped = apply_delta_pose(start, delta_between(start, goal), ActionLimits(), board)
+    new, clipped = apply_delta_pose(start, delta_between(start, goal), ActionLimits())
     assert clipped == [] and np.allclose(new.position, goal.position)
     assert rotation_angle(new.rotation, goal.rotation) < 1e-9
     # A non-unit sum is renormalised: adding the same quaternion again keeps the orientation.
-    same, _ = apply_delta_pose(goal, np.concatenate([np.zeros(3), goal.quat]), ActionLimits(), board)
+    same, _ = apply_delta_pose(goal, np.concatenate([np.zeros(3), goal.quat]), ActionLimits())
     assert rotation_angle(same.rotation, goal.rotation) < 1e-9
 
 
 def test_limits_clip_and_say_why():
-    board = Pose(np.zeros(3), [1, 0, 0, 0])
     limits = ActionLimits(max_linear_step=0.05, max_angular_step=0.2)
     start = Pose([0.0, 0.0, 0.3], [1, 0, 0, 0])
     big = np.array([0.3, 0.0, 0.0, 0, 0, 0, 0])
-    new, clipped = apply_delta_pose(start, big, limits, board)
+    new, clipped = apply_delta_pose(start, big, limits)
     assert np.linalg.norm(new.position - start.position) == pytest.approx(0.05)
     assert any("max_linear_step" in c for c in clipped)
     turn = delta_between(start, Pose(start.position, [np.cos(0.5), 0, 0, np.sin(0.5)]))
-    new, clipped = apply_delta_pose(start, turn, limits, board)
+    new, clipped = apply_delta_pose(start, turn, limits)
     assert rotation_angle(start.rotation, new.rotation) == pytest.approx(0.2, abs=1e-6)
     assert any("max_angular_step" in c for c in clipped)
     down = np.array([0.0, 0.0, -0.05, 0, 0, 0, 0])
-    low = Pose([0.0, 0.0, 0.0], [1, 0, 0, 0])
-    new, clipped = apply_delta_pose(low, down, limits, board)
+    low = Pose([0.5, 0.0, 0.0], [1, 0, 0, 0])
+    new, clipped = apply_delta_pose(low, down, limits)
     assert new.position[2] == pytest.approx(limits.workspace_low[2])
     assert any("workspace box" in c for c in clipped)
 

@@ -56,7 +56,11 @@ def test_simulated_garment_normal_and_outline(embodiment, camera):
     V = world.garment_vertices()
     n = np.linalg.svd(V - V.mean(0))[2][2]
     assert np.degrees(np.arccos(abs(g.normal_world @ n))) < 2.0
-    # Every contour vertex lies on the garment (within 2 cm of a cloth vertex, the mesh spacing being 3 cm).
-    d = np.min(np.linalg.norm(g.vertices_world[:, None] - V[None], axis=-1), axis=1)
-    assert len(g.vertices_world) >= 6 and np.all(d < 0.02), d
+    # Every contour vertex lies on the garment's edge: within 1.5 cm of its cloth surface (points on every
+    # mesh triangle), about 4 pixels of 320 x 240 at the cameras' 0.8-1 m.
+    s = np.linspace(0.0, 1.0, 9)
+    bary = np.array([(a, b, 1 - a - b) for a in s for b in s if a + b <= 1 + 1e-9])
+    surface = np.einsum("kb,tbd->tkd", bary, V[world.garment_mesh.triangles]).reshape(-1, 3)
+    d = np.min(np.linalg.norm(g.vertices_world[:, None] - surface[None], axis=-1), axis=1)
+    assert len(g.vertices_world) >= 6 and np.all(d < 0.015), d
     world.close()

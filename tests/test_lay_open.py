@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from lerobot_fold.geometry.tasks import TASK_PANEL
-from lerobot_fold.renders.clothing_states import panels_drawn_flat
 from lerobot_fold.renders.descriptor_scenes import hide_garment
 from lerobot_fold.sim.expert_steps import run_expert_fold
+from lerobot_fold.sim.judge import panels_drawn_flat
 from lerobot_fold.sim.mid_fold_start import garment_on_board, lay_open
 from lerobot_fold.sim.phases import garment_folded
 from lerobot_fold.sim.world import FoldWorld, WorldConfig

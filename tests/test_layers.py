@@ -18,7 +18,9 @@ PACKAGE = ROOT / "lerobot_fold"
 PLUGIN_PREFIXES = ("lerobot_policy_", "lerobot_env_", "lerobot_robot_", "lerobot_teleoperator_")
 
 # What each subpackage may import (besides itself). The floor is `geometry` and `utils`; the
-# simulator and perception stand side by side on it; `renders` is the one layer that joins them.
+# simulator and perception stand side by side on it; `renders` joins them, and the simulator's
+# success judge (`sim.judge`) looks at its renders through perception and the classifier, as a person
+# scoring a run would.
 ALLOWED = {
     "utils": set(),
     "geometry": {"utils"},
@@ -27,7 +29,7 @@ ALLOWED = {
     "descriptor": {"perception", "geometry", "utils"},
     "pilqr": {"utils"},
     "stg": {"perception", "geometry", "utils"},
-    "sim": {"geometry", "utils", "lerobot_fold"},
+    "sim": {"classify", "perception", "geometry", "utils", "lerobot_fold"},
     "learn": {"pilqr", "stg", "sim", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},

@@ -224,7 +224,7 @@ def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
     try:
         obs, _ = env.reset(seed=2)
         assert "depth" not in obs and obs["frame_index"].tolist() == [0]
-        K, T = env.world.intrinsics(), env.world.extrinsics("workspace")
+        K, T = env.world.intrinsics(), env.world.camera_in_base("workspace")
         np.testing.assert_allclose(obs["intrinsics.workspace"], [K.fx, K.fy, K.cx, K.cy], rtol=1e-6)
         np.testing.assert_allclose(obs["extrinsics.workspace"][:3], T.position, atol=1e-6)
         obs, *_ = env.step(np.zeros(7, np.float32))

@@ -40,8 +40,8 @@ def test_oracle_graph_state_follows_the_panel():
     w = env.world
     np.testing.assert_allclose(obs["environment_state"][7:13].reshape(2, 3),
                                panel_corners(w.board, "left")[2:4], atol=1e-5)
-    plate_world = w.board_pose.transform(obs["environment_state"][:3].astype(float))
-    np.testing.assert_allclose(plate_world, obs["agent_pos"][6:9], atol=1e-5)
+    plate_base = w.in_base(w.board_pose).transform(obs["environment_state"][:3].astype(float))
+    np.testing.assert_allclose(plate_base, obs["agent_pos"][6:9], atol=1e-5)
     expert = FoldExpert(env)
     start = obs["environment_state"][7:13].copy()
     while not expert.done():

@@ -10,14 +10,16 @@ from lerobot_fold.sim.world import FoldWorld, WorldConfig
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_plate_pose_from_the_workspace_camera_at_640x480(seed):
+def test_plate_pose_from_the_workspace_rgbd_camera_at_640x480(seed):
+    """The robot's RGB-D camera stands 0.9-1 m from the tool, far enough to keep a moved board in view:
+    one marker's RGB-only pose is then 5-30 mm off (docs/benchmarks.md), its depth brings it to ~1 mm."""
     w = FoldWorld(WorldConfig(seed=seed, embodiment="robot"))
     w.set_plate_target(w.board_pose @ Pose([0.05 * seed - 0.1, 0.0, 0.25], [1, 0, 0, 0]))  # cube in view
     w.step(200)
     truth = w.plate_pose()
-    rgb, _ = w.render("workspace", depth=False, width=640, height=480)
+    rgb, depth = w.render("workspace", width=640, height=480)
     tracker = ToolPoseTracker(w.intrinsics(640, 480), w.extrinsics("workspace"))
-    est = tracker.update(rgb)
+    est = tracker.update(rgb, depth)
     assert est.detected and est.age_frames == 0 and est.marker_ids
     assert np.linalg.norm(est.pose_world.position - truth.position) < 0.005
     assert np.rad2deg(rotation_angle(est.pose_world.rotation, truth.rotation)) < 1.0

@@ -108,6 +108,6 @@ def test_configs_refuse_bad_values_when_built_and_keep_their_defaults():
     with pytest.raises(ValueError, match=r"BoardTrackerConfig\.harris_k=-1\.0 must be finite and > 0"):
         BoardTrackerConfig(harris_k=-1.0)
     with pytest.raises(ValueError, match="workspace_low"):
-        ActionLimits(workspace_low=(0.6, -0.4, -0.022))
+        ActionLimits(workspace_low=(1.2, -0.4, 0.0))
     with pytest.raises(ValueError, match=r"ResidualStepRule\.low=0\.3 must be below high=0\.2"):
         ResidualStepRule(low=0.3)

@@ -2,7 +2,8 @@
 
 Action a = (dx, dy, dz, dq1, dq2, dq3, dq4): the commanded plate pose moves as p_t = p_{t-1} + dp,
 the quaternion (w, x, y, z) is renormalised (and kept in the hemisphere of the previous one).
-Positions in metres in the world frame (z up), the quaternion of the plate frame in the world.
+Positions in metres and the plate frame's quaternion, both in the robot's base frame, as a UR5 is
+commanded (paper Sec. III-C).
 """
 
 from __future__ import annotations
@@ -25,13 +26,16 @@ class ActionLimits:
     Args:
         max_linear_step: metres per action.
         max_angular_step: radians per action.
-        workspace_low, workspace_high: box for the plate centre, board frame, metres.
+        workspace_low, workspace_high: box for the plate centre, robot base frame, metres. The
+            default is the simulated UR5's: its base 45 cm in front of the board's nominal place,
+            x towards the board; the box holds every fold of a board moved by up to ±5 cm and
+            ±10°, and its floor is 2.2 cm under the board's top (the plate slides under a panel).
     """
 
     max_linear_step: float = 0.05
     max_angular_step: float = 0.3
-    workspace_low: tuple[float, float, float] = (-0.55, -0.40, -0.022)
-    workspace_high: tuple[float, float, float] = (0.55, 0.60, 0.70)
+    workspace_low: tuple[float, float, float] = (0.0, -0.65, 0.008)
+    workspace_high: tuple[float, float, float] = (1.10, 0.65, 0.73)
 
     def __post_init__(self):
         require_positive("ActionLimits", max_linear_step=self.max_linear_step,
@@ -54,9 +58,8 @@ def validate_action(action) -> np.ndarray:
     return a
 
 
-def apply_delta_pose(previous: Pose, action: np.ndarray, limits: ActionLimits,
-                     board_pose: Pose) -> tuple[Pose, list[str]]:
-    """Integrate ``action`` onto the ``previous`` commanded pose under ``limits``.
+def apply_delta_pose(previous: Pose, action: np.ndarray, limits: ActionLimits) -> tuple[Pose, list[str]]:
+    """Integrate ``action`` onto the ``previous`` commanded pose (base frame) under ``limits``.
 
     Returns the new commanded pose and the list of reasons it was clipped (empty if not).
     """
@@ -81,11 +84,10 @@ def apply_delta_pose(previous: Pose, action: np.ndarray, limits: ActionLimits,
         q = slerp(q_prev, q, s, linear_cos=1.0)  # spherical however small the limit
         clipped.append(f"angular step {angle:.3f} rad > max_angular_step {limits.max_angular_step} rad")
     position = previous.position + dp
-    local = board_pose.inverse().transform(position)
-    boxed = np.clip(local, limits.workspace_low, limits.workspace_high)
-    if not np.allclose(boxed, local):
-        clipped.append(f"plate position {np.round(local, 3).tolist()} (board frame) outside the workspace box")
-        position = board_pose.transform(boxed)
+    boxed = np.clip(position, limits.workspace_low, limits.workspace_high)
+    if not np.allclose(boxed, position):
+        clipped.append(f"plate position {np.round(position, 3).tolist()} (base frame) outside the workspace box")
+        position = boxed
     return Pose(position, q), clipped
 
 

@@ -18,6 +18,8 @@ from lerobot_fold.geometry.ur5 import JOINT_NAMES, T_WRIST3_TOOL0, ur5_urdf_path
 # configuration family (elbow up, wrist clear of the table).
 JOINT_LOWER = np.array([-2 * np.pi, -np.pi, -np.pi, -2 * np.pi, -2 * np.pi, -2 * np.pi])
 JOINT_UPPER = -JOINT_LOWER
+# The largest joint change of one IK iteration (rad).
+MAX_IK_STEP_RAD = 0.25
 
 
 @dataclass
@@ -78,6 +80,9 @@ class UR5Kinematics:
             J = pin.computeFrameJacobian(self.model, self.data, q, self.plate_frame, pin.LOCAL)
             J = -pin.Jlog6(current.actInv(goal).inverse()) @ J
             dq = -J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), err)
+            step = np.abs(dq).max()
+            if step > MAX_IK_STEP_RAD:  # a full Newton step far from the goal overshoots into another branch
+                dq *= MAX_IK_STEP_RAD / step
             q = q + dq
             q = q0 + (q - q0 + np.pi) % (2 * np.pi) - np.pi
             q = np.clip(q, JOINT_LOWER, JOINT_UPPER)

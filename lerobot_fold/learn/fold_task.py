@@ -27,8 +27,9 @@ from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
 from lerobot_fold.utils.validation import require_choice, require_non_negative
 
-# Initial controllers: hold the pose (K = 0, k = 0) or replay the demonstrator's delta poses.
-INITS = ("hold", "demo")
+# Initial controllers: hold the pose (K = 0, k = 0), or "oracle": replay the scripted demonstrator's own
+# delta poses, taken from the simulator (a robot never has them; the labelled ablation only).
+INITS = ("hold", "oracle")
 
 
 @dataclass
@@ -52,7 +53,7 @@ class ExpertReference:
     plate: np.ndarray
     quat: np.ndarray
     anchors: np.ndarray
-    actions: np.ndarray  # the demonstrator's delta poses [T, 7] (for inspection and the "demo" init)
+    actions: np.ndarray  # the demonstrator's delta poses [T, 7] (for inspection and the "oracle" init)
 
     @property
     def horizon(self) -> int:
@@ -168,8 +169,8 @@ class FoldPILQREnv(gym.Wrapper):
 
 def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWeights, init_std: np.ndarray,
                    garment: str = "tshirt", init: str = "hold", max_episode_steps: int | None = None) -> TrainingTask:
-    """A `TrainingTask` for one fold with the oracle cost; ``init`` = hold (k = 0) or demo (k_t = the demo's
-    deltas).
+    """A `TrainingTask` for one fold with the oracle cost; ``init`` = hold (k = 0) or oracle (k_t = the
+    simulated demonstrator's deltas).
 
     Raises ValueError for an ``init`` that is neither.
     """
@@ -182,7 +183,7 @@ def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWei
                                     max_episode_steps=max_episode_steps or T + 10), cost)
 
     def initial():
-        k = reference.actions if init == "demo" else None
+        k = reference.actions if init == "oracle" else None
         return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
 
     return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, lambda X, U, c: cost, initial,

@@ -258,9 +258,10 @@ class StgGraphTransform(Transform):
 
 def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:
     """k_t from the video: the delta poses [T, 7] that move the plate along the demonstration's plate
-    trajectory, mapped to the world by the robot's perceived ``board_pose`` (the last step holds).
-    The deltas are fixed in the world: in a rollout whose board lies elsewhere (seeds move it by up
-    to 2 cm / 4 degrees) they are off by as much, which the learned feedback K_t has to take up."""
+    trajectory, mapped into the robot's base frame through the board it perceives, ``board_pose``
+    (the last step holds). The deltas are fixed in the base frame: in a rollout whose board lies
+    elsewhere (seeds move it by up to 5 cm / 10 degrees) they are off by as much, which the learned
+    feedback K_t has to take up."""
     poses = [board_pose @ Pose(p, q) for p, q in zip(demo.ee, demo.quat, strict=True)]
     deltas = [delta_between(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True)]
     return np.array(deltas + [np.zeros(ACTION_DIM)])
@@ -268,7 +269,7 @@ def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:
 
 def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -> tuple[Pose, Pose]:
     """What the robot knows at the first frame of a reset with ``seed``: the board pose its camera
-    sees (T_world_board) and its plate in that board frame (from its kinematics)."""
+    sees (T_base_board) and its plate in that board frame (from its kinematics)."""
     env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True)
     try:
         obs, _ = env.reset(seed=seed)

@@ -73,8 +73,11 @@ BOARD_SURFACE_MIN_VALUE = 60
 @dataclass(frozen=True)
 class BoardTrackerConfig:
     """Args:
-    prior_yaw: the board's expected yaw in the world (radians): the structure prior that resolves the
-        outline rectangle's 180° ambiguity (the bottom panel faces the robot).
+    prior_yaw: the board's expected yaw in the calibration frame (radians): the structure prior that
+        resolves the outline rectangle's 180° ambiguity. None (the default): the camera looks on from
+        behind the board, across it from the robot (the bottom panel faces the robot), so the board's
+        +y axis points towards the camera; this holds in any calibration frame (the robot's base,
+        the world).
     harris_*: `cv2.goodFeaturesToTrack` with the Harris detector (free parameter ``harris_k``) inside
         the board region (``harris_max_corners`` 0: no limit).
     snap_radius_px: a Harris corner within this distance of a predicted key point refines it.
@@ -90,7 +93,7 @@ class BoardTrackerConfig:
     size_tolerance: the fitted outline may differ from the known one by this fraction.
     """
 
-    prior_yaw: float = 0.0
+    prior_yaw: float | None = None
     harris_max_corners: int = 300
     harris_quality: float = 0.005
     harris_min_distance_px: int = 4
@@ -111,7 +114,8 @@ class BoardTrackerConfig:
 
     def __post_init__(self):
         owner = "BoardTrackerConfig"
-        require_finite(owner, prior_yaw=self.prior_yaw)
+        if self.prior_yaw is not None:
+            require_finite(owner, prior_yaw=self.prior_yaw)
         require_non_negative(owner, harris_max_corners=self.harris_max_corners,
                              harris_min_distance_px=self.harris_min_distance_px,
                              refine_iterations=self.refine_iterations, angle_track_deg=self.angle_track_deg,
@@ -246,8 +250,13 @@ class BoardVertexTracker:
         if abs(w - width) > self.config.size_tolerance * width or abs(h - depth_y) > self.config.size_tolerance * depth_y:
             raise ValueError(f"the board region measures {w:.3f} x {h:.3f} m, the board is {width:.3f} x {depth_y:.3f} m:"
                              " the board is partly out of view or occluded; move the camera or clear the view")
-        # The rectangle's yaw is known up to π: the structure prior picks the branch nearest prior_yaw.
-        yaw = self.config.prior_yaw + _wrap(yaw - self.config.prior_yaw, np.pi)
+        # The rectangle's yaw is known up to π: the structure prior picks the branch nearest prior_yaw,
+        # or the one whose +y axis points towards the camera.
+        prior = self.config.prior_yaw
+        if prior is None:
+            to_camera = self.T_world_cam.position[:2] - np.array([cx, cy])
+            prior = float(np.arctan2(to_camera[1], to_camera[0])) - np.pi / 2
+        yaw = prior + _wrap(yaw - prior, np.pi)
         R = axis_angle_matrix([0, 0, 1], yaw)
         origin = np.array([cx, cy, height]) - R @ np.array([0.0, centre_y, 0.0])
         return Pose.from_matrix(_homogeneous(R, origin))

@@ -32,7 +32,7 @@ class GarmentMaskConfig:
     """
 
     board_max_saturation: int = 40
-    board_min_value: int = 150
+    board_min_value: int = 120
     garment_min_saturation: int = 70
     garment_max_value: int = 110
     open_px: int = 2

@@ -25,7 +25,6 @@ states after it would not be a folding board's.
 from __future__ import annotations
 
 import logging
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,9 +34,10 @@ from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.sim.cameras import look_at_quat
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.expert_steps import expert_fold_steps, run_expert_fold
+from lerobot_fold.sim.judge import panels_drawn_flat
 from lerobot_fold.sim.mid_fold_start import lay_open, send_tool_home
 from lerobot_fold.sim.phases import PhaseThresholds, garment_folded
-from lerobot_fold.sim.world import HOME_IN_BOARD, FoldWorld, WorldConfig
+from lerobot_fold.sim.world import FoldWorld, WorldConfig
 
 WRONG_PANEL = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
 NAMED_VIEWS = ("workspace", "demonstrator")
@@ -56,27 +56,9 @@ class StateSample:
     T_cam_board: np.ndarray  # 4 x 4, board frame -> OpenCV camera frame
 
 
-@contextmanager
-def panels_drawn_flat(world: FoldWorld):
-    """Draw every hinged panel flat, the cloth as it lies: a panel lifted off a fold without disturbing it.
-
-    Kinematics only (no physics step), undone on exit. The simulated reopening (`lay_open`) often
-    drags or springs the folded cloth, so photographs of a fold's outcome are taken this way.
-    """
-    d, qpos = world.data, [world.hinge_qpos[p] for p in world.hinge_motor]
-    angles = d.qpos[qpos].copy()
-    d.qpos[qpos] = 0.0
-    world.forward()
-    try:
-        yield
-    finally:
-        d.qpos[qpos] = angles
-        world.forward()
-
-
 def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
     """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls back."""
-    plan = plan_fold(task, HOME_IN_BOARD, world.board, world.tool)
+    plan = plan_fold(task, world.home_in_board, world.board, world.tool)
     steps = np.arange(1, int(np.ceil(plan.duration / control_dt)) + 1)
     rotating = [k for k in steps if plan.phase_at(k * control_dt) == "rotating"]
     last = rotating[int(fraction * (len(rotating) - 1))] if rotating else steps[len(steps) // 2]

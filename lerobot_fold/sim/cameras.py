@@ -26,8 +26,11 @@ class CameraPlacement:
 
 
 # Both look down on the board from behind it (the UR5 stands in front), from opposite corners:
-# the demonstrator's and the robot's views differ, as in the paper.
-ROBOT_CAMERA = CameraPlacement("workspace", (-0.40, 0.52, 0.66), (0.0, 0.02, 0.10))
+# the demonstrator's and the robot's views differ, as in the paper. They stand in their workspaces
+# (placed round the board's nominal place); the robot's camera is far enough back that the whole
+# board stays in view wherever a seed puts it (±5 cm, ±10°: at least 4 px to spare at 320 x 240 on
+# the 12 most displaced boards of 3000 seeds).
+ROBOT_CAMERA = CameraPlacement("workspace", (-0.46, 0.59, 0.74), (0.0, 0.0, 0.05))
 DEMONSTRATOR_CAMERA = CameraPlacement("demonstrator", (0.50, 0.40, 0.64), (0.0, 0.02, 0.10))
 
 

@@ -3,7 +3,7 @@
 Observations:
 - ``pixels``: {camera: H x W x 3 uint8}; ``depth``: {camera: H x W x 1 float32, metres};
 - ``agent_pos``: float32 (13,) = 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less
-  tool) + plate position (m, world) + plate quaternion (w, x, y, z).
+  tool) + plate position (m) + plate quaternion (w, x, y, z), in the robot's base frame.
 - ``environment_state`` (only with ``oracle_state=True``): float32 (13,) = the graph's end-effector and
   anchor vertices in the board frame from simulator ground truth: plate position (m) + plate
   quaternion (w, x, y, z; w >= 0) + the two free-edge corners of the panel this task folds (2 x 3, m).
@@ -11,12 +11,19 @@ Observations:
 ``pixels=False`` skips rendering (``pixels``/``depth`` are then absent), for fast training rollouts.
 With ``flat_keys=True`` (the LeRobot env plugin's layout) each camera's depth is a top-level
 ``depth.<camera>`` instead of an entry of ``depth``, beside ``intrinsics.<camera>`` (fx, fy, cx, cy)
-and ``extrinsics.<camera>`` (T_world_cam: position + quaternion, OpenCV frame) and ``frame_index``
+and ``extrinsics.<camera>`` (T_base_cam: position + quaternion, OpenCV frame) and ``frame_index``
 (the step within the episode, (1,) int64): LeRobot's ``preprocess_observation`` passes such arrays
 through as ``observation.<key>``, the names our datasets use.
-Action: the paper's 7-D delta pose (`lerobot_fold.geometry.action`), one per ``control_dt`` seconds.
+Action: the paper's 7-D delta pose in the robot's base frame (`lerobot_fold.geometry.action`), one
+per ``control_dt`` seconds. Every episode starts at the home pose, 50 cm above the board's nominal
+place; the board lies where the seed put it (`lerobot_fold.sim.world`).
+Success is Table I's: the four sub-processes solved in order and then the clothing-state classifier
+accepting the garment (`lerobot_fold.sim.judge`; ``success_classifier=False`` drops the second part).
+The reward of a step is the share of the four sub-processes solved so far (0, 0.25, ... 1), so
+``lerobot-eval``'s per-episode ``max_reward`` times 4 is the number the run solved in order.
 ``info``: ``is_success``, ``phases`` {approaching, lifting, rotating, pushing: bool},
-``fold_fraction``, ``fold_error_m``, ``clipped`` (why the action was limited, empty if it was not).
+``sub_processes`` (how many, in order), ``classifier_accepted``, ``fold_fraction``, ``fold_error_m``,
+``clipped`` (why the action was limited, empty if it was not).
 The episode terminates on success and is truncated after ``max_episode_steps``.
 """
 
@@ -41,9 +48,10 @@ from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM, N_ANCHO
 from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.expert_steps import run_expert_fold
+from lerobot_fold.sim.judge import ClassifierJudge
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.phases import PhaseThresholds, PhaseTracker
-from lerobot_fold.sim.world import EMBODIMENTS, HOME_IN_BOARD, FoldWorld, WorldConfig
+from lerobot_fold.sim.world import EMBODIMENTS, FoldWorld, WorldConfig
 from lerobot_fold.utils.validation import require_choice
 
 DEFAULT_CAMERA = {"robot": "workspace", "human": "demonstrator"}
@@ -66,6 +74,9 @@ class FoldEnvOptions:
         pixels: render observations (off for fast training rollouts). oracle_state: also observe the
             simulator's graph state (``environment_state``; the labelled ablation).
         flat_keys: depth, calibration and the step index as top-level arrays (see the module docstring).
+        success_classifier: success also needs the clothing-state classifier to accept the garment
+            after the four sub-processes (Table I's rule); False: the sub-processes alone.
+        classifier_model: a saved classifier for that check (None: the shipped one).
     """
 
     task: str = "left_fold"
@@ -87,6 +98,8 @@ class FoldEnvOptions:
     pixels: bool = True
     oracle_state: bool = False
     flat_keys: bool = False
+    success_classifier: bool = True
+    classifier_model: str | None = None
 
     def __post_init__(self):
         owner = "FoldEnvOptions"
@@ -136,6 +149,8 @@ class FoldEnv(gym.Env):
         self._max_episode_steps = config.max_episode_steps
         self.limits = config.limits
         self.thresholds = config.thresholds
+        self.judge = (ClassifierJudge(DEFAULT_CAMERA[config.embodiment], config.classifier_model)
+                      if config.success_classifier else None)
         self._world_kwargs = dict(garment=config.garment, embodiment=config.embodiment,
                                   randomize=config.randomize,
                                   image_width=config.image_width, image_height=config.image_height,
@@ -180,6 +195,7 @@ class FoldEnv(gym.Env):
         self._steps = 0
         self._tracker = PhaseTracker(self.task, world.board, world.tool, world.garment_vertices_board(),
                                      self.thresholds)
+        self._accepted = None if self.judge is None else False
         self._phases = self._update_phases()
         return self._observation(), self._info([], 0.0)
 
@@ -188,19 +204,31 @@ class FoldEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         world = self.world
         a = validate_action(action)  # raises before anything moves
-        target, clipped = apply_delta_pose(world.plate_target, a, self.limits, world.board_pose)
-        converged, ik_error = world.set_plate_target(target)
+        target, clipped = apply_delta_pose(world.in_base(world.plate_target), a, self.limits)
+        converged, ik_error = world.set_plate_target(world.robot_base_pose @ target)
         if not converged and ik_error >= 1e-3:
             clipped.append(f"target unreachable by inverse kinematics (error {ik_error:.4f} m): joints held")
         world.step(int(round(self.control_dt / world.model.opt.timestep)))
         self._steps += 1
         self._phases = self._update_phases()
-        success = self._tracker.success
+        if self._tracker.success and self._accepted is False:
+            self._accepted = self.judge.accepts(world, self.task)
+        success = self.success
         obs = self._observation()
         if not np.all(np.isfinite(obs["agent_pos"])) or not np.all(np.isfinite(world.garment_vertices())):
             raise RuntimeError("the simulation diverged (NaN state); reset the env")
         truncated = self._steps >= self._max_episode_steps and not success
-        return obs, float(success), success, truncated, self._info(clipped, ik_error)
+        return obs, self.sub_processes / 4, success, truncated, self._info(clipped, ik_error)
+
+    @property
+    def sub_processes(self) -> int:
+        """How many of the four sub-processes the episode solved, in order."""
+        return sum(self._phases.values())
+
+    @property
+    def success(self) -> bool:
+        """Table I's success: all four sub-processes, and the classifier's acceptance where it judges."""
+        return self._tracker.success and self._accepted is not False
 
     def render(self):
         rgb, _ = self.world.render(self.cameras[0], depth=False)
@@ -219,7 +247,7 @@ class FoldEnv(gym.Env):
 
     def _observation(self) -> dict:
         w = self.world
-        p = w.plate_pose()
+        p = w.in_base(w.plate_pose())
         obs = {"agent_pos": np.concatenate([w.joint_angles(), p.position, p.quat]).astype(np.float32)}
         if self.pixels_enabled:
             obs["pixels"], depth = {}, {}
@@ -236,7 +264,7 @@ class FoldEnv(gym.Env):
             for cam in self.cameras:
                 if self.depth_enabled:
                     obs[f"depth.{cam}"] = depth[cam]
-                T = w.extrinsics(cam)
+                T = w.camera_in_base(cam)
                 obs[f"intrinsics.{cam}"] = np.array([K.fx, K.fy, K.cx, K.cy], np.float32)
                 obs[f"extrinsics.{cam}"] = np.concatenate([T.position, T.quat]).astype(np.float32)
         if self.oracle_state:
@@ -254,7 +282,8 @@ class FoldEnv(gym.Env):
 
     def _info(self, clipped: list[str], ik_error: float) -> dict:
         m = self._tracker.metrics
-        return {"is_success": self._tracker.success, "phases": dict(self._phases),
+        return {"is_success": self.success, "phases": dict(self._phases), "sub_processes": self.sub_processes,
+                "classifier_accepted": self._accepted,
                 "fold_fraction": m.fraction_folded, "fold_error_m": m.fold_error_m,
                 "clipped": list(clipped), "ik_error_m": float(ik_error), "task": self.task}
 
@@ -272,7 +301,7 @@ class FoldExpert:
 
     def reset(self) -> None:
         w = self.env.world
-        self.plan = self.planner(self.env.task, HOME_IN_BOARD, w.board, w.tool)
+        self.plan = self.planner(self.env.task, w.home_in_board, w.board, w.tool)
         self.t = 0.0
 
     @property
@@ -286,4 +315,4 @@ class FoldExpert:
         w = self.env.world
         self.t += self.env.control_dt
         target = w.board_pose @ self.plan.pose_at(self.t)
-        return delta_between(w.plate_target, target).astype(np.float32)
+        return delta_between(w.in_base(w.plate_target), w.in_base(target)).astype(np.float32)

@@ -47,9 +47,11 @@ class ExpertParams:
     lift_angle: float = np.deg2rad(20.0)
     push_angle: float = np.deg2rad(118.0)
     press: float = 0.003  # how far the plate presses into the panel while pushing
-    # Contact point along the hinge, per panel (board frame): the bottom panel is pushed right of
-    # centre so the tool stays clear of the UR5's base column in front of the board.
-    along: tuple[tuple[str, float], ...] = (("left", 0.0), ("right", 0.0), ("bottom", -0.22))
+    # Contact point along the hinge, per panel (along each hinge's axis, `hinges`): the side panels
+    # are taken 8 cm in front of their middle, towards the UR5, so that the tool (its flange 16 cm
+    # behind the plate) stays within reach wherever the board lies; the bottom panel is pushed right
+    # of centre so the tool stays clear of the UR5's base column in front of the board.
+    along: tuple[tuple[str, float], ...] = (("left", -0.08), ("right", 0.08), ("bottom", -0.22))
     t_home_to_above: float = 2.6
     t_descend: float = 0.8
     t_insert: float = 0.8

@@ -11,17 +11,17 @@ from collections.abc import Iterator
 import numpy as np
 
 from lerobot_fold.sim.expert import plan_fold
-from lerobot_fold.sim.world import HOME_IN_BOARD, FoldWorld
+from lerobot_fold.sim.world import FoldWorld
 
 
 def expert_fold_steps(world: FoldWorld, task: str, control_dt: float = 0.1) -> Iterator[tuple[int, str]]:
     """Run the expert's ``task`` on ``world``, yielding (step index, phase) after each step.
 
-    The plan starts at the home pose (`HOME_IN_BOARD`) whatever the world's state, as the expert's does.
+    The plan starts at the home pose (`FoldWorld.home_in_board`) whatever the world's state, as the expert's does.
 
     Step k commands the plan's pose at ``k * control_dt`` seconds; stopping the iteration stops the fold.
     """
-    plan = plan_fold(task, HOME_IN_BOARD, world.board, world.tool)
+    plan = plan_fold(task, world.home_in_board, world.board, world.tool)
     n = int(round(control_dt / world.model.opt.timestep))
     for k in range(1, int(np.ceil(plan.duration / control_dt)) + 1):
         world.set_plate_target(world.board_pose @ plan.pose_at(k * control_dt))

@@ -26,7 +26,7 @@ _MEMORY: dict[str, np.ndarray] = {}
 SETTLE_SECONDS = 0.5
 # Bumped whenever the way the start is made changes (3: the tool leaves first, flipped
 # panels lift off the fold without contacts).
-START_RECIPE = 3
+START_RECIPE = 4
 
 
 def cache_dir() -> Path:
@@ -40,6 +40,7 @@ def cache_key(world: FoldWorld) -> str:
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
                           "expert": asdict(ExpertParams()), "sizes": sizes, "version": __version__,
+                          "randomization": asdict(world.randomization),
                           "recipe": START_RECIPE},
                          sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:20]

@@ -1,9 +1,11 @@
 """Build and run the folding world with MuJoCo's model-editing API (`mujoco.MjSpec`).
 
-World frame: z up, origin on the table top under the board's reference point. The board frame is
-the board's own frame (`lerobot_fold.geometry.board`), placed on the table with a seeded offset and
-yaw; everything an expert or a check needs (hinges, panel corners, home pose) is expressed in it and
-mapped to the world.
+World frame: z up, origin on the table top under the board's nominal reference point. The robot's
+workspace is fixed in it: the UR5's base (`ROBOT_BASE_IN_WORLD`), the cameras and the home pose,
+50 cm above the board's nominal place. The board (`lerobot_fold.geometry.board`'s frame) is put down
+on the table with a seeded offset and yaw (the paper's protocol: nothing but perception can find it),
+the garment on the board with its own; everything an expert or a check needs (hinges, panel corners)
+is expressed in the board frame and mapped to the world.
 """
 
 from __future__ import annotations
@@ -42,10 +44,12 @@ from lerobot_fold.sim.tool import add_tool
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_positive
 
 EMBODIMENTS = ("robot", "human")
-# UR5 base_link on the table in front of the board (board frame, metres) and its yaw (radians).
-ROBOT_BASE_IN_BOARD = np.array([0.0, -0.45, 0.0])
-ROBOT_BASE_YAW = np.pi / 2
-# Home: plate horizontal, 50 cm above the board (the paper's home position), leading edge to +y.
+# UR5 base_link on the table in front of the board's nominal place (world frame, metres; yaw 90°:
+# the base's x axis points at the board). The demonstrator's rig has no arm: this frame is still
+# the one its actions and plate pose are reported in, so both embodiments speak the same frame.
+ROBOT_BASE_IN_WORLD = Pose([0.0, -0.40, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
+# Home: plate horizontal, 50 cm above the board (the paper's home position), leading edge to +y;
+# in the board's frame at its nominal place (`HOME_IN_BOARD`), fixed in the world (`FoldWorld.home_pose`).
 HOME_IN_BOARD = Pose([0.0, 0.0, 0.50], [1.0, 0.0, 0.0, 0.0])
 # An elbow configuration from which every fold path stays clear of singularities.
 HOME_Q_GUESS = np.array([3.79, -1.84, -0.54, -2.8, 1.03, 0.78])
@@ -60,11 +64,17 @@ ARM_TORQUE_LIMIT = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])
 # commanded when its position error is below IK_ACCEPT_ERROR_M (metres).
 HOME_IK_ITERATIONS = 200
 IK_ACCEPT_ERROR_M = 1e-3
-# Seeded randomisation (`sample_randomization`): each is the half-width of a uniform draw.
-BOARD_OFFSET_M = 0.02  # board position on the table, per axis
-BOARD_YAW_DEG = 4.0
-GARMENT_OFFSET_M = 0.008  # garment position on the board, per axis
-GARMENT_YAW_DEG = 2.0
+# Seeded randomisation (`sample_randomization`): each is the half-width of a uniform draw. In the
+# robot's workspace the board moves on the table relative to the robot and its camera (the paper's
+# protocol: ±5 cm and ±10°; every fold of the scripted expert stays within the UR5's reach there,
+# docs/world.md). The demonstrator's workspace is another table: its board moves less, as a person
+# lays it out in front of a camera that frames it.
+BOARD_OFFSET_M = 0.05  # board position on the table, per axis
+BOARD_YAW_DEG = 10.0
+DEMONSTRATOR_BOARD_OFFSET_M = 0.02
+DEMONSTRATOR_BOARD_YAW_DEG = 4.0
+GARMENT_OFFSET_M = 0.02  # garment position on the board, per axis
+GARMENT_YAW_DEG = 5.0
 CAMERA_JITTER_M = 0.03  # camera eye position, per axis
 TABLE_RGB_JITTER = 0.08  # table colour, per channel (0..1), around TABLE_RGB
 TABLE_RGB = (0.55, 0.42, 0.3)  # the nominal table colour
@@ -87,16 +97,20 @@ class Randomization:
     table_rgb: tuple[float, float, float] = TABLE_RGB
 
 
-def sample_randomization(seed: int, enabled: bool = True) -> Randomization:
-    """Seeded randomisation of colour, board pose, garment pose, camera pose and table colour."""
+def sample_randomization(seed: int, enabled: bool = True, embodiment: str = "robot") -> Randomization:
+    """Seeded randomisation of colour, board pose, garment pose, camera pose and table colour; the
+    board's placement ranges are the ``embodiment``'s workspace's."""
     if not enabled:
         return Randomization()
+    require_choice("embodiment", embodiment, EMBODIMENTS)
+    offset, yaw = ((BOARD_OFFSET_M, BOARD_YAW_DEG) if embodiment == "robot"
+                   else (DEMONSTRATOR_BOARD_OFFSET_M, DEMONSTRATOR_BOARD_YAW_DEG))
     rng = np.random.default_rng(seed)
     colour = list(GARMENT_COLOURS)[rng.integers(len(GARMENT_COLOURS))]
     return Randomization(
         colour=colour,
-        board_offset=tuple(rng.uniform(-BOARD_OFFSET_M, BOARD_OFFSET_M, 2)),
-        board_yaw=float(rng.uniform(-np.deg2rad(BOARD_YAW_DEG), np.deg2rad(BOARD_YAW_DEG))),
+        board_offset=tuple(rng.uniform(-offset, offset, 2)),
+        board_yaw=float(rng.uniform(-np.deg2rad(yaw), np.deg2rad(yaw))),
         garment_offset=tuple(rng.uniform(-GARMENT_OFFSET_M, GARMENT_OFFSET_M, 2)),
         garment_yaw=float(rng.uniform(-np.deg2rad(GARMENT_YAW_DEG), np.deg2rad(GARMENT_YAW_DEG))),
         camera_jitter={c.name: tuple(rng.uniform(-CAMERA_JITTER_M, CAMERA_JITTER_M, 3))
@@ -166,23 +180,22 @@ class FoldWorld:
         self.config = config or WorldConfig()
         self.board = board or BoardGeometry()
         self.tool = tool or ToolGeometry()
-        self.randomization = sample_randomization(self.config.seed, self.config.randomize)
+        self.randomization = sample_randomization(self.config.seed, self.config.randomize, self.config.embodiment)
         r = self.randomization
         self.board_pose = Pose(
             [r.board_offset[0], r.board_offset[1], self.board.base_height],
             [np.cos(r.board_yaw / 2), 0.0, 0.0, np.sin(r.board_yaw / 2)],
         )
-        # The UR5's base_link stands on the table (board frame z = -base_height).
-        self.robot_base_pose = self.board_pose @ Pose(
-            ROBOT_BASE_IN_BOARD - [0, 0, self.board.base_height],
-            [np.cos(ROBOT_BASE_YAW / 2), 0, 0, np.sin(ROBOT_BASE_YAW / 2)])
+        # Where the board would lie unmoved: the robot's workspace (cameras, home) is laid out round it.
+        self.nominal_board_pose = Pose([0.0, 0.0, self.board.base_height], [1.0, 0.0, 0.0, 0.0])
+        self.robot_base_pose = ROBOT_BASE_IN_WORLD  # the UR5's base_link stands on the table
         self.garment_mesh = self._placed_garment()
         self.spec = self._build_spec()
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._ids()
         self.kinematics = UR5Kinematics(self.tool.flange_pose().inverse(), self.robot_base_pose)
-        self.home_pose = self.board_pose @ HOME_IN_BOARD
+        self.home_pose = self.nominal_board_pose @ HOME_IN_BOARD
         self.home_q = self._solve_home()
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self.reset()
@@ -263,7 +276,7 @@ class FoldWorld:
                                                      quat=list(quat_from_matrix(R_mujoco)), fovy=L515_FOVY_DEG)
 
     def _add_demonstrator_tool(self, spec: mujoco.MjSpec) -> None:
-        home = self.board_pose @ HOME_IN_BOARD
+        home = self.nominal_board_pose @ HOME_IN_BOARD
         hand = spec.worldbody.add_body(name="demonstrator_hand", mocap=True, pos=list(home.position),
                                        quat=list(home.quat))
         if self.config.render_forearm:
@@ -283,9 +296,10 @@ class FoldWorld:
         weld.data = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0], dtype=float)
 
     def _add_camera(self, spec: mujoco.MjSpec, placement: CameraPlacement) -> None:
+        # Mounted in the workspace (not on the board): a moved board moves in the image.
         jitter = np.asarray(self.randomization.camera_jitter.get(placement.name, (0, 0, 0)))
-        eye = self.board_pose.transform(np.asarray(placement.eye) + jitter)
-        target = self.board_pose.transform(np.asarray(placement.target))
+        eye = self.nominal_board_pose.transform(np.asarray(placement.eye) + jitter)
+        target = self.nominal_board_pose.transform(np.asarray(placement.target))
         spec.worldbody.add_camera(name=placement.name, pos=list(eye), quat=list(look_at_quat(eye, target)),
                                   fovy=L515_FOVY_DEG)
 
@@ -303,6 +317,11 @@ class FoldWorld:
             self.arm_actuators = np.array([m.actuator(f"act_{n}").id for n in JOINT_NAMES])
         else:
             self.hand_mocap = m.body_mocapid[m.body("demonstrator_hand").id]
+
+    @property
+    def home_in_board(self) -> Pose:
+        """The home pose in this world's board frame (where the expert's plans start)."""
+        return self.board_pose.inverse() @ self.home_pose
 
     def _solve_home(self) -> np.ndarray:
         res = self.kinematics.ik(self.home_pose, HOME_Q_GUESS, max_iterations=HOME_IK_ITERATIONS)
@@ -358,6 +377,10 @@ class FoldWorld:
             self.data.ctrl[self.arm_actuators] = res.q
         return res.converged, res.position_error_m
 
+    def in_base(self, pose: Pose) -> Pose:
+        """A world-frame pose in the robot's base frame (actions, plate pose and calibration are given there)."""
+        return self.robot_base_pose.inverse() @ pose
+
     def plate_pose(self) -> Pose:
         """Current world pose of the plate frame (from the simulator)."""
         R = self.data.site_xmat[self.plate_site].reshape(3, 3)
@@ -412,6 +435,10 @@ class FoldWorld:
         """``T_world_cam`` of ``camera`` in the OpenCV convention (x right, y down, z forward)."""
         cid = self.model.camera(camera).id
         return camera_extrinsics(self.data.cam_xpos[cid], self.data.cam_xmat[cid])
+
+    def camera_in_base(self, camera: str) -> Pose:
+        """``T_base_cam``: ``camera``'s calibration to the robot's base, as observations report it."""
+        return self.in_base(self.extrinsics(camera))
 
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         # Created lazily, so a world built in one process and used in another (async envs) works.

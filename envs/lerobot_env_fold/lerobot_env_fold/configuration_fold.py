@@ -36,8 +36,14 @@ class FoldEnvConfig(EnvConfig):
         state (the explicit oracle ablation; an stg_pilqr policy trained from pixels reads the
         camera instead, through its ``stg_encoder`` step).
 
+    success_classifier: Table I's success, the four sub-processes in order and the clothing-state
+        classifier accepting the garment (True), or the sub-processes alone (False).
     Every episode also sends the camera's calibration, ``observation.intrinsics.<camera>`` (fx, fy,
-    cx, cy) and ``observation.extrinsics.<camera>`` (T_world_cam), and ``observation.frame_index``.
+    cx, cy) and ``observation.extrinsics.<camera>`` (T_base_cam, to the robot's base), and
+    ``observation.frame_index``. Actions and the plate pose are in the robot's base frame; each
+    episode starts at the home pose, with the board where the seed put it. The reward is the share of
+    the four sub-processes solved in order, so ``lerobot-eval``'s per-episode ``max_reward`` x 4 is
+    how many the run solved.
     """
 
     task: str | None = "left_fold"
@@ -52,6 +58,7 @@ class FoldEnvConfig(EnvConfig):
     episode_length: int = 120
     depth: bool = True
     graph_state: str = "none"
+    success_classifier: bool = True
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -98,4 +105,5 @@ class FoldEnvConfig(EnvConfig):
             "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
             "image_height": self.observation_height, "depth": self.depth, "max_episode_steps": self.episode_length,
             "oracle_state": self.graph_state == "oracle", "flat_keys": True,
+            "success_classifier": self.success_classifier,
         }

@@ -71,9 +71,11 @@ class FoldTrainConfig:
     garment: tshirt or shorts.
     cost: graph (refined Eq. 1 from pixels), stg (pure STG) or oracle (the simulator-state ablation).
     demo: the demonstration (graph and stg costs).
-    init: the initial controller: hold (K = 0, k = 0), video (k_t follows the demonstration video's
-        plate; graph, stg) or demo (the scripted demonstrator's delta poses; oracle only). Default:
-        video for graph and stg, demo for oracle.
+    init: the initial controller: hold (K = 0, k = 0: the home pose, with exploration noise), video
+        (k_t follows the plate path perceived in the demonstration video, mapped into the robot's
+        frame through the board its camera sees at the start; graph, stg) or oracle (the scripted
+        demonstrator's own delta poses from the simulator; the oracle ablation only). Default: hold
+        for graph and stg, oracle for oracle.
     horizon: the controller's T (default: the demonstration's length; the oracle's is its own).
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
@@ -109,7 +111,7 @@ class FoldTrainConfig:
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
         if self.init is None:
-            self.init = "demo" if self.cost == "oracle" else "video"
+            self.init = "oracle" if self.cost == "oracle" else "hold"
         require_choice(f"--init (with --cost={self.cost})", self.init,
                        INITS if self.cost == "oracle" else GRAPH_INITS)
         if self.horizon is not None and self.horizon < 2:

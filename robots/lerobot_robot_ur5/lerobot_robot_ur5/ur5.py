@@ -64,7 +64,6 @@ class UR5(Robot):
                                    tuple(config.workspace_low), tuple(config.workspace_high))
         self.control = self.receive = None
         self.commanded: Pose | None = None
-        self._identity = Pose(np.zeros(3), [1, 0, 0, 0])
 
     # ------------------------------------------------------------------ features
     @cached_property
@@ -166,7 +165,7 @@ class UR5(Robot):
         if missing:
             raise ValueError(f"action lacks {missing}; the UR5 takes {list(ACTION_NAMES)}")
         a = np.array([float(action[n]) for n in ACTION_NAMES])
-        target, clipped = apply_delta_pose(self.commanded, a, self.limits, self._identity)
+        target, clipped = apply_delta_pose(self.commanded, a, self.limits)
         if clipped:
             logger.warning("UR5 action limited: %s", "; ".join(clipped))
         self._check_link()

@@ -73,7 +73,7 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         out = dict(zip(STATE_NAMES, map(float, obs["agent_pos"]), strict=True))
         K = world.intrinsics()
         for cam in self.config.camera_names:
-            T = world.extrinsics(cam)
+            T = world.camera_in_base(cam)
             values = [K.fx, K.fy, K.cx, K.cy, *T.position, *T.quat]
             out |= {f"{cam}.{n}": float(v) for n, v in zip(CALIBRATION_NAMES, values, strict=True)}
             out[cam] = obs["pixels"][cam]
