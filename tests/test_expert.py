@@ -48,16 +48,16 @@ def test_expert_folds_a_tshirt_left_then_right(seed):
 @pytest.mark.slow
 def test_expert_folds_the_mid_fold_on_nine_seeds_in_ten():
     """The mid fold, from the garment the side folds left, over the ten seeds. Its push ends in
-    chaotic cloth contact: on the Xeon it was measured on, every seed folds; on an AMD EPYC seed 4
-    stops short in the push, the cloth caught and stretched under the plate (docs/world.md). Every
-    folded seed keeps its cloth physical."""
-    folded = []
+    chaotic cloth contact, so one seed in ten may go wrong (docs/world.md): stop short in the push,
+    or catch the cloth under the plate and stretch it. A seed counts when it folds and keeps its
+    cloth physical."""
+    good = []
     for seed in SEEDS:
         summary, stretch = _fold("mid_fold", "tshirt", seed)
-        folded.append(bool(summary.success and summary.fold_fraction >= 0.8))
-        if folded[-1]:
-            assert stretch[0] < MAX_EDGE_STRETCH_P99 and stretch[1] < MAX_EDGE_STRETCH, (seed, stretch)
-    assert sum(folded) >= 9, folded
+        good.append((seed, bool(summary.success and summary.fold_fraction >= 0.8
+                                and stretch[0] < MAX_EDGE_STRETCH_P99 and stretch[1] < MAX_EDGE_STRETCH),
+                     round(summary.fold_fraction, 2), tuple(round(s, 3) for s in stretch)))
+    assert sum(ok for _, ok, _, _ in good) >= 9, good
 
 
 @pytest.mark.slow

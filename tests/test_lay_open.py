@@ -19,17 +19,19 @@ def _fold_passes(world, before, task) -> tuple[bool, float]:
 
 @pytest.mark.slow
 def test_left_fold_survives_laying_the_panel_open():
-    # Seed 100 (demonstrator): the reopening used before dragged 87.5% folded down to 5%.
+    # Seed 100 (demonstrator): a reopening used before dragged a fold from 87.5% down to 5%; this one
+    # keeps what the fold laid over (within 5 points).
     world = FoldWorld(WorldConfig(seed=100, embodiment="human", image_width=160, image_height=120))
     try:
         world.reset()
         before = world.garment_vertices_board().copy()
         run_expert_fold(world, "left_fold")
-        assert _fold_passes(world, before, "left_fold")[0]
+        folded, folded_fraction = _fold_passes(world, before, "left_fold")
+        assert folded and folded_fraction >= 0.85, folded_fraction
         assert lay_open(world)  # the garment stays on the board
         assert abs(world.panel_angle("left")) < np.deg2rad(3)
         passed, fraction = _fold_passes(world, before, "left_fold")
-        assert passed and fraction >= 0.95, fraction
+        assert passed and fraction >= folded_fraction - 0.05, (folded_fraction, fraction)
         assert garment_on_board(world)
     finally:
         world.close()

@@ -98,17 +98,20 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _lerobot_record(root, episodes, log=subprocess.PIPE):
+def _lerobot_record(root, episodes, log=subprocess.PIPE, extra=()):
     cmd = [str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--teleop.type=fold_expert",
            "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", "--dataset.single_task=left fold",
-           f"--dataset.num_episodes={episodes}", *RECORD]
+           f"--dataset.num_episodes={episodes}", *RECORD, *extra]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True, preexec_fn=_default_sigint)
 
 
 @pytest.mark.slow
 def test_lerobot_record_then_replay_then_lerobot_eval(tmp_path):
+    """Recorded in the unmoved world and replayed there, the executions fold again. (On the paper's
+    protocol, the board put down anew per seed, open-loop replay folds at most 2 of 8:
+    benchmarks/protocol_baselines.py.)"""
     root = tmp_path / "fold_exec"
-    rec = _lerobot_record(root, 4)
+    rec = _lerobot_record(root, 4, extra=("--robot.randomize=false",))
     _, err = rec.communicate(timeout=900)
     assert rec.returncode == 0, err[-3000:]
     # A fresh process loads it: 7-D actions, decodable RGB, depth, intrinsics, the episode count.
@@ -129,8 +132,8 @@ def test_lerobot_record_then_replay_then_lerobot_eval(tmp_path):
     assert (policy_dir / "config.json").exists() and (policy_dir / "model.safetensors").exists()
     eval_dir = tmp_path / "eval"
     res = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={policy_dir}", "--env.type=fold",
-                          "--env.task=left_fold", "--eval.n_episodes=4", "--eval.batch_size=2", "--seed=0",
-                          "--policy.device=cpu", f"--output_dir={eval_dir}"],
+                          "--env.task=left_fold", "--env.randomize=false", "--eval.n_episodes=4",
+                          "--eval.batch_size=2", "--seed=0", "--policy.device=cpu", f"--output_dir={eval_dir}"],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     info = json.loads((eval_dir / "eval_info.json").read_text())

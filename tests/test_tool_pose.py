@@ -75,3 +75,31 @@ def test_rgbd_plate_pose_through_a_demonstration_from_the_oblique_view():
     with pytest.raises(ValueError, match="missing|no valid"):
         tracker.update(rgb, np.zeros_like(depth))
     w.close()
+
+
+def test_an_opencv_contour_refinement_failure_falls_back_to_subpixel_corners(monkeypatch):
+    """OpenCV's contour refinement asserts on some grazing markers (`nContours.size() >= 2`): the RGB-D
+    search then reads the frame with sub-pixel corners instead of failing the whole encode."""
+    import cv2
+
+    import lerobot_fold.perception.tool_pose as tool_pose
+
+    w = FoldWorld(WorldConfig(seed=1, embodiment="robot"))
+    w.set_plate_target(w.board_pose @ Pose([-0.05, 0.0, 0.25], [1, 0, 0, 0]))
+    w.step(200)
+    rgb, depth = w.render("workspace", width=640, height=480)
+    real, asked = tool_pose._aruco_detector, []
+
+    class Asserting:
+        def detectMarkers(self, grey):  # noqa: N802 (OpenCV's name)
+            raise cv2.error("nContours.size() >= 2 in function '_interpolate2Dline'")
+
+    def detector(refinement, *args):
+        asked.append(refinement)
+        return Asserting() if refinement == cv2.aruco.CORNER_REFINE_CONTOUR else real(refinement, *args)
+
+    monkeypatch.setattr(tool_pose, "_aruco_detector", detector)
+    est = ToolPoseTracker(w.intrinsics(640, 480), w.extrinsics("workspace")).update(rgb, depth)
+    assert est.detected and np.linalg.norm(est.pose_world.position - w.plate_pose().position) < 0.005
+    assert cv2.aruco.CORNER_REFINE_CONTOUR in asked and cv2.aruco.CORNER_REFINE_SUBPIX in asked
+    w.close()

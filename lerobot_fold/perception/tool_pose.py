@@ -172,7 +172,15 @@ class ToolPoseTracker:
 
     def _detect(self, refinement: int, grey: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """Tool markers (id, 4 x 2 corners in ``grey``'s pixels)."""
-        found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(grey)
+        try:
+            found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(grey)
+        except cv2.error:
+            # OpenCV's contour refinement asserts on a marker whose border yields too few contour
+            # points (a sliver of a marker at a grazing angle): sub-pixel corners then.
+            if refinement == cv2.aruco.CORNER_REFINE_SUBPIX:
+                raise
+            found, ids, _ = _aruco_detector(cv2.aruco.CORNER_REFINE_SUBPIX, max(grey.shape),
+                                            self.small_markers).detectMarkers(grey)
         if ids is None:
             return []
         return [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), found, strict=True)

@@ -32,7 +32,7 @@ import numpy as np
 from lerobot_fold.geometry.tasks import TASK_PANEL, TASKS
 from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.sim.cameras import look_at_quat
-from lerobot_fold.sim.expert import plan_fold
+from lerobot_fold.sim.expert import expert_params, plan_fold
 from lerobot_fold.sim.expert_steps import expert_fold_steps, run_expert_fold
 from lerobot_fold.sim.judge import panels_drawn_flat
 from lerobot_fold.sim.mid_fold_start import lay_open, send_tool_home
@@ -58,7 +58,7 @@ class StateSample:
 
 def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
     """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls back."""
-    plan = plan_fold(task, world.home_in_board, world.board, world.tool)
+    plan = plan_fold(task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment))
     steps = np.arange(1, int(np.ceil(plan.duration / control_dt)) + 1)
     rotating = [k for k in steps if plan.phase_at(k * control_dt) == "rotating"]
     last = rotating[int(fraction * (len(rotating) - 1))] if rotating else steps[len(steps) // 2]

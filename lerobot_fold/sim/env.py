@@ -46,7 +46,7 @@ from lerobot_fold.geometry.action import (
 from lerobot_fold.geometry.board import panel_corners
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM, N_ANCHORS
 from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
-from lerobot_fold.sim.expert import plan_fold
+from lerobot_fold.sim.expert import expert_params, plan_fold
 from lerobot_fold.sim.expert_steps import run_expert_fold
 from lerobot_fold.sim.judge import ClassifierJudge
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
@@ -291,8 +291,8 @@ class FoldEnv(gym.Env):
 class FoldExpert:
     """The scripted expert as a policy over a `FoldEnv`: the delta pose to the plan's next waypoint.
 
-    ``planner(task, start, board, tool) -> FoldPlan`` makes the plan (default `plan_fold`; e.g. a
-    mistaken one, `lerobot_fold.sim.imitations`)."""
+    ``planner(task, start, board, tool, params) -> FoldPlan`` makes the plan (default `plan_fold`;
+    e.g. a mistaken one, `lerobot_fold.sim.imitations`) with the embodiment's `expert_params`."""
 
     def __init__(self, env: FoldEnv, planner=plan_fold):
         self.env = env.unwrapped if hasattr(env, "unwrapped") else env
@@ -301,7 +301,7 @@ class FoldExpert:
 
     def reset(self) -> None:
         w = self.env.world
-        self.plan = self.planner(self.env.task, w.home_in_board, w.board, w.tool)
+        self.plan = self.planner(self.env.task, w.home_in_board, w.board, w.tool, expert_params(self.env.embodiment))
         self.t = 0.0
 
     @property

@@ -47,11 +47,10 @@ class ExpertParams:
     lift_angle: float = np.deg2rad(20.0)
     push_angle: float = np.deg2rad(118.0)
     press: float = 0.003  # how far the plate presses into the panel while pushing
-    # Contact point along the hinge, per panel (along each hinge's axis, `hinges`): the side panels
-    # are taken 8 cm in front of their middle, towards the UR5, so that the tool (its flange 16 cm
-    # behind the plate) stays within reach wherever the board lies; the bottom panel is pushed right
-    # of centre so the tool stays clear of the UR5's base column in front of the board.
-    along: tuple[tuple[str, float], ...] = (("left", -0.08), ("right", 0.08), ("bottom", -0.22))
+    # Contact point along the hinge, per panel (along each hinge's axis, `hinges`): the middle of a
+    # side panel's free edge, as a person takes it (`ROBOT_EXPERT` for the UR5's); the bottom panel is
+    # pushed right of centre so the tool stays clear of the UR5's base column in front of the board.
+    along: tuple[tuple[str, float], ...] = (("left", 0.0), ("right", 0.0), ("bottom", -0.22))
     t_home_to_above: float = 2.6
     t_descend: float = 0.8
     t_insert: float = 0.8
@@ -76,6 +75,17 @@ class ExpertParams:
             raise ValueError(f"{owner}.along={self.along!r} names panels other than "
                              f"{', '.join(TASK_PANEL.values())}")
         require_finite(owner, **{f"along[{panel}]": offset for panel, offset in along.items()})
+
+
+# The UR5's expert takes the side panels 8 cm in front of their middle, towards itself: its flange
+# sits 16 cm behind the plate, and on a board moved 5 cm away and turned 10 degrees the middle of a
+# side panel's edge is out of the arm's reach (docs/world.md). The demonstrator takes the middle.
+ROBOT_EXPERT = ExpertParams(along=(("left", -0.08), ("right", 0.08), ("bottom", -0.22)))
+
+
+def expert_params(embodiment: str) -> ExpertParams:
+    """The scripted expert's motion for ``embodiment`` (robot: `ROBOT_EXPERT`; human: the defaults)."""
+    return ROBOT_EXPERT if embodiment == "robot" else ExpertParams()
 
 
 def plate_on_panel(h: Hinge, angle: float, tilt: float, radius: float, offset: float,

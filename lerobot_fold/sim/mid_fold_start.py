@@ -19,7 +19,7 @@ import numpy as np
 
 from lerobot_fold import __version__
 from lerobot_fold.geometry.transforms import minimum_jerk
-from lerobot_fold.sim.expert import ExpertParams
+from lerobot_fold.sim.expert import expert_params
 from lerobot_fold.sim.world import FoldWorld
 
 _MEMORY: dict[str, np.ndarray] = {}
@@ -39,7 +39,7 @@ def cache_key(world: FoldWorld) -> str:
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
-                          "expert": asdict(ExpertParams()), "sizes": sizes, "version": __version__,
+                          "expert": asdict(expert_params(world.config.embodiment)), "sizes": sizes, "version": __version__,
                           "randomization": asdict(world.randomization),
                           "recipe": START_RECIPE},
                          sort_keys=True, default=str)

@@ -98,7 +98,7 @@ class FoldTrainConfig:
     rollouts_per_iteration: int = 10
     num_envs: int = 2
     parallel: bool = True
-    seed: int = 1000
+    seed: int = 0
     logger: str = "csv"
     resume: bool = False
     output_dir: Path = Path("outputs/train/stg_pilqr")
