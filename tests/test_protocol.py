@@ -116,7 +116,7 @@ def test_success_needs_the_four_sub_processes_and_the_classifier():
             rewards.append(reward)
             assert not terminated and not info["is_success"]
             if not all(info["phases"].values()):
-                assert judge.calls == []  # asked only once the four are solved
+                assert judge.calls == [] and info["classifier_accepted"] is None  # asked once the four are solved
         assert info["sub_processes"] == 4 and rewards[-1] == 1.0
         assert info["classifier_accepted"] is False and len(judge.calls) >= 1
         assert set(np.round(np.array(rewards) * 4)) <= {0, 1, 2, 3, 4}
@@ -132,7 +132,7 @@ def test_the_shipped_classifier_judges_by_default():
     env = FoldEnv(task="left_fold", seed=1, pixels=False)
     try:
         _, info = env.reset(seed=1)
-        assert info["classifier_accepted"] is False and env.judge is not None
+        assert info["classifier_accepted"] is None and env.judge is not None
         assert FoldEnv(task="left_fold", success_classifier=False).judge is None
     finally:
         env.close()

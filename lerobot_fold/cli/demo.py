@@ -1,13 +1,18 @@
-"""`lerobot-fold-demo`: the main job on the embedded default, from demonstration to evaluated policy.
+"""`lerobot-fold-demo`: the main job on the embedded default, the paper's pipeline from one
+demonstration video to an evaluated robot policy.
 
-1. Demonstrate: the scripted expert folds the T-shirt in the paper's order (left, right, then mid
-   from the garment the side folds left), with the demonstrator's hand-held tool and with the UR5;
-   per fold a summary, a video and a picture strip (before, mid-flip, after, panel laid open again).
-2. Learn: PILQR learns ``learn_task`` from a demonstration video (`lerobot-fold-train`: the scripted
-   demonstrator records one, it is STG-encoded, and the refined Eq. (1) between its graph and the
-   robot's, both from pixels, is the cost) and writes an stg_pilqr LeRobot policy folder.
-3. Evaluate: ``lerobot-eval`` scores that policy in the fold env (eval_info.json, videos); the
-   policy reads the robot's camera through its ``stg_encoder`` step.
+1. Record: the scripted demonstrator folds the garment once, recorded with `lerobot-record`
+   (`--robot.type=fold_demonstrator --teleop.type=fold_expert`): a LeRobot dataset with its RGB-D video.
+2. Encode: `lerobot-fold-encode` writes the demonstration's spatio-temporal graph beside it.
+3. Learn: `lerobot-fold-train --cost=graph --init=hold`: PILQR from the home pose, the refined
+   Eq. (1) between the demonstration's graph and the robot's own camera's, every rollout on a board
+   put down anew (the paper's protocol).
+4. Evaluate: `lerobot-eval` on held-out seeds; the policy reads the robot's camera through its
+   ``stg_encoder`` step.
+5. Report: ``report.png`` (demonstration strip, the learned episodes' first and last frames, the
+   learning curve, the sub-process counts) and ``report.json``.
+``--expert_folds=true`` also films the scripted expert's folds (both embodiments, every fold) as
+videos and strips. ``--quick=true``: the smallest run of every stage, for a test.
 
     lerobot-fold-demo --output_dir=outputs/demo
 """
@@ -15,6 +20,7 @@
 import json
 import subprocess
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,52 +28,55 @@ import draccus
 import numpy as np
 
 import lerobot_fold  # noqa: F401
-from lerobot_fold.geometry.tasks import GARMENTS, TASK_PANEL, TASKS
+from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_non_negative
 from lerobot_fold.utils.video import write_mp4
 
+# Held-out evaluation seeds start here (disjoint from the training rollouts' seeds, `iteration_seed`).
+EVAL_SEED = 1000
+
 
 @dataclass
 class DemoConfig:
     """Args:
-    output_dir: where summaries, videos and strips go.
+    output_dir: where the datasets, the policy, the evaluation and the report go.
+    task: the fold to demonstrate, learn and evaluate.
     garment: tshirt or shorts.
-    seed: world seed.
-    embodiments: which embodiments fold (robot, human).
-    tasks: which folds, in order.
-    learn_task: the fold PILQR learns and lerobot-eval scores ("" skips stages 2 and 3).
-    learn_cost: graph (refined Eq. 1 from pixels), stg (pure STG) or oracle (the simulator-state ablation).
-    learn_iterations, learn_rollouts: PILQR iterations and rollouts per iteration.
-    eval_episodes: lerobot-eval episodes (seeds 0 .. n-1).
+    demo_seed: the demonstrator's world seed.
+    iterations, rollouts: PILQR iterations and rollouts per iteration.
+    eval_episodes: lerobot-eval episodes, on seeds EVAL_SEED, EVAL_SEED + 1, ...
+    expert_folds: also film the scripted expert's folds (embodiments x tasks, seed demo_seed).
+    embodiments, tasks: which expert folds to film.
+    quick: one iteration of two rollouts and one evaluation episode (a test of the pipeline).
     """
 
     output_dir: Path = Path("outputs/demo")
+    task: str = "left_fold"
     garment: str = "tshirt"
-    seed: int = 0
+    demo_seed: int = 0
+    iterations: int = 8
+    rollouts: int = 8
+    eval_episodes: int = 8
+    expert_folds: bool = False
     embodiments: list[str] = field(default_factory=lambda: ["human", "robot"])
     tasks: list[str] = field(default_factory=lambda: list(TASKS))
-    learn_task: str = "left_fold"
-    learn_cost: str = "graph"
-    learn_iterations: int = 3
-    learn_rollouts: int = 10
-    eval_episodes: int = 4
+    quick: bool = False
 
     def __post_init__(self):
-        require_choice("DemoConfig.garment", self.garment, GARMENTS)
-        require_non_negative("DemoConfig", seed=self.seed)
+        require_choice("--task", self.task, TASKS)
+        require_choice("--garment", self.garment, GARMENTS)
+        require_non_negative("DemoConfig", demo_seed=self.demo_seed)
         for embodiment in self.embodiments:
-            require_choice("DemoConfig.embodiments", embodiment, EMBODIMENTS)
+            require_choice("--embodiments", embodiment, EMBODIMENTS)
         for task in self.tasks:
-            require_choice("DemoConfig.tasks", task, TASKS)
-        if self.learn_task and self.learn_task not in TASKS:
-            raise ValueError(f"DemoConfig.learn_task={self.learn_task!r} is not one of {', '.join(TASKS)} "
-                             "or '' (no learning)")
-        require_choice("DemoConfig.learn_cost", self.learn_cost, ("graph", "stg", "oracle"))
-        require_at_least("DemoConfig", 1, learn_iterations=self.learn_iterations,
-                         learn_rollouts=self.learn_rollouts, eval_episodes=self.eval_episodes)
+            require_choice("--tasks", task, TASKS)
+        require_at_least("DemoConfig", 1, iterations=self.iterations, rollouts=self.rollouts,
+                         eval_episodes=self.eval_episodes)
+        if self.quick:
+            self.iterations, self.rollouts, self.eval_episodes = 1, 2, 1
 
 
 def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np.ndarray]:
@@ -95,19 +104,20 @@ def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np
 
 
 def run(cfg: DemoConfig) -> list[dict]:
+    """Film the scripted expert's folds (``cfg.embodiments`` x ``cfg.tasks``): videos, strips, summary.json."""
     import imageio.v3 as iio
 
-    out = Path(cfg.output_dir)
+    out = Path(cfg.output_dir) / "expert"
     out.mkdir(parents=True, exist_ok=True)
     results = []
     for embodiment in cfg.embodiments:
         for task in cfg.tasks:
-            env = FoldEnv(task=task, garment=cfg.garment, embodiment=embodiment, seed=cfg.seed, depth=False)
+            env = FoldEnv(task=task, garment=cfg.garment, embodiment=embodiment, seed=cfg.demo_seed, depth=False)
             try:
-                summary, frames, strip = fold_with_strip(env, cfg.seed)
+                summary, frames, strip = fold_with_strip(env, cfg.demo_seed)
             finally:
                 env.close()
-            stem = f"{task}_{embodiment}_{cfg.garment}_seed{cfg.seed}"
+            stem = f"{task}_{embodiment}_{cfg.garment}_seed{cfg.demo_seed}"
             write_mp4(out / f"{stem}.mp4", frames, fps=env.metadata["render_fps"])
             iio.imwrite(out / f"{stem}_strip.png", strip)
             results.append(summary)
@@ -117,43 +127,91 @@ def run(cfg: DemoConfig) -> list[dict]:
     return results
 
 
-def learn_and_evaluate(cfg: DemoConfig) -> dict:
-    """PILQR on ``cfg.learn_task`` with `lerobot-fold-train` (``cfg.learn_cost``), then `lerobot-eval` of the
-    policy."""
+def _run(cmd: list[str], log: Path) -> None:
+    """Run one pipeline command, its output in ``log``; on failure, say which and where to look."""
+    print("$ " + " ".join(cmd), flush=True)
+    with log.open("w") as f:
+        done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+        raise SystemExit(f"error: {Path(cmd[0]).name} failed (exit {done.returncode}); its log is {log}:\n{tail}")
+
+
+def _has_episodes(root: Path) -> bool:
+    """Whether ``root`` holds a LeRobot dataset with at least one saved episode (a finished stage)."""
+    info = root / "meta" / "info.json"
+    return info.exists() and json.loads(info.read_text()).get("total_episodes", 0) >= 1
+
+
+def pipeline(cfg: DemoConfig) -> dict:
+    """Record, encode, learn, evaluate and report (the module docstring); returns the result summary."""
+    from lerobot_fold.evaluation.report import table_counts, write_report
+
     out = Path(cfg.output_dir)
-    train_dir = out / f"train_{cfg.learn_task}"
-    bin_dir = Path(sys.executable).parent
-    cmd = [str(bin_dir / "lerobot-fold-train"), f"--task={cfg.learn_task}", f"--garment={cfg.garment}",
-           f"--cost={cfg.learn_cost}", f"--demo_seed={cfg.seed}", f"--iterations={cfg.learn_iterations}",
-           f"--rollouts_per_iteration={cfg.learn_rollouts}", f"--output_dir={train_dir}"]
-    print(" ".join(cmd))
-    subprocess.run(cmd, check=True)
+    out.mkdir(parents=True, exist_ok=True)
+    bin_dir, logs = Path(sys.executable).parent, out / "logs"
+    logs.mkdir(exist_ok=True)
+    demo, encoded, train_dir, eval_dir = (out / "demonstration", out / "demonstration_stg", out / "train",
+                                          out / "eval")
+    # A rerun in the same folder continues it (the stages done are kept): only for the same demonstration.
+    source, record = {"task": cfg.task, "garment": cfg.garment, "demo_seed": cfg.demo_seed}, out / "pipeline.json"
+    if record.exists() and json.loads(record.read_text()) != source:
+        raise SystemExit(f"error: --output_dir={out} holds a run of {record.read_text().strip()}, not {source}: "
+                         "use another --output_dir")
+    record.write_text(json.dumps(source))
+    times, t0 = {}, time.perf_counter()
+    if demo.exists() and not _has_episodes(demo):
+        raise SystemExit(f"error: {demo} holds an unfinished recording (no saved episode): delete it to "
+                         "record again, or use another --output_dir")
+    if not _has_episodes(demo):
+        _run([str(bin_dir / "lerobot-record"), "--robot.type=fold_demonstrator", f"--robot.task={cfg.task}",
+              f"--robot.garment={cfg.garment}", f"--robot.seed={cfg.demo_seed}", "--teleop.type=fold_expert",
+              "--dataset.repo_id=local/fold_demo", f"--dataset.root={demo}",
+              f"--dataset.single_task={TASK_DESCRIPTIONS[cfg.task]}", "--dataset.num_episodes=1",
+              "--dataset.episode_time_s=40", "--dataset.reset_time_s=0", "--dataset.push_to_hub=false",
+              "--dataset.fps=10", "--display_data=false", "--play_sounds=false"], logs / "record.log")
+    times["record_s"] = time.perf_counter() - t0
+    if not _has_episodes(encoded):
+        _run([str(bin_dir / "lerobot-fold-encode"), "--dataset.repo_id=local/fold_demo", f"--dataset.root={demo}",
+              f"--output_root={encoded}", f"--task={cfg.task}", "--progress=false"], logs / "encode.log")
+    times["encode_s"] = time.perf_counter() - t0 - sum(times.values())
+    _run([str(bin_dir / "lerobot-fold-train"), f"--task={cfg.task}", f"--garment={cfg.garment}", "--cost=graph",
+          "--init=hold", "--init_std_position=0.01", "--init_std_orientation=0.01",
+          "--graph_weights.rotation=20", "--demo.repo_id=local/fold_demo_stg", f"--demo.root={encoded}",
+          f"--iterations={cfg.iterations}", f"--rollouts_per_iteration={cfg.rollouts}",
+          f"--output_dir={train_dir}", *(["--resume=true"] if any(train_dir.glob("checkpoints/iteration_*")) else [])],
+         logs / "train.log")
+    times["train_s"] = time.perf_counter() - t0 - sum(times.values())
     train = json.loads((train_dir / "train_summary.json").read_text())
-    eval_dir = out / f"eval_{cfg.learn_task}"
-    cmd = [str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}",
-           "--env.type=fold", f"--env.task={cfg.learn_task}", f"--env.garment={cfg.garment}",
-           *(["--env.graph_state=oracle"] if cfg.learn_cost == "oracle" else []),
-           f"--eval.n_episodes={cfg.eval_episodes}", "--eval.batch_size=2",
-           "--seed=0", "--policy.device=cpu", f"--output_dir={eval_dir}"]
-    print(" ".join(cmd))
-    subprocess.run(cmd, check=True)
-    overall = json.loads((eval_dir / "eval_info.json").read_text())["overall"]
-    result = {"task": cfg.learn_task, "cost": cfg.learn_cost, "rollouts_used": train["rollouts_used"], "train_wall_time_s": train["wall_time_s"],
-              "pc_success": overall["pc_success"], "n_episodes": overall["n_episodes"],
-              "policy_path": train["policy_path"], "eval_dir": str(eval_dir)}
-    (out / "learned_policy.json").write_text(json.dumps(result, indent=2))
+    _run([str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}", "--env.type=fold",
+          f"--env.task={cfg.task}", f"--env.garment={cfg.garment}", f"--eval.n_episodes={cfg.eval_episodes}",
+          "--eval.batch_size=1", f"--seed={EVAL_SEED}", "--policy.device=cpu", f"--output_dir={eval_dir}"],
+         logs / "eval.log")
+    times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
+    demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]
+    report = write_report(out, demo_video, train, eval_dir,
+                          f"{cfg.task} from one demonstration video: PILQR from the home pose, refined Eq. (1), "
+                          f"{train['rollouts_used']} rollouts", first_seed=EVAL_SEED)
+    counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), EVAL_SEED)
+    result = {"task": cfg.task, "rollouts_used": train["rollouts_used"], "table": counts,
+              "policy_path": train["policy_path"], "eval_dir": str(eval_dir), "report": str(report),
+              "times_s": {k: round(v, 1) for k, v in times.items()},
+              "wall_time_s": round(time.perf_counter() - t0, 1)}
+    (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
 
 
 @draccus.wrap()
 def _main(cfg: DemoConfig) -> None:
-    results = run(cfg)
-    ok = sum(r["success"] for r in results)
-    print(f"{ok}/{len(results)} expert folds succeeded; outputs in {cfg.output_dir}")
-    if cfg.learn_task:
-        learned = learn_and_evaluate(cfg)
-        print(f"PILQR ({learned['rollouts_used']} rollouts, {learned['train_wall_time_s']:.0f} s) -> lerobot-eval "
-              f"{cfg.learn_task}: {learned['pc_success']:.0f}% of {learned['n_episodes']} episodes")
+    if cfg.expert_folds:
+        results = run(cfg)
+        print(f"{sum(r['success'] for r in results)}/{len(results)} expert folds succeeded")
+    result = pipeline(cfg)
+    t = result["table"]
+    print(f"{cfg.task}: PILQR from home, {result['rollouts_used']} rollouts -> lerobot-eval on "
+          f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
+          f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "
+          f"report {result['report']}, {result['wall_time_s']:.0f} s")
 
 
 def main() -> None:

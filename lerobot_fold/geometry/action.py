@@ -27,7 +27,7 @@ class ActionLimits:
         max_linear_step: metres per action.
         max_angular_step: radians per action.
         workspace_low, workspace_high: box for the plate centre, robot base frame, metres. The
-            default is the simulated UR5's: its base 45 cm in front of the board's nominal place,
+            default is the simulated UR5's: its base 40 cm in front of the board's nominal place,
             x towards the board; the box holds every fold of a board moved by up to ±5 cm and
             ±10°, and its floor is 2.2 cm under the board's top (the plate slides under a panel).
     """

@@ -19,8 +19,8 @@ def _slices(sizes: dict[str, int]) -> dict[str, slice]:
     return out
 
 
-# 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less tool), plate position (m, world),
-# plate quaternion (w, x, y, z).
+# 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less tool), plate position (m) and
+# plate quaternion (w, x, y, z) in the robot's base frame.
 AGENT_POS = _slices({"joint_angles": len(JOINT_NAMES), "plate_position": 3, "plate_quat": 4})
 AGENT_POS_DIM = AGENT_POS["plate_quat"].stop  # 13
 JOINT_FEATURE_NAMES = tuple(f"{j}.pos" for j in JOINT_NAMES)  # LeRobot's motor naming
@@ -28,8 +28,8 @@ PLATE_POSE_NAMES = ("plate_x", "plate_y", "plate_z", "plate_qw", "plate_qx", "pl
 # The names of observation.state's entries in every dataset we record (robot, twin, demonstrator).
 AGENT_POS_NAMES = JOINT_FEATURE_NAMES + PLATE_POSE_NAMES
 
-# A camera's calibration as recorded beside its frames: intrinsics (pixels) and T_world_cam
-# (position in metres, quaternion w-x-y-z; OpenCV camera frame).
+# A camera's calibration as recorded beside its frames: intrinsics (pixels) and T_base_cam, the
+# camera calibrated to the robot's base (position in metres, quaternion w-x-y-z; OpenCV camera frame).
 INTRINSICS_NAMES = ("fx", "fy", "cx", "cy")
 POSE_NAMES = ("x", "y", "z", "qw", "qx", "qy", "qz")
 CALIBRATION_NAMES = INTRINSICS_NAMES + POSE_NAMES

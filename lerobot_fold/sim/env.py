@@ -22,7 +22,8 @@ accepting the garment (`lerobot_fold.sim.judge`; ``success_classifier=False`` dr
 The reward of a step is the share of the four sub-processes solved so far (0, 0.25, ... 1), so
 ``lerobot-eval``'s per-episode ``max_reward`` times 4 is the number the run solved in order.
 ``info``: ``is_success``, ``phases`` {approaching, lifting, rotating, pushing: bool},
-``sub_processes`` (how many, in order), ``classifier_accepted``, ``fold_fraction``, ``fold_error_m``,
+``sub_processes`` (how many, in order), ``classifier_accepted`` (None until the four are solved; then
+the verdict, asked again each step until it accepts), ``fold_fraction``, ``fold_error_m``,
 ``clipped`` (why the action was limited, empty if it was not).
 The episode terminates on success and is truncated after ``max_episode_steps``.
 """
@@ -195,7 +196,7 @@ class FoldEnv(gym.Env):
         self._steps = 0
         self._tracker = PhaseTracker(self.task, world.board, world.tool, world.garment_vertices_board(),
                                      self.thresholds)
-        self._accepted = None if self.judge is None else False
+        self._accepted: bool | None = None  # the classifier's verdict, once the four sub-processes are solved
         self._phases = self._update_phases()
         return self._observation(), self._info([], 0.0)
 
@@ -211,7 +212,8 @@ class FoldEnv(gym.Env):
         world.step(int(round(self.control_dt / world.model.opt.timestep)))
         self._steps += 1
         self._phases = self._update_phases()
-        if self._tracker.success and self._accepted is False:
+        if self._tracker.success and self.judge is not None and self._accepted is not True:
+            # judged on every step until it accepts: the tool retreating clears the camera's view
             self._accepted = self.judge.accepts(world, self.task)
         success = self.success
         obs = self._observation()
@@ -228,7 +230,7 @@ class FoldEnv(gym.Env):
     @property
     def success(self) -> bool:
         """Table I's success: all four sub-processes, and the classifier's acceptance where it judges."""
-        return self._tracker.success and self._accepted is not False
+        return self._tracker.success and (self.judge is None or self._accepted is True)
 
     def render(self):
         rgb, _ = self.world.render(self.cameras[0], depth=False)

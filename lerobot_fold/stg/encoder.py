@@ -117,14 +117,15 @@ class StgEncoder:
     @classmethod
     def from_calibration(cls, intrinsics: np.ndarray, extrinsics: np.ndarray, width: int, height: int,
                          config: StgEncoderConfig | None = None, fps: float = 10.0) -> StgEncoder:
-        """From the recorded calibration vectors: (fx, fy, cx, cy) and T_world_cam as position +
-        quaternion (w, x, y, z), OpenCV camera frame."""
+        """From the recorded calibration vectors: (fx, fy, cx, cy) and the camera's pose in the
+        calibration frame (T_base_cam in the env and our datasets) as position + quaternion (w, x, y,
+        z), OpenCV camera frame."""
         k, e = np.asarray(intrinsics, np.float64), np.asarray(extrinsics, np.float64)
         return cls(CameraIntrinsics(int(width), int(height), *k), Pose(e[:3], e[3:]), config, fps)
 
     @property
     def board_pose(self) -> Pose:
-        """T_world_board as the camera perceives it (after the first frame)."""
+        """The board's pose in the calibration frame as the camera perceives it (after the first frame)."""
         return self.source.board.state.board_pose
 
     def update(self, rgb: np.ndarray, depth: np.ndarray,

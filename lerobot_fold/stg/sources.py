@@ -140,8 +140,8 @@ class PerceptionGraphSource:
         self._k = 0
 
     def update(self, rgb: np.ndarray, depth: np.ndarray, plate_world: Pose | None = None) -> list[GraphFrame]:
-        """The frames this video frame completes. ``plate_world``: the plate's pose in the world from the
-        arm's own kinematics, when the camera is a robot's (it replaces the marker, never missing);
+        """The frames this video frame completes. ``plate_world``: the plate's pose in the calibration
+        frame (the robot's base) from the arm's own kinematics, when the camera is a robot's (it replaces the marker, never missing);
         None: the plate from the ArUco cube (a demonstrator's tool has no joints)."""
         t, self._k = self._k * self.dt, self._k + 1
         if self.board.state is None:
