@@ -32,7 +32,7 @@ def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
                          capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, (res.stdout[-2000:], res.stderr[-3000:])
     result = json.loads((tmp_path / "result.json").read_text())
-    assert result["rollouts_used"] == 2 and result["table"]["episodes"] == 1
+    assert result["rollouts_used"] == 3 and result["table"]["episodes"] == 1
     assert result["table"]["seeds"] == [1000]  # held out: training rollouts use other seeds
     info = json.loads((tmp_path / "demonstration" / "meta" / "info.json").read_text())
     assert info["robot_type"] == "fold_demonstrator" and info["total_episodes"] == 1

@@ -50,7 +50,7 @@ class DemoConfig:
     eval_episodes: lerobot-eval episodes, on seeds EVAL_SEED, EVAL_SEED + 1, ...
     expert_folds: also film the scripted expert's folds (embodiments x tasks, seed demo_seed).
     embodiments, tasks: which expert folds to film.
-    quick: one iteration of two rollouts and one evaluation episode (a test of the pipeline).
+    quick: one iteration of three rollouts and one evaluation episode (a test of the pipeline).
     """
 
     output_dir: Path = Path("outputs/demo")
@@ -76,7 +76,7 @@ class DemoConfig:
         require_at_least("DemoConfig", 1, iterations=self.iterations, rollouts=self.rollouts,
                          eval_episodes=self.eval_episodes)
         if self.quick:
-            self.iterations, self.rollouts, self.eval_episodes = 1, 2, 1
+            self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
 
 
 def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np.ndarray]:
