@@ -44,6 +44,10 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     np.testing.assert_allclose(resumed.learner.policy.k, full.learner.policy.k, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(resumed.learner.policy.K, full.learner.policy.K, rtol=1e-9, atol=1e-12)
     assert [h["mean_cost"] for h in resumed.history] == pytest.approx([h["mean_cost"] for h in full.history])
+    # Resuming a finished run does nothing more and gives its controller back.
+    again = PILQRTrainer(toy_task(), config(tmp_path, "part", 4, resume=True))
+    np.testing.assert_array_equal(again.train(progress=False).k, resumed.learner.policy.k)
+    assert again.rollouts_used == resumed.rollouts_used
 
 
 class CrashingEnv(PointContactEnv):

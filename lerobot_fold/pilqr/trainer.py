@@ -274,5 +274,5 @@ class PILQRTrainer:
                 self.save_checkpoint()
                 bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
         finally:
-            env.close()
+            env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do
         return self.learner.policy
