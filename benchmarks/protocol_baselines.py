@@ -78,7 +78,7 @@ def main() -> None:
             replay = replay_actions(task, train, Path(tmp) / "exec")
 
         def replayed(env, t, state, replay=replay):
-            return replay[min(t, len(replay) - 1)] if t < len(replay) else np.zeros(7, np.float32)
+            return replay[t] if t < len(replay) else np.zeros(7, np.float32)
 
         def hold(env, t, state):
             return np.zeros(7, np.float32)

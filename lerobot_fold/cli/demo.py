@@ -189,10 +189,10 @@ def pipeline(cfg: DemoConfig) -> dict:
          logs / "eval.log")
     times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]
-    report = write_report(out, demo_video, train, eval_dir,
-                          f"{cfg.task} from one demonstration video: PILQR from the home pose, refined Eq. (1), "
-                          f"{train['rollouts_used']} rollouts", first_seed=EVAL_SEED)
     counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), EVAL_SEED)
+    report = write_report(out, demo_video, train, eval_dir, counts,
+                          f"{cfg.task} from one demonstration video: PILQR from the home pose, refined Eq. (1), "
+                          f"{train['rollouts_used']} rollouts")
     result = {"task": cfg.task, "rollouts_used": train["rollouts_used"], "table": counts,
               "policy_path": train["policy_path"], "eval_dir": str(eval_dir), "report": str(report),
               "times_s": {k: round(v, 1) for k, v in times.items()},

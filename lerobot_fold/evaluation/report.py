@@ -47,11 +47,10 @@ def table_counts(eval_info: dict, first_seed: int | None = None) -> dict:
 
 
 def write_report(out_dir: str | Path, demo_video: str | Path, train_summary: dict, eval_dir: str | Path,
-                 title: str, first_seed: int | None = None) -> Path:
+                 counts: dict, title: str) -> Path:
     """``out_dir``/report.png (and report.json): demonstration strip, the first and last frame of up to
-    four evaluated episodes, the learning curve, the sub-process counts."""
+    four episodes of the evaluation in ``eval_dir``, the learning curve, and ``counts`` (`table_counts`)."""
     out_dir, eval_dir = Path(out_dir), Path(eval_dir)
-    counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), first_seed)
     videos = sorted((eval_dir / "videos").rglob("*.mp4"))[:4]
     fig = plt.figure(figsize=(12, 9.5))
     grid = fig.add_gridspec(3, 4, height_ratios=[1, 1, 1.1])
