@@ -41,6 +41,24 @@ def test_lead_in_runs_from_the_robot_to_the_first_sighting_and_resampling_keeps_
     np.testing.assert_allclose(long.ee[[0, -1]], led.ee[[0, -1]])
 
 
+def test_lead_out_returns_from_the_last_sighting_to_home_and_is_costed_on_every_edge(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")  # sightings 3..6, then 2 held frames
+    home = Pose(demo.ee[6] + [0.0, 0.0, 0.2], [1.0, 0, 0, 0])
+    led = demo.with_lead_out(home, step_m=0.04)
+    assert len(led) == 7 + 5  # the held frames dropped, 20 cm in 4 cm steps
+    np.testing.assert_allclose(led.ee[:7], demo.ee[:7])
+    np.testing.assert_allclose(led.ee[7], demo.ee[6] + [0, 0, 0.04])
+    np.testing.assert_allclose(led.ee[-1], home.position)
+    np.testing.assert_allclose(led.quat[-1], home.quat, atol=1e-12)
+    np.testing.assert_array_equal(led.measured, [False] * 3 + [True] * 9)
+    assert led.flags[7:].all() and (led.board[7:] == demo.board[6]).all()
+    cost = GraphCost(led, GraphCostWeights(graph=1.0, action=1.0))
+    off = led.ee[-1] + [0.0, 0.0, 0.1]  # 10 cm off home: each of the 16 edges counts it
+    assert cost.step_cost(len(led) - 1, off, led.board[-1], led.quat[-1], np.zeros(7)) == pytest.approx(1.6)
+    with pytest.raises(ValueError, match="step_m"):
+        demo.with_lead_out(home, step_m=0.0)
+
+
 def test_step_cost_is_eq1_on_measured_steps_and_pure_stg_bounds_refined(synthetic_graph):
     demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
     w = GraphCostWeights(graph=10.0, action=2.0)

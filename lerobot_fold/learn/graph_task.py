@@ -45,13 +45,16 @@ GRAPH_COSTS = ("graph", "stg")
 # Initial controllers: hold the pose, or follow the demonstration video's plate motion.
 GRAPH_INITS = ("hold", "video")
 N_BOARD = len(BOARD_IDS)
+# The lead-out's plate step per frame (the action limit is 5 cm).
+LEAD_OUT_STEP_M = 0.04
 
 
 @dataclass
 class DemoGraph:
     """The demonstration's graph per frame, board frame: plate [N, 3] and quaternion [N, 4], board
     vertices [N, 16, 3], flags F [N, 16], and ``measured`` [N]: whether the plate vertex of that
-    frame comes from a sighting of the marker (or from interpolating between two sightings)."""
+    frame is costed: it comes from a sighting of the marker (or from interpolating between two
+    sightings), or from the lead-out (`with_lead_out`)."""
 
     task: str
     ee: np.ndarray
@@ -115,6 +118,25 @@ class DemoGraph:
             ee[k] = (1 - s) * start.position + s * self.ee[first]
             quat[k] = slerp(start.quat, self.quat[first], s)
         return DemoGraph(self.task, ee, quat, self.board, self.flags, self.measured)
+
+    def with_lead_out(self, home: Pose, step_m: float = LEAD_OUT_STEP_M) -> DemoGraph:
+        """The frames after the marker's last sighting (held at it: no measurement) replaced by the
+        straight path from that sighting back to ``home`` (the robot's start, board frame), one frame
+        per ``step_m`` metres. The demonstrator walks out of view there; a robot returns to where it
+        started, and its camera sees the folded garment only once the arm is clear of it. These frames
+        are costed with every plate-board edge kept (F = 1) against the board as last seen: the
+        retreat is the robot's own protocol, not something the video measured."""
+        require_positive("with_lead_out", step_m=step_m)
+        last = len(self) - 1 - int(np.argmax(self.measured[::-1]))
+        steps = max(1, int(np.ceil(np.linalg.norm(home.position - self.ee[last]) / step_m)))
+        s = np.arange(1, steps + 1) / steps
+        ee = (1 - s[:, None]) * self.ee[last] + s[:, None] * home.position
+        quat = np.stack([slerp(self.quat[last], home.quat, k) for k in s])
+        keep = slice(0, last + 1)
+        return DemoGraph(self.task, np.concatenate([self.ee[keep], ee]), np.concatenate([self.quat[keep], quat]),
+                         np.concatenate([self.board[keep], np.repeat(self.board[last:last + 1], steps, 0)]),
+                         np.concatenate([self.flags[keep], np.ones((steps, N_BOARD), bool)]),
+                         np.concatenate([self.measured[keep], np.ones(steps, bool)]))
 
 
 @dataclass
@@ -287,17 +309,21 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
 
 def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
                     horizon: int | None = None, garment: str = "tshirt", init: str = "video",
-                    camera: str = "workspace", seed: int = 0) -> TrainingTask:
+                    camera: str = "workspace", seed: int = 0, lead_out: bool = True) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
     ``stg``: pure STG) on the robot's own camera; ``init``: hold, or video (`video_actions`). The frames
     before the demonstration's first sighting of the marker become the lead-in from the robot's
-    start (`DemoGraph.with_lead_in`)."""
+    start (`DemoGraph.with_lead_in`); with ``lead_out`` those after its last sighting become the
+    return to that start (`DemoGraph.with_lead_out`). ``horizon``: T (default: that graph's length)."""
     require_choice("cost", cost, GRAPH_COSTS)
     require_choice("init", init, GRAPH_INITS)
-    T = horizon or len(demo)
     task = demo.task
     board_pose, start = robot_start(task, garment, seed, camera)
-    resampled = demo.with_lead_in(start).resample(T)
+    led = demo.with_lead_in(start)
+    if lead_out:
+        led = led.with_lead_out(start)
+    T = horizon or len(led)
+    resampled = led.resample(T)
     loss = GraphCost(resampled, weights, use_flags=cost == "graph")
 
     options = FoldEnvOptions(task=task, garment=garment, cameras=(camera,), flat_keys=True,

@@ -42,6 +42,7 @@ from lerobot_fold.learn.graph_task import (
 from lerobot_fold.pilqr.algorithm import PILQRConfig
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.validation import require_choice
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
@@ -76,7 +77,10 @@ class FoldTrainConfig:
         frame through the board its camera sees at the start; graph, stg) or oracle (the scripted
         demonstrator's own delta poses from the simulator; the oracle ablation only). Default: hold
         for graph and stg, oracle for oracle.
-    horizon: the controller's T (default: the demonstration's length; the oracle's is its own).
+    horizon: the controller's T (default: the demonstration's length with its lead-out; the oracle's
+        is its own).
+    lead_out: the demonstration's frames after the marker's last sighting become the robot's return
+        to its start, costed (graph and stg; `DemoGraph.with_lead_out`); false: they cost nothing.
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
@@ -91,6 +95,7 @@ class FoldTrainConfig:
     demo: DemoArgs = field(default_factory=DemoArgs)
     init: str | None = None
     horizon: int | None = None
+    lead_out: bool = True
     init_std_position: float = 0.003
     init_std_orientation: float = 0.003
     demo_seed: int = 0
@@ -142,7 +147,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
         demo_info = {"demo_root": str(root), "demo_frames": len(demo),
                      "demo_measured": int(demo.measured.sum())}
         task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
-                               garment=cfg.garment, init=cfg.init, seed=cfg.seed)
+                               garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost)
@@ -215,7 +220,7 @@ def _main(cfg: FoldTrainConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":
