@@ -24,6 +24,7 @@ from lerobot_fold.classify.classifier import DEFAULT_MODEL, ClothingStateClassif
 from lerobot_fold.classify.dataset import LABELS, FeatureSet, load_feature_sets
 from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.clothing_sessions import render_sessions
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -160,7 +161,7 @@ def run_command(argv: list[str]) -> dict:
 
 
 def main() -> None:
-    run_command(sys.argv[1:])
+    run_cli(lambda: run_command(sys.argv[1:]))
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from lerobot_fold.evaluation.cost_curves import (
     run_cost_curves,
     write_report,
 )
+from lerobot_fold.utils.cli import run_cli
 
 
 @draccus.wrap()
@@ -30,7 +31,7 @@ def _main(cfg: CostCurvesConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL,
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_non_negative
 from lerobot_fold.utils.video import write_mp4
 
@@ -73,8 +74,9 @@ class DemoConfig:
             require_choice("--embodiments", embodiment, EMBODIMENTS)
         for task in self.tasks:
             require_choice("--tasks", task, TASKS)
-        require_at_least("DemoConfig", 1, iterations=self.iterations, rollouts=self.rollouts,
-                         eval_episodes=self.eval_episodes)
+        require_at_least("DemoConfig", 1, iterations=self.iterations, eval_episodes=self.eval_episodes)
+        # PI2's KL step (1.0) must stay under log(rollouts): checked here, before the demonstration is filmed
+        require_at_least("DemoConfig", 3, rollouts=self.rollouts)
         if self.quick:
             self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
 
@@ -215,7 +217,7 @@ def _main(cfg: DemoConfig) -> None:
 
 
 def main() -> None:
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ from lerobot_fold.descriptor.training import (
 )
 from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.descriptor_scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -240,7 +241,7 @@ def run_command(argv: list[str]) -> dict:
 
 
 def main() -> None:
-    run_command(sys.argv[1:])
+    run_cli(lambda: run_command(sys.argv[1:]))
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import draccus
 
 from lerobot_fold.stg.dataset_transform import EE_SOURCE_CHOICES, EncodeOptions, encode_dataset
 from lerobot_fold.stg.sources import GraphSourceConfig
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.validation import require_choice
 
 
@@ -69,7 +70,7 @@ def _main(cfg: EncodeConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":

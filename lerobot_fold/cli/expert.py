@@ -16,6 +16,7 @@ import draccus
 import lerobot_fold  # noqa: F401  (gym registration)
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.rollout import run_expert_episode
+from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.video import write_mp4
 
 
@@ -78,7 +79,7 @@ def _main(cfg: ExpertConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":

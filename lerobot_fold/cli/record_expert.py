@@ -14,6 +14,7 @@ import draccus
 
 import lerobot_fold  # noqa: F401
 from lerobot_fold.recording import RecordingSpec, record_expert_dataset
+from lerobot_fold.utils.cli import run_cli
 
 
 @dataclass
@@ -54,7 +55,7 @@ def _main(cfg: RecordExpertConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,65 @@
+"""Every lerobot-fold-* command reports a bad config or input in one line with exit status 2
+(`lerobot_fold.utils.cli`), before any work, and lets the traceback through with ``--debug``."""
+
+import importlib
+import sys
+
+import pytest
+from draccus.utils import ParsingError
+
+from lerobot_fold.utils.cli import input_error_message, run_cli
+
+# (command's module, its argv after the program name, what the one line must name)
+CASES = [
+    ("lerobot_policy_stg_pilqr.train", ["--task=bogus"], "--task='bogus'"),
+    ("lerobot_policy_stg_pilqr.train", ["--iterations=abc"], "iterations"),
+    ("lerobot_policy_stg_pilqr.train", ["--horizon=1"], "--horizon=1"),
+    ("lerobot_policy_stg_pilqr.train", ["--init=oracle"], "--init"),
+    ("lerobot_policy_stg_pilqr.train", ["--config_path=/no/such/config.json"], "/no/such/config.json"),
+    ("lerobot_fold.cli.expert", ["--task=bogus"], "bogus"),
+    ("lerobot_fold.cli.record_expert", ["--episodes=0"], "episodes"),
+    ("lerobot_fold.cli.encode", ["--dataset.root={missing}", "--output_root={tmp}/out"], "{missing}"),
+    ("lerobot_fold.cli.demo", ["--rollouts=2"], "rollouts=2"),
+    ("lerobot_fold.cli.demo", ["--garment=sock"], "sock"),
+    ("lerobot_fold.cli.classifier", ["train", "--labels=bogus"], "labels"),
+    ("lerobot_fold.cli.classifier", ["train", "--seeds=[-3]"], "seeds[0]=-3"),
+]
+
+
+@pytest.mark.parametrize(("module", "argv", "culprit"), CASES, ids=[f"{m.split('.')[-1]}{a}" for m, a, _ in CASES])
+def test_a_bad_flag_is_one_line_naming_it_and_exit_status_2(module, argv, culprit, tmp_path, monkeypatch, capsys):
+    missing = tmp_path / "missing"
+    fill = {"missing": str(missing), "tmp": str(tmp_path)}
+    argv = [a.format(**fill) for a in argv]
+    monkeypatch.setattr(sys, "argv", [f"lerobot-fold-{module}", *argv])
+    monkeypatch.delenv("LEROBOT_FOLD_DEBUG", raising=False)
+    main = importlib.import_module(module).main
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error: " in err[0] and culprit.format(**fill) in err[0], err
+    assert not missing.exists()  # nothing is created where a read was asked
+    assert not (tmp_path / "out").exists()
+
+
+def test_debug_lets_the_traceback_through(monkeypatch):
+    from lerobot_policy_stg_pilqr.train import main
+
+    monkeypatch.setattr(sys, "argv", ["lerobot-fold-train", "--task=bogus", "--debug"])
+    with pytest.raises(ParsingError) as raised:
+        main()
+    assert "bogus" in str(raised.value.__cause__)  # draccus's own exception, its cause intact
+    assert "--debug" not in sys.argv
+
+
+def test_the_message_is_the_innermost_input_error():
+    try:
+        try:
+            raise ValueError("--seed=-1 must be >= 0")
+        except ValueError as inner:
+            raise RuntimeError("wrapper") from inner
+    except RuntimeError as outer:
+        assert input_error_message(outer) == "--seed=-1 must be >= 0"
+    with pytest.raises(RuntimeError):  # not an input error: untouched
+        run_cli(lambda: (_ for _ in ()).throw(RuntimeError("a bug")))
