@@ -63,3 +63,26 @@ def test_the_message_is_the_innermost_input_error():
         assert input_error_message(outer) == "--seed=-1 must be >= 0"
     with pytest.raises(RuntimeError):  # not an input error: untouched
         run_cli(lambda: (_ for _ in ()).throw(RuntimeError("a bug")))
+
+
+def test_the_torchcodec_fallback_warning_is_one_line_once(caplog):
+    import logging
+
+    import lerobot_fold  # noqa: F401  (installs the filter)
+    from lerobot_fold.utils.logs import IMPORT_UTILS_LOGGER, ONE_LINE, TorchcodecFallbackFilter
+
+    logger = logging.getLogger(IMPORT_UTILS_LOGGER)
+    assert sum(isinstance(f, TorchcodecFallbackFilter) for f in logger.filters) == 1
+    noisy = "OSError: libavutil.so.60\n" * 50 + "'torchcodec' is installed but cannot be loaded. Falling back to 'pyav'"
+    fresh = TorchcodecFallbackFilter()
+    records = [logging.LogRecord(IMPORT_UTILS_LOGGER, logging.WARNING, __file__, 1, noisy, (), None)
+               for _ in range(3)]
+    kept = [r for r in records if fresh.filter(r)]
+    assert len(kept) == 1 and kept[0].getMessage() == ONE_LINE
+    other = logging.LogRecord(IMPORT_UTILS_LOGGER, logging.WARNING, __file__, 1, "something else", (), None)
+    assert fresh.filter(other)
+    with caplog.at_level(logging.WARNING, logger=IMPORT_UTILS_LOGGER):
+        from lerobot.utils.import_utils import get_safe_default_video_backend
+
+        get_safe_default_video_backend(), get_safe_default_video_backend()
+    assert all("\n" not in r.getMessage() for r in caplog.records) and len(caplog.records) <= 1

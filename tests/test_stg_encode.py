@@ -99,8 +99,9 @@ def test_encode_refuses_a_dataset_without_depth_and_writes_nothing(tmp_path):
     with pytest.raises(ValueError, match="no camera with depth"):
         encode_dataset("local/rgb_only", tmp_path / "rgb", out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rgb"]
-    with pytest.raises(ValueError, match="holds no LeRobot dataset"):
+    with pytest.raises(FileNotFoundError, match="missing does not exist"):
         encode_dataset("local/x", tmp_path / "missing", out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rgb"]  # the missing root is not created
 
 
 def _check_v3_layout(root: Path, new_features: dict) -> None:

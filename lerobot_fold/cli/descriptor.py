@@ -32,6 +32,7 @@ from lerobot_fold.descriptor.training import (
 from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.descriptor_scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
 from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.datasets import check_local_dataset
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -146,9 +147,7 @@ def merge(cfg: MergeConfig) -> dict:
         shutil.rmtree(root)
     ids, shapes = [f"local/merge_source_{k}" for k in range(len(cfg.sources))], []
     for repo_id, source in zip(ids, cfg.sources, strict=True):
-        if not (Path(source) / "meta" / "info.json").exists():
-            raise FileNotFoundError(f"{source} is not a LeRobot dataset (no meta/info.json); write one with "
-                                    "`lerobot-fold-descriptor generate`")
+        check_local_dataset(source, arg="--sources")
         meta = LeRobotDatasetMetadata(repo_id, root=source)
         require_descriptor_features(meta.features, source)
         shapes.append(tuple(meta.features[f"observation.images.{CAMERA}"]["shape"]))

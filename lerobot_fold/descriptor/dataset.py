@@ -59,9 +59,9 @@ def require_descriptor_features(dataset_features: dict, root: str | Path) -> Non
 
 def load_scenes(root: str | Path, repo_id: str = "local/fold_descriptor_views") -> list[SceneViews]:
     """Every episode of a descriptor dataset as `SceneViews` (decoded once into memory)."""
-    from lerobot.datasets import LeRobotDataset
+    from lerobot_fold.utils.datasets import open_local_dataset
 
-    ds = LeRobotDataset(repo_id, root=root, video_backend="pyav")
+    ds = open_local_dataset(repo_id, root, arg="--root")
     require_descriptor_features(ds.meta.features, root)
     h, w = ds.meta.features[f"observation.images.{CAMERA}"]["shape"][:2]
     scenes = []

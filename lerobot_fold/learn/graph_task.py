@@ -85,22 +85,20 @@ class DemoGraph:
     def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0,
                      task: str | None = None) -> DemoGraph:
         """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`)."""
-        from lerobot.datasets import LeRobotDataset
-
         from lerobot_fold.stg.dataset_transform import task_of
+        from lerobot_fold.utils.datasets import read_local_frames
 
-        ds = LeRobotDataset(repo_id, root=root, episodes=[episode], video_backend="pyav")
-        missing = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")
-                   if f"{STG_PREFIX}.{k}" not in ds.meta.features]
+        # the graph is in the encoded columns: the videos are not read
+        ds = read_local_frames(repo_id, root, episodes=[episode], arg="--demo.root")
+        keys = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")]
+        missing = [k for k in keys if k not in ds.meta.features]
         if missing:
             raise ValueError(f"the demonstration at {root} has no {missing}: encode it first with "
                              f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>")
-        columns = ds.hf_dataset.with_format("numpy")
-        keys = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")]
-        stg = {k: np.stack(columns[k]) for k in keys}
-        times = np.asarray(columns["timestamp"], np.float64)
+        stg = {k: ds.columns[k] for k in keys}
+        times = ds.columns["timestamp"].astype(np.float64)
         frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))
-        return cls.from_graph(SpatioTemporalGraph(frames), task_of(str(ds[0]["task"]), task))
+        return cls.from_graph(SpatioTemporalGraph(frames), task_of(ds.task(), task))
 
     def resample(self, steps: int) -> DemoGraph:
         """The graph at the controller's ``steps`` (`resample_index`: nearest frame, ends kept)."""

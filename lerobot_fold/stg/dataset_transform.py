@@ -30,6 +30,7 @@ from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASKS
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
+from lerobot_fold.utils.datasets import open_local_dataset
 from lerobot_fold.utils.validation import require_choice
 
 EE_SOURCE_CHOICES = ("auto", "marker", "kinematics")
@@ -205,10 +206,7 @@ def encode_dataset(repo_id: str, root: str | Path, output_root: str | Path, outp
     if output_root.exists():
         raise ValueError(f"--output_root={output_root} exists: the encoded dataset is written to a new "
                          "folder")
-    if not (root / "meta" / "info.json").exists():
-        raise ValueError(f"--dataset.root={root} holds no LeRobot dataset (no meta/info.json)")
-    source = LeRobotDataset(repo_id, root=root, video_backend="pyav", return_uint8=True,
-                            depth_output_unit="m")
+    source = open_local_dataset(repo_id, root, return_uint8=True, depth_output_unit="m")
     if is_stg_encoded(source.meta.features):
         raise ValueError(f"the dataset at {root} is already STG-encoded (observation.stg.*): encode the "
                          "original")

@@ -16,6 +16,8 @@ import draccus
 import numpy as np
 import torch
 
+from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.datasets import read_local_frames
 from lerobot_policy_fold_replay.configuration_fold_replay import FoldReplayConfig
 from lerobot_policy_fold_replay.modeling_fold_replay import FoldReplayPolicy
 from lerobot_policy_fold_replay.processor_fold_replay import make_fold_replay_pre_post_processors
@@ -50,14 +52,14 @@ def mean_actions_per_step(episode_index: np.ndarray, frame_index: np.ndarray,
 
 
 def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> FoldReplayPolicy:
-    from lerobot.datasets import LeRobotDataset
-
-    ds = LeRobotDataset(repo_id, root=root, video_backend="pyav")
-    if "action" not in ds.features or tuple(ds.features["action"]["shape"]) != (7,):
-        raise ValueError(f"dataset {repo_id} at {root} has no 7-D 'action' feature (features: {list(ds.features)}); "
+    # the replay needs only the actions: the videos may be missing
+    ds = read_local_frames(repo_id, root)
+    features = ds.meta.features
+    if "action" not in features or tuple(features["action"]["shape"]) != (7,):
+        raise ValueError(f"dataset {repo_id} at {root} has no 7-D 'action' feature (features: {list(features)}); "
                          "record it with --robot.type=ur5_sim or --robot.type=ur5")
-    table = ds.hf_dataset.with_format("numpy")
-    actions = np.stack(table["action"]).astype(np.float64)
+    table = ds.columns
+    actions = table["action"].astype(np.float64)
     mean, counts = mean_actions_per_step(np.asarray(table["episode_index"]), np.asarray(table["frame_index"]), actions)
     config = FoldReplayConfig(horizon=len(mean))
     policy = FoldReplayPolicy.from_actions(config, torch.as_tensor(mean, dtype=torch.float32),
@@ -67,7 +69,7 @@ def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> Fol
     pre, post = make_fold_replay_pre_post_processors(config)
     pre.save_pretrained(output_dir)
     post.save_pretrained(output_dir)
-    logging.info("replay policy of %d steps from %d episodes written to %s", len(mean), ds.num_episodes, output_dir)
+    logging.info("replay policy of %d steps from %d episodes written to %s", len(mean), ds.meta.total_episodes, output_dir)
     return policy
 
 
@@ -79,7 +81,7 @@ def _main(cfg: MakeReplayConfig) -> None:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    _main()
+    run_cli(_main)
 
 
 if __name__ == "__main__":
