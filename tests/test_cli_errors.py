@@ -18,6 +18,7 @@ CASES = [
     ("lerobot_policy_stg_pilqr.train", ["--config_path=/no/such/config.json"], "/no/such/config.json"),
     ("lerobot_fold.cli.expert", ["--task=bogus"], "bogus"),
     ("lerobot_fold.cli.record_expert", ["--episodes=0"], "episodes"),
+    ("lerobot_policy_stg_pilqr.train", ["--demo.root={missing}", "--output_dir={tmp}/out"], "--demo.root={missing}"),
     ("lerobot_fold.cli.encode", ["--dataset.root={missing}", "--output_root={tmp}/out"], "{missing}"),
     ("lerobot_fold.cli.demo", ["--rollouts=2"], "rollouts=2"),
     ("lerobot_fold.cli.demo", ["--garment=sock"], "sock"),

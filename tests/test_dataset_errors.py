@@ -14,10 +14,13 @@ FPS, FRAMES, EPISODES = 10, 4, 2
 
 @pytest.fixture(scope="module")
 def pristine(tmp_path_factory) -> Path:
-    """A real two-episode LeRobot v3 dataset: a 7-D action and one 32 x 24 video stream."""
+    return make_pristine(tmp_path_factory.mktemp("datasets") / "pristine")
+
+
+def make_pristine(root: Path) -> Path:
+    """A real two-episode LeRobot v3 dataset at ``root``: a 7-D action and one 32 x 24 video stream."""
     from lerobot.datasets import LeRobotDataset
 
-    root = tmp_path_factory.mktemp("datasets") / "pristine"
     features = {"action": {"dtype": "float32", "shape": (7,), "names": None},
                 "observation.images.cam": {"dtype": "video", "shape": (24, 32, 3),
                                            "names": ["height", "width", "channels"]}}

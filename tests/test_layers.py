@@ -36,7 +36,7 @@ ALLOWED = {
     "evaluation": {"sim", "stg", "learn", "geometry", "utils"},
     "cli": {"sim", "stg", "evaluation", "learn", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
             "lerobot_fold"},
-    "lerobot_fold": set(),
+    "lerobot_fold": {"utils"},  # the package root: gym registration, and LeRobot's log filter (utils.logs)
 }
 # Never the simulator (the design card's rule for the graph, perception and the real robot).
 SIMULATOR_FREE = ("geometry", "perception", "classify", "descriptor", "stg", "pilqr", "utils")

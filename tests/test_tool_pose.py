@@ -40,8 +40,10 @@ def test_no_detection_before_any_pose_and_bad_camera_input():
         tracker.update(np.zeros((240, 320, 3), np.float32))
     with pytest.raises(ValueError, match="intrinsics"):
         CameraIntrinsics(fx=float("nan"), fy=K.fy, cx=K.cx, cy=K.cy, width=320, height=240)
-    with pytest.raises(ValueError, match="extrinsics"):
+    with pytest.raises(ValueError, match="must be finite"):  # a NaN extrinsic pose is refused as it is made
         ToolPoseTracker(K, Pose(np.array([np.nan, 0, 0]), [1, 0, 0, 0]))
+    with pytest.raises(ValueError, match="intrinsics describe 240 x 320"):  # the colour path checks the size
+        tracker.update(np.zeros((480, 640, 3), np.uint8))
 
 
 @pytest.mark.slow

@@ -184,8 +184,10 @@ class ClothingStateClassifier:
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.partial")  # a run stopped mid-write leaves no model
         joblib.dump({"models": self.models, "config": asdict(self.config), "meta": self.meta,
-                     "n_features": N_STATE_FEATURES, "grid": asdict(self.grid)}, path)
+                     "n_features": N_STATE_FEATURES, "grid": asdict(self.grid)}, partial)
+        partial.replace(path)
         path.with_suffix(".json").write_text(json.dumps({"config": asdict(self.config), "grid": asdict(self.grid),
                                                          **self.meta}, indent=2) + "\n")
         return path
@@ -197,7 +199,14 @@ class ClothingStateClassifier:
         if not path.is_file():
             raise FileNotFoundError(f"no clothing-state classifier at {path}; train one with "
                                     "`lerobot-fold-classifier train --output=PATH`")
-        blob = joblib.load(path)
+        try:
+            blob = joblib.load(path)
+        except Exception as exc:  # unpickling garbage raises whatever the bytes happen to trigger
+            raise ValueError(f"{path} is not a saved clothing-state classifier ({type(exc).__name__}: {exc}); "
+                             "train one with `lerobot-fold-classifier train --output=PATH`") from None
+        if not isinstance(blob, dict) or not {"models", "config", "grid"} <= set(blob):
+            raise ValueError(f"{path} holds a {type(blob).__name__}, not a saved clothing-state classifier; "
+                             "train one with `lerobot-fold-classifier train --output=PATH`")
         if blob.get("n_features") != N_STATE_FEATURES:
             raise ValueError(f"{path} was trained on {blob.get('n_features')} features, this version computes "
                              f"{N_STATE_FEATURES}; retrain it with `lerobot-fold-classifier train`")

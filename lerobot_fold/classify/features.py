@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from lerobot_fold.perception.images import require_mask
+
 N_BINS = 12
 BIN_FEATURES = ("area", "perimeter", "eccentricity", "orientation", "critical_points")
 N_FEATURES = N_BINS * len(BIN_FEATURES) + 7
@@ -39,7 +41,8 @@ def hu_moments(mask: np.ndarray) -> np.ndarray:
     The usual −sign(h)·log10|h| explodes and flips sign for the near-zero h7 of a symmetric garment;
     this scaling is smooth through 0 and equals sign(h)(log10|h| + 12) for |h| >> 1e-12.
     """
-    hu = cv2.HuMoments(cv2.moments(mask.astype(np.uint8), binaryImage=True)).ravel()
+    m = require_mask(mask, nonempty=True)
+    hu = cv2.HuMoments(cv2.moments(m.astype(np.uint8), binaryImage=True)).ravel()
     return np.sign(hu) * np.log10(1 + np.abs(hu) / HU_FLOOR)
 
 
@@ -49,6 +52,7 @@ BIN_ORIGINS = ("principal", "image")
 def principal_direction(mask: np.ndarray) -> float:
     """Angle (rad, counter-clockwise from +u with v up) of the mask's major axis, pointing to its heavier
     side (positive third moment along the axis), so the direction turns with the garment."""
+    mask = require_mask(mask, nonempty=True)
     m = cv2.moments(mask.astype(np.uint8), binaryImage=True)
     theta = 0.5 * np.arctan2(-2 * m["mu11"], m["mu20"] - m["mu02"])  # v down -> counter-clockwise
     v, u = np.nonzero(mask)
@@ -66,13 +70,8 @@ def clothing_features(mask: np.ndarray, bin_origin: str = "image") -> np.ndarray
     bin's orientation feature is measured from the same origin.
     ``ValueError`` for an empty or non-2-D mask.
     """
-    m = np.asarray(mask)
-    if m.ndim != 2:
-        raise ValueError(f"mask must be H x W, got shape {m.shape}")
-    m = m.astype(bool)
+    m = require_mask(mask, nonempty=True)
     total = float(m.sum())
-    if total == 0:
-        raise ValueError("mask is empty: no garment pixels (is the garment in view, and the mask thresholds right?)")
     if bin_origin not in BIN_ORIGINS:
         raise ValueError(f"bin_origin={bin_origin!r}; choose one of {BIN_ORIGINS}")
     origin = principal_direction(m) if bin_origin == "principal" else 0.0

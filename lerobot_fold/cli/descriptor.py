@@ -33,6 +33,7 @@ from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.descriptor_scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.datasets import check_local_dataset
+from lerobot_fold.utils.files import partial_folder
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -125,10 +126,12 @@ def generate(cfg: GenerateConfig) -> dict:
             raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
         shutil.rmtree(root)
     t = time.perf_counter()
-    ds = write_dataset(cfg.scenes.specs(), root, cfg.repo_id, TrajectoryConfig(frames=cfg.scenes.frames, free_frames=cfg.scenes.free_frames),
-                       num_workers=cfg.scenes.num_workers)
-    return {"root": str(root), "episodes": ds.meta.total_episodes, "frames": ds.meta.total_frames,
-            "seconds": time.perf_counter() - t}
+    with partial_folder(root) as partial:  # an interrupted run leaves no dataset that loads as whole
+        ds = write_dataset(cfg.scenes.specs(), partial, cfg.repo_id,
+                           TrajectoryConfig(frames=cfg.scenes.frames, free_frames=cfg.scenes.free_frames),
+                           num_workers=cfg.scenes.num_workers)
+        episodes, frames = ds.meta.total_episodes, ds.meta.total_frames
+    return {"root": str(root), "episodes": episodes, "frames": frames, "seconds": time.perf_counter() - t}
 
 
 def merge(cfg: MergeConfig) -> dict:
@@ -192,8 +195,8 @@ def evaluate(cfg: EvalConfig) -> dict:
     from lerobot_fold.perception.descriptor import DenseDescriptor
     from lerobot_fold.sim.world import FoldWorld, WorldConfig
 
+    descriptor = DenseDescriptor.from_pretrained(cfg.weights or None)  # before a minute of rendering
     _ensure_dataset(cfg.root, cfg.repo_id, cfg.scenes)
-    descriptor = DenseDescriptor.from_pretrained(cfg.weights or None)
     errors = match_errors(descriptor, load_scenes(cfg.root, cfg.repo_id), cfg.pairs_per_scene, cfg.queries)
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)

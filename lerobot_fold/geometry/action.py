@@ -47,6 +47,10 @@ class ActionLimits:
                              f"workspace_high={self.workspace_high} in every entry")
 
 
+# Far beyond any step (the limits clip at centimetres), small enough that norms cannot overflow.
+MAX_ACTION_ENTRY = 1e6
+
+
 def validate_action(action) -> np.ndarray:
     """The action as a float64 (ACTION_DIM,) array; ``ValueError`` for a wrong shape or non-finite values."""
     a = np.asarray(action, dtype=np.float64)
@@ -55,6 +59,9 @@ def validate_action(action) -> np.ndarray:
                          f"got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action contains NaN or inf: {a.tolist()}")
+    if np.max(np.abs(a)) > MAX_ACTION_ENTRY:
+        raise ValueError(f"action {a.tolist()} has entries beyond {MAX_ACTION_ENTRY:g}: an action is one control "
+                         "step's delta pose (metres, quaternion delta); check the policy's output scale")
     return a
 
 

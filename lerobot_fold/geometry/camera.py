@@ -40,6 +40,8 @@ class CameraIntrinsics:
 
     @classmethod
     def from_fovy(cls, width: int, height: int, fovy_deg: float = L515_FOVY_DEG) -> "CameraIntrinsics":
+        if not (np.isfinite(fovy_deg) and 0 < fovy_deg < 180):
+            raise ValueError(f"fovy_deg={fovy_deg} must be in (0, 180) degrees (a pinhole camera)")
         f = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2)
         return cls(width, height, f, f, (width - 1) / 2, (height - 1) / 2)
 
@@ -102,6 +104,10 @@ def backproject_pixels(uv: np.ndarray, depth: np.ndarray, K: CameraIntrinsics,
 
 def project(points_world: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose) -> np.ndarray:
     """World points (..., 3) to pixel coordinates (..., 2) (u right, v down)."""
+    points_world = np.asarray(points_world, float)
+    if points_world.shape[-1:] != (3,) or not np.all(np.isfinite(points_world)):
+        raise ValueError(f"project needs finite world points [..., 3], got shape {points_world.shape}"
+                         f"{'' if points_world.shape[-1:] != (3,) else ' with NaN or inf'}")
     p = T_world_cam.inverse().transform(points_world)
     return np.stack([K.fx * p[..., 0] / p[..., 2] + K.cx, K.fy * p[..., 1] / p[..., 2] + K.cy], -1)
 

@@ -66,6 +66,8 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: float, linear_cos: float = 0.9995) 
     exceeds ``linear_cos`` (nearly equal) are interpolated linearly and renormalised.
     """
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    if not (np.isfinite(s) and np.all(np.isfinite(q0)) and np.all(np.isfinite(q1))):
+        raise ValueError(f"slerp needs finite quaternions and phase, got q0={q0}, q1={q1}, s={s}")
     d = float(np.dot(q0, q1))
     if d < 0:
         q1, d = -q1, -d
@@ -100,6 +102,11 @@ def kabsch(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``a`` and ``b`` are matching point sets (N x d, d = 2 or 3), N >= d.
     """
     a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.ndim != 2 or a.shape != b.shape or a.shape[1] not in (2, 3) or len(a) < a.shape[1]:
+        raise ValueError(f"kabsch needs two matching N x d point sets (d = 2 or 3, N >= d), got {a.shape} and "
+                         f"{b.shape}")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError("kabsch's point sets contain NaN or inf")
     ca, cb = a.mean(0), b.mean(0)
     U, _, Vt = np.linalg.svd((a - ca).T @ (b - cb))
     D = np.eye(a.shape[1])
@@ -116,9 +123,17 @@ class Pose:
     quat: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "position", np.asarray(self.position, dtype=float).reshape(3))
-        q = np.asarray(self.quat, dtype=float).reshape(4)
-        object.__setattr__(self, "quat", q / np.linalg.norm(q))
+        position = np.asarray(self.position, dtype=float)
+        q = np.asarray(self.quat, dtype=float)
+        if position.size != 3 or q.size != 4:
+            raise ValueError(f"Pose needs a 3-vector position and a (w, x, y, z) quaternion, got shapes "
+                             f"{position.shape} and {q.shape}")
+        norm = np.linalg.norm(q)
+        if not (np.all(np.isfinite(position)) and np.isfinite(norm) and norm > 1e-9):
+            raise ValueError(f"Pose(position={position.ravel()}, quat={q.ravel()}) must be finite with a non-zero "
+                             "quaternion: a NaN or zero pose came from a failed estimate upstream")
+        object.__setattr__(self, "position", position.reshape(3))
+        object.__setattr__(self, "quat", q.reshape(4) / norm)
 
     @classmethod
     def from_matrix(cls, T: np.ndarray) -> "Pose":

@@ -35,7 +35,7 @@ from lerobot_fold.geometry.tasks import TASK_PANEL
 from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, kabsch
 from lerobot_fold.perception.board_space import BoardSpace, BoardSpaceConfig
 from lerobot_fold.perception.garment_mask import GarmentMaskConfig, board_region
-from lerobot_fold.perception.images import require_rgb
+from lerobot_fold.perception.images import require_rgb, require_size
 from lerobot_fold.utils.validation import (
     require_at_least,
     require_finite,
@@ -213,7 +213,7 @@ class BoardVertexTracker:
         ``coarse_pose``: a first board frame found otherwise (`board_transfer.transfer_board_pose`, by
         descriptor matches from another view); without it the outline rectangle and ``prior_yaw`` give it.
         """
-        rgb = require_rgb(rgb, "rgb")
+        rgb = require_size(require_rgb(rgb, "rgb"), self.K.width, self.K.height)
         depth = require_depth(depth, self.K)
         region = board_region(rgb, self.config.region)
         pose = self.coarse_pose(region, depth) if coarse_pose is None else coarse_pose
@@ -294,7 +294,7 @@ class BoardVertexTracker:
         """
         if self.state is None:
             raise RuntimeError("call initialize() on a frame with the board flat before update()")
-        rgb = require_rgb(rgb, "rgb")
+        rgb = require_size(require_rgb(rgb, "rgb"), self.K.width, self.K.height)
         depth = require_depth(depth, self.K)
         board_px = _board_coloured(rgb)
         angles, observed = {}, {"middle": True}

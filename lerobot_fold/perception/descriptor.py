@@ -43,13 +43,21 @@ class DenseDescriptor:
             p = p / "model.safetensors"
         if not p.is_file():
             raise FileNotFoundError(f"no descriptor weights at {p}; train them with `lerobot-fold-descriptor train`")
-        with safe_open(str(p), framework="pt") as f:
-            meta = f.metadata() or {}
+        try:
+            with safe_open(str(p), framework="pt") as f:
+                meta = f.metadata() or {}
+        except Exception as exc:  # safetensors raises its own SafetensorError for a file that is not one
+            raise ValueError(f"{p} is not a safetensors file ({exc}); give descriptor weights written by "
+                             "`lerobot-fold-descriptor train`, or None for the shipped ones") from None
         if meta.get("format") != "lerobot_fold.DescriptorNet":
             raise ValueError(f"{p} does not hold lerobot_fold descriptor weights (metadata {meta})")
         net = DescriptorNet(DescriptorNetConfig(descriptor_dim=int(meta["descriptor_dim"]),
                                                 top_layer=int(meta.get("top_layer", 3))))
-        net.load_state_dict(load_file(str(p)))
+        try:
+            net.load_state_dict(load_file(str(p)))
+        except RuntimeError as exc:
+            raise ValueError(f"{p}'s tensors do not fit the descriptor network its metadata describes "
+                             f"({str(exc).splitlines()[0]}); retrain with `lerobot-fold-descriptor train`") from None
         return cls(net, device)
 
     @torch.no_grad()

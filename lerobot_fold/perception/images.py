@@ -27,3 +27,33 @@ def require_gray_or_rgb(image: np.ndarray, name: str = "image") -> np.ndarray:
             raise ValueError(f"{name} must be uint8 (grey or RGB), got dtype {a.dtype}")
         return a.astype(np.float32)
     raise ValueError(f"{name} must be an H x W grey or H x W x 3 RGB uint8 image, got shape {a.shape}")
+
+
+def require_mask(mask: np.ndarray, name: str = "mask", nonempty: bool = False) -> np.ndarray:
+    """``mask`` as an H x W bool array. Accepted: bool, or numbers that are only 0 and 1 (or 0 and 255,
+    as OpenCV writes masks); ``ValueError`` for another shape, for NaN, for any other value (a grey
+    image is not a mask) and, with ``nonempty``, for a mask with no pixel set."""
+    m = np.asarray(mask)
+    if m.ndim != 2 or min(m.shape) < 1:
+        raise ValueError(f"{name} must be an H x W mask, got shape {m.shape}")
+    if m.dtype != np.bool_:
+        if not np.issubdtype(m.dtype, np.number):
+            raise ValueError(f"{name} must be boolean (or 0/1 numbers), got dtype {m.dtype}")
+        values = np.unique(m)
+        if not (set(values.tolist()) <= {0, 1} or set(values.tolist()) <= {0, 255}):
+            raise ValueError(f"{name} is not a mask: it holds {len(values)} distinct values "
+                             f"({', '.join(f'{v:g}' for v in values[:4])}{', ...' if len(values) > 4 else ''}); "
+                             "threshold it first (mask = image > t)")
+        m = m != 0
+    if nonempty and not m.any():
+        raise ValueError(f"{name} is empty: no pixel is set (is the object in view, and the thresholds right?)")
+    return m
+
+
+def require_size(image: np.ndarray, width: int, height: int, name: str = "rgb") -> np.ndarray:
+    """``image`` unchanged if it is ``height`` x ``width`` (the camera's intrinsics), else ``ValueError``."""
+    shape = np.shape(image)
+    if tuple(shape[:2]) != (height, width):
+        raise ValueError(f"{name} has shape {shape}, the camera intrinsics describe {height} x {width} images: "
+                         "pass frames of the calibrated size (or CameraIntrinsics.scaled to the frames' size)")
+    return image

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_polar, hsv_coded
+from lerobot_fold.perception.images import require_mask
 from lerobot_fold.perception.saliency import spectral_residual_saliency
 
 
@@ -96,6 +97,8 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     F = compute_flow(prev_rgb, rgb, config.flow) if flow is None else np.asarray(flow, np.float32)
     if F.shape != (*np.shape(rgb)[:2], 2):
         raise ValueError(f"flow must be H x W x 2 for {np.shape(rgb)[:2]} frames, got {F.shape}")
+    if not np.all(np.isfinite(F)):
+        raise ValueError("flow contains NaN or inf: the flow estimator failed on this pair")
     S = spectral_residual_saliency(rgb)
     magnitude, degrees = flow_polar(F)
     C = _motion_contours(magnitude, degrees, config)
@@ -108,7 +111,13 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
 
 def points_on_mask(mask: np.ndarray, points_px: np.ndarray, radius_px: int = 3) -> np.ndarray:
     """bool per point: its pixel (u, v) lies in ``mask`` dilated by ``radius_px`` (False outside the image)."""
-    m = mask.astype(np.uint8)
+    if isinstance(radius_px, bool) or not isinstance(radius_px, (int, np.integer)) or radius_px < 0:
+        raise ValueError(f"radius_px={radius_px!r} must be an integer >= 0 (pixels)")
+    m = require_mask(mask).astype(np.uint8)
+    points_px = np.asarray(points_px, dtype=float)
+    if points_px.ndim != 2 or points_px.shape[1] != 2 or not np.all(np.isfinite(points_px)):
+        raise ValueError(f"points_px must be finite pixel coordinates [N, 2] (u, v), got shape {points_px.shape}"
+                         f"{' with NaN or inf' if points_px.ndim == 2 and points_px.shape[1] == 2 else ''}")
     if radius_px > 0:
         m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2))
     h, w = m.shape
@@ -123,4 +132,7 @@ def edge_flags(mask: np.ndarray, vertices_px: np.ndarray, edges: list[tuple[int,
     """F(e) of Eq. (1) of the paper per graph edge: True when either vertex (pixel (u, v)) lies in the mask
     dilated by ``radius_px``."""
     moving = points_on_mask(mask, vertices_px, radius_px)
+    bad = [e for e in edges if not all(0 <= int(i) < len(moving) for i in e)]
+    if bad:
+        raise ValueError(f"edges {bad[:3]} name vertices outside 0..{len(moving) - 1} (vertices_px has {len(moving)})")
     return np.array([moving[i] or moving[j] for i, j in edges], dtype=bool)

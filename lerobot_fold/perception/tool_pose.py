@@ -20,7 +20,7 @@ import numpy as np
 from lerobot_fold.geometry.camera import CameraIntrinsics, require_depth, require_extrinsics
 from lerobot_fold.geometry.tool import ToolGeometry, marker_corners_in_plate
 from lerobot_fold.geometry.transforms import Pose, kabsch, quat_from_matrix, rotation_angle
-from lerobot_fold.perception.images import require_rgb
+from lerobot_fold.perception.images import require_rgb, require_size
 
 
 @dataclass
@@ -115,7 +115,8 @@ class ToolPoseTracker:
         (``window_fraction`` of the image width on each side), the whole frame when that fails; in
         frames narrower than ``upsample_below_px`` each failed search is repeated at twice the size.
         """
-        grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
+        rgb = require_size(require_rgb(rgb, "rgb"), self.intrinsics.width, self.intrinsics.height)
+        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if depth is not None:
             depth = require_depth(depth, self.intrinsics)
         refinement = self.refinement if depth is None else self.depth_refinement

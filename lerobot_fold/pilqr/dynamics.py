@@ -41,6 +41,11 @@ class LinearGaussianDynamics:
             raise ValueError(f"LinearGaussianDynamics shapes disagree: F {self.F.shape}, f {self.f.shape}, "
                              f"cov {self.cov.shape}, x0_mean {self.x0_mean.shape}, x0_cov {self.x0_cov.shape}")
         check_finite("LinearGaussianDynamics", self.F, self.f, self.cov, self.x0_mean, self.x0_cov)
+        for name, c in (("cov", self.cov), ("x0_cov", self.x0_cov[None])):
+            sym = np.allclose(c, np.swapaxes(c, -1, -2), atol=1e-9 * (1 + np.abs(c).max()))
+            if not sym or np.linalg.eigvalsh(c).min() < -1e-9 * (1 + np.abs(c).max()):
+                raise ValueError(f"LinearGaussianDynamics.{name} must be symmetric positive semi-definite "
+                                 "(a covariance); it is not")
 
     @property
     def T(self) -> int:

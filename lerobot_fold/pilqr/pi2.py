@@ -23,6 +23,11 @@ def cost_to_go(costs: np.ndarray) -> np.ndarray:
 def pi2_temperature(S: np.ndarray, kl_step: float) -> float:
     """η minimising the dual g(η) = η ε + η log mean_i exp(−S_i/η), η ≥ 1e-3 (L-BFGS-B on log η)."""
     S = np.asarray(S, dtype=np.float64)
+    if S.ndim != 1 or len(S) < 2 or not np.all(np.isfinite(S)):
+        raise ValueError(f"pi2_temperature needs finite costs-to-go of N >= 2 rollouts [N], got shape {S.shape}"
+                         f"{' with NaN or inf' if S.size and not np.all(np.isfinite(S)) else ''}")
+    if not (np.isfinite(kl_step) and kl_step > 0):
+        raise ValueError(f"pi2_temperature kl_step={kl_step} must be finite and > 0")
     N = len(S)
     shifted = S - S.min()
 
@@ -75,6 +80,9 @@ def pi2_step(policy: TVLG, noise: np.ndarray, costs: np.ndarray, kl_step: float 
     check_finite("PI2 residual costs", residual)
     S = cost_to_go(costs)
     S_res = cost_to_go(residual)
+    if not (np.all(np.isfinite(S)) and np.all(np.isfinite(S_res))):
+        raise ValueError("PI2 costs overflow when summed to their cost-to-go: the per-step costs are too large "
+                         "(rescale the cost's weights)")
     chol = policy.chol
     k = policy.k.copy()
     cov = policy.cov.copy()

@@ -44,7 +44,14 @@ class TVLG:
         if self.k.shape != (T, dU) or self.cov.shape != (T, dU, dU):
             raise ValueError(f"TVLG shapes disagree: K {self.K.shape} needs k ({T}, {dU}) and cov ({T}, {dU}, {dU}), "
                              f"got k {self.k.shape}, cov {self.cov.shape}")
+        if T < 1 or dU < 1:
+            raise ValueError(f"a TVLG needs a horizon T >= 1 and an action size dU >= 1, got K {self.K.shape}")
         check_finite("TVLG", self.K, self.k, self.cov)
+        try:
+            np.linalg.cholesky(self.cov)
+        except np.linalg.LinAlgError:
+            raise ValueError("TVLG cov must be symmetric positive definite at every step; it is not "
+                             "(a negative or zero exploration variance)") from None
 
     @property
     def T(self) -> int:
@@ -69,6 +76,11 @@ class TVLG:
 
     def act(self, t: int, x: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
         """Action at step t for state(s) x [..., dX]; ``noise`` ε [..., dU] (None: the mean action)."""
+        if not 0 <= t < self.T:
+            raise ValueError(f"step t={t} is outside the controller's horizon 0..{self.T - 1}")
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape[-1:] != (self.dX,):
+            raise ValueError(f"state x has shape {x.shape}, the controller takes [..., {self.dX}]")
         u = x @ self.K[t].T + self.k[t]
         if noise is not None:
             u = u + noise @ self.chol[t]

@@ -181,6 +181,9 @@ class FoldEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"FoldEnv.reset(seed={seed!r}): the seed must be an integer >= 0 (lerobot-eval "
+                             "--seed, gymnasium reset(seed=...))")
         super().reset(seed=seed)
         world_seed = self._seed if seed is None and self.world is None else (
             int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1)))

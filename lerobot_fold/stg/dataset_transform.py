@@ -16,8 +16,6 @@ It reads both layouts our recorders write:
 
 from __future__ import annotations
 
-import os
-import shutil
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.utils.datasets import open_local_dataset
+from lerobot_fold.utils.files import partial_folder
 from lerobot_fold.utils.validation import require_choice
 
 EE_SOURCE_CHOICES = ("auto", "marker", "kinematics")
@@ -212,14 +211,8 @@ def encode_dataset(repo_id: str, root: str | Path, output_root: str | Path, outp
                          "original")
     arrays = encode_episodes(source, options, progress)
     infos = stg_features(options.graph.n_cloth)
-    partial = output_root.with_name(f".{output_root.name}.partial-{os.getpid()}")
-    shutil.rmtree(partial, ignore_errors=True)
-    try:
+    with partial_folder(output_root) as partial:
         encoded = add_features(source, {k: (arrays[k], infos[k]) for k in infos}, output_dir=partial,
                                repo_id=output_repo_id or f"{repo_id}_stg")
         recompute_stats(encoded)
-        partial.rename(output_root)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
     return LeRobotDataset(output_repo_id or f"{repo_id}_stg", root=output_root, video_backend="pyav")

@@ -77,12 +77,12 @@ def check_local_dataset(root: str | Path | None, episodes: list[int] | None = No
     needed: dict[Path, str] = {}
     for e in wanted:
         r = by_index[e]
-        needed[root / info["data_path"].format(chunk_index=r["data/chunk_index"],
-                                                file_index=r["data/file_index"])] = f"episode {e}'s frames"
+        needed.setdefault(root / info["data_path"].format(chunk_index=r["data/chunk_index"],
+                                                          file_index=r["data/file_index"]), f"episode {e}'s frames")
         for key in video_keys:
             path = info["video_path"].format(video_key=key, chunk_index=r[f"videos/{key}/chunk_index"],
                                              file_index=r[f"videos/{key}/file_index"])
-            needed[root / path] = f"episode {e}'s {key} video"
+            needed.setdefault(root / path, f"episode {e}'s {key} video")
     for path, what in needed.items():
         if path.suffix == ".parquet":
             _parquet(path, what)

@@ -11,8 +11,8 @@ import lerobot_fold.sim  # noqa: F401
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
-from lerobot_fold.sim.world import EMBODIMENTS
-from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.sim.world import EMBODIMENTS, IMAGE_HEIGHT_RANGE, IMAGE_WIDTH_RANGE
+from lerobot_fold.utils.validation import require_choice, require_in_range, require_non_negative
 
 CAMERAS = ("workspace", "demonstrator")
 GRAPH_STATES = ("none", "oracle")
@@ -72,6 +72,9 @@ class FoldEnvConfig(EnvConfig):
             raise ValueError(f"--env.fps={self.fps}: the fold env acts at 10 Hz (control_dt 0.1 s)")
         if self.episode_length < 1:
             raise ValueError(f"--env.episode_length={self.episode_length} must be >= 1")
+        require_non_negative("--env", seed=self.seed)
+        require_in_range("--env", "observation_width", self.observation_width, *IMAGE_WIDTH_RANGE)
+        require_in_range("--env", "observation_height", self.observation_height, *IMAGE_HEIGHT_RANGE)
         pixels = f"pixels/{self.camera}"
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),

@@ -170,15 +170,15 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     from lerobot_fold.recording import RecordingSpec, record_expert_dataset
     from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset, is_stg_encoded
     from lerobot_fold.stg.sources import GraphSourceConfig
+    from lerobot_fold.utils.datasets import check_local_dataset
 
     out = Path(cfg.output_dir)
     repo_id, root = cfg.demo.repo_id, cfg.demo.root
     if root is not None:
-        info = Path(root) / "meta" / "info.json"
-        if not info.exists():
-            raise ValueError(f"--demo.root={root} holds no LeRobot dataset (no meta/info.json)")
-        if is_stg_encoded(json.loads(info.read_text())["features"]):
+        info = check_local_dataset(root, [cfg.demo.episode], videos=False, arg="--demo.root")
+        if is_stg_encoded(info["features"]):
             return repo_id, Path(root)
+        check_local_dataset(root, videos=True, arg="--demo.root")  # encoding reads the videos
     else:
         root = out / "demo"
     source = {"root": str(Path(root).resolve()), "repo_id": repo_id, "task": cfg.task,

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 from lerobot.robots import RobotConfig
 
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
-from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.utils.validation import require_choice, require_in_range, require_non_negative
 
 CAMERAS = ("workspace", "demonstrator")
 
@@ -43,6 +43,10 @@ class UR5SimConfig(RobotConfig):
             raise ValueError("--robot.camera_names must name at least one camera")
         for cam in self.camera_names:
             require_choice("--robot.camera_names", cam, CAMERAS)
+        require_non_negative("--robot", seed=self.seed)
+        # the world's render limits (lerobot_fold.sim.world.IMAGE_WIDTH_RANGE / IMAGE_HEIGHT_RANGE)
+        require_in_range("--robot", "image_width", self.image_width, 16, 1920)
+        require_in_range("--robot", "image_height", self.image_height, 16, 1080)
 
 
 @RobotConfig.register_subclass("fold_demonstrator")
