@@ -1,0 +1,49 @@
+"""The learned refined-STG policies shipped under policies/pretrained/refined_stg/<fold>: LeRobot
+pretrained folders that read pixels through their `stg_encoder` step, and fold in `lerobot-eval`."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = ROOT / ".venv" / "bin"
+SHIPPED = ROOT / "policies" / "pretrained" / "refined_stg"
+FOLDS = sorted(p.name for p in SHIPPED.iterdir() if p.is_dir()) if SHIPPED.exists() else []
+
+
+def test_the_left_fold_is_shipped():
+    assert "left_fold" in FOLDS
+
+
+@pytest.mark.parametrize("fold", FOLDS)
+def test_a_shipped_policy_loads_and_reads_pixels(fold):
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+
+    path = SHIPPED / fold
+    cfg = StgPilqrConfig.from_pretrained(path)
+    assert cfg.task == fold and cfg.graph_source == "perception" and cfg.device == "cpu"
+    policy = StgPilqrPolicy.from_pretrained(path)
+    assert policy.K.shape[0] == cfg.horizon
+    pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path))
+    assert any(type(step).__name__ == "StgEncoderProcessorStep" for step in pre.steps)
+    card = json.loads((path / "train_summary.json").read_text())
+    assert card["task"] == fold and card["cost"] == "graph" and card["rollouts_used"] <= 200
+
+
+@pytest.mark.slow
+def test_the_shipped_left_fold_folds_a_held_out_seed(tmp_path):
+    """The issue's command, one episode: the board placed by held-out seed 1000, pixels only."""
+    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={SHIPPED / 'left_fold'}", "--env.type=fold",
+                         "--env.task=left_fold", "--eval.n_episodes=1", "--seed=1000",
+                         f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
+                        timeout=900)
+    assert ev.returncode == 0, ev.stderr[-3000:]
+    metrics = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    assert metrics["successes"] == [True]
+    assert metrics["max_rewards"] == [1.0]  # all four sub-processes
