@@ -4,16 +4,22 @@ each raises a `ValueError` naming the culprit before anything is computed on it 
 `CASES` is a table by class, (name, what the message must name, the call); the same table is
 written into docs/reliability.md by scripts/reliability_table.py."""
 
+import pickle
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from lerobot_env_fold.configuration_fold import FoldEnvConfig
 from lerobot_fold.classify.board_frame import state_features
+from lerobot_fold.classify.classifier import ClothingStateClassifier
 from lerobot_fold.classify.features import clothing_features, hu_moments, principal_direction
 from lerobot_fold.geometry.action import ActionLimits, apply_delta_pose, validate_action
 from lerobot_fold.geometry.camera import CameraIntrinsics, backproject, project
 from lerobot_fold.geometry.transforms import Pose, kabsch, slerp
 from lerobot_fold.learn.graph_task import GraphCostWeights
+from lerobot_fold.perception.descriptor import DenseDescriptor
 from lerobot_fold.perception.flow import compute_flow
 from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.perception.refined_flow import RefinedFlowConfig, edge_flags, points_on_mask, refined_flow
@@ -33,6 +39,20 @@ K = CameraIntrinsics.from_fovy(64, 48)
 IDENTITY = Pose(np.zeros(3), np.array([1.0, 0, 0, 0]))
 rgb = np.random.default_rng(0).integers(0, 255, (48, 64, 3), np.uint8)
 nan = float("nan")
+
+
+def _file(name: str, content: bytes) -> Path:
+    path = Path(tempfile.mkdtemp()) / name
+    path.write_bytes(content)
+    return path
+
+
+def _safetensors_without_metadata() -> Path:
+    from safetensors.numpy import save_file
+
+    path = Path(tempfile.mkdtemp()) / "model.safetensors"
+    save_file({"w": np.zeros(3, np.float32)}, str(path))
+    return path
 
 
 def tvlg(T=3, dX=2, dU=1):
@@ -110,6 +130,18 @@ CASES = {
         ('graph_cost shapes differ', 'robot_ee (2, 3)', lambda: graph_cost(np.zeros((1, 3)), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))),
         ('lqr_flm dims mismatch', 'mismatched shapes', lambda: lqr_flm_step(tvlg(), LinearGaussianDynamics.linear(np.eye(3), np.ones((3, 1)), 3, np.zeros(3), np.eye(3), 0.1 * np.eye(3)), QuadraticCost(np.zeros((3, 3, 3)), np.zeros((3, 3)), np.zeros(3)), 0.1)),
     ],
+    "model files": [
+        ('classifier model of random bytes', 'not a saved clothing-state classifier',
+         lambda: ClothingStateClassifier.load(_file("model.joblib", np.random.default_rng(1).bytes(4096)))),
+        ('classifier model that is another pickle', 'holds a list',
+         lambda: ClothingStateClassifier.load(_file("list.joblib", pickle.dumps([1, 2, 3])))),
+        ('classifier model missing', 'no clothing-state classifier at',
+         lambda: ClothingStateClassifier.load(Path(tempfile.gettempdir()) / "no_such_model.joblib")),
+        ('descriptor weights of random bytes', 'is not a safetensors file',
+         lambda: DenseDescriptor.from_pretrained(_file("model.safetensors", np.random.default_rng(2).bytes(4096)))),
+        ('descriptor weights without our metadata', 'does not hold lerobot_fold descriptor weights',
+         lambda: DenseDescriptor.from_pretrained(_safetensors_without_metadata())),
+    ],
     "env and plugins": [
         ('FoldEnv reset seed -1', 'seed=-1', lambda: FoldEnv(task="left_fold").reset(seed=-1)),
         ('FoldEnv reset seed 1.5', 'seed=1.5', lambda: FoldEnv(task="left_fold").reset(seed=1.5)),
@@ -133,6 +165,6 @@ ROWS = [(cls, name, culprit, call) for cls, cases in CASES.items() for name, cul
 @pytest.mark.filterwarnings("ignore:overflow encountered")
 @pytest.mark.parametrize(("cls", "name", "culprit", "call"), ROWS, ids=[f"{r[0]}: {r[1]}" for r in ROWS])
 def test_a_bad_input_raises_a_value_error_naming_it(cls, name, culprit, call):
-    with pytest.raises(ValueError) as raised:
+    with pytest.raises((ValueError, FileNotFoundError)) as raised:  # FileNotFoundError: a missing file
         call()
     assert culprit in str(raised.value), str(raised.value)

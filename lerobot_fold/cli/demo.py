@@ -4,9 +4,11 @@ demonstration video to an evaluated robot policy.
 1. Record: the scripted demonstrator folds the garment once, recorded with `lerobot-record`
    (`--robot.type=fold_demonstrator --teleop.type=fold_expert`): a LeRobot dataset with its RGB-D video.
 2. Encode: `lerobot-fold-encode` writes the demonstration's spatio-temporal graph beside it.
-3. Learn: `lerobot-fold-train --cost=graph --init=hold`: PILQR from the home pose, the refined
-   Eq. (1) between the demonstration's graph and the robot's own camera's, every rollout on a board
-   put down anew (the paper's protocol).
+3. Learn: `lerobot-fold-train --cost=graph --init=video`: PILQR from the home pose, the refined
+   Eq. (1) between the demonstration's graph and the robot's own camera's (with the lead-out home),
+   every rollout on a board put down anew (the paper's protocol). The initial controller follows the
+   plate path perceived in the video (the labelled variant that learns the left fold in 70-130
+   rollouts, docs/benchmarks.md); ``--init=hold`` starts from standing still instead.
 4. Evaluate: `lerobot-eval` on held-out seeds; the policy reads the robot's camera through its
    ``stg_encoder`` step.
 5. Report: ``report.png`` (demonstration strip, the learned episodes' first and last frames, the
@@ -29,6 +31,7 @@ import numpy as np
 
 import lerobot_fold  # noqa: F401
 from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
+from lerobot_fold.learn.graph_task import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
@@ -38,6 +41,9 @@ from lerobot_fold.utils.video import write_mp4
 
 # Held-out evaluation seeds start here (disjoint from the training rollouts' seeds, `iteration_seed`).
 EVAL_SEED = 1000
+# Exploration std per step (m, and quaternion units) of each initial controller, as measured
+# (configs/train/left_fold_graph_video.json, left_fold_graph.json).
+INIT_STD = {"video": 0.003, "hold": 0.01}
 
 
 @dataclass
@@ -47,6 +53,8 @@ class DemoConfig:
     task: the fold to demonstrate, learn and evaluate.
     garment: tshirt or shorts.
     demo_seed: the demonstrator's world seed.
+    init: the initial controller, video (the plate path perceived in the video) or hold (the home pose),
+        each with the exploration measured for it (3 mm and 1 cm per step).
     iterations, rollouts: PILQR iterations and rollouts per iteration.
     eval_episodes: lerobot-eval episodes, on seeds EVAL_SEED, EVAL_SEED + 1, ...
     expert_folds: also film the scripted expert's folds (embodiments x tasks, seed demo_seed).
@@ -58,8 +66,9 @@ class DemoConfig:
     task: str = "left_fold"
     garment: str = "tshirt"
     demo_seed: int = 0
-    iterations: int = 8
-    rollouts: int = 8
+    init: str = "video"
+    iterations: int = 7
+    rollouts: int = 10
     eval_episodes: int = 8
     expert_folds: bool = False
     embodiments: list[str] = field(default_factory=lambda: ["human", "robot"])
@@ -69,6 +78,7 @@ class DemoConfig:
     def __post_init__(self):
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
+        require_choice("--init", self.init, GRAPH_INITS)
         require_non_negative("DemoConfig", demo_seed=self.demo_seed)
         for embodiment in self.embodiments:
             require_choice("--embodiments", embodiment, EMBODIMENTS)
@@ -178,7 +188,8 @@ def pipeline(cfg: DemoConfig) -> dict:
               f"--output_root={encoded}", f"--task={cfg.task}", "--progress=false"], logs / "encode.log")
     times["encode_s"] = time.perf_counter() - t0 - sum(times.values())
     _run([str(bin_dir / "lerobot-fold-train"), f"--task={cfg.task}", f"--garment={cfg.garment}", "--cost=graph",
-          "--init=hold", "--init_std_position=0.01", "--init_std_orientation=0.01",
+          f"--init={cfg.init}", f"--init_std_position={INIT_STD[cfg.init]}",
+          f"--init_std_orientation={INIT_STD[cfg.init]}",
           "--graph_weights.rotation=20", "--demo.repo_id=local/fold_demo_stg", f"--demo.root={encoded}",
           f"--iterations={cfg.iterations}", f"--rollouts_per_iteration={cfg.rollouts}",
           f"--output_dir={train_dir}", *(["--resume=true"] if any(train_dir.glob("checkpoints/iteration_*")) else [])],
@@ -193,8 +204,8 @@ def pipeline(cfg: DemoConfig) -> dict:
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]
     counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), EVAL_SEED)
     report = write_report(out, demo_video, train, eval_dir, counts,
-                          f"{cfg.task} from one demonstration video: PILQR from the home pose, refined Eq. (1), "
-                          f"{train['rollouts_used']} rollouts")
+                          f"{cfg.task} from one demonstration video: PILQR from the home pose ({cfg.init} start), "
+                          f"refined Eq. (1), {train['rollouts_used']} rollouts")
     result = {"task": cfg.task, "rollouts_used": train["rollouts_used"], "table": counts,
               "policy_path": train["policy_path"], "eval_dir": str(eval_dir), "report": str(report),
               "times_s": {k: round(v, 1) for k, v in times.items()},
@@ -210,7 +221,7 @@ def _main(cfg: DemoConfig) -> None:
         print(f"{sum(r['success'] for r in results)}/{len(results)} expert folds succeeded")
     result = pipeline(cfg)
     t = result["table"]
-    print(f"{cfg.task}: PILQR from home, {result['rollouts_used']} rollouts -> lerobot-eval on "
+    print(f"{cfg.task}: PILQR from home ({cfg.init} start), {result['rollouts_used']} rollouts -> lerobot-eval on "
           f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
           f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "
           f"report {result['report']}, {result['wall_time_s']:.0f} s")
