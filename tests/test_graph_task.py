@@ -134,3 +134,34 @@ def test_the_rollout_transform_pairs_the_cost_with_the_state_before_the_action(s
     assert torch.isnan(crashed["reward"]).all()
     for key in (*STATE_SIZES, "stg_ee", "stg_board"):  # the last graph repeated, as the env repeats its frame
         assert torch.equal(crashed[key], before[key]), key
+
+
+def test_a_half_turn_keeps_its_quaternion_sign_in_the_demonstrations_hemisphere(synthetic_graph):
+    """The right fold turns the plate about 180 degrees of yaw: with w >= 0 its quaternion flips sign
+    at w = 0 (a jump of 2 in ||q - q^E||); in the hemisphere of `quat_reference_of` it is continuous."""
+    from lerobot_fold.stg.encoder import in_hemisphere, quat_reference_of
+
+    yaw = np.deg2rad(np.linspace(80, 200, 25))
+    path = np.stack([quat_from_matrix(axis_angle_matrix(np.array([0, 0, 1.0]), a)) for a in yaw])  # w >= 0
+    assert np.min(np.sum(path[1:] * path[:-1], axis=1)) < 0  # the w >= 0 convention flips mid-path
+    r = quat_reference_of(path)
+    aligned = in_hemisphere(path, r)
+    assert np.min(np.sum(aligned[1:] * aligned[:-1], axis=1)) > 0.99  # continuous
+    np.testing.assert_allclose(np.abs(np.sum(aligned * path, axis=1)), 1.0)  # the same rotations
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    assert demo.in_hemisphere(-np.asarray(demo.quat_reference())).quat[3, 0] <= 0  # the sign follows r
+
+
+def test_the_encoder_and_the_policy_config_carry_the_reference(synthetic_graph):
+    from lerobot_fold.geometry.layout import GRAPH_STATE
+    from lerobot_fold.stg.encoder import graph_state
+    from lerobot_policy_stg_pilqr import StgPilqrConfig
+
+    frame = synthetic_graph(AGES).frames[3]
+    q = frame.ee_quat[0]
+    for r in ((1.0, 0, 0, 0), tuple(-q)):
+        g = graph_state(frame, "left_fold", r)[GRAPH_STATE["plate_quat"]]
+        assert g @ np.asarray(r) >= 0 and abs(abs(g @ q) - 1) < 1e-9
+    assert StgPilqrConfig(quat_reference=[0, 0, 0, 2.0]).quat_reference == [0, 0, 0, 1.0]
+    with pytest.raises(ValueError, match="quat_reference"):
+        StgPilqrConfig(quat_reference=[0, 0, 0, 0])

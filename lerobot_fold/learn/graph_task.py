@@ -34,7 +34,14 @@ from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions
 from lerobot_fold.stg.cost import graph_cost
-from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, decode_frame
+from lerobot_fold.stg.encoder import (
+    STG_PREFIX,
+    StgEncoder,
+    StgEncoderConfig,
+    decode_frame,
+    in_hemisphere,
+    quat_reference_of,
+)
 from lerobot_fold.stg.graph import SpatioTemporalGraph, resample_index
 from lerobot_fold.stg.quadratic import graph_cost_expansion, quadratic_model
 from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, anchor_mask
@@ -99,6 +106,17 @@ class DemoGraph:
         times = ds.columns["timestamp"].astype(np.float64)
         frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))
         return cls.from_graph(SpatioTemporalGraph(frames), task_of(ds.task(), task))
+
+    def quat_reference(self) -> tuple[float, float, float, float]:
+        """The hemisphere reference of the plate quaternion for this fold: inside the orientations the
+        marker measured (`quat_reference_of`), so that neither the video's nor the robot's quaternion
+        changes sign during the fold."""
+        return quat_reference_of(self.quat[self.measured])
+
+    def in_hemisphere(self, reference) -> DemoGraph:
+        """The same graph with every plate quaternion in ``reference``'s hemisphere."""
+        return DemoGraph(self.task, self.ee, in_hemisphere(self.quat, reference), self.board, self.flags,
+                         self.measured)
 
     def resample(self, steps: int) -> DemoGraph:
         """The graph at the controller's ``steps`` (`resample_index`: nearest frame, ends kept)."""
@@ -223,8 +241,10 @@ class StgGraphTransform(Transform):
     graph is repeated. One env, unbatched.
     """
 
-    def __init__(self, cost: GraphCost, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16):
+    def __init__(self, cost: GraphCost, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16,
+                 quat_reference=(1.0, 0.0, 0.0, 0.0)):
         self.keys = _gym_keys(camera)
+        self.quat_reference = tuple(quat_reference)
         out = [*STATE_KEYS, "stg_ee", "stg_quat", "stg_board"]
         super().__init__(in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"], out_keys=out)
         self.cost, self.fps, self.n_cloth = cost, fps, n_cloth
@@ -234,7 +254,7 @@ class StgGraphTransform(Transform):
         if self.encoder is None:
             rgb = td[self.keys["rgb"]]
             config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.demo.task, n_cloth=self.n_cloth),
-                                      ee_source="kinematics")
+                                      ee_source="kinematics", quat_reference=self.quat_reference)
             self.encoder = StgEncoder.from_calibration(td[self.keys["intrinsics"]].double().numpy(),
                                                        td[self.keys["extrinsics"]].double().numpy(),
                                                        rgb.shape[-2], rgb.shape[-3], config, self.fps)
@@ -307,21 +327,25 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
 
 def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
                     horizon: int | None = None, garment: str = "tshirt", init: str = "video",
-                    camera: str = "workspace", seed: int = 0, lead_out: bool = True) -> TrainingTask:
+                    camera: str = "workspace", seed: int = 0, lead_out: bool = True,
+                    quat_reference=None) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
     ``stg``: pure STG) on the robot's own camera; ``init``: hold, or video (`video_actions`). The frames
     before the demonstration's first sighting of the marker become the lead-in from the robot's
     start (`DemoGraph.with_lead_in`); with ``lead_out`` those after its last sighting become the
-    return to that start (`DemoGraph.with_lead_out`). ``horizon``: T (default: that graph's length)."""
+    return to that start (`DemoGraph.with_lead_out`). ``horizon``: T (default: that graph's length).
+    ``quat_reference``: the plate quaternion's hemisphere in the state and the cost (default:
+    `DemoGraph.quat_reference`); a policy of this task must encode with the same."""
     require_choice("cost", cost, GRAPH_COSTS)
     require_choice("init", init, GRAPH_INITS)
     task = demo.task
+    reference = demo.quat_reference() if quat_reference is None else quat_reference
     board_pose, start = robot_start(task, garment, seed, camera)
     led = demo.with_lead_in(start)
     if lead_out:
         led = led.with_lead_out(start)
     T = horizon or len(led)
-    resampled = led.resample(T)
+    resampled = led.resample(T).in_hemisphere(reference)
     loss = GraphCost(resampled, weights, use_flags=cost == "graph")
 
     options = FoldEnvOptions(task=task, garment=garment, cameras=(camera,), flat_keys=True,
@@ -332,8 +356,8 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
 
     def transforms():
         drop = ExcludeTransform(("pixels", camera), f"depth.{camera}")  # encoded: no frames in the rollouts
-        return [StgGraphTransform(loss, camera=camera, fps=1.0 / options.control_dt), drop,
-                RemoveEmptySpecs()]
+        return [StgGraphTransform(loss, camera=camera, fps=1.0 / options.control_dt, quat_reference=reference),
+                drop, RemoveEmptySpecs()]
 
     def initial():
         k = video_actions(resampled, board_pose) if init == "video" else None

@@ -5,7 +5,8 @@ The one code path of the offline dataset transform (`lerobot-fold-encode`) and t
 step (``stg_encoder`` in the stg_pilqr policy's preprocessor). Each encoded frame holds, flat, in the
 board's frame (metres):
 
-- ``observation.stg.ee`` (7): the plate centre and its quaternion (w, x, y, z; w >= 0);
+- ``observation.stg.ee`` (7): the plate centre and its quaternion (w, x, y, z; in
+  `StgEncoderConfig.quat_reference`'s hemisphere, w >= 0 by default);
 - ``observation.stg.board`` (48): the 16 board vertices in `BOARD_IDS` order, x-y-z each;
 - ``observation.stg.cloth`` (3 n_cloth): the garment's outline vertices;
 - ``observation.stg.flags`` (16): F of the edges (plate, board vertex j), 1.0 kept, 0.0 dropped;
@@ -59,26 +60,61 @@ class StgEncoderConfig:
     graph: the graph source's settings (task, cloth vertex count, flag rule, refined flow).
     ee_source: marker (the ArUco cube; a demonstrator's video) or kinematics (the arm's own plate
         pose from ``observation.state``; a robot's camera).
+    quat_reference: the hemisphere the plate quaternion is written in (q and −q are one rotation):
+        the sign with q · r >= 0. The default (1, 0, 0, 0) is w >= 0; a fold whose plate turns half
+        way round (the right fold, about 180° of yaw) needs a reference inside its range of
+        orientations, or its quaternion flips sign mid-fold (`quat_reference_of`).
     """
 
     graph: GraphSourceConfig = field(default_factory=GraphSourceConfig)
     ee_source: str = "marker"
+    quat_reference: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self):
         require_choice("StgEncoderConfig.ee_source", self.ee_source, EE_SOURCES)
+        object.__setattr__(self, "quat_reference", require_quat_reference(self.quat_reference))
 
 
-def graph_state(frame: GraphFrame, task: str) -> np.ndarray:
-    """The 13-D graph state of one frame: plate position, quaternion (w >= 0) and the task's two anchor
-    vertices (the free edge of the panel it folds), board frame, as `GRAPH_STATE` lays it out."""
-    q = frame.ee_quat[0] if frame.ee_quat[0, 0] >= 0 else -frame.ee_quat[0]
+def require_quat_reference(reference) -> tuple[float, float, float, float]:
+    """A quaternion hemisphere reference as a unit 4-tuple; ``ValueError`` for NaN, zero or a wrong size."""
+    r = np.asarray(reference, np.float64).reshape(-1)
+    norm = np.linalg.norm(r) if r.size == 4 else 0.0
+    if r.size != 4 or not np.isfinite(norm) or norm < 1e-6:
+        raise ValueError(f"quat_reference={tuple(np.asarray(reference).ravel())} must be a finite, non-zero "
+                         "quaternion (w, x, y, z)")
+    return tuple(float(v) for v in r / norm)
+
+
+def in_hemisphere(quats: np.ndarray, reference) -> np.ndarray:
+    """Each quaternion [..., 4] with the sign that puts it in ``reference``'s hemisphere (q · r >= 0)."""
+    q = np.asarray(quats, np.float64)
+    return np.where((q @ np.asarray(reference, np.float64))[..., None] >= 0, q, -q)
+
+
+def quat_reference_of(quats: np.ndarray) -> tuple[float, float, float, float]:
+    """A hemisphere reference inside a path of orientations [N, 4]: their mean after making the path
+    continuous (each quaternion in its predecessor's hemisphere). Every orientation within a quarter
+    turn of it (in quaternion angle: a half turn of rotation) then keeps its sign."""
+    q = np.asarray(quats, np.float64).copy()
+    for t in range(1, len(q)):
+        if q[t] @ q[t - 1] < 0:
+            q[t] = -q[t]
+    return require_quat_reference(q.mean(axis=0))
+
+
+def graph_state(frame: GraphFrame, task: str, quat_reference=(1.0, 0.0, 0.0, 0.0)) -> np.ndarray:
+    """The 13-D graph state of one frame: plate position, quaternion (in ``quat_reference``'s
+    hemisphere; the default is w >= 0) and the task's two anchor vertices (the free edge of the
+    panel it folds), board frame, as `GRAPH_STATE` lays it out."""
+    q = in_hemisphere(frame.ee_quat[0], quat_reference)
     anchors = frame.board[anchor_mask(task)]
     return np.concatenate([frame.ee[0], q, anchors[:N_ANCHORS].ravel()])
 
 
-def encode_frame(frame: GraphFrame, agent_pos: np.ndarray, task: str) -> dict[str, np.ndarray]:
+def encode_frame(frame: GraphFrame, agent_pos: np.ndarray, task: str,
+                 quat_reference=(1.0, 0.0, 0.0, 0.0)) -> dict[str, np.ndarray]:
     """One graph frame (and the arm's ``observation.state`` then) as the ``observation.stg.*`` entries."""
-    g = graph_state(frame, task)
+    g = graph_state(frame, task, quat_reference)
     parts = state_parts(agent_pos, g)
     return {
         f"{STG_PREFIX}.ee": g[:7].astype(np.float32),
@@ -137,7 +173,8 @@ class StgEncoder:
         self._agent_pos.append(agent_pos)
         frames = self.source.update(rgb, depth, plate_world=plate)
         done, self._agent_pos = self._agent_pos[:len(frames)], self._agent_pos[len(frames):]
-        return [encode_frame(f, a, self.config.graph.task) for f, a in zip(frames, done, strict=True)]
+        return [encode_frame(f, a, self.config.graph.task, self.config.quat_reference)
+                for f, a in zip(frames, done, strict=True)]
 
     def close(self) -> None:
         self.source.close()

@@ -7,6 +7,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
+from lerobot_fold.stg.encoder import require_quat_reference
 from lerobot_fold.stg.state import FOLD_STATE_DIM
 from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin, identity_normalization
 from lerobot_fold.utils.validation import require_choice
@@ -33,6 +34,8 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     cost: the cost the controller was trained with (graph, stg or oracle; informative).
     sample: draw u ~ N(K x + k, Σ) instead of the mean action (evaluation uses the mean).
     task: the fold the controller was trained for (informative).
+    quat_reference: the hemisphere of the plate quaternion in the state (`StgEncoderConfig`), the
+        training run's (`DemoGraph.quat_reference`); (1, 0, 0, 0), w >= 0, for older folders.
     """
 
     horizon: int = 80
@@ -43,12 +46,14 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     cost: str = "graph"
     sample: bool = False
     task: str = "left_fold"
+    quat_reference: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=identity_normalization)
 
     def __post_init__(self):
         super().__post_init__()
         require_choice("graph_source", self.graph_source, GRAPH_SOURCES)
         require_choice("cost", self.cost, COSTS)
+        self.quat_reference = list(require_quat_reference(self.quat_reference))
         if self.horizon < 1:
             raise ValueError(f"horizon={self.horizon} must be >= 1")
         if self.state_dim != FOLD_STATE_DIM or self.action_dim != ACTION_DIM:

@@ -144,13 +144,16 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     else:
         repo_id, root = encoded_demonstration(cfg)
         demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
+        quat_reference = demo.quat_reference()
         demo_info = {"demo_root": str(root), "demo_frames": len(demo),
-                     "demo_measured": int(demo.measured.sum())}
+                     "demo_measured": int(demo.measured.sum()), "quat_reference": list(quat_reference)}
         task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
-                               garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out)
+                               garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out,
+                               quat_reference=quat_reference)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
-    out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost)
+    out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
+                      tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))))
     summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "horizon": tvlg.T, **demo_info,
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
                "wall_time_s": round(time.perf_counter() - t0, 1),
@@ -199,11 +202,14 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     return f"{repo_id}_stg", encoded
 
 
-def save_policy(tvlg: TVLG, out: Path, task: str, cost: str) -> Path:
+def save_policy(tvlg: TVLG, out: Path, task: str, cost: str,
+                quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)) -> Path:
     """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
-    graph and stg costs make a policy that reads pixels (graph source perception)."""
+    graph and stg costs make a policy that reads pixels (graph source perception), its plate
+    quaternion in ``quat_reference``'s hemisphere, as in training."""
     policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, cost=cost,
-                                graph_source="oracle" if cost == "oracle" else "perception")
+                                graph_source="oracle" if cost == "oracle" else "perception",
+                                quat_reference=list(quat_reference))
     policy = StgPilqrPolicy.from_tvlg(policy_cfg, tvlg)
     policy.save_pretrained(out)
     pre, post = make_stg_pilqr_pre_post_processors(policy_cfg)
