@@ -21,7 +21,8 @@ META_TASKS = Path("meta/tasks.parquet")
 META_EPISODES = Path("meta/episodes")
 
 
-def _parquet(path: Path, what: str):
+def _parquet(path: Path, what: str, read: bool = True):
+    """The table at ``path`` (``read=False``: only its footer, which a truncated file lacks)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -29,7 +30,7 @@ def _parquet(path: Path, what: str):
         raise FileNotFoundError(f"{what}: {path} is missing; the dataset is incomplete: re-record it or copy "
                                 "it again")
     try:
-        return pq.read_table(path)
+        return pq.read_table(path) if read else pq.read_metadata(path)
     except (pa.ArrowException, OSError) as exc:
         raise ValueError(f"{what}: {path} is not a readable parquet file ({' '.join(str(exc).split())[:120]}); "
                          "the dataset is damaged: re-record it or copy it again") from None
@@ -85,7 +86,7 @@ def check_local_dataset(root: str | Path | None, episodes: list[int] | None = No
             needed.setdefault(root / path, f"episode {e}'s {key} video")
     for path, what in needed.items():
         if path.suffix == ".parquet":
-            _parquet(path, what)
+            _parquet(path, what, read=False)
         elif not path.is_file() or path.stat().st_size == 0:
             raise FileNotFoundError(f"{what}: {path} is missing or empty; re-record the dataset or copy "
                                     "the file back")
