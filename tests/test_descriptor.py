@@ -207,7 +207,7 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     twice = load_scenes(merged)
     assert [s.name for s in twice] == [s.name for s in loaded] * 2
     np.testing.assert_array_equal(twice[3].rgb, loaded[1].rgb)
-    with pytest.raises(FileNotFoundError, match="not a LeRobot dataset"):
+    with pytest.raises(FileNotFoundError, match="nothing does not exist"):
         run_command(["merge", f"--sources=[{root},{tmp_path / 'nothing'}]", f"--root={tmp_path / 'm2'}"])
     common = [f"--root={root}", "--train.log_every=1", "--train.checkpoint_every=2", "--train.matches=50",
               "--train.non_matches_per_match=20", "--train.threads=1", "--train.augment.enabled=true"]

@@ -194,8 +194,10 @@ def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstrat
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "train_summary.json").read_text())
     assert summary["cost"] == "graph" and summary["rollouts_used"] == 3
-    assert (summary["horizon"] == summary["demo_frames"]
-            and 0 < summary["demo_measured"] <= summary["demo_frames"])
+    assert 0 < summary["demo_measured"] <= summary["demo_frames"]
+    # T: the frames up to the marker's last sighting, then the lead-out home (4 cm a frame, under 80 cm)
+    lead_out = summary["horizon"] - summary["demo_last_sighting"] - 1
+    assert 0 < lead_out <= 20, summary
     assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
     config = json.loads((out / "pretrained_model" / "config.json").read_text())
     assert (config["graph_source"], config["cost"]) == ("perception", "graph")

@@ -146,7 +146,9 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
         demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
         quat_reference = demo.quat_reference()
         demo_info = {"demo_root": str(root), "demo_frames": len(demo),
-                     "demo_measured": int(demo.measured.sum()), "quat_reference": list(quat_reference)}
+                     "demo_measured": int(demo.measured.sum()),
+                     "demo_last_sighting": int(np.flatnonzero(demo.measured)[-1]),
+                     "quat_reference": list(quat_reference)}
         task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
                                garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out,
                                quat_reference=quat_reference)
