@@ -15,6 +15,10 @@ import numpy as np
 
 from lerobot_fold.geometry.transforms import Pose
 
+# Rendered image sizes (pixels) the simulated cameras accept, and the robot and env configs check.
+IMAGE_WIDTH_RANGE = (16, 1920)
+IMAGE_HEIGHT_RANGE = (16, 1080)
+
 L515_NATIVE_SIZE = (640, 480)  # (width, height) pixels
 L515_FOVY_DEG = 55.0
 

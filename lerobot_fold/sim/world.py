@@ -18,7 +18,12 @@ import mujoco
 import numpy as np
 
 from lerobot_fold.geometry.board import BoardGeometry, Hinge, hinges, panel_corners
-from lerobot_fold.geometry.camera import L515_FOVY_DEG, CameraIntrinsics
+from lerobot_fold.geometry.camera import (
+    IMAGE_HEIGHT_RANGE,
+    IMAGE_WIDTH_RANGE,
+    L515_FOVY_DEG,
+    CameraIntrinsics,
+)
 from lerobot_fold.geometry.kinematics import UR5Kinematics
 from lerobot_fold.geometry.tool import ToolGeometry
 from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, quat_from_matrix
@@ -78,9 +83,8 @@ GARMENT_YAW_DEG = 5.0
 CAMERA_JITTER_M = 0.03  # camera eye position, per axis
 TABLE_RGB_JITTER = 0.08  # table colour, per channel (0..1), around TABLE_RGB
 TABLE_RGB = (0.55, 0.42, 0.3)  # the nominal table colour
-# Rendered image sizes WorldConfig accepts (pixels), and the longest physics step cloth stays stable at (s).
-IMAGE_WIDTH_RANGE = (16, 1920)
-IMAGE_HEIGHT_RANGE = (16, 1080)
+# The longest physics step cloth stays stable at (s); the rendered sizes WorldConfig accepts are
+# IMAGE_WIDTH_RANGE / IMAGE_HEIGHT_RANGE (geometry.camera).
 MAX_CLOTH_TIMESTEP_S = 0.005
 
 

@@ -130,8 +130,13 @@ def read_local_frames(repo_id: str, root: str | Path | None, episodes: list[int]
 
 
 def _numpy_column(column) -> np.ndarray:
-    values = column.to_pylist()
-    return np.asarray(values) if values and not isinstance(values[0], (list, tuple)) else np.array(values)
+    """A parquet column as numpy without a round trip through Python lists: scalars [N], vectors [N, k]."""
+    import pyarrow as pa
+
+    column = column.combine_chunks()
+    if pa.types.is_list(column.type) or pa.types.is_fixed_size_list(column.type):
+        return column.flatten().to_numpy(zero_copy_only=False).reshape(len(column), -1)
+    return column.to_numpy(zero_copy_only=False)
 
 
 def open_local_dataset(repo_id: str, root: str | Path | None, episodes: list[int] | None = None,

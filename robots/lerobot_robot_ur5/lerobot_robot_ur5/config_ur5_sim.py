@@ -4,6 +4,7 @@ from dataclasses import dataclass
 
 from lerobot.robots import RobotConfig
 
+from lerobot_fold.geometry.camera import IMAGE_HEIGHT_RANGE, IMAGE_WIDTH_RANGE
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.utils.validation import require_choice, require_in_range, require_non_negative
 
@@ -44,9 +45,8 @@ class UR5SimConfig(RobotConfig):
         for cam in self.camera_names:
             require_choice("--robot.camera_names", cam, CAMERAS)
         require_non_negative("--robot", seed=self.seed)
-        # the world's render limits (lerobot_fold.sim.world.IMAGE_WIDTH_RANGE / IMAGE_HEIGHT_RANGE)
-        require_in_range("--robot", "image_width", self.image_width, 16, 1920)
-        require_in_range("--robot", "image_height", self.image_height, 16, 1080)
+        require_in_range("--robot", "image_width", self.image_width, *IMAGE_WIDTH_RANGE)
+        require_in_range("--robot", "image_height", self.image_height, *IMAGE_HEIGHT_RANGE)
 
 
 @RobotConfig.register_subclass("fold_demonstrator")
