@@ -54,6 +54,8 @@ GRAPH_INITS = ("hold", "video")
 N_BOARD = len(BOARD_IDS)
 # The lead-out's plate step per frame (the action limit is 5 cm).
 LEAD_OUT_STEP_M = 0.04
+# The folded panel "moves" once its perceived free edge is this far from where the video first saw it.
+PANEL_MOVE_M = 0.005
 
 
 @dataclass
@@ -134,6 +136,27 @@ class DemoGraph:
             ee[k] = (1 - s) * start.position + s * self.ee[first]
             quat[k] = slerp(start.quat, self.quat[first], s)
         return DemoGraph(self.task, ee, quat, self.board, self.flags, self.measured)
+
+    def panel_motion_start(self, move_m: float = PANEL_MOVE_M) -> int:
+        """The first frame at which the folded panel's perceived free edge (the anchor vertices) lies
+        more than ``move_m`` from where the first frame saw it; the frame count if it never does."""
+        require_positive("panel_motion_start", move_m=move_m)
+        a = anchor_mask(self.task)
+        moved = np.linalg.norm(self.board[:, a] - self.board[:1, a], axis=2).max(axis=1) > move_m
+        return int(np.argmax(moved)) if moved.any() else len(self)
+
+    def with_approach_anchors(self, move_m: float = PANEL_MOVE_M) -> DemoGraph:
+        """The anchor edges (plate to the folded panel's free edge) kept on every frame before that
+        panel first moves (`panel_motion_start`), besides the refined flow's flags. This reads Sec.
+        III-A's rule ("in case no motions of the folding board occur when the end-effector is
+        approaching the first contact point, we define the edge that will move in the nearest future
+        as an anchor edge") with hindsight over the whole video: the online rule drops the anchors
+        at the first flagged vertex, and the demonstrator's hand and the tool passing over corners
+        flag some from the first frames on, so the approach and the insertion went uncosted."""
+        start = self.panel_motion_start(move_m)
+        flags = self.flags.copy()
+        flags[:start] |= anchor_mask(self.task)
+        return DemoGraph(self.task, self.ee, self.quat, self.board, flags, self.measured)
 
     def with_lead_out(self, home: Pose, step_m: float = LEAD_OUT_STEP_M) -> DemoGraph:
         """The frames after the marker's last sighting (held at it: no measurement) replaced by the
@@ -328,12 +351,13 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
 def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
                     horizon: int | None = None, garment: str = "tshirt", init: str = "video",
                     camera: str = "workspace", seed: int = 0, lead_out: bool = True,
-                    quat_reference=None) -> TrainingTask:
+                    quat_reference=None, approach_anchors: bool = False) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
     ``stg``: pure STG) on the robot's own camera; ``init``: hold, or video (`video_actions`). The frames
     before the demonstration's first sighting of the marker become the lead-in from the robot's
     start (`DemoGraph.with_lead_in`); with ``lead_out`` those after its last sighting become the
-    return to that start (`DemoGraph.with_lead_out`). ``horizon``: T (default: that graph's length).
+    return to that start (`DemoGraph.with_lead_out`); with ``approach_anchors`` the anchor edges are
+    kept until the folded panel moves (`DemoGraph.with_approach_anchors`). ``horizon``: T (default: that graph's length).
     ``quat_reference``: the plate quaternion's hemisphere in the state and the cost (default:
     `DemoGraph.quat_reference`); a policy of this task must encode with the same."""
     require_choice("cost", cost, GRAPH_COSTS)
@@ -341,6 +365,8 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
     task = demo.task
     reference = demo.quat_reference() if quat_reference is None else quat_reference
     board_pose, start = robot_start(task, garment, seed, camera)
+    if approach_anchors:
+        demo = demo.with_approach_anchors()
     led = demo.with_lead_in(start)
     if lead_out:
         led = led.with_lead_out(start)

@@ -81,6 +81,9 @@ class FoldTrainConfig:
         is its own).
     lead_out: the demonstration's frames after the marker's last sighting become the robot's return
         to its start, costed (graph and stg; `DemoGraph.with_lead_out`); false: they cost nothing.
+    approach_anchors: the refined flags also keep the anchor edges (plate to the folded panel's free
+        edge) on every frame before that panel first moves in the video (graph;
+        `DemoGraph.with_approach_anchors`); false: the online rule alone.
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
@@ -96,6 +99,7 @@ class FoldTrainConfig:
     init: str | None = None
     horizon: int | None = None
     lead_out: bool = True
+    approach_anchors: bool = False
     init_std_position: float = 0.003
     init_std_orientation: float = 0.003
     demo_seed: int = 0
@@ -151,7 +155,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                      "quat_reference": list(quat_reference)}
         task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
                                garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out,
-                               quat_reference=quat_reference)
+                               quat_reference=quat_reference,
+                               approach_anchors=cfg.approach_anchors and cfg.cost == "graph")
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
