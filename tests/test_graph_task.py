@@ -165,3 +165,43 @@ def test_the_encoder_and_the_policy_config_carry_the_reference(synthetic_graph):
     assert StgPilqrConfig(quat_reference=[0, 0, 0, 2.0]).quat_reference == [0, 0, 0, 1.0]
     with pytest.raises(ValueError, match="quat_reference"):
         StgPilqrConfig(quat_reference=[0, 0, 0, 0])
+
+
+def test_approach_anchors_keep_the_folded_panels_free_edge_until_it_moves(synthetic_graph):
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")  # every corner drifts (1, 1, 1) mm a frame
+    assert demo.panel_motion_start(0.005) == 3  # sqrt(3) k mm > 5 mm from k = 3 on
+    assert demo.panel_motion_start(1.0) == len(demo)  # never
+    anchored = demo.with_approach_anchors(0.005)
+    a = anchor_mask("left_fold")
+    assert anchored.flags[:3, a].all()
+    np.testing.assert_array_equal(anchored.flags[:3, ~a], demo.flags[:3, ~a])  # the flow's flags stay
+    np.testing.assert_array_equal(anchored.flags[3:], demo.flags[3:])
+    with pytest.raises(ValueError, match="move_m"):
+        demo.panel_motion_start(0.0)
+
+
+@pytest.mark.slow
+def test_a_graph_training_run_writes_its_rollouts_with_the_robots_camera(synthetic_graph, tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    from lerobot_fold.learn.graph_task import make_graph_task
+    from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
+
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    task = make_graph_task(demo, "graph", GraphCostWeights(), np.full(7, 0.003), horizon=4, init="hold",
+                           seed=1)
+    trainer = PILQRTrainer(task, TrainerConfig(iterations=1, rollouts_per_iteration=2, num_envs=2, seed=1,
+                                               output_dir=tmp_path, logger="none"))
+    trainer.train(progress=False)
+    ds = LeRobotDataset("local/rollouts", root=tmp_path / "rollouts", video_backend="pyav")
+    assert ds.meta.total_episodes == trainer.rollouts_used == 2 and len(ds) == 2 * 4
+    assert ds.meta.fps == 10 and ds.meta.robot_type == "ur5_sim"
+    features = ds.meta.features
+    assert features["observation.state"]["shape"] == (13,) and features["observation.tvlg_state"]["shape"] == (21,)
+    assert features["observation.images.workspace"]["dtype"] == "video"
+    assert {f"next.phase.{p}" for p in ("approaching", "lifting", "rotating", "pushing")} <= set(features)
+    frame = ds[5]
+    assert frame["observation.images.workspace"].shape == (3, 240, 320)
+    assert frame["observation.images.workspace"].float().std() > 0.01  # a rendered scene, not a blank
+    assert frame["observation.stg.board"].shape == (48,) and int(frame["episode_index"]) == 1
+    assert not bool(frame["next.phase.approaching"])  # a held home pose approaches nothing

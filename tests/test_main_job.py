@@ -41,3 +41,6 @@ def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
     assert (Path(result["policy_path"]) / "config.json").exists()
     assert (tmp_path / "report.png").stat().st_size > 20_000
     assert set(result["times_s"]) == {"record_s", "encode_s", "train_s", "eval_s"}
+    rollouts = json.loads((tmp_path / "train" / "rollouts" / "meta" / "info.json").read_text())
+    assert rollouts["total_episodes"] == result["rollouts_used"]  # every training rollout, once
+    assert rollouts["features"]["observation.images.workspace"]["dtype"] == "video"

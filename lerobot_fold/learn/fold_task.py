@@ -17,14 +17,21 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_fold.geometry.action import ACTION_DIM
+from lerobot_fold.geometry.action import ACTION_DIM, ACTION_NAMES
 from lerobot_fold.geometry.layout import GRAPH_STATE, N_ANCHORS
-from lerobot_fold.learn.rollout_env import TrainingRollout
+from lerobot_fold.learn.rollout_env import TrainingRollout, fold_rollout_record
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
-from lerobot_fold.sim.env import FoldEnv, FoldExpert
-from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_parts, state_slices
+from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions, FoldExpert
+from lerobot_fold.stg.state import (
+    FOLD_STATE_DIM,
+    STATE_KEYS,
+    STATE_SIZES,
+    state_names,
+    state_parts,
+    state_slices,
+)
 from lerobot_fold.utils.validation import require_choice, require_non_negative
 
 # Initial controllers: hold the pose (K = 0, k = 0), or "oracle": replay the scripted demonstrator's own
@@ -187,4 +194,5 @@ def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWei
         return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
 
     return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, lambda X, U, c: cost, initial,
-                        success_key="is_success")
+                        success_key="is_success", record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt),
+                        state_names=state_names(), action_names=ACTION_NAMES)

@@ -26,9 +26,9 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import ExcludeTransform, RemoveEmptySpecs, Transform
 
-from lerobot_fold.geometry.action import ACTION_DIM, delta_between
+from lerobot_fold.geometry.action import ACTION_DIM, ACTION_NAMES, delta_between
 from lerobot_fold.geometry.transforms import Pose, slerp
-from lerobot_fold.learn.rollout_env import TrainingRollout
+from lerobot_fold.learn.rollout_env import TrainingRollout, fold_rollout_record
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -45,7 +45,7 @@ from lerobot_fold.stg.encoder import (
 from lerobot_fold.stg.graph import SpatioTemporalGraph, resample_index
 from lerobot_fold.stg.quadratic import graph_cost_expansion, quadratic_model
 from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, anchor_mask
-from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_slices
+from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, STATE_SIZES, state_names, state_slices
 from lerobot_fold.utils.validation import require_choice, require_non_negative, require_positive
 
 GRAPH_COSTS = ("graph", "stg")
@@ -380,14 +380,22 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
     def make_env():
         return TrainingRollout(FoldEnv(options))
 
-    def transforms():
-        drop = ExcludeTransform(("pixels", camera), f"depth.{camera}")  # encoded: no frames in the rollouts
-        return [StgGraphTransform(loss, camera=camera, fps=1.0 / options.control_dt, quat_reference=reference),
-                drop, RemoveEmptySpecs()]
+    fps = 1.0 / options.control_dt
+
+    def transforms():  # encoded: no depth in the rollouts (the trainer drops the RGB unless it records it)
+        return [StgGraphTransform(loss, camera=camera, fps=fps, quat_reference=reference),
+                ExcludeTransform(f"depth.{camera}"), RemoveEmptySpecs()]
+
+    board_names = tuple(f"{b}.{axis}" for b in BOARD_IDS for axis in "xyz")
+    record = fold_rollout_record(task, fps, camera, {
+        "observation.stg.plate_position": ("stg_ee", ("x", "y", "z")),
+        "observation.stg.plate_quat": ("stg_quat", ("qw", "qx", "qy", "qz")),
+        "observation.stg.board": ("stg_board", board_names)})
 
     def initial():
         k = video_actions(resampled, board_pose) if init == "video" else None
         return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
 
     return TrainingTask(f"{task}_{cost}", make_env, STATE_KEYS, T, lambda X, U, c: loss.model(X), initial,
-                        success_key="is_success", transforms=transforms)
+                        success_key="is_success", transforms=transforms, record=record,
+                        state_names=state_names(), action_names=ACTION_NAMES)

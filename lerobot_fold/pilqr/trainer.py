@@ -21,8 +21,10 @@ from torchrl.envs import (
     CatTensors,
     Compose,
     EnvBase,
+    ExcludeTransform,
     GymWrapper,
     ParallelEnv,
+    RemoveEmptySpecs,
     SerialEnv,
     StepCounter,
     Transform,
@@ -34,6 +36,12 @@ from tqdm.auto import tqdm
 from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
 from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.rollout_dataset import (
+    RolloutDatasetWriter,
+    RolloutRecord,
+    RolloutsConfig,
+    rollout_columns,
+)
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.validation import require_choice
 
@@ -58,6 +66,10 @@ class TrainingTask:
             true is logged as ``success_rate`` (None: not logged).
         transforms: builds the TorchRL transforms applied to each env after its step counter and
             before the state is concatenated (e.g. one that computes the state and cost from pixels).
+        record: what the rollouts dataset stores besides x, u, noise and cost (None: only those);
+            its ``outcomes`` are read from ``info`` too, and its ``videos`` are dropped from the
+            rollouts when they are not recorded.
+        state_names, action_names: the entries of x and u, for the dataset's feature names.
     """
 
     name: str
@@ -68,6 +80,15 @@ class TrainingTask:
     initial_policy: Callable[[], TVLG]
     success_key: str | None = None
     transforms: Callable[[], list[Transform]] | None = None
+    record: RolloutRecord | None = None
+    state_names: tuple[str, ...] | None = None
+    action_names: tuple[str, ...] | None = None
+
+    def info_keys(self) -> list[str]:
+        """The ``info`` entries the rollouts carry: success, and the record's outcomes."""
+        keys = [self.success_key] if self.success_key else []
+        outcomes = self.record.outcomes.values() if self.record else ()
+        return keys + [key for key, _ in outcomes if key not in keys]
 
 
 @dataclass
@@ -82,6 +103,7 @@ class TrainerConfig:
     logger: csv, tensorboard, both or none.
     resume: continue from the newest checkpoint in output_dir.
     eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
+    rollouts: the rollouts dataset, ``output_dir/rollouts`` (`RolloutsConfig`).
     """
 
     iterations: int = 10
@@ -94,6 +116,7 @@ class TrainerConfig:
     resume: bool = False
     eval_rollouts: int = 0
     pilqr: PILQRConfig = field(default_factory=PILQRConfig)
+    rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
 
     def __post_init__(self):
         require_choice("logger", self.logger, LOGGERS)
@@ -106,16 +129,18 @@ class TrainerConfig:
                              "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)")
 
 
-def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool) -> EnvBase:
+def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool, videos: bool = False) -> EnvBase:
     """The task's gymnasium env under GymWrapper, StepCounter(T), the task's transforms and
-    CatTensors(state_keys -> observation)."""
+    CatTensors(state_keys -> observation); ``videos``: keep the frames its record names."""
+    frames = list(task.record.videos.values()) if task.record and not videos else []
 
     def make() -> EnvBase:
         base = GymWrapper(task.make_env())
-        if task.success_key:
-            base.set_info_dict_reader(default_info_dict_reader([task.success_key]))
+        if task.info_keys():
+            base.set_info_dict_reader(default_info_dict_reader(task.info_keys()))
+        drop = [ExcludeTransform(*frames), RemoveEmptySpecs()] if frames else []
         return TransformedEnv(base, Compose(
-            StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []),
+            StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []), *drop,
             CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)))
 
     cls = ParallelEnv if parallel and num_envs > 1 else SerialEnv
@@ -131,6 +156,7 @@ class Rollouts:
     noise: np.ndarray
     costs: np.ndarray
     success: np.ndarray | None = None  # [N] bool, if the task reports it
+    columns: dict[str, np.ndarray] = field(default_factory=dict)  # the rollouts dataset's, [N, T, ...]
 
     def __len__(self) -> int:
         return len(self.X)
@@ -144,8 +170,9 @@ class Rollouts:
 
 
 def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
-            success_key: str | None = None) -> Rollouts:
-    """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``."""
+            success_key: str | None = None, record: RolloutRecord | None = None) -> Rollouts:
+    """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
+    columns for the rollouts dataset too (`rollout_columns`)."""
     module = tvlg_module(actor)
     parts = []
     width = env.batch_size[0]
@@ -156,11 +183,17 @@ def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
             td = env.rollout(horizon, module, break_when_any_done=False)
         parts.append(td)
     td = torch.cat(parts, 0)[:n]
-    success = None
-    if success_key is not None:
-        success = td["next", success_key].reshape(n, horizon, -1).any(dim=(1, 2)).numpy()
-    return Rollouts(td["observation"].double().numpy(), td["action"].double().numpy(),
-                    td["noise"].double().numpy(), -td["next", "reward"].double().numpy()[..., 0], success)
+    step_success = None if success_key is None else td["next", success_key].reshape(n, horizon, -1).any(dim=2).numpy()
+    batch = Rollouts(td["observation"].double().numpy(), td["action"].double().numpy(),
+                     td["noise"].double().numpy(), -td["next", "reward"].double().numpy()[..., 0],
+                     None if step_success is None else step_success.any(axis=1))
+    if record is not None:
+        extras = {name: td[key].numpy() for name, (key, _) in record.observations.items()}
+        extras |= {name: td["next", key].reshape(n, horizon, -1).numpy() for name, (key, _) in record.outcomes.items()}
+        extras |= {name: td[key].numpy() for name, key in record.videos.items() if key in td.keys(True)}
+        batch.columns = rollout_columns(td["observation"].numpy(), td["action"].numpy(), td["noise"].numpy(),
+                                        -td["next", "reward"].numpy()[..., 0], step_success, extras)
+    return batch
 
 
 class PILQRTrainer:
@@ -197,7 +230,18 @@ class PILQRTrainer:
         if not dirs:
             log.warning("resume: no checkpoint under %s, starting from iteration 0", root)
             return
-        d = dirs[-1]
+        self.load_checkpoint(int(dirs[-1].name.split("_")[-1]))
+
+    def load_checkpoint(self, iteration: int) -> None:
+        """The learner (controller, step multipliers, dynamics prior) and progress as checkpointed after
+        ``iteration`` updates (0: the initial controller and a fresh prior)."""
+        if iteration == 0:
+            self.learner = PILQR(self.task.initial_policy(), self.config.pilqr, seed=self.config.seed)
+            self.history, self.rollouts_used = [], 0
+            return
+        d = self._checkpoint_dir(iteration)
+        if not (d / "progress.json").exists():
+            raise FileNotFoundError(f"no checkpoint of iteration {iteration}: {d} is missing or incomplete")
         arrays = load_file(str(d / "tvlg.safetensors"))
         policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
         init = self.learner.policy
@@ -210,7 +254,7 @@ class PILQRTrainer:
         self.learner.prior, self.learner.iteration = state["prior"], state["iteration"]
         progress = json.loads((d / "progress.json").read_text())
         self.history, self.rollouts_used = progress["history"], progress["rollouts_used"]
-        log.info("resumed from %s (iteration %d, %d rollouts used)", d, self.learner.iteration, self.rollouts_used)
+        log.info("loaded %s (iteration %d, %d rollouts used)", d, self.learner.iteration, self.rollouts_used)
 
     # ------------------------------------------------------------------ logging
     def _make_loggers(self) -> list:
@@ -239,7 +283,13 @@ class PILQRTrainer:
         self.output_dir.mkdir(parents=True, exist_ok=True)
         (self.output_dir / "trainer_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
         loggers = self._make_loggers()
-        env = make_torchrl_env(self.task, min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.parallel)
+        writer = None
+        if cfg.rollouts.enabled:
+            writer = RolloutDatasetWriter(self.output_dir / "rollouts", self.task.record or RolloutRecord(task=self.task.name),
+                                          cfg.rollouts, self.task.state_names, self.task.action_names,
+                                          episodes_expected=self.rollouts_used)
+        env = make_torchrl_env(self.task, min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.parallel,
+                               videos=cfg.rollouts.enabled and cfg.rollouts.video)
         start = self.learner.iteration
         bar = tqdm(range(start, cfg.iterations), initial=start, total=cfg.iterations, disable=not progress,
                    desc=f"PILQR {self.task.name}")
@@ -248,7 +298,11 @@ class PILQRTrainer:
                 t0 = time.perf_counter()
                 actor = TVLGActor(self.learner.policy)
                 batch = collect(env, actor, cfg.rollouts_per_iteration, self.task.horizon, self.iteration_seed(it),
-                                self.task.success_key)
+                                self.task.success_key, (self.task.record or RolloutRecord()) if writer else None)
+                t_write = time.perf_counter()
+                if writer:
+                    writer.write(it, batch.columns)
+                t_write = time.perf_counter() - t_write
                 self.rollouts_used += len(batch)
                 success_rate = None if batch.success is None else float(batch.success.mean())
                 batch, dropped = batch.finite()
@@ -261,7 +315,7 @@ class PILQRTrainer:
                 cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
                 info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
                 info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,
-                            seconds=time.perf_counter() - t0)
+                            seconds=time.perf_counter() - t0, rollouts_write_seconds=t_write)
                 if success_rate is not None:
                     info["success_rate"] = success_rate
                 if cfg.eval_rollouts:

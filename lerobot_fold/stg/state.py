@@ -19,6 +19,14 @@ STATE_SIZES = {"plate_position": 3, "joint_angles": 6, "anchor_points": 3 * N_AN
 FOLD_STATE_DIM = sum(STATE_SIZES.values())  # 21
 
 
+def state_names() -> tuple[str, ...]:
+    """The name of each entry of x, in order (``plate_position.x``, ``joint_angles.0``, ...)."""
+    labels = {"plate_position": "xyz", "plate_orientation": ("qw", "qx", "qy", "qz"),
+              "anchor_points": [f"{k}.{a}" for k in range(N_ANCHORS) for a in "xyz"]}
+    return tuple(f"{key}.{label}" for key in STATE_KEYS
+                 for label in labels.get(key, [str(i) for i in range(STATE_SIZES[key])]))
+
+
 def state_slices() -> dict[str, slice]:
     """Where each entry sits in x."""
     out, i = {}, 0

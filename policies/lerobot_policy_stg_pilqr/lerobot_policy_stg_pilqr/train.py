@@ -40,6 +40,7 @@ from lerobot_fold.learn.graph_task import (
     make_graph_task,
 )
 from lerobot_fold.pilqr.algorithm import PILQRConfig
+from lerobot_fold.pilqr.rollout_dataset import RolloutsConfig
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.cli import run_cli
@@ -88,6 +89,8 @@ class FoldTrainConfig:
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
     iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
+    rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
+        (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
     weights: the oracle cost's; graph_weights: the graph costs'.
     """
@@ -110,6 +113,7 @@ class FoldTrainConfig:
     seed: int = 0
     logger: str = "csv"
     resume: bool = False
+    rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
     graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
@@ -139,7 +143,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     trainer_cfg = TrainerConfig(iterations=cfg.iterations, rollouts_per_iteration=cfg.rollouts_per_iteration,
                                 num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
                                 output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume,
-                                pilqr=cfg.pilqr)
+                                pilqr=cfg.pilqr, rollouts=cfg.rollouts)
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
@@ -163,6 +167,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                       tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))))
     summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "horizon": tvlg.T, **demo_info,
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
+               "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
                "wall_time_s": round(time.perf_counter() - t0, 1),
                "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
                "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],

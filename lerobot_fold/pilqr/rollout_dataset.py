@@ -1,0 +1,215 @@
+"""Every training rollout as an episode of a LeRobot v3 dataset, ``<output_dir>/rollouts``.
+
+Frame t of episode n holds what PILQR used, exactly (the arrays' own dtypes): the TVLG state x_t
+(``observation.tvlg_state``), the action u_t, its exploration noise ε_t (``pilqr.noise``), the
+per-step cost l(x_t, u_t) (``pilqr.cost``), ``next.success`` and ``next.done``, the PILQR iteration
+and the rollout's index in it, and what the task lists in its `RolloutRecord` (the robot's
+proprioception, the STG features, the sub-process flags, its camera's frames as video).
+
+An iteration's rollouts are written, and the dataset finalized, before the update and the
+checkpoint; a resumed run first cuts the dataset back to the checkpoint's rollout count (LeRobot's
+`delete_episodes`), so the episodes are exactly the rollouts the checkpoints used, none twice.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_fold.utils.datasets import check_local_dataset
+
+log = logging.getLogger(__name__)
+
+STATE_FEATURE = "observation.tvlg_state"
+ACTION_FEATURE = "action"
+NOISE_FEATURE = "pilqr.noise"
+COST_FEATURE = "pilqr.cost"
+ITERATION_FEATURE = "pilqr.iteration"
+ROLLOUT_FEATURE = "pilqr.rollout"
+SUCCESS_FEATURE = "next.success"
+DONE_FEATURE = "next.done"
+
+
+@dataclass
+class RolloutsConfig:
+    """Args:
+    enabled: write every training rollout to ``<output_dir>/rollouts`` (a LeRobot v3 dataset).
+    video: with the camera frames the policy saw, as video at the control rate (the task's record
+        says which); false: the numbers only.
+    repo_id: the dataset's repo id.
+    """
+
+    enabled: bool = True
+    video: bool = True
+    repo_id: str = "local/rollouts"
+
+
+@dataclass(frozen=True)
+class RolloutRecord:
+    """What a task's rollouts store besides x, u, ε and the cost.
+
+    Args:
+        fps: the control rate (frames per second of the episodes).
+        task: the language task of every episode.
+        robot_type: the dataset's robot type.
+        observations: feature name -> (rollout key, entry names), read at step t.
+        outcomes: feature name -> (``info`` key under ``next``, entry names), the step's result.
+        videos: feature name -> rollout key of a camera's RGB frames [H, W, 3] at step t.
+    """
+
+    fps: float = 10.0
+    task: str = "pilqr rollout"
+    robot_type: str | None = None
+    observations: Mapping[str, tuple] = field(default_factory=dict)
+    outcomes: Mapping[str, tuple] = field(default_factory=dict)
+    videos: Mapping[str, object] = field(default_factory=dict)
+
+
+def _vector(name: str, array: np.ndarray, names: list[str] | None) -> dict:
+    shape = tuple(array.shape[2:]) or (1,)
+    names = list(names) if names is not None and len(names) == int(np.prod(shape)) else None
+    return {"dtype": str(array.dtype), "shape": shape, "names": names}
+
+
+def rollout_features(record: RolloutRecord, columns: dict[str, np.ndarray], state_names, action_names) -> dict:
+    """The dataset's features for the per-step ``columns`` [N, T, ...] of one iteration."""
+    names = {STATE_FEATURE: state_names, ACTION_FEATURE: action_names, NOISE_FEATURE: action_names,
+             **{k: v[1] for k, v in {**record.observations, **record.outcomes}.items()}}
+    features = {}
+    for key, array in columns.items():
+        if key in record.videos:
+            h, w, c = array.shape[2:]
+            features[key] = {"dtype": "video", "shape": (h, w, c), "names": ["height", "width", "channels"]}
+        else:
+            features[key] = _vector(key, array, names.get(key))
+    return features
+
+
+class RolloutDatasetWriter:
+    """Appends each iteration's rollouts to the dataset at ``root`` (created with the first batch)."""
+
+    def __init__(self, root: Path, record: RolloutRecord, config: RolloutsConfig, state_names=None,
+                 action_names=None, episodes_expected: int = 0):
+        self.root, self.record, self.config = Path(root), record, config
+        self.state_names, self.action_names = state_names, action_names
+        self.episodes = self._reconcile(episodes_expected)
+
+    def _reconcile(self, expected: int) -> int:
+        """The episode count after cutting the dataset back to the ``expected`` rollouts of a resumed run."""
+        if not self.root.exists():
+            if expected:
+                raise ValueError(f"the rollouts dataset {self.root} is missing, but the checkpoint has used "
+                                 f"{expected} rollouts: restore it, or resume with --rollouts.enabled=false")
+            return 0
+        info = check_local_dataset(self.root, arg="the rollouts dataset")
+        found = int(info["total_episodes"])
+        if found < expected:
+            raise ValueError(f"the rollouts dataset {self.root} holds {found} episodes, the checkpoint used "
+                             f"{expected} rollouts: some are missing; restore the dataset, or resume with "
+                             "--rollouts.enabled=false")
+        if found > expected:
+            self._cut(found, expected)
+        return expected
+
+    def _cut(self, found: int, keep: int) -> None:
+        """Drop the episodes of an iteration that wrote its rollouts but never reached its checkpoint."""
+        from lerobot.datasets import LeRobotDataset
+        from lerobot.datasets.dataset_tools import delete_episodes
+
+        log.info("rollouts: %d episodes in %s, the checkpoint used %d: dropping the rest", found, self.root, keep)
+        if keep == 0:
+            shutil.rmtree(self.root)
+            return
+        cut = self.root.with_name(self.root.name + ".cut")
+        shutil.rmtree(cut, ignore_errors=True)
+        delete_episodes(LeRobotDataset(self.config.repo_id, root=self.root), list(range(keep, found)),
+                        output_dir=cut, repo_id=self.config.repo_id)
+        shutil.rmtree(self.root)
+        cut.rename(self.root)
+
+    def _open(self, columns: dict[str, np.ndarray]):
+        from lerobot.datasets import LeRobotDataset
+
+        if self.root.exists():
+            return LeRobotDataset.resume(self.config.repo_id, root=self.root)
+        features = rollout_features(self.record, columns, self.state_names, self.action_names)
+        return LeRobotDataset.create(self.config.repo_id, fps=int(round(self.record.fps)), features=features,
+                                     root=self.root, robot_type=self.record.robot_type,
+                                     use_videos=bool(self.record.videos))
+
+    def write(self, iteration: int, columns: dict[str, np.ndarray]) -> None:
+        """Append one iteration's rollouts: ``columns`` feature name -> [N, T, ...] (`rollout_columns`)."""
+        n, T = columns[ACTION_FEATURE].shape[:2]
+        columns = {**columns, ITERATION_FEATURE: np.full((n, T, 1), iteration, np.int64),
+                   ROLLOUT_FEATURE: np.repeat(np.arange(n, dtype=np.int64)[:, None, None], T, axis=1),
+                   DONE_FEATURE: np.broadcast_to(np.arange(T) == T - 1, (n, T))[..., None].copy()}
+        import datasets
+
+        bars = datasets.is_progress_bar_enabled()
+        datasets.disable_progress_bars()  # one "Map" bar per episode otherwise
+        ds = self._open(columns)
+        try:
+            for i in range(n):
+                for t in range(T):
+                    frame = {k: _entry(v[i, t]) for k, v in columns.items()}
+                    ds.add_frame({**frame, "task": self.record.task})
+                ds.save_episode()
+        finally:
+            ds.finalize()
+            if bars:
+                datasets.enable_progress_bars()
+        self.episodes += n
+
+
+def _entry(value: np.ndarray) -> np.ndarray:
+    value = np.asarray(value)
+    return value.reshape(1) if value.ndim == 0 else value
+
+
+def rollout_columns(X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.ndarray, success: np.ndarray | None,
+                    extras: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The per-step columns [N, T, ...] of one iteration's rollouts (``success``: per step, [N, T])."""
+    out = {STATE_FEATURE: X, ACTION_FEATURE: U, NOISE_FEATURE: noise, COST_FEATURE: costs[..., None]}
+    if success is not None:
+        out[SUCCESS_FEATURE] = success[..., None]
+    return {**out, **extras}
+
+
+@dataclass
+class StoredRollouts:
+    """One iteration's rollouts read back from the dataset: X [N, T, dX], U, noise [N, T, dU], costs [N, T]
+    (float64), success per step [N, T]."""
+
+    X: np.ndarray
+    U: np.ndarray
+    noise: np.ndarray
+    costs: np.ndarray
+    success: np.ndarray | None
+
+
+def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollouts") -> StoredRollouts:
+    """The rollouts PILQR collected in ``iteration`` (0 = with the initial controller), in their order."""
+    from lerobot_fold.utils.datasets import read_local_frames
+
+    frames = read_local_frames(repo_id, root, arg="the rollouts dataset")
+    c = frames.columns
+    rows = np.flatnonzero(c[ITERATION_FEATURE].reshape(-1) == iteration)
+    if not len(rows):
+        raise ValueError(f"the rollouts dataset {root} holds no rollout of iteration {iteration} "
+                         f"(iterations {sorted(set(c[ITERATION_FEATURE].reshape(-1).tolist()))})")
+    order = np.lexsort((c["frame_index"][rows], c[ROLLOUT_FEATURE].reshape(-1)[rows]))
+    rows = rows[order]
+    n = len(set(c[ROLLOUT_FEATURE].reshape(-1)[rows].tolist()))
+    T = len(rows) // n
+
+    def take(key):  # float64, as the trainer hands them to PILQR
+        return c[key][rows].reshape(n, T, -1).astype(np.float64)
+
+    success = c[SUCCESS_FEATURE][rows].reshape(n, T).astype(bool) if SUCCESS_FEATURE in c else None
+    return StoredRollouts(take(STATE_FEATURE), take(ACTION_FEATURE), take(NOISE_FEATURE),
+                          take(COST_FEATURE)[..., 0], success)
