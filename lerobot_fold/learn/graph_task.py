@@ -78,8 +78,9 @@ class DemoGraph:
     @classmethod
     def from_graph(cls, graph: SpatioTemporalGraph, task: str) -> DemoGraph:
         """A recorded graph, its lost plate vertices between sightings interpolated
-        (`SpatioTemporalGraph.interpolate_lost_ee`); those before the first sighting and after the last
-        stay unmeasured."""
+        (`SpatioTemporalGraph.interpolate_lost_ee`), except across a gap from above the board's top to
+        under it, which descends first and then slides in (`_descend_then_slide`); those before the
+        first sighting and after the last stay unmeasured."""
         age = graph.stack("ee_age")[:, 0]
         seen = np.flatnonzero(age == 0)
         if not len(seen):
@@ -87,8 +88,12 @@ class DemoGraph:
         measured = np.zeros(len(graph), bool)
         measured[seen[0]:seen[-1] + 1] = True
         filled = graph.interpolate_lost_ee()
-        return cls(task, filled.stack("ee")[:, 0], filled.stack("ee_quat")[:, 0], filled.stack("board"),
-                   filled.stack("flags")[:, 0], measured)
+        ee = filled.stack("ee")[:, 0]
+        for a, b in zip(seen[:-1], seen[1:], strict=True):
+            if b - a > 1 and ee[a, 2] > 0.0 >= ee[b, 2]:
+                ee[a + 1:b] = _descend_then_slide(ee[a], ee[b], np.arange(1, b - a) / (b - a))
+        return cls(task, ee, filled.stack("ee_quat")[:, 0], filled.stack("board"), filled.stack("flags")[:, 0],
+                   measured)
 
     @classmethod
     def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0,
@@ -176,6 +181,18 @@ class DemoGraph:
                          np.concatenate([self.board[keep], np.repeat(self.board[last:last + 1], steps, 0)]),
                          np.concatenate([self.flags[keep], np.ones((steps, N_BOARD), bool)]),
                          np.concatenate([self.measured[keep], np.ones(steps, bool)]))
+
+
+def _descend_then_slide(start: np.ndarray, end: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points at fractions ``s`` of the path length from ``start`` (above the board's top, z > 0) down to
+    ``end``'s height, then across to ``end`` (under it): how a plate last seen above the board and seen
+    again under a panel got there. The straight line between the two sightings cuts through the
+    panel's free edge, which the plate cannot pass."""
+    corner = np.array([start[0], start[1], end[2]])
+    down, across = start[2] - end[2], np.linalg.norm(end[:2] - start[:2])
+    at = s[:, None] * (down + across)
+    first = start + np.minimum(at, down) / max(down, 1e-12) * (corner - start)
+    return first + np.clip(at - down, 0.0, None) / max(across, 1e-12) * (end - corner)
 
 
 @dataclass

@@ -36,6 +36,7 @@ from tqdm.auto import tqdm
 from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
 from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.ray_backend import BACKENDS, RayRollouts
 from lerobot_fold.pilqr.rollout_dataset import (
     RolloutDatasetWriter,
     RolloutRecord,
@@ -104,6 +105,11 @@ class TrainerConfig:
     resume: continue from the newest checkpoint in output_dir.
     eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
     rollouts: the rollouts dataset, ``output_dir/rollouts`` (`RolloutsConfig`).
+    backend: local (this machine: ``num_envs`` envs, `ParallelEnv` or `SerialEnv`) or ray (the rounds
+        of ``num_envs`` rollouts spread over Ray actors, `lerobot_fold.pilqr.ray_backend`); the same
+        seeds give the same rollouts on both.
+    ray_address: the Ray cluster (``auto``, ``host:port``); None starts a local one.
+    ray_workers: Ray actors (one CPU each); None: one per round of the iteration.
     """
 
     iterations: int = 10
@@ -117,9 +123,15 @@ class TrainerConfig:
     eval_rollouts: int = 0
     pilqr: PILQRConfig = field(default_factory=PILQRConfig)
     rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
+    backend: str = "local"
+    ray_address: str | None = None
+    ray_workers: int | None = None
 
     def __post_init__(self):
         require_choice("logger", self.logger, LOGGERS)
+        require_choice("backend", self.backend, BACKENDS)
+        if self.ray_workers is not None and self.ray_workers < 1:
+            raise ValueError(f"ray_workers={self.ray_workers} must be >= 1")
         if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
             raise ValueError(f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
                              f" >= 2 and num_envs={self.num_envs} >= 1 are required")
@@ -169,19 +181,33 @@ class Rollouts:
         return Rollouts(self.X[ok], self.U[ok], self.noise[ok], self.costs[ok], success), int((~ok).sum())
 
 
+def round_seed(seed: int, round_index: int, width: int) -> int:
+    """The seed of round ``round_index`` of an iteration seeded ``seed``: its ``width`` env resets and
+    the exploration noise of its rollouts."""
+    return seed + round_index * width
+
+
+def collect_round(env: EnvBase, actor: TVLGActor, horizon: int, seed: int):
+    """One round: a rollout of ``actor`` in each of the batched ``env``'s envs, seeded ``seed``
+    (a TensorDict [width, horizon])."""
+    env.set_seed(seed)
+    actor.reseed(seed)
+    with torch.no_grad():
+        return env.rollout(horizon, tvlg_module(actor), break_when_any_done=False)
+
+
 def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
             success_key: str | None = None, record: RolloutRecord | None = None) -> Rollouts:
     """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
     columns for the rollouts dataset too (`rollout_columns`)."""
-    module = tvlg_module(actor)
-    parts = []
     width = env.batch_size[0]
-    for r in range(int(np.ceil(n / width))):
-        env.set_seed(seed + r * width)
-        actor.reseed(seed + r * width)
-        with torch.no_grad():
-            td = env.rollout(horizon, module, break_when_any_done=False)
-        parts.append(td)
+    parts = [collect_round(env, actor, horizon, round_seed(seed, r, width)) for r in range(int(np.ceil(n / width)))]
+    return rollouts_from(parts, n, horizon, success_key, record)
+
+
+def rollouts_from(parts: list, n: int, horizon: int, success_key: str | None = None,
+                  record: RolloutRecord | None = None) -> Rollouts:
+    """The first n rollouts of the rounds ``parts`` (TensorDicts [width, horizon], in round order)."""
     td = torch.cat(parts, 0)[:n]
     step_success = None if success_key is None else td["next", success_key].reshape(n, horizon, -1).any(dim=2).numpy()
     batch = Rollouts(td["observation"].double().numpy(), td["action"].double().numpy(),
@@ -194,6 +220,22 @@ def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
         batch.columns = rollout_columns(td["observation"].numpy(), td["action"].numpy(), td["noise"].numpy(),
                                         -td["next", "reward"].numpy()[..., 0], step_success, extras)
     return batch
+
+
+class LocalRollouts:
+    """Collects an iteration's rollouts on this machine: ``width`` envs (`ParallelEnv` with
+    ``parallel``, else `SerialEnv`), in rounds (`collect`)."""
+
+    def __init__(self, task: TrainingTask, width: int, parallel: bool, videos: bool):
+        self.task, self.env = task, make_torchrl_env(task, width, parallel, videos=videos)
+
+    def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None,
+                record: RolloutRecord | None = None, deterministic: bool = False) -> Rollouts:
+        actor = TVLGActor(policy, deterministic=deterministic)
+        return collect(self.env, actor, n, self.task.horizon, seed, success_key, record)
+
+    def close(self) -> None:
+        self.env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do
 
 
 class PILQRTrainer:
@@ -273,10 +315,9 @@ class PILQRTrainer:
     def iteration_seed(self, iteration: int) -> int:
         return self.config.seed * 1_000_003 + iteration * 10_007
 
-    def evaluate(self, env: EnvBase, n: int, seed: int) -> float:
+    def evaluate(self, sampler: LocalRollouts | RayRollouts, n: int, seed: int) -> float:
         """Mean total cost of n noise-free rollouts of the current controller."""
-        actor = TVLGActor(self.learner.policy, deterministic=True)
-        return float(collect(env, actor, n, self.task.horizon, seed).costs.sum(axis=1).mean())
+        return float(sampler.collect(self.learner.policy, n, seed, deterministic=True).costs.sum(axis=1).mean())
 
     def train(self, progress: bool = True) -> TVLG:
         cfg = self.config
@@ -288,17 +329,21 @@ class PILQRTrainer:
             writer = RolloutDatasetWriter(self.output_dir / "rollouts", self.task.record or RolloutRecord(task=self.task.name),
                                           cfg.rollouts, self.task.state_names, self.task.action_names,
                                           episodes_expected=self.rollouts_used)
-        env = make_torchrl_env(self.task, min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.parallel,
-                               videos=cfg.rollouts.enabled and cfg.rollouts.video)
+        width, videos = min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.rollouts.enabled and cfg.rollouts.video
+        if cfg.backend == "ray":
+            rounds = int(np.ceil(cfg.rollouts_per_iteration / width))
+            sampler = RayRollouts(self.task, width, videos, cfg.ray_workers or rounds, cfg.ray_address)
+        else:
+            sampler = LocalRollouts(self.task, width, cfg.parallel, videos)
         start = self.learner.iteration
         bar = tqdm(range(start, cfg.iterations), initial=start, total=cfg.iterations, disable=not progress,
                    desc=f"PILQR {self.task.name}")
         try:
             for it in bar:
                 t0 = time.perf_counter()
-                actor = TVLGActor(self.learner.policy)
-                batch = collect(env, actor, cfg.rollouts_per_iteration, self.task.horizon, self.iteration_seed(it),
-                                self.task.success_key, (self.task.record or RolloutRecord()) if writer else None)
+                record = (self.task.record or RolloutRecord()) if writer else None
+                batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
+                                        self.task.success_key, record)
                 t_write = time.perf_counter()
                 if writer:
                     writer.write(it, batch.columns)
@@ -319,7 +364,7 @@ class PILQRTrainer:
                 if success_rate is not None:
                     info["success_rate"] = success_rate
                 if cfg.eval_rollouts:
-                    info["eval_cost"] = self.evaluate(env, cfg.eval_rollouts, self.iteration_seed(it) + 7)
+                    info["eval_cost"] = self.evaluate(sampler, cfg.eval_rollouts, self.iteration_seed(it) + 7)
                 self.history.append(info)
                 for lg in loggers:
                     for key, value in info.items():
@@ -328,5 +373,5 @@ class PILQRTrainer:
                 self.save_checkpoint()
                 bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
         finally:
-            env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do
+            sampler.close()
         return self.learner.policy
