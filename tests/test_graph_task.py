@@ -205,3 +205,21 @@ def test_a_graph_training_run_writes_its_rollouts_with_the_robots_camera(synthet
     assert frame["observation.images.workspace"].float().std() > 0.01  # a rendered scene, not a blank
     assert frame["observation.stg.board"].shape == (48,) and int(frame["episode_index"]) == 1
     assert not bool(frame["next.phase.approaching"])  # a held home pose approaches nothing
+
+
+def test_a_gap_from_above_the_board_to_under_a_panel_descends_first_then_slides_in(synthetic_graph):
+    graph = synthetic_graph([0, 1, 2, 3, 4, 0, 0])  # seen at 0, lost for 1-4, seen again at 5
+    frames = list(graph.frames)
+    above, under = np.array([0.36, 0.16, 0.05]), np.array([0.30, 0.16, -0.015])
+    for k, p in ((0, above), (5, under), (6, under + [-0.02, 0, 0])):
+        f = frames[k]
+        frames[k] = GraphFrame(f.t, p[None], f.ee_quat, f.board, f.board_ids, f.cloth, flags=f.flags, ee_age=f.ee_age)
+    demo = DemoGraph.from_graph(SpatioTemporalGraph(tuple(frames)), "right_fold")
+    path = demo.ee[:6]
+    # 6.5 cm down, then 6 cm across, in 5 equal steps of the 12.5 cm path: z first, x after
+    np.testing.assert_allclose(path[:, 2], [0.05, 0.025, 0.0, -0.015, -0.015, -0.015], atol=1e-9)
+    np.testing.assert_allclose(path[:, 0], [0.36, 0.36, 0.36, 0.35, 0.325, 0.30], atol=1e-9)
+    assert (path[path[:, 2] > -0.015, 0] == 0.36).all()  # above the panel's underside: still outside its edge
+    # a gap that stays above the board is the straight interpolation
+    straight = DemoGraph.from_graph(synthetic_graph([0, 1, 2, 0]), "right_fold")
+    np.testing.assert_allclose(straight.ee[1], straight.ee[0] + (straight.ee[3] - straight.ee[0]) / 3, atol=1e-9)

@@ -40,6 +40,7 @@ from lerobot_fold.learn.graph_task import (
     make_graph_task,
 )
 from lerobot_fold.pilqr.algorithm import PILQRConfig
+from lerobot_fold.pilqr.ray_backend import BACKENDS
 from lerobot_fold.pilqr.rollout_dataset import RolloutsConfig
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -91,6 +92,9 @@ class FoldTrainConfig:
     iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
     rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
         (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
+    backend: local (this machine) or ray (each iteration's rounds of num_envs rollouts on Ray actors;
+        the same rollouts); ray_address: an existing cluster (None: a local one); ray_workers: actors
+        (None: one per round).
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
     weights: the oracle cost's; graph_weights: the graph costs'.
     """
@@ -114,6 +118,9 @@ class FoldTrainConfig:
     logger: str = "csv"
     resume: bool = False
     rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
+    backend: str = "local"
+    ray_address: str | None = None
+    ray_workers: int | None = None
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
     graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
@@ -123,6 +130,9 @@ class FoldTrainConfig:
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
+        require_choice("--backend", self.backend, BACKENDS)
+        if self.ray_workers is not None and self.ray_workers < 1:
+            raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
         if self.init is None:
             self.init = "oracle" if self.cost == "oracle" else "hold"
         require_choice(f"--init (with --cost={self.cost})", self.init,
@@ -143,7 +153,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     trainer_cfg = TrainerConfig(iterations=cfg.iterations, rollouts_per_iteration=cfg.rollouts_per_iteration,
                                 num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
                                 output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume,
-                                pilqr=cfg.pilqr, rollouts=cfg.rollouts)
+                                pilqr=cfg.pilqr, rollouts=cfg.rollouts, backend=cfg.backend,
+                                ray_address=cfg.ray_address, ray_workers=cfg.ray_workers)
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
