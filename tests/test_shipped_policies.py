@@ -14,8 +14,8 @@ SHIPPED = ROOT / "policies" / "pretrained" / "refined_stg"
 FOLDS = sorted(p.name for p in SHIPPED.iterdir() if p.is_dir()) if SHIPPED.exists() else []
 
 
-def test_the_left_fold_is_shipped():
-    assert "left_fold" in FOLDS
+def test_the_left_and_right_folds_are_shipped():
+    assert {"left_fold", "right_fold"} <= set(FOLDS)
 
 
 @pytest.mark.parametrize("fold", FOLDS)
@@ -36,11 +36,12 @@ def test_a_shipped_policy_loads_and_reads_pixels(fold):
 
 
 @pytest.mark.slow
-def test_the_shipped_left_fold_folds_a_held_out_seed(tmp_path):
+@pytest.mark.parametrize("fold", FOLDS)
+def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     """The issue's command, one episode: the board placed by held-out seed 1000, pixels only."""
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={SHIPPED / 'left_fold'}", "--env.type=fold",
-                         "--env.task=left_fold", "--eval.n_episodes=1", "--seed=1000",
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={SHIPPED / fold}", "--env.type=fold",
+                         f"--env.task={fold}", "--eval.n_episodes=1", "--seed=1000",
                          f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
                         timeout=900)
     assert ev.returncode == 0, ev.stderr[-3000:]
