@@ -23,7 +23,7 @@ def main() -> None:
 
     from lerobot_fold.learn.fold_task import OracleCostWeights, make_fold_task, record_expert_reference
     from lerobot_fold.pilqr.ray_backend import RayRollouts
-    from lerobot_fold.pilqr.trainer import LocalRollouts
+    from lerobot_fold.pilqr.sampling import LocalRollouts
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=4)

@@ -21,6 +21,7 @@ import socket
 import numpy as np
 
 from lerobot_fold.pilqr.actor import TVLGActor
+from lerobot_fold.pilqr.sampling import collect_round, make_torchrl_env, rollouts_from, round_seed
 from lerobot_fold.pilqr.tvlg import TVLG
 
 log = logging.getLogger(__name__)
@@ -45,15 +46,11 @@ class _RoundWorker:
     """One Ray actor: the task's env (``width`` envs in one process) and the rounds it samples."""
 
     def __init__(self, task, width: int, videos: bool):
-        from lerobot_fold.pilqr.trainer import make_torchrl_env
-
         self.env = make_torchrl_env(task, width, parallel=False, videos=videos)
         self.horizon = task.horizon
 
     def round(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int, deterministic: bool = False):
         """The round seeded ``seed`` with the TVLG (K, k, cov) ``policy``."""
-        from lerobot_fold.pilqr.trainer import collect_round
-
         return collect_round(self.env, TVLGActor(TVLG(*policy), deterministic=deterministic), self.horizon, seed)
 
     def close(self) -> None:
@@ -85,10 +82,8 @@ class RayRollouts:
 
     def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None, record=None,
                 deterministic: bool = False):
-        """n rollouts of ``policy``, as `lerobot_fold.pilqr.trainer.collect` samples them locally."""
+        """n rollouts of ``policy``, as `lerobot_fold.pilqr.sampling.collect` samples them locally."""
         import ray
-
-        from lerobot_fold.pilqr.trainer import rollouts_from, round_seed
 
         rounds = int(np.ceil(n / self.width))
         arrays = ray.put((policy.K, policy.k, policy.cov))  # shipped once, read by every worker
