@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from safetensors.numpy import load_file, save_file
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
@@ -202,8 +203,12 @@ class PILQRTrainer:
                 if len(batch) < 2:
                     raise RuntimeError(f"iteration {it}: only {len(batch)} usable rollout(s) of "
                                        f"{cfg.rollouts_per_iteration}; every rollout crashed or gave NaN costs")
-                cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
-                info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
+                # one BLAS thread: the update's matrices are small, and threads only cost (a GMM fit of
+                # 600 x 49 samples: 8x slower with OpenBLAS's default threads, 20x with two such
+                # processes on two cores, measured 2026-12-18)
+                with threadpool_limits(limits=1, user_api="blas"):
+                    cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
+                    info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
                 info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,
                             seconds=time.perf_counter() - t0, rollouts_write_seconds=t_write)
                 if success_rate is not None:
