@@ -170,11 +170,11 @@ class PILQRTrainer:
         self.output_dir.mkdir(parents=True, exist_ok=True)
         (self.output_dir / "trainer_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
         loggers = self._make_loggers()
-        writer = None
+        writer, record = None, None
         if cfg.rollouts.enabled:
-            writer = RolloutDatasetWriter(self.output_dir / "rollouts", self.task.record or RolloutRecord(task=self.task.name),
-                                          cfg.rollouts, self.task.state_names, self.task.action_names,
-                                          episodes_expected=self.rollouts_used)
+            record = self.task.record or RolloutRecord(task=self.task.name)
+            writer = RolloutDatasetWriter(self.output_dir / "rollouts", record, cfg.rollouts, self.task.state_names,
+                                          self.task.action_names, episodes_expected=self.rollouts_used)
         width, videos = min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.rollouts.enabled and cfg.rollouts.video
         if cfg.backend == "ray":
             rounds = int(np.ceil(cfg.rollouts_per_iteration / width))
@@ -187,7 +187,6 @@ class PILQRTrainer:
         try:
             for it in bar:
                 t0 = time.perf_counter()
-                record = (self.task.record or RolloutRecord()) if writer else None
                 batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
                                         self.task.success_key, record)
                 t_write = time.perf_counter()
