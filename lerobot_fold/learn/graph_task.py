@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Unbounded
-from torchrl.envs import ExcludeTransform, RemoveEmptySpecs, Transform
+from torchrl.envs import ExcludeTransform, Transform
 
 from lerobot_fold.geometry.action import ACTION_DIM, ACTION_NAMES, delta_between
 from lerobot_fold.geometry.transforms import Pose, slerp
@@ -401,7 +401,7 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
 
     def transforms():  # encoded: no depth in the rollouts (the trainer drops the RGB unless it records it)
         return [StgGraphTransform(loss, camera=camera, fps=fps, quat_reference=reference),
-                ExcludeTransform(f"depth.{camera}"), RemoveEmptySpecs()]
+                ExcludeTransform(f"depth.{camera}")]
 
     board_names = tuple(f"{b}.{axis}" for b in BOARD_IDS for axis in "xyz")
     record = fold_rollout_record(task, fps, camera, {

@@ -64,8 +64,6 @@ class RayRollouts:
     def __init__(self, task, width: int, videos: bool, workers: int, address: str | None = None):
         import ray
 
-        if workers < 1:
-            raise ValueError(f"--ray_workers={workers} must be >= 1")
         self.own = not ray.is_initialized()
         if self.own:
             if address not in (None, "auto"):

@@ -181,19 +181,30 @@ def rollout_columns(X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.n
 
 
 @dataclass
-class StoredRollouts:
-    """One iteration's rollouts read back from the dataset: X [N, T, dX], U, noise [N, T, dU], costs [N, T]
-    (float64), success per step [N, T]."""
+class Rollouts:
+    """Arrays [N, T, ·] of one iteration: states, actions, noise, per-step costs."""
 
     X: np.ndarray
     U: np.ndarray
     noise: np.ndarray
     costs: np.ndarray
-    success: np.ndarray | None
+    success: np.ndarray | None = None  # [N] bool, if the task reports it
+    columns: dict[str, np.ndarray] = field(default_factory=dict)  # the rollouts dataset's, [N, T, ...]
+
+    def __len__(self) -> int:
+        return len(self.X)
+
+    def finite(self) -> tuple["Rollouts", int]:
+        """The rollouts whose states, actions and costs are all finite, and how many were dropped."""
+        ok = np.all(np.isfinite(self.costs), axis=1) & np.all(np.isfinite(self.X), axis=(1, 2)) \
+            & np.all(np.isfinite(self.U), axis=(1, 2))
+        success = None if self.success is None else self.success[ok]
+        return Rollouts(self.X[ok], self.U[ok], self.noise[ok], self.costs[ok], success), int((~ok).sum())
 
 
-def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollouts") -> StoredRollouts:
-    """The rollouts PILQR collected in ``iteration`` (0 = with the initial controller), in their order."""
+def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollouts") -> Rollouts:
+    """The rollouts PILQR collected in ``iteration`` (0 = with the initial controller), in their order,
+    as the trainer handed them to PILQR (float64)."""
     from lerobot_fold.utils.datasets import read_local_frames
 
     frames = read_local_frames(repo_id, root, arg="the rollouts dataset")
@@ -210,6 +221,6 @@ def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollou
     def take(key):  # float64, as the trainer hands them to PILQR
         return c[key][rows].reshape(n, T, -1).astype(np.float64)
 
-    success = c[SUCCESS_FEATURE][rows].reshape(n, T).astype(bool) if SUCCESS_FEATURE in c else None
-    return StoredRollouts(take(STATE_FEATURE), take(ACTION_FEATURE), take(NOISE_FEATURE),
+    success = c[SUCCESS_FEATURE][rows].reshape(n, T).astype(bool).any(axis=1) if SUCCESS_FEATURE in c else None
+    return Rollouts(take(STATE_FEATURE), take(ACTION_FEATURE), take(NOISE_FEATURE),
                           take(COST_FEATURE)[..., 0], success)

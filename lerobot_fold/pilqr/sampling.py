@@ -8,7 +8,7 @@ runs (`LocalRollouts` here, `lerobot_fold.pilqr.ray_backend.RayRollouts` on Ray 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -30,7 +30,7 @@ from torchrl.envs.gym_like import default_info_dict_reader
 
 from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
 from lerobot_fold.pilqr.cost import QuadraticCost
-from lerobot_fold.pilqr.rollout_dataset import RolloutRecord, rollout_columns
+from lerobot_fold.pilqr.rollout_dataset import RolloutRecord, Rollouts, rollout_columns
 from lerobot_fold.pilqr.tvlg import TVLG
 
 CostModel = Callable[[np.ndarray, np.ndarray, np.ndarray], QuadraticCost]
@@ -93,28 +93,6 @@ def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool, videos: 
 
     cls = ParallelEnv if parallel and num_envs > 1 else SerialEnv
     return cls(num_envs, make)
-
-
-@dataclass
-class Rollouts:
-    """Arrays [N, T, ·] of one iteration: states, actions, noise, per-step costs."""
-
-    X: np.ndarray
-    U: np.ndarray
-    noise: np.ndarray
-    costs: np.ndarray
-    success: np.ndarray | None = None  # [N] bool, if the task reports it
-    columns: dict[str, np.ndarray] = field(default_factory=dict)  # the rollouts dataset's, [N, T, ...]
-
-    def __len__(self) -> int:
-        return len(self.X)
-
-    def finite(self) -> tuple["Rollouts", int]:
-        """The rollouts whose states, actions and costs are all finite, and how many were dropped."""
-        ok = np.all(np.isfinite(self.costs), axis=1) & np.all(np.isfinite(self.X), axis=(1, 2)) \
-            & np.all(np.isfinite(self.U), axis=(1, 2))
-        success = None if self.success is None else self.success[ok]
-        return Rollouts(self.X[ok], self.U[ok], self.noise[ok], self.costs[ok], success), int((~ok).sum())
 
 
 def round_seed(seed: int, round_index: int, width: int) -> int:
