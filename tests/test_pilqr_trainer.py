@@ -120,3 +120,29 @@ def test_resume_refuses_a_checkpoint_of_another_shape(tmp_path):
                          lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(10, 4, 2, std=1.0))
     with pytest.raises(ValueError, match="another output_dir"):
         PILQRTrainer(other, config(tmp_path, "shape", 2, resume=True))
+
+
+def test_a_world_pool_resets_into_the_same_worlds_with_fresh_noise(tmp_path):
+    from lerobot_fold.pilqr.sampling import LocalRollouts, world_rounds
+
+    assert world_rounds(5, 0, 2, 3, 4) is None
+    pool = world_rounds(5, 6, 2, 0, 3)
+    assert pool == [5, 7, 9]  # iteration 0's own round seeds: a pool changes nothing in iteration 0
+    assert world_rounds(5, 6, 2, 1, 2) == [9, 5]  # later iterations take the pool's rounds in turn
+    sampler = LocalRollouts(toy_task(), 4, parallel=False, videos=False)
+    policy = TVLG.initial(PARAMS.horizon, 4, 2, std=1.0)
+    try:
+        first = sampler.collect(policy, 8, seed=100, world_seeds=[1, 2])
+        again = sampler.collect(policy, 8, seed=200, world_seeds=[1, 2])
+        fresh = sampler.collect(policy, 8, seed=200)
+    finally:
+        sampler.close()
+    np.testing.assert_array_equal(first.X[:, 0], again.X[:, 0])  # the same 8 starts
+    assert np.abs(first.noise - again.noise).max() > 0.1  # but other exploration
+    assert np.abs(first.X[:, 0] - fresh.X[:, 0]).max() > 1e-3
+    assert len({tuple(x) for x in first.X[:, 0].round(9)}) == 8  # 8 distinct worlds in the pool
+
+
+def test_a_world_pool_that_splits_a_round_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="world_pool=5 must be 0 or a positive multiple of the 12"):
+        config(tmp_path, "pool", 1, world_pool=5)

@@ -49,9 +49,11 @@ class _RoundWorker:
         self.env = make_torchrl_env(task, width, parallel=False, videos=videos)
         self.horizon = task.horizon
 
-    def round(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int, deterministic: bool = False):
-        """The round seeded ``seed`` with the TVLG (K, k, cov) ``policy``."""
-        return collect_round(self.env, TVLGActor(TVLG(*policy), deterministic=deterministic), self.horizon, seed)
+    def round(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int, deterministic: bool = False,
+              world_seed: int | None = None):
+        """The round seeded ``seed`` (its resets ``world_seed``) with the TVLG (K, k, cov) ``policy``."""
+        return collect_round(self.env, TVLGActor(TVLG(*policy), deterministic=deterministic), self.horizon, seed,
+                             world_seed)
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)
@@ -79,14 +81,14 @@ class RayRollouts:
         log.info("ray: %d workers on %s", workers, ray.get_runtime_context().gcs_address)
 
     def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None, record=None,
-                deterministic: bool = False):
+                deterministic: bool = False, world_seeds: list[int] | None = None):
         """n rollouts of ``policy``, as `lerobot_fold.pilqr.sampling.collect` samples them locally."""
         import ray
 
         rounds = int(np.ceil(n / self.width))
         arrays = ray.put((policy.K, policy.k, policy.cov))  # shipped once, read by every worker
-        futures = [self.workers[r % len(self.workers)].round.remote(arrays, round_seed(seed, r, self.width),
-                                                                     deterministic)
+        futures = [self.workers[r % len(self.workers)].round.remote(
+                       arrays, round_seed(seed, r, self.width), deterministic, world_seeds[r] if world_seeds else None)
                    for r in range(rounds)]
         return rollouts_from(ray.get(futures), n, self.task.horizon, success_key, record)
 

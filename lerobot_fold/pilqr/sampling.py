@@ -101,21 +101,35 @@ def round_seed(seed: int, round_index: int, width: int) -> int:
     return seed + round_index * width
 
 
-def collect_round(env: EnvBase, actor: TVLGActor, horizon: int, seed: int):
+def world_rounds(first_seed: int, pool: int, width: int, iteration: int, rounds: int) -> list[int] | None:
+    """The reset seeds of an iteration's ``rounds`` rounds when training on a fixed ``pool`` of worlds
+    (None for ``pool=0``: every round a fresh world). The pool is the ``pool // width`` rounds seeded
+    as an iteration seeded ``first_seed`` would be; iterations take them in turn."""
+    if not pool:
+        return None
+    seeds = [round_seed(first_seed, r, width) for r in range(pool // width)]
+    return [seeds[(iteration * rounds + r) % len(seeds)] for r in range(rounds)]
+
+
+def collect_round(env: EnvBase, actor: TVLGActor, horizon: int, seed: int, world_seed: int | None = None):
     """One round: a rollout of ``actor`` in each of the batched ``env``'s envs, seeded ``seed``
-    (a TensorDict [width, horizon])."""
-    env.set_seed(seed)
+    (a TensorDict [width, horizon]); ``world_seed``: the env resets' seed instead (the noise keeps
+    ``seed``)."""
+    env.set_seed(seed if world_seed is None else world_seed)
     actor.reseed(seed)
     with torch.no_grad():
         return env.rollout(horizon, tvlg_module(actor), break_when_any_done=False)
 
 
 def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
-            success_key: str | None = None, record: RolloutRecord | None = None) -> Rollouts:
+            success_key: str | None = None, record: RolloutRecord | None = None,
+            world_seeds: list[int] | None = None) -> Rollouts:
     """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
-    columns for the rollouts dataset too (`rollout_columns`)."""
+    columns for the rollouts dataset too (`rollout_columns`); ``world_seeds``: round r resets its
+    envs with ``world_seeds[r]`` (`world_rounds`)."""
     width = env.batch_size[0]
-    parts = [collect_round(env, actor, horizon, round_seed(seed, r, width)) for r in range(int(np.ceil(n / width)))]
+    parts = [collect_round(env, actor, horizon, round_seed(seed, r, width), world_seeds[r] if world_seeds else None)
+             for r in range(int(np.ceil(n / width)))]
     return rollouts_from(parts, n, horizon, success_key, record)
 
 
@@ -144,9 +158,10 @@ class LocalRollouts:
         self.task, self.env = task, make_torchrl_env(task, width, parallel, videos=videos)
 
     def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None,
-                record: RolloutRecord | None = None, deterministic: bool = False) -> Rollouts:
+                record: RolloutRecord | None = None, deterministic: bool = False,
+                world_seeds: list[int] | None = None) -> Rollouts:
         actor = TVLGActor(policy, deterministic=deterministic)
-        return collect(self.env, actor, n, self.task.horizon, seed, success_key, record)
+        return collect(self.env, actor, n, self.task.horizon, seed, success_key, record, world_seeds)
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do

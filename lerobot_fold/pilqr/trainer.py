@@ -27,6 +27,7 @@ from lerobot_fold.pilqr.sampling import (  # noqa: F401  (re-exported: the train
     TrainingTask,
     collect,
     make_torchrl_env,
+    world_rounds,
 )
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.validation import require_choice
@@ -53,6 +54,9 @@ class TrainerConfig:
         seeds give the same rollouts on both.
     ray_address: the Ray cluster (``auto``, ``host:port``); None starts a local one.
     ray_workers: Ray actors (one CPU each); None: one per round of the iteration.
+    world_pool: 0: every rollout resets into a fresh seeded world; N (a multiple of the envs per
+        round): the same N worlds (seeded as iteration 0's) every iteration, taken in turn, with fresh
+        exploration noise: GPS-style training conditions, for tasks whose resets are dear.
     """
 
     iterations: int = 10
@@ -69,9 +73,14 @@ class TrainerConfig:
     backend: str = "local"
     ray_address: str | None = None
     ray_workers: int | None = None
+    world_pool: int = 0
 
     def __post_init__(self):
         require_choice("logger", self.logger, LOGGERS)
+        width = min(self.num_envs, self.rollouts_per_iteration)
+        if self.world_pool < 0 or self.world_pool % width:
+            raise ValueError(f"world_pool={self.world_pool} must be 0 or a positive multiple of the {width} "
+                             "envs of a round")
         require_choice("backend", self.backend, BACKENDS)
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"ray_workers={self.ray_workers} must be >= 1")
@@ -187,8 +196,10 @@ class PILQRTrainer:
         try:
             for it in bar:
                 t0 = time.perf_counter()
+                worlds = world_rounds(self.iteration_seed(0), cfg.world_pool, width, it,
+                                      int(np.ceil(cfg.rollouts_per_iteration / width)))
                 batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
-                                        self.task.success_key, record)
+                                        self.task.success_key, record, world_seeds=worlds)
                 t_write = time.perf_counter()
                 if writer:
                     writer.write(it, batch.columns)

@@ -95,6 +95,9 @@ class FoldTrainConfig:
     backend: local (this machine) or ray (each iteration's rounds of num_envs rollouts on Ray actors;
         the same rollouts); ray_address: an existing cluster (None: a local one); ray_workers: actors
         (None: one per round).
+    world_pool: 0: every training rollout a fresh seeded world; N (a multiple of num_envs): the same N
+        worlds every iteration, fresh noise (GPS-style conditions; the mid fold's resets are dear: each
+        new world's start is the expert's left and right folds, cached per world).
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
     weights: the oracle cost's; graph_weights: the graph costs'.
     """
@@ -121,6 +124,7 @@ class FoldTrainConfig:
     backend: str = "local"
     ray_address: str | None = None
     ray_workers: int | None = None
+    world_pool: int = 0
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
     graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
@@ -133,6 +137,9 @@ class FoldTrainConfig:
         require_choice("--backend", self.backend, BACKENDS)
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
+        if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
+            raise ValueError(f"--world_pool={self.world_pool} must be 0 or a positive multiple of --num_envs="
+                             f"{self.num_envs}")
         if self.init is None:
             self.init = "oracle" if self.cost == "oracle" else "hold"
         require_choice(f"--init (with --cost={self.cost})", self.init,
@@ -154,7 +161,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                                 num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
                                 output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume,
                                 pilqr=cfg.pilqr, rollouts=cfg.rollouts, backend=cfg.backend,
-                                ray_address=cfg.ray_address, ray_workers=cfg.ray_workers)
+                                ray_address=cfg.ray_address, ray_workers=cfg.ray_workers,
+                                world_pool=cfg.world_pool)
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
