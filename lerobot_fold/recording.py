@@ -43,10 +43,11 @@ def dataset_features(cameras: tuple[str, ...], width: int, height: int, depth: b
             features[f"observation.depth.{cam}"] = {
                 "dtype": "video", "shape": (height, width, 1), "names": ["height", "width", "channels"],
                 "info": {"is_depth_map": True}}
+        # named as lerobot-record names a robot's (`lerobot_fold.sim.record_hook.split_calibration`)
         features[f"observation.intrinsics.{cam}"] = {"dtype": "float32", "shape": (len(INTRINSICS_NAMES),),
-                                                     "names": list(INTRINSICS_NAMES)}
+                                                     "names": [f"{cam}.{n}" for n in INTRINSICS_NAMES]}
         features[f"observation.extrinsics.{cam}"] = {"dtype": "float32", "shape": (len(POSE_NAMES),),
-                                                     "names": list(POSE_NAMES)}
+                                                     "names": [f"{cam}.{n}" for n in POSE_NAMES]}
     return features
 
 

@@ -10,6 +10,7 @@ import pytest
 
 PY = sys.executable
 BIN = Path(sys.executable).parent
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _run(code: str, timeout: int = 300) -> str:
@@ -105,27 +106,37 @@ def _lerobot_record(root, episodes, log=subprocess.PIPE, extra=()):
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True, preexec_fn=_default_sigint)
 
 
-@pytest.mark.slow
-def test_lerobot_record_then_replay_then_lerobot_eval(tmp_path):
-    """Recorded in the unmoved world and replayed there, the executions fold again. (On the paper's
-    protocol, the board put down anew per seed, open-loop replay folds at most 2 of 8:
-    benchmarks/protocol_baselines.py.)"""
-    root = tmp_path / "fold_exec"
+@pytest.fixture(scope="module")
+def recorded_executions(tmp_path_factory):
+    """4 left-fold executions recorded by lerobot-record (ur5_sim, unmoved world, depth on)."""
+    root = tmp_path_factory.mktemp("record") / "fold_exec"
     rec = _lerobot_record(root, 4, extra=("--robot.randomize=false",))
     _, err = rec.communicate(timeout=900)
     assert rec.returncode == 0, err[-3000:]
-    # A fresh process loads it: 7-D actions, decodable RGB, depth, intrinsics, the episode count.
+    return root
+
+
+@pytest.mark.slow
+def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_path):
+    """Recorded in the unmoved world and replayed there, the executions fold again. (On the paper's
+    protocol, the board put down anew per seed, open-loop replay folds at most 2 of 8:
+    benchmarks/protocol_baselines.py.)"""
+    root = recorded_executions
+    # A fresh process loads it: 7-D actions, decodable RGB, depth, the episode count; the state is the
+    # env's 13 proprioceptive entries, the calibration its own features.
     out = _run(
         "from lerobot.datasets import LeRobotDataset\n"
+        "from lerobot_fold.geometry.layout import AGENT_POS_NAMES\n"
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
         "f = ds[5]\n"
-        "names = ds.features['observation.state']['names']\n"
         "print(ds.num_episodes, tuple(f['action'].shape), tuple(f['observation.images.workspace'].shape),"
         " tuple(f['observation.images.workspace_depth'].shape),"
-        " round(float(f['observation.state'][names.index('workspace.fx')]), 1),"
+        " ds.features['observation.state']['names'] == list(AGENT_POS_NAMES), tuple(f['observation.state'].shape),"
+        " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape),"
         " float(f['observation.images.workspace'].std()) > 0.05)\n"
     )
-    assert out.split() == ["4", "(7,)", "(3,", "240,", "320)", "(1,", "240,", "320)", "230.5", "True"]
+    assert out.split() == ["4", "(7,)", "(3,", "240,", "320)", "(1,", "240,", "320)", "True", "(13,)", "230.5",
+                           "(7,)", "True"]
     policy_dir = tmp_path / "replay"
     subprocess.run([str(BIN / "lerobot-fold-replay"), "--dataset.repo_id=local/fold_exec",
                     f"--dataset.root={root}", f"--output_dir={policy_dir}"], check=True, timeout=300)
@@ -139,6 +150,34 @@ def test_lerobot_record_then_replay_then_lerobot_eval(tmp_path):
     info = json.loads((eval_dir / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 4 and info["overall"]["pc_success"] >= 75.0
     assert len(list((eval_dir / "videos").rglob("*.mp4"))) == 4
+
+
+def _lerobot_train(config: str, root: Path, out: Path, steps: int) -> None:
+    res = subprocess.run([str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs' / 'train' / config}",
+                          "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", f"--output_dir={out}",
+                          f"--steps={steps}", f"--save_freq={steps}", "--batch_size=2", "--num_workers=0",
+                          "--policy.device=cpu"], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+
+
+@pytest.mark.slow
+def test_lerobot_train_act_and_diffusion_on_a_recording_with_depth_then_eval(recorded_executions, tmp_path):
+    """LeRobot's own policies train on what lerobot-record wrote (depth on: the shipped configs leave the
+    one-channel depth stream out of the inputs), and the ACT so trained runs in the fold env (the
+    recording's 13-entry state is what the env sends)."""
+    _lerobot_train("act_left_fold.json", recorded_executions, tmp_path / "act", 2)
+    _lerobot_train("diffusion_left_fold.json", recorded_executions, tmp_path / "diffusion", 1)
+    for name in ("act", "diffusion"):
+        config = json.loads((tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+        assert sorted(config["input_features"]) == ["observation.images.workspace", "observation.state"]
+        assert config["input_features"]["observation.state"]["shape"] == [13]
+    eval_dir = tmp_path / "eval"
+    res = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={tmp_path / 'act/checkpoints/last/pretrained_model'}",
+                          "--env.type=fold", "--env.task=left_fold", "--env.episode_length=5", "--eval.n_episodes=1",
+                          "--eval.batch_size=1", "--seed=1000", "--policy.device=cpu", f"--output_dir={eval_dir}"],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads((eval_dir / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
 
 
 @pytest.mark.slow
@@ -239,3 +278,44 @@ def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
         assert tuple(batched["observation.intrinsics.workspace"].shape) == (1, 4)
     finally:
         env.close()
+
+
+def test_lerobot_record_gives_the_calibration_its_own_features():
+    """What LeRobot's record script builds from ur5_sim's observation: 13 state entries, then the
+    calibration as observation.intrinsics/extrinsics.<cam>, filled by name from the robot's values."""
+    from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
+
+    from lerobot_fold.geometry.layout import AGENT_POS_NAMES, CALIBRATION_NAMES
+    from lerobot_fold.sim.record_hook import split_calibration
+    from lerobot_robot_ur5.config_ur5_sim import UR5SimConfig
+    from lerobot_robot_ur5.ur5_sim import UR5Sim
+
+    robot_features = UR5Sim(UR5SimConfig(image_width=64, image_height=48)).observation_features
+    packed = hw_to_dataset_features(robot_features, "observation")
+    assert packed["observation.state"]["shape"] == (24,)  # what LeRobot alone would write
+    features = split_calibration(packed)
+    assert features["observation.state"]["names"] == list(AGENT_POS_NAMES)
+    assert features["observation.state"]["shape"] == (13,)
+    assert features["observation.intrinsics.workspace"]["shape"] == (4,)
+    assert features["observation.extrinsics.workspace"]["shape"] == (7,)
+    assert features["observation.images.workspace_depth"]["info"]["is_depth_map"]
+    values = {n: float(i) for i, n in enumerate(AGENT_POS_NAMES)}
+    values |= {f"workspace.{n}": 100.0 + i for i, n in enumerate(CALIBRATION_NAMES)}
+    values |= {"workspace": np.zeros((48, 64, 3), np.uint8), "workspace_depth": np.zeros((48, 64, 1), np.uint16)}
+    frame = build_dataset_frame(features, values, prefix="observation")
+    np.testing.assert_array_equal(frame["observation.state"], np.arange(13))
+    np.testing.assert_array_equal(frame["observation.intrinsics.workspace"], [100, 101, 102, 103])
+    np.testing.assert_array_equal(frame["observation.extrinsics.workspace"], 104 + np.arange(7))
+    assert split_calibration(features) == features  # nothing left to move
+
+
+def test_the_record_hook_is_installed_into_lerobot_record():
+    import lerobot.scripts.lerobot_record as record_script
+
+    from lerobot_fold.sim import record_hook
+
+    record_hook.install()
+    merged = record_script.combine_feature_dicts(
+        {"observation.state": {"dtype": "float32", "shape": (12,),
+                               "names": ["j", *(f"cam.{n}" for n in record_hook.CALIBRATION_NAMES)]}})
+    assert merged["observation.state"]["names"] == ["j"] and "observation.intrinsics.cam" in merged
