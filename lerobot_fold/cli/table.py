@@ -1,0 +1,275 @@
+"""`lerobot-fold-table`: Table I in simulation, fold x method cells trained with one recipe and scored by
+`lerobot-eval` on the same held-out seeds.
+
+Each cell is a folder ``<output_dir>/<method>/<fold>/``: ``train/`` (a `lerobot-fold-train` run with the
+fold's recipe, only the cost changed: refined_stg ``--cost=graph``, stg ``--cost=stg``), ``eval/``
+(`lerobot-eval`) and ``cell.json`` once it is done. A rerun reuses finished cells and resumes unfinished
+training. ``--shipped=true`` scores the policies shipped under ``policies/pretrained/<method>/<fold>``
+where one exists instead of training. ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
+its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`` with the plots.
+
+    lerobot-fold-table --shipped=true
+    lerobot-fold-table --methods='[refined_stg,stg]' --backend=ray --ray_address=auto
+"""
+
+import json
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import draccus
+from tqdm.auto import tqdm
+
+import lerobot_fold  # noqa: F401
+from lerobot_fold.evaluation.table import (
+    METHOD_TITLES,
+    markdown_table,
+    plot_cost_curves,
+    plot_success_bars,
+    write_results,
+)
+from lerobot_fold.geometry.tasks import TASKS
+from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.validation import require_at_least, require_choice
+
+REPO = Path(__file__).resolve().parents[2]
+# Table I's methods and the training cost each is: refined STG is Eq. (1) with the flags F; pure STG keeps
+# every edge (F = 1). (TCN, the paper's third column, is not built yet.)
+METHOD_COST = {"refined_stg": "graph", "stg": "stg"}
+DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
+                   "right_fold": "configs/train/right_fold_graph_gapfix.json",
+                   "mid_fold": "configs/train/mid_fold_graph_pool.json"}
+BACKENDS = ("local", "ray")
+CPUS_PER_CELL = 2  # a cell's training steps two envs in parallel
+
+
+@dataclass
+class TableConfig:
+    """Args:
+    output_dir: one folder per cell (<method>/<fold>/); a rerun reuses finished cells, resumes training.
+    folds, methods: the table's sub-tables and columns (refined_stg, stg).
+    recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
+    shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
+    iterations: each cell's PILQR iterations (None: the recipe's budget).
+    eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
+    backend: local (cells one after another) or ray (each cell a Ray task of CPUS_PER_CELL CPUs).
+    ray_address: an existing Ray cluster (auto, host:port); None starts a local one.
+    results_path, report_path, images_dir: the results file, the Markdown report and its plots.
+    quick: one iteration of three rollouts and one evaluation episode per cell (a test).
+    """
+
+    output_dir: Path = Path("outputs/table1")
+    folds: list[str] = field(default_factory=lambda: list(TASKS))
+    methods: list[str] = field(default_factory=lambda: list(METHOD_COST))
+    recipes: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_RECIPES))
+    shipped: bool = False
+    iterations: int | None = None
+    eval_episodes: int = 8
+    eval_seed: int = 1000
+    backend: str = "local"
+    ray_address: str | None = None
+    results_path: Path = Path("results/table1.json")
+    report_path: Path = Path("docs/results.md")
+    images_dir: Path = Path("docs/images")
+    quick: bool = False
+
+    def __post_init__(self):
+        for fold in self.folds:
+            require_choice("--folds", fold, TASKS)
+            if fold not in self.recipes:
+                raise ValueError(f"--recipes has no config for {fold} (it has {sorted(self.recipes)})")
+        for method in self.methods:
+            require_choice("--methods", method, tuple(METHOD_COST))
+        require_choice("--backend", self.backend, BACKENDS)
+        require_at_least("TableConfig", 1, eval_episodes=self.eval_episodes)
+        if self.iterations is not None:
+            require_at_least("TableConfig", 1, iterations=self.iterations)
+        if self.quick:
+            self.iterations, self.eval_episodes = 1, 1
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """What one cell runs (picklable: a Ray task's argument)."""
+
+    fold: str
+    method: str
+    folder: str
+    recipe: str
+    shipped_policy: str | None
+    iterations: int | None
+    eval_episodes: int
+    eval_seed: int
+    quick: bool
+
+
+def eval_args(policy_path: str, fold: str, episodes: int, seed: int) -> list[str]:
+    """The `lerobot-eval` arguments that score a cell (without ``--output_dir``)."""
+    return [f"--policy.path={policy_path}", "--env.type=fold", f"--env.task={fold}",
+            f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--seed={seed}", "--policy.device=cpu"]
+
+
+def _run(cmd: list[str], log: Path) -> None:
+    with log.open("w") as f:
+        done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+        raise RuntimeError(f"{Path(cmd[0]).name} failed (exit {done.returncode}); its log is {log}:\n{tail}")
+
+
+def _in_repo(path: str) -> Path:
+    """``path``, or the repository's file of that name when it is relative and not here (a shipped policy,
+    a recipe, from another working directory)."""
+    p = Path(path)
+    return p if p.is_absolute() or p.exists() else REPO / p
+
+
+def run_cell(spec: CellSpec) -> dict:
+    """Train (or take the shipped policy), evaluate and record one cell; a finished cell is read back."""
+    from lerobot_fold.evaluation.table import episodes_from_eval
+
+    folder = Path(spec.folder)
+    done = folder / "cell.json"
+    if done.exists():
+        return json.loads(done.read_text())
+    folder.mkdir(parents=True, exist_ok=True)
+    bin_dir, train_dir, eval_dir = Path(sys.executable).parent, folder / "train", folder / "eval"
+    t0 = time.perf_counter()
+    if spec.shipped_policy:
+        policy_path, train_dir = spec.shipped_policy, None
+        summary_path = _in_repo(spec.shipped_policy) / "train_summary.json"
+    else:
+        cmd = [str(bin_dir / "lerobot-fold-train"), f"--config_path={_in_repo(spec.recipe)}",
+               f"--cost={METHOD_COST[spec.method]}", f"--output_dir={train_dir}"]
+        if spec.iterations is not None:
+            cmd.append(f"--iterations={spec.iterations}")
+        if spec.quick:
+            cmd += ["--rollouts_per_iteration=3", "--num_envs=1", "--parallel=false", "--world_pool=0",
+                    "--rollouts.video=false"]
+        if any(train_dir.glob("checkpoints/iteration_*")):
+            cmd.append("--resume=true")
+        _run(cmd, folder / "train.log")
+        summary_path = train_dir / "train_summary.json"
+        policy_path = json.loads(summary_path.read_text())["policy_path"]
+    summary = json.loads(summary_path.read_text())
+    args = eval_args(policy_path, spec.fold, spec.eval_episodes, spec.eval_seed)
+    if eval_dir.exists():  # an evaluation cut off before cell.json: lerobot-eval starts it again
+        import shutil
+
+        shutil.rmtree(eval_dir)
+    run_args = eval_args(str(_in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed)
+    _run([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
+    cell = {"fold": spec.fold, "method": spec.method, "policy_path": str(policy_path),
+            "rollouts_used": summary.get("rollouts_used"), "eval_args": args,
+            "episodes": episodes_from_eval(json.loads((eval_dir / "eval_info.json").read_text())),
+            "train_dir": None if train_dir is None else str(train_dir),
+            "extra": {"shipped": bool(spec.shipped_policy), "seconds": round(time.perf_counter() - t0, 1),
+                      "mean_cost_per_iteration": summary.get("mean_cost_per_iteration")}}
+    done.write_text(json.dumps(cell, indent=1))
+    return cell
+
+
+def cell_specs(cfg: TableConfig) -> list[CellSpec]:
+    specs = []
+    for fold in cfg.folds:
+        for method in cfg.methods:
+            shipped = REPO / "policies" / "pretrained" / method / fold
+            use_shipped = cfg.shipped and (shipped / "config.json").exists()
+            specs.append(CellSpec(fold, method, str(Path(cfg.output_dir) / method / fold), cfg.recipes[fold],
+                                  str(shipped.relative_to(REPO)) if use_shipped else None, cfg.iterations,
+                                  cfg.eval_episodes, cfg.eval_seed, cfg.quick))
+    return specs
+
+
+def run_cells(specs: list[CellSpec], backend: str, ray_address: str | None = None) -> list[dict]:
+    """Every cell, on this machine one after another or as Ray tasks; in ``specs``' order."""
+    bar = tqdm(total=len(specs), desc="Table I cells")
+    if backend == "local":
+        cells = []
+        for spec in specs:
+            bar.set_postfix_str(f"{spec.method}/{spec.fold}")
+            cells.append(run_cell(spec))
+            bar.update()
+        bar.close()
+        return cells
+    import ray
+
+    from lerobot_fold.pilqr.ray_backend import START_HINT, _require_listening
+
+    own = not ray.is_initialized()
+    if own:
+        if ray_address not in (None, "auto"):
+            _require_listening(ray_address)
+        try:
+            ray.init(address=ray_address, include_dashboard=False, log_to_driver=False)
+        except ConnectionError as exc:
+            raise ConnectionError(f"no Ray cluster at --ray_address={ray_address} ({exc}); " + START_HINT) from None
+    try:
+        task = ray.remote(num_cpus=CPUS_PER_CELL)(run_cell)
+        futures = {task.remote(spec): i for i, spec in enumerate(specs)}
+        cells: list[dict | None] = [None] * len(specs)
+        pending = list(futures)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            cells[futures[ready[0]]] = ray.get(ready[0])
+            bar.update()
+        bar.close()
+        return cells
+    finally:
+        if own:
+            ray.shutdown()
+
+
+def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: str) -> Path:
+    """docs/results.md: the paper's layout per fold (ours beside the paper's), the plots, how to re-run."""
+    images = Path(cfg.images_dir)
+    images.mkdir(parents=True, exist_ok=True)
+    bars = plot_success_bars(cells, cfg.folds, cfg.methods, images / "table1_success.png")
+    curves = plot_cost_curves(cells, cfg.folds, images / "table1_cost_curves.png")
+    report = Path(cfg.report_path)
+    rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
+    lines = ["# Table I in simulation", "",
+             f"Written by `{command}` in {wall_s / 60:.1f} min (2026-12-18 figures are from this machine's "
+             f"2 CPU cores). Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
+             "start at the home pose 50 cm above the board; a sub-process reads \"k/n\": k of the n runs "
+             "that reached it (the paper's convention), Summary the runs that solved all four and whose "
+             "garment the clothing-state classifier accepted.", ""]
+    for fold in cfg.folds:
+        lines += [f"## {fold.replace('_', ' ').capitalize()}", "", markdown_table(cells, fold, cfg.methods), ""]
+    lines += [f"![success]({rel(bars)})", "", f"![cost curves]({rel(curves)})", "", "## Cells", "",
+              "| fold | method | policy | rollouts | source | re-run |", "| --- | --- | --- | --- | --- | --- |"]
+    for c in cells:
+        source = "shipped" if c["extra"].get("shipped") else "trained here"
+        lines.append(f"| {c['fold']} | {METHOD_TITLES[c['method']]} | `{c['policy_path']}` | {c['rollouts_used']} | "
+                     f"{source} | `lerobot-eval {' '.join(c['eval_args'])}` |")
+    report.parent.mkdir(parents=True, exist_ok=True)
+    report.write_text("\n".join(lines) + "\n")
+    return report
+
+
+def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
+    t0 = time.perf_counter()
+    cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)
+    wall = time.perf_counter() - t0
+    results = write_results(cells, cfg.results_path, {"wall_time_s": round(wall, 1), "config": asdict(cfg),
+                                                      "command": command})
+    report = write_report(cfg, cells, wall, command)
+    return {"cells": cells, "results": str(results), "report": str(report), "wall_time_s": wall}
+
+
+@draccus.wrap()
+def _main(cfg: TableConfig) -> None:
+    out = make_table(cfg, "lerobot-fold-table " + " ".join(sys.argv[1:]))
+    for c in out["cells"]:
+        print(f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/{len(c['episodes'])} folded")
+    print(f"results {out['results']}, report {out['report']}, {out['wall_time_s']:.0f} s")
+
+
+def main() -> None:
+    run_cli(_main)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,146 @@
+"""Table I in simulation: per-episode sub-process flags, the paper's conditional counts, the results file
+(`results/table1.json`, the schema of DESIGN.md "Results"), the Markdown report and its plots.
+
+The paper prints each sub-process as "k/n": k runs solved it among the n that reached it (solved the
+one before); Approaching and Summary count over all runs (Sec. IV-B, Table I).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+from lerobot_fold.geometry.tasks import PHASES
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+ROWS = (*PHASES, "summary")
+METHOD_TITLES = {"refined_stg": "Ref. STG", "stg": "STG", "tcn": "TCN"}
+# The paper's Table I (T-shirt), as printed: (k, n) per sub-process.
+PAPER_TABLE = {
+    "left_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (7, 8), (7, 8)),
+                  "stg": ((8, 8), (7, 8), (6, 7), (5, 6), (5, 8)),
+                  "tcn": ((3, 8), (2, 3), (2, 2), (1, 2), (1, 8))},
+    "right_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (8, 8), (8, 8)),
+                   "stg": ((8, 8), (8, 8), (7, 8), (5, 7), (5, 8)),
+                   "tcn": ((4, 8), (3, 4), (3, 3), (1, 3), (1, 8))},
+    "mid_fold": {"refined_stg": ((8, 8), (7, 8), (7, 7), (6, 7), (6, 8)),
+                 "stg": ((8, 8), (7, 8), (6, 7), (4, 6), (4, 8)),
+                 "tcn": ((3, 8), (2, 3), (1, 2), (0, 1), (0, 8))},
+}
+
+
+def episodes_from_eval(eval_info: dict) -> list[dict]:
+    """Each episode's sub-process flags and success from `lerobot-eval`'s eval_info.json (LeRobot 0.6:
+    ``per_task[i].metrics`` holds ``max_rewards`` and ``successes``; the fold env's reward is the share
+    of the four sub-processes solved in order, so max_reward x 4 is how many were)."""
+    if "per_task" not in eval_info:
+        raise ValueError(f"not a lerobot-eval eval_info (keys {sorted(eval_info)}; expected per_task)")
+    out = []
+    for task in eval_info["per_task"]:
+        for reward, success in zip(task["metrics"]["max_rewards"], task["metrics"]["successes"], strict=True):
+            solved = int(round(4 * float(reward)))
+            out.append({**{phase: solved > k for k, phase in enumerate(PHASES)}, "success": bool(success)})
+    return out
+
+
+def conditional_counts(episodes: list[dict]) -> tuple[tuple[int, int], ...]:
+    """(k, n) per row of `ROWS`, as the paper prints them: a sub-process over the runs that solved the one
+    before it (Approaching over all runs), Summary the successes over all runs."""
+    reached, out = len(episodes), []
+    for phase in PHASES:
+        k = sum(e[phase] and all(e[p] for p in PHASES[:PHASES.index(phase)]) for e in episodes)
+        out.append((k, reached))
+        reached = k
+    out.append((sum(e["success"] for e in episodes), len(episodes)))
+    return tuple(out)
+
+
+def write_results(cells: list[dict], path: str | Path, extra: dict | None = None) -> Path:
+    """``results/table1.json``: ``{"cells": [{fold, method, policy_path, rollouts_used, eval_args, episodes}],
+    ...extra}``."""
+    keys = ("fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = {"cells": [{k: c[k] for k in keys} | {"extra": c.get("extra", {})} for c in cells], **(extra or {})}
+    path.write_text(json.dumps(body, indent=1))
+    return path
+
+
+def _fraction(kn: tuple[int, int]) -> str:
+    return f"{kn[0]}/{kn[1]}"
+
+
+def markdown_table(cells: list[dict], fold: str, methods: list[str]) -> str:
+    """One fold's sub-table in the paper's layout: our counts, the paper's beside them."""
+    by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
+    head = "| Process | " + " | ".join(f"{METHOD_TITLES[m]} (ours) | {METHOD_TITLES[m]} (paper)" for m in methods)
+    lines = [head + " |", "| --- |" + " --- | --- |" * len(methods)]
+    for i, row in enumerate(ROWS):
+        cols = []
+        for m in methods:
+            ours = _fraction(by_method[m][i]) if m in by_method else "not run"
+            cols += [ours, _fraction(PAPER_TABLE[fold][m][i])]
+        lines.append(f"| {row.capitalize()} | " + " | ".join(cols) + " |")
+    return "\n".join(lines)
+
+
+def training_curve(train_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(rollouts used, mean rollout cost) per iteration from a `lerobot-fold-train` run's CSV log."""
+    files = sorted(Path(train_dir).rglob("mean_cost.csv"))
+    if not files:
+        return np.zeros(0), np.zeros(0)
+    with files[0].open() as f:
+        rows = [(float(a), float(b)) for a, b in csv.reader(f)]
+    data = np.array(rows).reshape(-1, 2)
+    return data[:, 0], data[:, 1]
+
+
+def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], path: str | Path) -> Path:
+    """Grouped bars: successes of 8 per fold and method, ours beside the paper's."""
+    fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
+    for ax, fold in zip(axes[0], folds, strict=True):
+        by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
+        for j, m in enumerate(methods):
+            for s, (label, counts) in enumerate((("ours", by_method.get(m)), ("paper", PAPER_TABLE[fold][m]))):
+                if counts is None:
+                    continue
+                k, n = counts[-1]
+                ax.bar(2 * j + s, k / max(n, 1), color=f"C{j}", alpha=1.0 if s == 0 else 0.4,
+                       label=f"{METHOD_TITLES[m]} ({label})")
+        ax.set_xticks([2 * j + 0.5 for j in range(len(methods))], [METHOD_TITLES[m] for m in methods])
+        ax.set_ylim(0, 1.05), ax.set_title(fold.replace("_", " ")), ax.set_ylabel("success rate")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> Path:
+    """Mean rollout cost against rollouts used, per fold, one line per method (from the run's CSV log, or
+    a shipped policy's training summary)."""
+    fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
+    for ax, fold in zip(axes[0], folds, strict=True):
+        for c in cells:
+            if c["fold"] != fold:
+                continue
+            x, y = training_curve(c["train_dir"]) if c.get("train_dir") else (np.zeros(0), np.zeros(0))
+            costs = c.get("extra", {}).get("mean_cost_per_iteration")
+            if not len(x) and costs and c.get("rollouts_used"):  # a shipped policy: its training summary
+                y = np.asarray(costs, float)
+                x = np.arange(1, len(y) + 1) * c["rollouts_used"] / len(y)
+            if len(x):
+                ax.plot(x, y, marker="o", ms=3, label=METHOD_TITLES[c["method"]])
+        ax.set_xlabel("rollouts"), ax.set_ylabel("mean cost"), ax.set_title(fold.replace("_", " "))
+        if ax.lines:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

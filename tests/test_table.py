@@ -1,0 +1,81 @@
+"""Table I: the paper's conditional counts, the results schema, and `lerobot-fold-table` end to end."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lerobot_fold.evaluation.table import (
+    PAPER_TABLE,
+    conditional_counts,
+    episodes_from_eval,
+    markdown_table,
+    write_results,
+)
+
+BIN = Path(sys.executable).parent
+
+
+def _episode(solved: int, success: bool) -> dict:
+    phases = ("approaching", "lifting", "rotating", "pushing")
+    return {**{p: solved > k for k, p in enumerate(phases)}, "success": success}
+
+
+def test_counts_are_conditional_as_the_paper_prints_them():
+    # The paper's TCN left fold: 3 of 8 approach, 2 of those 3 lift, both rotate, 1 of 2 pushes, 1/8 summary.
+    episodes = [_episode(4, True), _episode(3, False), _episode(1, False)] + [_episode(0, False)] * 5
+    assert conditional_counts(episodes) == PAPER_TABLE["left_fold"]["tcn"]
+
+
+def test_episodes_come_from_lerobot_evals_rewards_and_successes():
+    info = {"per_task": [{"metrics": {"max_rewards": [1.0, 0.75, 0.25, 0.0], "successes": [True, False, False, False]}}]}
+    episodes = episodes_from_eval(info)
+    assert [sum(e[p] for p in ("approaching", "lifting", "rotating", "pushing")) for e in episodes] == [4, 3, 1, 0]
+    assert [e["success"] for e in episodes] == [True, False, False, False]
+    with pytest.raises(ValueError, match="expected per_task"):
+        episodes_from_eval({"overall": {}})
+
+
+def test_results_file_has_the_designs_schema_and_the_markdown_both_columns(tmp_path):
+    cells = [{"fold": "left_fold", "method": "stg", "policy_path": "p", "rollouts_used": 30, "eval_args": ["--seed=1000"],
+              "episodes": [_episode(4, True), _episode(2, False)]}]
+    body = json.loads(write_results(cells, tmp_path / "t.json").read_text())
+    assert set(body["cells"][0]) >= {"fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes"}
+    table = markdown_table(cells, "left_fold", ["refined_stg", "stg"])
+    assert "| Lifting | not run | 8/8 | 2/2 | 7/8 |" in table
+    assert "| Rotating | not run | 8/8 | 1/2 | 6/7 |" in table
+    assert "| Summary | not run | 7/8 | 1/2 | 5/8 |" in table
+
+
+def test_unknown_methods_and_folds_are_refused():
+    res = subprocess.run([str(BIN / "lerobot-fold-table"), "--methods=[tcn]"], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode != 0 and "--methods" in res.stderr and "refined_stg" in res.stderr
+
+
+@pytest.mark.slow
+def test_lerobot_fold_table_quick_then_reused(tmp_path):
+    """A shipped refined-STG cell (scored only) and a pure-STG cell trained for one iteration; the rerun
+    reuses both cells, and the recorded lerobot-eval arguments are what scored them."""
+    args = [str(BIN / "lerobot-fold-table"), "--quick=true", "--folds=[left_fold]", "--methods=[refined_stg,stg]",
+            "--shipped=true", f"--output_dir={tmp_path / 'cells'}", f"--results_path={tmp_path / 'table1.json'}",
+            f"--report_path={tmp_path / 'results.md'}", f"--images_dir={tmp_path / 'images'}"]
+    res = subprocess.run(args, capture_output=True, text=True, timeout=1800)
+    assert res.returncode == 0, res.stderr[-3000:]
+    body = json.loads((tmp_path / "table1.json").read_text())
+    cells = {c["method"]: c for c in body["cells"]}
+    assert cells["refined_stg"]["policy_path"] == "policies/pretrained/refined_stg/left_fold"
+    assert cells["refined_stg"]["rollouts_used"] == 130
+    assert cells["stg"]["rollouts_used"] == 3 and cells["stg"]["extra"]["shipped"] is False
+    for c in cells.values():
+        assert len(c["episodes"]) == 1 and "--seed=1000" in c["eval_args"] and "--env.task=left_fold" in c["eval_args"]
+    report = (tmp_path / "results.md").read_text()
+    assert "## Left fold" in report and "| Approaching |" in report
+    assert (tmp_path / "images" / "table1_success.png").stat().st_size > 5000
+    mtime = (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime
+    again = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime == mtime
+    assert json.loads((tmp_path / "table1.json").read_text())["cells"] == body["cells"]
