@@ -88,3 +88,17 @@ def test_a_ray_address_with_no_cluster_is_a_clear_error(tmp_path):
 def test_an_unknown_backend_is_refused(tmp_path):
     with pytest.raises(ValueError, match="backend"):
         config(tmp_path, backend="dask")
+
+
+@pytest.mark.slow
+def test_lerobot_fold_table_runs_its_cells_as_ray_tasks(cluster, tmp_path):
+    from lerobot_fold.cli.table import TableConfig, make_table
+
+    cfg = TableConfig(output_dir=tmp_path / "cells", folds=["left_fold"], methods=["refined_stg"], shipped=True,
+                      quick=True, backend="ray", ray_address=cluster, results_path=tmp_path / "table1.json",
+                      report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
+    (cell,) = make_table(cfg)["cells"]
+    assert cell["policy_path"] == "policies/pretrained/refined_stg/left_fold"
+    assert cell["episodes"] == [{"approaching": True, "lifting": True, "rotating": True, "pushing": True,
+                                 "success": True}]  # the shipped left fold on held-out seed 1000
+    assert (tmp_path / "cells" / "refined_stg" / "left_fold" / "cell.json").exists()
