@@ -231,8 +231,8 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
     report = Path(cfg.report_path)
     rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
     lines = ["# Table I in simulation", "",
-             f"Written by `{command}` in {wall_s / 60:.1f} min (2026-12-18 figures are from this machine's "
-             f"2 CPU cores). Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
+             f"Written by `{command}`: the cells took {sum(c['extra'].get('seconds', 0) for c in cells) / 60:.1f} "
+             f"min of their own runs, this command {wall_s / 60:.1f} min (a rerun reuses finished cells). Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
              "start at the home pose 50 cm above the board; a sub-process reads \"k/n\": k of the n runs "
              "that reached it (the paper's convention), Summary the runs that solved all four and whose "
              "garment the clothing-state classifier accepted.", ""]

@@ -68,7 +68,7 @@ def write_results(cells: list[dict], path: str | Path, extra: dict | None = None
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     body = {"cells": [{k: c[k] for k in keys} | {"extra": c.get("extra", {})} for c in cells], **(extra or {})}
-    path.write_text(json.dumps(body, indent=1))
+    path.write_text(json.dumps(body, indent=1, default=str))
     return path
 
 
