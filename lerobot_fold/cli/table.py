@@ -196,16 +196,9 @@ def run_cells(specs: list[CellSpec], backend: str, ray_address: str | None = Non
         return cells
     import ray
 
-    from lerobot_fold.pilqr.ray_backend import START_HINT, _require_listening
+    from lerobot_fold.utils.ray_cluster import connect
 
-    own = not ray.is_initialized()
-    if own:
-        if ray_address not in (None, "auto"):
-            _require_listening(ray_address)
-        try:
-            ray.init(address=ray_address, include_dashboard=False, log_to_driver=False)
-        except ConnectionError as exc:
-            raise ConnectionError(f"no Ray cluster at --ray_address={ray_address} ({exc}); " + START_HINT) from None
+    own = connect(ray_address)
     try:
         task = ray.remote(num_cpus=CPUS_PER_CELL)(run_cell)
         futures = {task.remote(spec): i for i, spec in enumerate(specs)}

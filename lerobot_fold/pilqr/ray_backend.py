@@ -16,32 +16,16 @@ that bookkeeping and still spread the work over the cluster.
 from __future__ import annotations
 
 import logging
-import socket
 
 import numpy as np
 
 from lerobot_fold.pilqr.actor import TVLGActor
 from lerobot_fold.pilqr.sampling import collect_round, make_torchrl_env, rollouts_from, round_seed
 from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.utils.ray_cluster import connect
 
 log = logging.getLogger(__name__)
 BACKENDS = ("local", "ray")
-START_HINT = "start one with `ray start --head` or leave --ray_address out for a local one"
-
-
-def _require_listening(address: str, timeout_s: float = 5.0) -> None:
-    """A clear `ConnectionError` at once when nothing listens at ``address`` (host:port, or ray://host:port);
-    Ray itself retries for minutes."""
-    host, _, port = address.removeprefix("ray://").rpartition(":")
-    if not host or not port.isdigit():
-        raise ValueError(f"--ray_address={address} must be host:port (e.g. 127.0.0.1:6379), ray://host:port or auto")
-    try:
-        socket.create_connection((host, int(port)), timeout=timeout_s).close()
-    except OSError as exc:
-        raise ConnectionError(f"no Ray cluster at --ray_address={address} ({exc.strerror or exc}); "
-                              + START_HINT) from None
-
-
 class _RoundWorker:
     """One Ray actor: the task's env (``width`` envs in one process) and the rounds it samples."""
 
@@ -66,15 +50,7 @@ class RayRollouts:
     def __init__(self, task, width: int, videos: bool, workers: int, address: str | None = None):
         import ray
 
-        self.own = not ray.is_initialized()
-        if self.own:
-            if address not in (None, "auto"):
-                _require_listening(address)
-            kwargs = {"num_cpus": workers} if address is None else {}
-            try:
-                ray.init(address=address, include_dashboard=False, log_to_driver=False, **kwargs)
-            except ConnectionError as exc:
-                raise ConnectionError(f"no Ray cluster at --ray_address={address} ({exc}); " + START_HINT) from None
+        self.own = connect(address, workers)
         self.task, self.width = task, width
         worker = ray.remote(num_cpus=1)(_RoundWorker)
         self.workers = [worker.remote(task, width, videos) for _ in range(workers)]

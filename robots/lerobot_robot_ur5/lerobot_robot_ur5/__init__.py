@@ -7,13 +7,9 @@ robots' classes are imported when first asked for (LeRobot's factory looks them 
 
 import importlib
 
-from lerobot_fold.sim import record_hook
 from lerobot_robot_ur5.config_ur5 import UR5Config
 from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
 from lerobot_robot_ur5.ur5 import UR5
-
-# Under lerobot-record: camera calibration as its own features, not state entries (see record_hook).
-record_hook.install()
 
 _SIMULATED = {"UR5Sim": "lerobot_robot_ur5.ur5_sim", "FoldDemonstrator": "lerobot_robot_ur5.ur5_sim"}
 

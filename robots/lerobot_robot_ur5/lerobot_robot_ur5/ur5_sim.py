@@ -14,6 +14,7 @@ from lerobot.robots import Robot
 
 from lerobot_fold.geometry.action import ACTION_NAMES
 from lerobot_fold.geometry.layout import CALIBRATION_NAMES
+from lerobot_fold.sim import record_hook
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.session import (
     DEFAULT_ID,
@@ -24,6 +25,10 @@ from lerobot_fold.sim.session import (
 )
 from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
 from lerobot_robot_ur5.ur5 import STATE_NAMES
+
+# Under lerobot-record (which builds the robot before its dataset's features): the cameras' calibration
+# as features of its own, not state entries.
+record_hook.install()
 
 
 class UR5Sim(SimulatedDeviceMixin, Robot):
