@@ -79,3 +79,19 @@ def test_lerobot_fold_table_quick_then_reused(tmp_path):
     assert again.returncode == 0, again.stderr[-3000:]
     assert (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime == mtime
     assert json.loads((tmp_path / "table1.json").read_text())["cells"] == body["cells"]
+
+
+def test_the_report_keeps_its_hand_written_notes(tmp_path):
+    from lerobot_fold.cli.table import NOTES_MARK, TableConfig, write_report
+
+    cfg = TableConfig(folds=["left_fold"], methods=["stg"], report_path=tmp_path / "results.md",
+                      images_dir=tmp_path / "images")
+    cells = [{"fold": "left_fold", "method": "stg", "policy_path": "p", "rollouts_used": 3, "eval_args": ["--seed=1000"],
+              "episodes": [_episode(1, False)], "extra": {"seconds": 60.0}}]
+    write_report(cfg, cells, 1.0, "lerobot-fold-table")
+    report = tmp_path / "results.md"
+    report.write_text(report.read_text() + NOTES_MARK + "\nwhy the mid fold is open\n")
+    write_report(cfg, cells, 2.0, "lerobot-fold-table")
+    text = report.read_text()
+    assert text.count("why the mid fold is open") == 1 and text.count("# Table I in simulation") == 1
+    assert "| Approaching | 1/1 | 8/8 |" in text

@@ -42,6 +42,8 @@ DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
                    "right_fold": "configs/train/right_fold_graph_gapfix.json",
                    "mid_fold": "configs/train/mid_fold_graph_pool.json"}
 BACKENDS = ("local", "ray")
+# What follows this line in the report is written by hand and kept when the table is written again.
+NOTES_MARK = "<!-- notes: kept by lerobot-fold-table -->"
 CPUS_PER_CELL = 2  # a cell's training steps two envs in parallel
 
 
@@ -225,7 +227,8 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
     rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
     lines = ["# Table I in simulation", "",
              f"Written by `{command}`: the cells took {sum(c['extra'].get('seconds', 0) for c in cells) / 60:.1f} "
-             f"min of their own runs, this command {wall_s / 60:.1f} min (a rerun reuses finished cells). Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
+             f"min of their own runs, this command {wall_s / 60:.1f} min (a rerun reuses finished cells). "
+             f"Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
              "start at the home pose 50 cm above the board; a sub-process reads \"k/n\": k of the n runs "
              "that reached it (the paper's convention), Summary the runs that solved all four and whose "
              "garment the clothing-state classifier accepted.", ""]
@@ -237,8 +240,9 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
         source = "shipped" if c["extra"].get("shipped") else "trained here"
         lines.append(f"| {c['fold']} | {METHOD_TITLES[c['method']]} | `{c['policy_path']}` | {c['rollouts_used']} | "
                      f"{source} | `lerobot-eval {' '.join(c['eval_args'])}` |")
+    kept = report.read_text().partition(NOTES_MARK)[2] if report.exists() else ""
     report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text("\n".join(lines) + "\n")
+    report.write_text("\n".join(lines) + "\n" + (NOTES_MARK + kept if kept else ""))
     return report
 
 
