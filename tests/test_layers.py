@@ -34,12 +34,13 @@ ALLOWED = {
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
     "evaluation": {"sim", "stg", "learn", "geometry", "utils"},
-    "cli": {"sim", "stg", "evaluation", "learn", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
+    "baselines": {"perception", "geometry", "utils"},
+    "cli": {"sim", "stg", "evaluation", "learn", "baselines", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
             "lerobot_fold"},
     "lerobot_fold": {"utils"},  # the package root: gym registration, and LeRobot's log filter (utils.logs)
 }
 # Never the simulator (the design card's rule for the graph, perception and the real robot).
-SIMULATOR_FREE = ("geometry", "perception", "classify", "descriptor", "stg", "pilqr", "utils")
+SIMULATOR_FREE = ("geometry", "perception", "classify", "descriptor", "stg", "pilqr", "baselines", "utils")
 
 
 def _module_name(path: Path) -> str:
