@@ -82,3 +82,30 @@ def test_a_trained_tcn_aligns_another_view_in_time(one_thread):
     after = alignment_error(embed(model, demo), embed(model, execution))
     assert np.mean(losses[-20:]) < 0.5 * np.mean(losses[:20]), (losses[:5], losses[-5:])
     assert after < 0.08 and after < 0.5 * before, (before, after)
+
+
+@pytest.mark.slow
+def test_lerobot_fold_tcn_records_trains_and_evaluates(tmp_path):
+    """Two-view episodes recorded as LeRobot datasets, the network trained on them and its alignment of
+    the robot's executions with the demonstration reported beside the untrained network's."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tcn = Path(sys.executable).parent / "lerobot-fold-tcn"
+    root, out = tmp_path / "tcn", tmp_path / "weights"
+    for cmd in (["record", f"--root={root}", "--episodes=2", "--image_width=64", "--image_height=48"],
+                ["train", f"--root={root}", f"--output_dir={out}", "--steps=30", "--batch=8", "--image_height=48",
+                 "--image_width=64"],
+                ["eval", f"--root={root}", f"--weights={out}"]):
+        res = subprocess.run([str(tcn), *cmd], capture_output=True, text=True, timeout=1200)
+        assert res.returncode == 0, res.stderr[-3000:]
+    train = json.loads((out / "train.json").read_text())
+    assert train["episodes"] == {"demonstrations": 2, "executions": 2} and (out / "model.safetensors").exists()
+    report = json.loads((out / "eval.json").read_text())
+    assert report["executions"] == 2 and 0.0 <= report["alignment_error_trained"] <= 1.0
+    assert len(report["per_execution"]["untrained"]) == 2
+    missing = subprocess.run([str(tcn), "eval", f"--root={root}", f"--weights={tmp_path / 'none'}"],
+                             capture_output=True, text=True, timeout=300)
+    assert missing.returncode != 0 and "holds no TCN" in missing.stderr

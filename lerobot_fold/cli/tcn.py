@@ -1,0 +1,177 @@
+"""`lerobot-fold-tcn`: the TCN baseline's data, training and alignment check (`lerobot_fold.baselines.tcn`).
+
+    lerobot-fold-tcn record --task=left_fold --root=data/tcn_left_fold      # 8 + 8 two-view episodes
+    lerobot-fold-tcn train --root=data/tcn_left_fold --output_dir=outputs/tcn/left_fold
+    lerobot-fold-tcn eval --root=data/tcn_left_fold --weights=outputs/tcn/left_fold
+
+``record``: the paper's TCN data, 8 demonstrator folds and 8 robot executions (the scripted expert),
+each filmed by the two synchronised cameras of the world (``workspace`` and ``demonstrator``), as two
+LeRobot datasets ``<root>/demonstrations`` and ``<root>/executions``. ``train``: the time-contrastive
+triplet loss over both. ``eval``: how well the embedding aligns each execution (robot camera) with the
+first demonstration (demonstrator camera) in time, against the same network untrained.
+"""
+
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+import lerobot_fold  # noqa: F401
+from lerobot_fold.geometry.tasks import TASKS
+from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.subcommands import run_subcommand
+from lerobot_fold.utils.validation import require_at_least, require_choice
+
+VIEWS = ("workspace", "demonstrator")
+DEMO_SEED0, EXEC_SEED0 = 0, 100  # the executions' worlds are not the demonstrations'
+
+
+@dataclass
+class RecordConfig:
+    """Args: task: the fold; root: where the two datasets go (must not exist); episodes: per dataset
+    (the paper's 8); image_width, image_height: the recorded frames."""
+
+    task: str = "left_fold"
+    root: Path = Path("data/tcn_left_fold")
+    episodes: int = 8
+    image_width: int = 160
+    image_height: int = 120
+
+    def __post_init__(self):
+        require_choice("--task", self.task, TASKS)
+        require_at_least("RecordConfig", 1, episodes=self.episodes)
+
+
+@dataclass
+class TrainConfig:
+    """Args: root: `record`'s output; output_dir: weights (model.safetensors), config and loss curve;
+    steps, batch, lr, margin, min_gap, seed: the triplet training (`TCNTrainConfig`); image_height,
+    image_width: the network's input; device: cpu or cuda."""
+
+    root: Path = Path("data/tcn_left_fold")
+    output_dir: Path = Path("outputs/tcn/left_fold")
+    steps: int = 2000
+    batch: int = 32
+    lr: float = 1e-3
+    margin: float = 0.2
+    min_gap: int = 5
+    seed: int = 0
+    image_height: int = 96
+    image_width: int = 128
+    device: str = "cpu"
+
+
+@dataclass
+class EvalConfig:
+    """Args: root: `record`'s output; weights: a `train` output_dir; output: the report (JSON)."""
+
+    root: Path = Path("data/tcn_left_fold")
+    weights: Path = Path("outputs/tcn/left_fold")
+    output: Path | None = None
+
+
+def record(cfg: RecordConfig) -> dict:
+    from lerobot_fold.recording import RecordingSpec, record_expert_dataset
+
+    out = {}
+    for name, embodiment, seed0 in (("demonstrations", "human", DEMO_SEED0), ("executions", "robot", EXEC_SEED0)):
+        root = Path(cfg.root) / name
+        record_expert_dataset(RecordingSpec(repo_id=f"local/tcn_{name}", root=root, task=cfg.task,
+                                            embodiment=embodiment, episodes=cfg.episodes, seed0=seed0,
+                                            cameras=VIEWS, image_width=cfg.image_width,
+                                            image_height=cfg.image_height, depth=False))
+        out[name] = str(root)
+    return out
+
+
+def _episodes(root: Path, height: int, width: int, cameras=VIEWS) -> dict[str, list[np.ndarray]]:
+    from lerobot_fold.baselines.tcn_data import multiview_episodes
+
+    return {name: multiview_episodes(f"local/tcn_{name}", Path(root) / name, cameras, height, width)
+            for name in ("demonstrations", "executions")}
+
+
+def train(cfg: TrainConfig) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from safetensors.torch import save_file
+
+    from lerobot_fold.baselines.tcn import TCN, TCNConfig, TCNTrainConfig, train_tcn
+
+    data = _episodes(cfg.root, cfg.image_height, cfg.image_width)
+    net = TCNConfig(image_height=cfg.image_height, image_width=cfg.image_width)
+    model, losses = train_tcn(data["demonstrations"] + data["executions"],
+                              TCNTrainConfig(cfg.steps, cfg.batch, cfg.lr, cfg.margin, cfg.min_gap, cfg.seed),
+                              TCN(net), device=cfg.device)
+    out = Path(cfg.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, out / "model.safetensors")
+    (out / "tcn_config.json").write_text(json.dumps(asdict(net), indent=1))
+    fig, ax = plt.subplots(figsize=(5, 3))
+    ax.plot(losses), ax.set_xlabel("step"), ax.set_ylabel("triplet loss")
+    fig.tight_layout(), fig.savefig(out / "loss.png", dpi=100), plt.close(fig)
+    report = {"weights": str(out / "model.safetensors"), "steps": cfg.steps,
+              "loss_first_100": float(np.mean(losses[:100])), "loss_last_100": float(np.mean(losses[-100:])),
+              "episodes": {k: len(v) for k, v in data.items()}}
+    (out / "train.json").write_text(json.dumps(report, indent=2))
+    return report
+
+
+def load_tcn(weights: Path):
+    """The TCN saved by `train` in the folder ``weights``."""
+    from safetensors.torch import load_file
+
+    from lerobot_fold.baselines.tcn import TCN, TCNConfig
+
+    path = Path(weights)
+    if not (path / "model.safetensors").exists() or not (path / "tcn_config.json").exists():
+        raise FileNotFoundError(f"{path} holds no TCN (model.safetensors and tcn_config.json): run "
+                                "lerobot-fold-tcn train --output_dir=... first")
+    config = json.loads((path / "tcn_config.json").read_text())
+    model = TCN(TCNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}))
+    model.load_state_dict(load_file(path / "model.safetensors"))
+    return model.eval()
+
+
+def evaluate(cfg: EvalConfig) -> dict:
+    import torch
+
+    from lerobot_fold.baselines.tcn import TCN, alignment_error, embed
+
+    model = load_tcn(cfg.weights)
+    torch.manual_seed(0)
+    untrained = TCN(model.config)
+    h, w = model.config.image_height, model.config.image_width
+    data = _episodes(cfg.root, h, w)
+    demo = data["demonstrations"][0][:, VIEWS.index("demonstrator")]
+    execs = [e[:, VIEWS.index("workspace")] for e in data["executions"]]
+    errors = {name: [alignment_error(embed(net, demo), embed(net, e)) for e in execs]
+              for name, net in (("trained", model), ("untrained", untrained))}
+    report = {"alignment_error_trained": float(np.mean(errors["trained"])),
+              "alignment_error_untrained": float(np.mean(errors["untrained"])),
+              "per_execution": errors, "executions": len(execs)}
+    report["ratio_untrained_over_trained"] = report["alignment_error_untrained"] / max(report["alignment_error_trained"], 1e-9)
+    out = cfg.output or Path(cfg.weights) / "eval.json"
+    Path(out).write_text(json.dumps(report, indent=2))
+    return report
+
+
+COMMANDS = {"record": (RecordConfig, record), "train": (TrainConfig, train), "eval": (EvalConfig, evaluate)}
+
+
+def run_command(argv: list[str]) -> dict:
+    report = run_subcommand("lerobot-fold-tcn", COMMANDS, argv)
+    print(json.dumps(report, indent=2, default=str))
+    return report
+
+
+def main() -> None:
+    run_cli(lambda: run_command(sys.argv[1:]))
+
+
+if __name__ == "__main__":
+    main()
