@@ -95,3 +95,17 @@ def test_the_report_keeps_its_hand_written_notes(tmp_path):
     text = report.read_text()
     assert text.count("why the mid fold is open") == 1 and text.count("# Table I in simulation") == 1
     assert "| Approaching | 1/1 | 8/8 |" in text
+
+
+def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
+    from dataclasses import asdict
+
+    from lerobot_fold.cli.table import CellSpec, run_cell
+
+    spec = CellSpec("left_fold", "stg", str(tmp_path), "configs/train/left_fold_graph_video.json", None, 13, 8, 1000,
+                    False)
+    settings = {k: v for k, v in asdict(spec).items() if k != "folder"}
+    (tmp_path / "cell.json").write_text(json.dumps({"fold": "left_fold", "extra": {"settings": settings}}))
+    assert run_cell(spec)["fold"] == "left_fold"  # the same settings: reused as it is
+    with pytest.raises(ValueError, match="holds a cell run with"):
+        run_cell(CellSpec(*[*spec.__dict__.values()][:6], 1, 1000, False))  # one evaluation episode, not 8

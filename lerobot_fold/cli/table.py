@@ -134,8 +134,13 @@ def run_cell(spec: CellSpec) -> dict:
 
     folder = Path(spec.folder)
     done = folder / "cell.json"
+    settings = {k: v for k, v in asdict(spec).items() if k != "folder"}
     if done.exists():
-        return json.loads(done.read_text())
+        cell = json.loads(done.read_text())
+        if cell.get("extra", {}).get("settings", settings) != settings:
+            raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: delete "
+                             "it to run it again, or use another --output_dir")
+        return cell
     folder.mkdir(parents=True, exist_ok=True)
     bin_dir, train_dir, eval_dir = Path(sys.executable).parent, folder / "train", folder / "eval"
     t0 = time.perf_counter()
@@ -167,7 +172,8 @@ def run_cell(spec: CellSpec) -> dict:
             "rollouts_used": summary.get("rollouts_used"), "eval_args": args,
             "episodes": episodes_from_eval(json.loads((eval_dir / "eval_info.json").read_text())),
             "train_dir": None if train_dir is None else str(train_dir),
-            "extra": {"shipped": bool(spec.shipped_policy), "seconds": round(time.perf_counter() - t0, 1),
+            "extra": {"shipped": bool(spec.shipped_policy), "settings": settings,
+                      "seconds": round(time.perf_counter() - t0, 1),
                       "mean_cost_per_iteration": summary.get("mean_cost_per_iteration")}}
     done.write_text(json.dumps(cell, indent=1))
     return cell
