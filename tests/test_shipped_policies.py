@@ -48,3 +48,17 @@ def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     metrics = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
     assert metrics["successes"] == [True]
     assert metrics["max_rewards"] == [1.0]  # all four sub-processes
+
+
+def test_the_pure_stg_baseline_ships_beside_the_refined_policies():
+    """Table I's STG column (docs/results.md): the left fold's, trained with the refined run's recipe and
+    budget, its cost every edge of the graph (--cost=stg)."""
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+
+    path = ROOT / "policies" / "pretrained" / "stg" / "left_fold"
+    cfg = StgPilqrConfig.from_pretrained(path)
+    assert cfg.task == "left_fold" and cfg.graph_source == "perception"
+    assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
+    card = json.loads((path / "train_summary.json").read_text())
+    refined = json.loads((SHIPPED / "left_fold" / "train_summary.json").read_text())
+    assert card["cost"] == "stg" and card["rollouts_used"] == refined["rollouts_used"] == 130
