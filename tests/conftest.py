@@ -10,6 +10,31 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import lerobot_fold.sim  # noqa: E402,F401  (chooses the GL backend before any test imports mujoco)
 
 
+def _ordinary_scheduling() -> str | None:
+    """Put this process's main thread back on the ordinary scheduler if something moved it to a real-time
+    one; returns the policy found then. A test worker found on SCHED_FIFO 99 in a CI run (2026-12-18,
+    source not found yet) handed it to every process it started, and a real-time process that
+    busy-waits (ParallelEnv's wait for its workers, a Ray agent) then starves the others on two
+    cores: the run stalled."""
+    policy = os.sched_getscheduler(0)
+    if policy in (os.SCHED_FIFO, os.SCHED_RR):
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        return {os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}[policy]
+    return None
+
+
+@pytest.fixture(autouse=True)
+def ordinary_scheduling(request):
+    _ordinary_scheduling()
+    yield
+    found = _ordinary_scheduling()
+    if found:
+        import warnings
+
+        warnings.warn(f"{request.node.nodeid} left the test process on {found}; reset to SCHED_OTHER",
+                      stacklevel=1)
+
+
 @pytest.fixture(scope="module")
 def robot_world():
     from lerobot_fold.sim.world import FoldWorld, WorldConfig

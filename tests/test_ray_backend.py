@@ -76,6 +76,23 @@ def test_ray_workers_give_the_local_rollouts_for_the_same_seeds(cluster, tmp_pat
         np.testing.assert_array_equal(a.costs, b.costs)
     np.testing.assert_array_equal(local.learner.policy.K, remote.learner.policy.K)
     assert remote.rollouts_used == local.rollouts_used == 16
+    # In the same test: `ray stop --force` ends every Ray process of the machine, so a second test on
+    # a cluster of its own in another xdist worker would have it killed under it.
+    _table_cells_as_ray_tasks(cluster, tmp_path / "table")
+
+
+def _table_cells_as_ray_tasks(cluster, tmp_path):
+    """lerobot-fold-table's cells as Ray tasks: one shipped cell scored on the cluster."""
+    from lerobot_fold.cli.table import TableConfig, make_table
+
+    cfg = TableConfig(output_dir=tmp_path / "cells", folds=["left_fold"], methods=["refined_stg"], shipped=True,
+                      quick=True, backend="ray", ray_address=cluster, results_path=tmp_path / "table1.json",
+                      report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
+    (cell,) = make_table(cfg)["cells"]
+    assert cell["policy_path"] == "policies/pretrained/refined_stg/left_fold"
+    assert cell["episodes"] == [{"approaching": True, "lifting": True, "rotating": True, "pushing": True,
+                                 "success": True}]  # the shipped left fold on held-out seed 1000
+    assert (tmp_path / "cells" / "refined_stg" / "left_fold" / "cell.json").exists()
 
 
 def test_a_ray_address_with_no_cluster_is_a_clear_error(tmp_path):
@@ -88,17 +105,3 @@ def test_a_ray_address_with_no_cluster_is_a_clear_error(tmp_path):
 def test_an_unknown_backend_is_refused(tmp_path):
     with pytest.raises(ValueError, match="backend"):
         config(tmp_path, backend="dask")
-
-
-@pytest.mark.slow
-def test_lerobot_fold_table_runs_its_cells_as_ray_tasks(cluster, tmp_path):
-    from lerobot_fold.cli.table import TableConfig, make_table
-
-    cfg = TableConfig(output_dir=tmp_path / "cells", folds=["left_fold"], methods=["refined_stg"], shipped=True,
-                      quick=True, backend="ray", ray_address=cluster, results_path=tmp_path / "table1.json",
-                      report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
-    (cell,) = make_table(cfg)["cells"]
-    assert cell["policy_path"] == "policies/pretrained/refined_stg/left_fold"
-    assert cell["episodes"] == [{"approaching": True, "lifting": True, "rotating": True, "pushing": True,
-                                 "success": True}]  # the shipped left fold on held-out seed 1000
-    assert (tmp_path / "cells" / "refined_stg" / "left_fold" / "cell.json").exists()
