@@ -20,7 +20,6 @@ videos and strips. ``--quick=true``: the smallest run of every stage, for a test
 """
 
 import json
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from lerobot_fold.learn.graph_task import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
-from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.cli import run_cli, run_logged
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_non_negative
 from lerobot_fold.utils.video import write_mp4
 
@@ -142,11 +141,7 @@ def run(cfg: DemoConfig) -> list[dict]:
 def _run(cmd: list[str], log: Path) -> None:
     """Run one pipeline command, its output in ``log``; on failure, say which and where to look."""
     print("$ " + " ".join(cmd), flush=True)
-    with log.open("w") as f:
-        done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
-    if done.returncode != 0:
-        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
-        raise SystemExit(f"error: {Path(cmd[0]).name} failed (exit {done.returncode}); its log is {log}:\n{tail}")
+    run_logged(cmd, log, error=lambda message: SystemExit(f"error: {message}"))
 
 
 def _has_episodes(root: Path) -> bool:

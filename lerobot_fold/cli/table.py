@@ -13,7 +13,6 @@ its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`
 """
 
 import json
-import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -31,7 +30,7 @@ from lerobot_fold.evaluation.table import (
     write_results,
 )
 from lerobot_fold.geometry.tasks import TASKS
-from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.cli import run_cli, run_logged
 from lerobot_fold.utils.validation import require_at_least, require_choice
 
 REPO = Path(__file__).resolve().parents[2]
@@ -113,14 +112,6 @@ def eval_args(policy_path: str, fold: str, episodes: int, seed: int) -> list[str
             f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--seed={seed}", "--policy.device=cpu"]
 
 
-def _run(cmd: list[str], log: Path) -> None:
-    with log.open("w") as f:
-        done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
-    if done.returncode != 0:
-        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
-        raise RuntimeError(f"{Path(cmd[0]).name} failed (exit {done.returncode}); its log is {log}:\n{tail}")
-
-
 def _in_repo(path: str) -> Path:
     """``path``, or the repository's file of that name when it is relative and not here (a shipped policy,
     a recipe, from another working directory)."""
@@ -157,7 +148,7 @@ def run_cell(spec: CellSpec) -> dict:
                     "--rollouts.video=false"]
         if any(train_dir.glob("checkpoints/iteration_*")):
             cmd.append("--resume=true")
-        _run(cmd, folder / "train.log")
+        run_logged(cmd, folder / "train.log")
         summary_path = train_dir / "train_summary.json"
         policy_path = json.loads(summary_path.read_text())["policy_path"]
     summary = json.loads(summary_path.read_text())
@@ -167,7 +158,7 @@ def run_cell(spec: CellSpec) -> dict:
 
         shutil.rmtree(eval_dir)
     run_args = eval_args(str(_in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed)
-    _run([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
+    run_logged([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
     cell = {"fold": spec.fold, "method": spec.method, "policy_path": str(policy_path),
             "rollouts_used": summary.get("rollouts_used"), "eval_args": args,
             "episodes": episodes_from_eval(json.loads((eval_dir / "eval_info.json").read_text())),

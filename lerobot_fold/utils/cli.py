@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 from typing import Callable, TypeVar
 
 from draccus.utils import DecodingError, ParsingError
@@ -61,3 +62,15 @@ def run_cli(main: Callable[[], T], prog: str | None = None) -> T:
         print(f"{name}: error: {input_error_message(exc)} (rerun with {DEBUG_FLAG} for the traceback)",
               file=sys.stderr)
         raise SystemExit(USAGE_ERROR_STATUS) from None
+
+
+def run_logged(cmd: list[str], log: Path, error: Callable[[str], BaseException] = RuntimeError) -> None:
+    """Run one command with its output in ``log``; on failure raise ``error(message)``, the message naming
+    the command, its exit status, the log and the log's last 15 lines."""
+    import subprocess
+
+    with log.open("w") as f:
+        done = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if done.returncode != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+        raise error(f"{Path(cmd[0]).name} failed (exit {done.returncode}); its log is {log}:\n{tail}")
