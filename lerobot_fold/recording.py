@@ -21,6 +21,7 @@ from lerobot_fold.geometry.layout import AGENT_POS_DIM, AGENT_POS_NAMES, INTRINS
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.world import EMBODIMENTS, IMAGE_HEIGHT_RANGE, IMAGE_WIDTH_RANGE
+from lerobot_fold.utils.scheduling import kept_scheduling
 from lerobot_fold.utils.validation import (
     require_at_least,
     require_choice,
@@ -115,7 +116,8 @@ def record_expert_dataset(spec: RecordingSpec):
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated or expert.done():
                     break
-            ds.save_episode()
+            with kept_scheduling():  # SVT-AV1 leaves root on SCHED_FIFO
+                ds.save_episode()
             logging.info("episode %d (seed %d): success=%s, %d frames", k, seed, info["is_success"],
                          ds.meta.total_frames)
     finally:

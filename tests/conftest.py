@@ -12,10 +12,11 @@ import lerobot_fold.sim  # noqa: E402,F401  (chooses the GL backend before any t
 
 def _ordinary_scheduling() -> str | None:
     """Put this process's main thread back on the ordinary scheduler if something moved it to a real-time
-    one; returns the policy found then. A test worker found on SCHED_FIFO 99 in a CI run (2026-12-18,
-    source not found yet) handed it to every process it started, and a real-time process that
-    busy-waits (ParallelEnv's wait for its workers, a Ray agent) then starves the others on two
-    cores: the run stalled."""
+    one; returns the policy found then. LeRobot's SVT-AV1 video encoder leaves a root caller on
+    SCHED_FIFO 99 (`lerobot_fold.utils.scheduling`, which our dataset writers use); a test worker left
+    so handed it to every process it started, and a real-time process that busy-waits (ParallelEnv's
+    wait for its workers, a Ray agent) starved the others on two cores: a CI run stalled. This guard
+    names any test that still leaves it."""
     policy = os.sched_getscheduler(0)
     if policy in (os.SCHED_FIFO, os.SCHED_RR):
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))

@@ -55,12 +55,35 @@ def test_unknown_methods_and_folds_are_refused():
     assert res.returncode != 0 and "--methods" in res.stderr and "refined_stg" in res.stderr
 
 
+def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained(tmp_path):
+    from lerobot_fold.cli.table import TableConfig, cell_specs
+
+    def sources(**kw):
+        cfg = TableConfig(folds=["left_fold", "mid_fold"], methods=["refined_stg", "stg"], output_dir=tmp_path, **kw)
+        return {(s.method, s.fold): s.shipped_policy for s in cell_specs(cfg)}
+
+    shipped = sources(shipped=True)
+    assert shipped[("refined_stg", "left_fold")] == "policies/pretrained/refined_stg/left_fold"
+    assert shipped[("stg", "left_fold")] == "policies/pretrained/stg/left_fold"
+    assert shipped[("stg", "mid_fold")] is None  # nothing shipped: trained
+    retrained = sources(shipped=True, retrain=["stg"])
+    assert retrained[("refined_stg", "left_fold")] == shipped[("refined_stg", "left_fold")]
+    assert retrained[("stg", "left_fold")] is None
+    assert set(sources().values()) == {None}
+    budgets = {s.shipped_policy is None: s.iterations
+               for s in cell_specs(TableConfig(folds=["left_fold", "mid_fold"], shipped=True, iterations=8))}
+    assert budgets == {True: 8, False: None}  # only trained cells carry (and are checked for) a budget
+    with pytest.raises(ValueError, match="--retrain"):
+        TableConfig(retrain=["tcn"])
+
+
 @pytest.mark.slow
 def test_lerobot_fold_table_quick_then_reused(tmp_path):
-    """A shipped refined-STG cell (scored only) and a pure-STG cell trained for one iteration; the rerun
-    reuses both cells, and the recorded lerobot-eval arguments are what scored them."""
+    """A shipped refined-STG cell (scored only) and a pure-STG cell trained for one iteration although a
+    pure-STG policy ships too (--retrain); the rerun reuses both cells, and the recorded lerobot-eval
+    arguments are what scored them."""
     args = [str(BIN / "lerobot-fold-table"), "--quick=true", "--folds=[left_fold]", "--methods=[refined_stg,stg]",
-            "--shipped=true", f"--output_dir={tmp_path / 'cells'}", f"--results_path={tmp_path / 'table1.json'}",
+            "--shipped=true", "--retrain=[stg]", f"--output_dir={tmp_path / 'cells'}", f"--results_path={tmp_path / 'table1.json'}",
             f"--report_path={tmp_path / 'results.md'}", f"--images_dir={tmp_path / 'images'}"]
     res = subprocess.run(args, capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, res.stderr[-3000:]

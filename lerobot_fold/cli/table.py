@@ -53,7 +53,8 @@ class TableConfig:
     folds, methods: the table's sub-tables and columns (refined_stg, stg).
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
-    iterations: each cell's PILQR iterations (None: the recipe's budget).
+    retrain: methods trained here even where --shipped finds a shipped policy for them.
+    iterations: each trained cell's PILQR iterations (None: the recipe's budget); shipped cells are only scored.
     eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
     backend: local (cells one after another) or ray (each cell a Ray task of CPUS_PER_CELL CPUs).
     ray_address: an existing Ray cluster (auto, host:port); None starts a local one.
@@ -66,6 +67,7 @@ class TableConfig:
     methods: list[str] = field(default_factory=lambda: list(METHOD_COST))
     recipes: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_RECIPES))
     shipped: bool = False
+    retrain: list[str] = field(default_factory=list)
     iterations: int | None = None
     eval_episodes: int = 8
     eval_seed: int = 1000
@@ -83,6 +85,8 @@ class TableConfig:
                 raise ValueError(f"--recipes has no config for {fold} (it has {sorted(self.recipes)})")
         for method in self.methods:
             require_choice("--methods", method, tuple(METHOD_COST))
+        for method in self.retrain:
+            require_choice("--retrain", method, tuple(METHOD_COST))
         require_choice("--backend", self.backend, BACKENDS)
         require_at_least("TableConfig", 1, eval_episodes=self.eval_episodes)
         if self.iterations is not None:
@@ -175,9 +179,10 @@ def cell_specs(cfg: TableConfig) -> list[CellSpec]:
     for fold in cfg.folds:
         for method in cfg.methods:
             shipped = REPO / "policies" / "pretrained" / method / fold
-            use_shipped = cfg.shipped and (shipped / "config.json").exists()
+            use_shipped = cfg.shipped and method not in cfg.retrain and (shipped / "config.json").exists()
             specs.append(CellSpec(fold, method, str(Path(cfg.output_dir) / method / fold), cfg.recipes[fold],
-                                  str(shipped.relative_to(REPO)) if use_shipped else None, cfg.iterations,
+                                  str(shipped.relative_to(REPO)) if use_shipped else None,
+                                  None if use_shipped else cfg.iterations,  # a shipped cell is not trained
                                   cfg.eval_episodes, cfg.eval_seed, cfg.quick))
     return specs
 

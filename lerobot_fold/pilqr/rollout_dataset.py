@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_fold.utils.datasets import check_local_dataset
+from lerobot_fold.utils.scheduling import kept_scheduling
 
 log = logging.getLogger(__name__)
 
@@ -158,7 +159,8 @@ class RolloutDatasetWriter:
                 for t in range(T):
                     frame = {k: _entry(v[i, t]) for k, v in columns.items()}
                     ds.add_frame({**frame, "task": self.record.task})
-                ds.save_episode()
+                with kept_scheduling():  # SVT-AV1 leaves root on SCHED_FIFO
+                    ds.save_episode()
         finally:
             ds.finalize()
             if bars:

@@ -33,6 +33,7 @@ from lerobot_fold.sim.cameras import CV_FROM_MUJOCO
 from lerobot_fold.sim.expert_steps import run_expert_fold
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import WRIST_CAMERA_IN_TOOL0, FoldWorld, WorldConfig
+from lerobot_fold.utils.scheduling import kept_scheduling
 from lerobot_fold.utils.validation import (
     require_at_least,
     require_choice,
@@ -247,7 +248,8 @@ def write_dataset(specs: list[SceneSpec], root: str | Path, repo_id: str = "loca
                                                                   view.board_pose.quat]).astype(np.float32),
                         "task": spec.name,
                     })
-                ds.save_episode()
+                with kept_scheduling():  # SVT-AV1 leaves root on SCHED_FIFO
+                    ds.save_episode()
     finally:
         ds.finalize()
     return ds

@@ -11,6 +11,9 @@ other caller), episodes end on their timer and the expert holds the tool still o
    observation into ``observation.state``, and a policy trained on that state could not run in the env,
    which sends proprioception alone (13 entries). Wrapping the record script's `combine_feature_dicts`
    moves them; its `build_dataset_frame` fills features by their names, so the frames follow.
+3. Saving an episode encodes its video with SVT-AV1, which leaves a root process on SCHED_FIFO 99
+   (`lerobot_fold.utils.scheduling`); the record loop's busy waits would then starve the machine, so
+   the record script's dataset saves its episodes under `kept_scheduling`.
 """
 
 from __future__ import annotations
@@ -18,17 +21,24 @@ from __future__ import annotations
 import sys
 
 from lerobot_fold.geometry.layout import CALIBRATION_NAMES, INTRINSICS_NAMES, POSE_NAMES
+from lerobot_fold.utils.scheduling import kept_scheduling
 
 _EVENTS: dict | None = None
 
 
 def install() -> None:
-    """Wrap `init_keyboard_listener` and `combine_feature_dicts` in `lerobot.scripts.lerobot_record`, if
-    that script is running."""
+    """Wrap `init_keyboard_listener`, `combine_feature_dicts` and its dataset's `save_episode` in
+    `lerobot.scripts.lerobot_record`, if that script is running."""
     module = sys.modules.get("lerobot.scripts.lerobot_record")
     if module is None or getattr(module.init_keyboard_listener, "_lerobot_fold_hook", False):
         return
     original, combine = module.init_keyboard_listener, module.combine_feature_dicts
+    dataset_class = module.LeRobotDataset
+    save_episode = dataset_class.save_episode
+
+    def save_episode_kept(self, *args, **kwargs):
+        with kept_scheduling():
+            return save_episode(self, *args, **kwargs)
 
     def combine_feature_dicts(*dicts: dict) -> dict:
         return split_calibration(combine(*dicts))
@@ -42,6 +52,7 @@ def install() -> None:
     init_keyboard_listener._lerobot_fold_hook = True
     module.init_keyboard_listener = init_keyboard_listener
     module.combine_feature_dicts = combine_feature_dicts
+    dataset_class.save_episode = save_episode_kept
 
 
 def split_calibration(features: dict) -> dict:
