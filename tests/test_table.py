@@ -47,6 +47,11 @@ def test_results_file_has_the_designs_schema_and_the_markdown_both_columns(tmp_p
     assert "| Lifting | not run | 8/8 | 2/2 | 7/8 |" in table
     assert "| Rotating | not run | 8/8 | 1/2 | 6/7 |" in table
     assert "| Summary | not run | 7/8 | 1/2 | 5/8 |" in table
+    hold = {"fold": "left_fold", "reference": "hold", "episodes": [_episode(0, False)] * 8}
+    other_fold = {"fold": "right_fold", "reference": "expert", "episodes": [_episode(4, True)] * 8}
+    with_refs = markdown_table(cells, "left_fold", ["stg"], [hold, other_fold])
+    assert with_refs.splitlines()[0] == "| Process | STG (ours) | STG (paper) | Hold |"
+    assert "| Approaching | 2/2 | 8/8 | 0/8 |" in with_refs and "| Lifting | 2/2 | 7/8 | 0/0 |" in with_refs
 
 
 def test_unknown_methods_and_folds_are_refused():
@@ -77,6 +82,19 @@ def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained
         TableConfig(retrain=["tcn"])
 
 
+def test_a_world_condition_reaches_lerobot_eval_and_is_recorded_only_when_set(tmp_path):
+    from lerobot_fold.cli.table import TableConfig, cell_specs, eval_args
+
+    nominal = eval_args("p", "left_fold", 8, 1000)
+    assert not any(a.startswith(("--env.garment", "--env.variation")) for a in nominal)
+    varied = eval_args("p", "left_fold", 8, 1000, garment="shorts", variation="viewpoint")
+    assert {"--env.garment=shorts", "--env.variation=viewpoint"} <= set(varied)
+    (spec,) = cell_specs(TableConfig(folds=["left_fold"], methods=["stg"], variation="colours", output_dir=tmp_path))
+    assert (spec.garment, spec.variation) == ("tshirt", "colours")
+    with pytest.raises(ValueError, match="--variation"):
+        TableConfig(variation="fog")
+
+
 @pytest.mark.slow
 def test_lerobot_fold_table_quick_then_reused(tmp_path):
     """A shipped refined-STG cell (scored only) and a pure-STG cell trained for one iteration although a
@@ -94,13 +112,19 @@ def test_lerobot_fold_table_quick_then_reused(tmp_path):
     assert cells["stg"]["rollouts_used"] == 3 and cells["stg"]["extra"]["shipped"] is False
     for c in cells.values():
         assert len(c["episodes"]) == 1 and "--seed=1000" in c["eval_args"] and "--env.task=left_fold" in c["eval_args"]
+    refs = {r["reference"]: r["episodes"] for r in body["references"]}
+    assert set(refs) == {"hold", "replay", "expert"} and all(len(e) == 1 for e in refs.values())
+    assert not refs["hold"][0]["approaching"] and not refs["hold"][0]["success"]  # standing still folds nothing
+    assert refs["expert"][0]["success"]  # the scripted expert sees the board: it folds
     report = (tmp_path / "results.md").read_text()
-    assert "## Left fold" in report and "| Approaching |" in report
+    assert "## Left fold" in report and "| Approaching |" in report and "| Hold | Replay | Expert (sim. board) |" in report
     assert (tmp_path / "images" / "table1_success.png").stat().st_size > 5000
     mtime = (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime
+    replay_mtime = (tmp_path / "cells" / "reference" / "replay" / "left_fold" / "cell.json").stat().st_mtime
     again = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr[-3000:]
     assert (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime == mtime
+    assert (tmp_path / "cells" / "reference" / "replay" / "left_fold" / "cell.json").stat().st_mtime == replay_mtime
     assert json.loads((tmp_path / "table1.json").read_text())["cells"] == body["cells"]
 
 
@@ -121,13 +145,14 @@ def test_the_report_keeps_its_hand_written_notes(tmp_path):
 
 
 def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
-    from dataclasses import asdict
+    from dataclasses import replace
 
-    from lerobot_fold.cli.table import CellSpec, run_cell
+    from lerobot_fold.cli.table import CellSpec, cell_settings, run_cell
 
     spec = CellSpec("left_fold", "stg", str(tmp_path), "configs/train/left_fold_graph_video.json", None, 13, 8, 1000,
                     False)
-    settings = {k: v for k, v in asdict(spec).items() if k != "folder"}
+    settings = cell_settings(spec)
+    assert "variation" not in settings and cell_settings(replace(spec, variation="colours"))["variation"] == "colours"
     (tmp_path / "cell.json").write_text(json.dumps({"fold": "left_fold", "extra": {"settings": settings}}))
     assert run_cell(spec)["fold"] == "left_fold"  # the same settings: reused as it is
     with pytest.raises(ValueError, match="holds a cell run with"):

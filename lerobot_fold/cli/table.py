@@ -5,7 +5,9 @@ Each cell is a folder ``<output_dir>/<method>/<fold>/``: ``train/`` (a `lerobot-
 fold's recipe, only the cost changed: refined_stg ``--cost=graph``, stg ``--cost=stg``), ``eval/``
 (`lerobot-eval`) and ``cell.json`` once it is done. A rerun reuses finished cells and resumes unfinished
 training. ``--shipped=true`` scores the policies shipped under ``policies/pretrained/<method>/<fold>``
-where one exists instead of training. ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
+where one exists instead of training. The reference rows (``--references``: hold, open-loop replay, the
+scripted expert; `lerobot_fold.evaluation.references`) are folders ``<output_dir>/reference/<name>/<fold>/``
+scored on the same seeds. ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
 its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`` with the plots.
 
     lerobot-fold-table --shipped=true
@@ -24,12 +26,15 @@ from tqdm.auto import tqdm
 import lerobot_fold  # noqa: F401
 from lerobot_fold.evaluation.table import (
     METHOD_TITLES,
+    REFERENCE_TITLES,
+    REFERENCES,
     markdown_table,
     plot_cost_curves,
     plot_success_bars,
     write_results,
 )
-from lerobot_fold.geometry.tasks import TASKS
+from lerobot_fold.geometry.tasks import GARMENTS, TASKS
+from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.utils.cli import run_cli, run_logged
 from lerobot_fold.utils.validation import require_at_least, require_choice
 
@@ -41,6 +46,9 @@ DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
                    "right_fold": "configs/train/right_fold_graph_gapfix.json",
                    "mid_fold": "configs/train/mid_fold_graph_pool.json"}
 BACKENDS = ("local", "ray")
+REFERENCE_NOTES = {"hold": "the initial hold controller without noise (stays at home)",
+                   "replay": "the mean per-step action of the expert's recorded robot executions, open loop",
+                   "expert": "the scripted expert, which sees the simulator's board pose"}
 # What follows this line in the report is written by hand and kept when the table is written again.
 NOTES_MARK = "<!-- notes: kept by lerobot-fold-table -->"
 CPUS_PER_CELL = 2  # a cell's training steps two envs in parallel
@@ -54,6 +62,12 @@ class TableConfig:
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
     retrain: methods trained here even where --shipped finds a shipped policy for them.
+    garment: the garment of every cell's worlds (tshirt; shorts: trained cells learn the shorts, shipped
+        T-shirt policies are scored on them).
+    variation: the held-out worlds' generalisation condition (none, viewpoint, colours, placement;
+        `lerobot_fold.sim.variations`): cells are trained as usual and scored in those worlds.
+    references: the reference rows scored beside the methods (hold, replay, expert); [] for none.
+    replay_executions: the expert's robot executions (seeds 0, 1, ...) the replay reference averages.
     iterations: each trained cell's PILQR iterations (None: the recipe's budget); shipped cells are only scored.
     eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
     backend: local (cells one after another) or ray (each cell a Ray task of CPUS_PER_CELL CPUs).
@@ -68,6 +82,10 @@ class TableConfig:
     recipes: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_RECIPES))
     shipped: bool = False
     retrain: list[str] = field(default_factory=list)
+    garment: str = "tshirt"
+    variation: str = "none"
+    references: list[str] = field(default_factory=lambda: list(REFERENCES))
+    replay_executions: int = 8
     iterations: int | None = None
     eval_episodes: int = 8
     eval_seed: int = 1000
@@ -87,12 +105,17 @@ class TableConfig:
             require_choice("--methods", method, tuple(METHOD_COST))
         for method in self.retrain:
             require_choice("--retrain", method, tuple(METHOD_COST))
+        require_choice("--garment", self.garment, GARMENTS)
+        require_choice("--variation", self.variation, VARIATIONS)
+        for name in self.references:
+            require_choice("--references", name, REFERENCES)
+        require_at_least("TableConfig", 1, replay_executions=self.replay_executions)
         require_choice("--backend", self.backend, BACKENDS)
         require_at_least("TableConfig", 1, eval_episodes=self.eval_episodes)
         if self.iterations is not None:
             require_at_least("TableConfig", 1, iterations=self.iterations)
         if self.quick:
-            self.iterations, self.eval_episodes = 1, 1
+            self.iterations, self.eval_episodes, self.replay_executions = 1, 1, 1
 
 
 @dataclass(frozen=True)
@@ -108,11 +131,24 @@ class CellSpec:
     eval_episodes: int
     eval_seed: int
     quick: bool
+    garment: str = "tshirt"
+    variation: str = "none"
 
 
-def eval_args(policy_path: str, fold: str, episodes: int, seed: int) -> list[str]:
+# A cell's world conditions at these values are left out of its recorded settings and arguments.
+DEFAULT_CONDITIONS = {"garment": "tshirt", "variation": "none"}
+
+
+def set_conditions(garment: str = "tshirt", variation: str = "none") -> dict:
+    """The world conditions that differ from `DEFAULT_CONDITIONS`."""
+    return {k: v for k, v in {"garment": garment, "variation": variation}.items() if v != DEFAULT_CONDITIONS[k]}
+
+
+def eval_args(policy_path: str, fold: str, episodes: int, seed: int, garment: str = "tshirt",
+              variation: str = "none") -> list[str]:
     """The `lerobot-eval` arguments that score a cell (without ``--output_dir``)."""
-    return [f"--policy.path={policy_path}", "--env.type=fold", f"--env.task={fold}",
+    conditions = [f"--env.{k}={v}" for k, v in set_conditions(garment, variation).items()]
+    return [f"--policy.path={policy_path}", "--env.type=fold", f"--env.task={fold}", *conditions,
             f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--seed={seed}", "--policy.device=cpu"]
 
 
@@ -123,18 +159,33 @@ def _in_repo(path: str) -> Path:
     return p if p.is_absolute() or p.exists() else REPO / p
 
 
+def _finished(folder: Path, settings: dict) -> dict | None:
+    """The cell recorded in ``folder`` (None if there is none yet); one run with other settings is refused."""
+    done = folder / "cell.json"
+    if not done.exists():
+        return None
+    cell = json.loads(done.read_text())
+    if cell.get("extra", {}).get("settings", settings) != settings:
+        raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: delete "
+                         "it to run it again, or use another --output_dir")
+    return cell
+
+
+def cell_settings(spec: CellSpec) -> dict:
+    """What a finished cell must have been run with to be reused: the spec but its folder, and its world
+    conditions only where they are not the defaults (a cell recorded before they existed stays valid)."""
+    kept = {k: v for k, v in asdict(spec).items() if k not in ("folder", *DEFAULT_CONDITIONS)}
+    return kept | set_conditions(spec.garment, spec.variation)
+
+
 def run_cell(spec: CellSpec) -> dict:
     """Train (or take the shipped policy), evaluate and record one cell; a finished cell is read back."""
     from lerobot_fold.evaluation.table import episodes_from_eval
 
     folder = Path(spec.folder)
     done = folder / "cell.json"
-    settings = {k: v for k, v in asdict(spec).items() if k != "folder"}
-    if done.exists():
-        cell = json.loads(done.read_text())
-        if cell.get("extra", {}).get("settings", settings) != settings:
-            raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: delete "
-                             "it to run it again, or use another --output_dir")
+    settings = cell_settings(spec)
+    if (cell := _finished(folder, settings)) is not None:
         return cell
     folder.mkdir(parents=True, exist_ok=True)
     bin_dir, train_dir, eval_dir = Path(sys.executable).parent, folder / "train", folder / "eval"
@@ -147,6 +198,8 @@ def run_cell(spec: CellSpec) -> dict:
                f"--cost={METHOD_COST[spec.method]}", f"--output_dir={train_dir}"]
         if spec.iterations is not None:
             cmd.append(f"--iterations={spec.iterations}")
+        if "garment" in set_conditions(spec.garment):
+            cmd.append(f"--garment={spec.garment}")
         if spec.quick:
             cmd += ["--rollouts_per_iteration=3", "--num_envs=1", "--parallel=false", "--world_pool=0",
                     "--rollouts.video=false"]
@@ -156,12 +209,13 @@ def run_cell(spec: CellSpec) -> dict:
         summary_path = train_dir / "train_summary.json"
         policy_path = json.loads(summary_path.read_text())["policy_path"]
     summary = json.loads(summary_path.read_text())
-    args = eval_args(policy_path, spec.fold, spec.eval_episodes, spec.eval_seed)
+    conditions = {"garment": spec.garment, "variation": spec.variation}
+    args = eval_args(policy_path, spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
     if eval_dir.exists():  # an evaluation cut off before cell.json: lerobot-eval starts it again
         import shutil
 
         shutil.rmtree(eval_dir)
-    run_args = eval_args(str(_in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed)
+    run_args = eval_args(str(_in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
     run_logged([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
     cell = {"fold": spec.fold, "method": spec.method, "policy_path": str(policy_path),
             "rollouts_used": summary.get("rollouts_used"), "eval_args": args,
@@ -174,6 +228,32 @@ def run_cell(spec: CellSpec) -> dict:
     return cell
 
 
+def run_references(cfg: TableConfig) -> list[dict]:
+    """Every reference row of every fold, on this machine: ``{"fold", "reference", "episodes", "extra"}``;
+    a finished one is read back."""
+    from lerobot_fold.evaluation.references import reference_policy, score_episodes
+
+    seeds = list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))
+    pairs = [(name, fold) for fold in cfg.folds for name in cfg.references]
+    rows = []
+    for name, fold in tqdm(pairs, desc="Table I references"):
+        folder = Path(cfg.output_dir) / "reference" / name / fold
+        settings = {"fold": fold, "reference": name, "eval_seeds": seeds,
+                    "replay_executions": cfg.replay_executions if name == "replay" else None}
+        settings |= set_conditions(cfg.garment, cfg.variation)
+        if (row := _finished(folder, settings)) is None:
+            t0 = time.perf_counter()
+            act = reference_policy(name, fold, list(range(cfg.replay_executions)), cfg.garment)
+            episodes = score_episodes(fold, seeds, act, desc=f"{name}/{fold}", garment=cfg.garment,
+                                      variation=cfg.variation)
+            row = {"fold": fold, "reference": name, "episodes": episodes,
+                   "extra": {"settings": settings, "seconds": round(time.perf_counter() - t0, 1)}}
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "cell.json").write_text(json.dumps(row, indent=1))
+        rows.append(row)
+    return rows
+
+
 def cell_specs(cfg: TableConfig) -> list[CellSpec]:
     specs = []
     for fold in cfg.folds:
@@ -183,7 +263,7 @@ def cell_specs(cfg: TableConfig) -> list[CellSpec]:
             specs.append(CellSpec(fold, method, str(Path(cfg.output_dir) / method / fold), cfg.recipes[fold],
                                   str(shipped.relative_to(REPO)) if use_shipped else None,
                                   None if use_shipped else cfg.iterations,  # a shipped cell is not trained
-                                  cfg.eval_episodes, cfg.eval_seed, cfg.quick))
+                                  cfg.eval_episodes, cfg.eval_seed, cfg.quick, cfg.garment, cfg.variation))
     return specs
 
 
@@ -219,23 +299,33 @@ def run_cells(specs: list[CellSpec], backend: str, ray_address: str | None = Non
             ray.shutdown()
 
 
-def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: str) -> Path:
+def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: str,
+                 references: list[dict] = ()) -> Path:
     """docs/results.md: the paper's layout per fold (ours beside the paper's), the plots, how to re-run."""
     images = Path(cfg.images_dir)
     images.mkdir(parents=True, exist_ok=True)
-    bars = plot_success_bars(cells, cfg.folds, cfg.methods, images / "table1_success.png")
+    bars = plot_success_bars(cells, cfg.folds, cfg.methods, images / "table1_success.png", references)
     curves = plot_cost_curves(cells, cfg.folds, images / "table1_cost_curves.png")
     report = Path(cfg.report_path)
     rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
     lines = ["# Table I in simulation", "",
-             f"Written by `{command}`: the cells took {sum(c['extra'].get('seconds', 0) for c in cells) / 60:.1f} "
+             f"Written by `{command}`: the cells took "
+             f"{sum(c['extra'].get('seconds', 0) for c in [*cells, *references]) / 60:.1f} "
              f"min of their own runs, this command {wall_s / 60:.1f} min (a rerun reuses finished cells). "
              f"Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
              "start at the home pose 50 cm above the board; a sub-process reads \"k/n\": k of the n runs "
              "that reached it (the paper's convention), Summary the runs that solved all four and whose "
              "garment the clothing-state classifier accepted.", ""]
+    if set_conditions(cfg.garment, cfg.variation):
+        lines += [f"Worlds: garment {cfg.garment}, variation {cfg.variation} (`lerobot_fold.sim.variations`); "
+                  "the paper's columns are its own runs, under its nominal conditions.", ""]
+    if references:
+        notes = {**REFERENCE_NOTES, "replay": REFERENCE_NOTES["replay"] + f" (seeds 0-{cfg.replay_executions - 1})"}
+        names = dict.fromkeys(r["reference"] for r in references)
+        lines += ["Reference rows, no learning. " + "; ".join(f"{REFERENCE_TITLES[n]}: {notes[n]}" for n in names)
+                  + ".", ""]
     for fold in cfg.folds:
-        lines += [f"## {fold.replace('_', ' ').capitalize()}", "", markdown_table(cells, fold, cfg.methods), ""]
+        lines += [f"## {fold.replace('_', ' ').capitalize()}", "", markdown_table(cells, fold, cfg.methods, references), ""]
     lines += [f"![success]({rel(bars)})", "", f"![cost curves]({rel(curves)})", "", "## Cells", "",
               "| fold | method | policy | rollouts | source | re-run |", "| --- | --- | --- | --- | --- | --- |"]
     for c in cells:
@@ -251,11 +341,13 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
 def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
     t0 = time.perf_counter()
     cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)
+    references = run_references(cfg)
     wall = time.perf_counter() - t0
-    results = write_results(cells, cfg.results_path, {"wall_time_s": round(wall, 1), "config": asdict(cfg),
-                                                      "command": command})
-    report = write_report(cfg, cells, wall, command)
-    return {"cells": cells, "results": str(results), "report": str(report), "wall_time_s": wall}
+    results = write_results(cells, cfg.results_path, {"references": references, "wall_time_s": round(wall, 1),
+                                                      "config": asdict(cfg), "command": command})
+    report = write_report(cfg, cells, wall, command, references)
+    return {"cells": cells, "references": references, "results": str(results), "report": str(report),
+            "wall_time_s": wall}
 
 
 @draccus.wrap()
@@ -263,6 +355,9 @@ def _main(cfg: TableConfig) -> None:
     out = make_table(cfg, "lerobot-fold-table " + " ".join(sys.argv[1:]))
     for c in out["cells"]:
         print(f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/{len(c['episodes'])} folded")
+    for r in out["references"]:
+        print(f"reference {r['reference']}/{r['fold']}: {sum(e['success'] for e in r['episodes'])}/"
+              f"{len(r['episodes'])} folded")
     print(f"results {out['results']}, report {out['report']}, {out['wall_time_s']:.0f} s")
 
 

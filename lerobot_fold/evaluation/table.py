@@ -21,6 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 ROWS = (*PHASES, "summary")
 METHOD_TITLES = {"refined_stg": "Ref. STG", "stg": "STG", "tcn": "TCN"}
+REFERENCES = ("hold", "replay", "expert")  # the reference rows (`lerobot_fold.evaluation.references`)
+REFERENCE_TITLES = {"hold": "Hold", "replay": "Replay", "expert": "Expert (sim. board)"}
 # The paper's Table I (T-shirt), as printed: (k, n) per sub-process.
 PAPER_TABLE = {
     "left_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (7, 8), (7, 8)),
@@ -63,7 +65,7 @@ def conditional_counts(episodes: list[dict]) -> tuple[tuple[int, int], ...]:
 
 def write_results(cells: list[dict], path: str | Path, extra: dict | None = None) -> Path:
     """``results/table1.json``: ``{"cells": [{fold, method, policy_path, rollouts_used, eval_args, episodes}],
-    ...extra}``."""
+    ...extra}`` (the reference rows among ``extra``)."""
     keys = ("fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -76,16 +78,20 @@ def _fraction(kn: tuple[int, int]) -> str:
     return f"{kn[0]}/{kn[1]}"
 
 
-def markdown_table(cells: list[dict], fold: str, methods: list[str]) -> str:
-    """One fold's sub-table in the paper's layout: our counts, the paper's beside them."""
+def markdown_table(cells: list[dict], fold: str, methods: list[str], references: list[dict] = ()) -> str:
+    """One fold's sub-table in the paper's layout: our counts, the paper's beside them; then the reference
+    rows' counts (``references``: ``{"fold", "reference", "episodes"}``, no paper column)."""
     by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
+    refs = [(r["reference"], conditional_counts(r["episodes"])) for r in references if r["fold"] == fold]
     head = "| Process | " + " | ".join(f"{METHOD_TITLES[m]} (ours) | {METHOD_TITLES[m]} (paper)" for m in methods)
-    lines = [head + " |", "| --- |" + " --- | --- |" * len(methods)]
+    head += "".join(f" | {REFERENCE_TITLES[name]}" for name, _ in refs)
+    lines = [head + " |", "| --- |" + " --- | --- |" * len(methods) + " --- |" * len(refs)]
     for i, row in enumerate(ROWS):
         cols = []
         for m in methods:
             ours = _fraction(by_method[m][i]) if m in by_method else "not run"
             cols += [ours, _fraction(PAPER_TABLE[fold][m][i])]
+        cols += [_fraction(counts[i]) for _, counts in refs]
         lines.append(f"| {row.capitalize()} | " + " | ".join(cols) + " |")
     return "\n".join(lines)
 
@@ -101,9 +107,11 @@ def training_curve(train_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1]
 
 
-def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], path: str | Path) -> Path:
-    """Grouped bars: successes of 8 per fold and method, ours beside the paper's."""
-    fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
+def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], path: str | Path,
+                      references: list[dict] = ()) -> Path:
+    """Grouped bars: successes of 8 per fold and method, ours beside the paper's; then the reference rows
+    in grey."""
+    fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds) + 1.5 * bool(references), 3.2), squeeze=False)
     for ax, fold in zip(axes[0], folds, strict=True):
         by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
         for j, m in enumerate(methods):
@@ -113,7 +121,13 @@ def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], p
                 k, n = counts[-1]
                 ax.bar(2 * j + s, k / max(n, 1), color=f"C{j}", alpha=1.0 if s == 0 else 0.4,
                        label=f"{METHOD_TITLES[m]} ({label})")
-        ax.set_xticks([2 * j + 0.5 for j in range(len(methods))], [METHOD_TITLES[m] for m in methods])
+        ticks = [(2 * j + 0.5, METHOD_TITLES[m]) for j, m in enumerate(methods)]
+        for i, r in enumerate(r for r in references if r["fold"] == fold):
+            x = 2 * len(methods) + i
+            k, n = conditional_counts(r["episodes"])[-1]
+            ax.bar(x, k / max(n, 1), color="0.6")
+            ticks.append((x, REFERENCE_TITLES[r["reference"]].split(" (")[0]))
+        ax.set_xticks([x for x, _ in ticks], [t for _, t in ticks], fontsize=8)
         ax.set_ylim(0, 1.05), ax.set_title(fold.replace("_", " ")), ax.set_ylabel("success rate")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()

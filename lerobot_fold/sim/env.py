@@ -52,6 +52,7 @@ from lerobot_fold.sim.expert_steps import run_expert_fold
 from lerobot_fold.sim.judge import ClassifierJudge
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.phases import PhaseThresholds, PhaseTracker
+from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.sim.world import EMBODIMENTS, FoldWorld, WorldConfig
 from lerobot_fold.utils.validation import require_choice
 
@@ -78,6 +79,8 @@ class FoldEnvOptions:
         success_classifier: success also needs the clothing-state classifier to accept the garment
             after the four sub-processes (Table I's rule); False: the sub-processes alone.
         classifier_model: a saved classifier for that check (None: the shipped one).
+        variation: a generalisation condition of the worlds (`lerobot_fold.sim.variations`): none,
+            viewpoint, colours or placement.
     """
 
     task: str = "left_fold"
@@ -101,6 +104,7 @@ class FoldEnvOptions:
     flat_keys: bool = False
     success_classifier: bool = True
     classifier_model: str | None = None
+    variation: str = "none"
 
     def __post_init__(self):
         owner = "FoldEnvOptions"
@@ -108,6 +112,7 @@ class FoldEnvOptions:
         require_choice(f"{owner}.garment", self.garment, GARMENTS)
         require_choice(f"{owner}.embodiment", self.embodiment, EMBODIMENTS)
         require_choice(f"{owner}.render_mode", self.render_mode, ("rgb_array", None))
+        require_choice(f"{owner}.variation", self.variation, VARIATIONS)
         # None stands for the defaults, as the keyword arguments of FoldEnv always allowed
         if self.limits is None:
             object.__setattr__(self, "limits", ActionLimits())
@@ -155,7 +160,8 @@ class FoldEnv(gym.Env):
         self._world_kwargs = dict(garment=config.garment, embodiment=config.embodiment,
                                   randomize=config.randomize,
                                   image_width=config.image_width, image_height=config.image_height,
-                                  timestep=config.timestep, cloth_spacing=config.cloth_spacing)
+                                  timestep=config.timestep, cloth_spacing=config.cloth_spacing,
+                                  variation=config.variation)
         self._seed = config.seed
         self.world: FoldWorld | None = None
         self.metadata = dict(self.metadata, render_fps=int(round(1 / config.control_dt)))

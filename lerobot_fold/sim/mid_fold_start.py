@@ -36,6 +36,8 @@ def cache_dir() -> Path:
 def cache_key(world: FoldWorld) -> str:
     cfg = asdict(world.config)
     cfg.pop("image_width"), cfg.pop("image_height"), cfg.pop("render_forearm")
+    if cfg.get("variation") == "none":  # the key of a world without a variation is the one it always had
+        cfg.pop("variation")
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
     payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),

@@ -46,6 +46,7 @@ from lerobot_fold.sim.garments import (
 )
 from lerobot_fold.sim.gl import rendering_help
 from lerobot_fold.sim.tool import add_tool
+from lerobot_fold.sim.variations import VARIATIONS, apply_variation, garment_rgb
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_positive
 
 EMBODIMENTS = ("robot", "human")
@@ -145,6 +146,8 @@ class WorldConfig:
         render_forearm: draw the demonstrator's forearm behind the tool.
         wrist_camera: mount an RGB-D camera ``wrist`` on the UR5's wrist (`WRIST_CAMERA_IN_TOOL0`), as
             the paper does to collect the descriptor's training views.
+        variation: a generalisation condition on top of the seed's randomisation (`sim.variations`):
+            none, viewpoint, colours or placement.
     """
 
     garment: str = "tshirt"
@@ -160,10 +163,12 @@ class WorldConfig:
     cloth_radius: float = 0.004
     render_forearm: bool = True
     wrist_camera: bool = False
+    variation: str = "none"
 
     def __post_init__(self):
         require_choice("garment", self.garment, GARMENTS)
         require_choice("embodiment", self.embodiment, EMBODIMENTS)
+        require_choice("variation", self.variation, VARIATIONS)
         (w_lo, w_hi), (h_lo, h_hi) = IMAGE_WIDTH_RANGE, IMAGE_HEIGHT_RANGE
         if not (w_lo <= self.image_width <= w_hi and h_lo <= self.image_height <= h_hi):
             raise ValueError(f"image size {self.image_width}x{self.image_height} is outside "
@@ -184,7 +189,9 @@ class FoldWorld:
         self.config = config or WorldConfig()
         self.board = board or BoardGeometry()
         self.tool = tool or ToolGeometry()
-        self.randomization = sample_randomization(self.config.seed, self.config.randomize, self.config.embodiment)
+        self.randomization = apply_variation(
+            sample_randomization(self.config.seed, self.config.randomize, self.config.embodiment),
+            self.config.variation, self.config.seed)
         r = self.randomization
         self.board_pose = Pose(
             [r.board_offset[0], r.board_offset[1], self.board.base_height],
@@ -239,7 +246,7 @@ class FoldWorld:
         add_board(spec, self.board, self.board_pose.position, r.board_yaw)
 
         garment = mujoco.MjSpec.from_string(
-            garment_flexcomp_xml(self.garment_mesh, GARMENT_COLOURS[r.colour] + (1.0,), radius=cfg.cloth_radius))
+            garment_flexcomp_xml(self.garment_mesh, garment_rgb(r.colour) + (1.0,), radius=cfg.cloth_radius))
         spec.attach(garment, frame=wb.add_frame(pos=list(self.board_pose.position),
                                                 quat=list(self.board_pose.quat)), prefix="cloth/")
         if cfg.embodiment == "robot":

@@ -11,6 +11,7 @@ import lerobot_fold.sim  # noqa: F401
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
+from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.sim.world import EMBODIMENTS, IMAGE_HEIGHT_RANGE, IMAGE_WIDTH_RANGE
 from lerobot_fold.utils.validation import require_choice, require_in_range, require_non_negative
 
@@ -38,6 +39,9 @@ class FoldEnvConfig(EnvConfig):
 
     success_classifier: Table I's success, the four sub-processes in order and the clothing-state
         classifier accepting the garment (True), or the sub-processes alone (False).
+    variation: a generalisation condition (the paper's Sec. IV-B) on top of the seed's world: none,
+        viewpoint (the robot's camera moved), colours (a garment colour no training world has) or
+        placement (the garment's offset and yaw doubled).
     Every episode also sends the camera's calibration, ``observation.intrinsics.<camera>`` (fx, fy,
     cx, cy) and ``observation.extrinsics.<camera>`` (T_base_cam, to the robot's base), and
     ``observation.frame_index``. Actions and the plate pose are in the robot's base frame; each
@@ -59,6 +63,7 @@ class FoldEnvConfig(EnvConfig):
     depth: bool = True
     graph_state: str = "none"
     success_classifier: bool = True
+    variation: str = "none"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -68,6 +73,7 @@ class FoldEnvConfig(EnvConfig):
         require_choice("--env.embodiment", self.embodiment, EMBODIMENTS)
         require_choice("--env.camera", self.camera, CAMERAS)
         require_choice("--env.graph_state", self.graph_state, GRAPH_STATES)
+        require_choice("--env.variation", self.variation, VARIATIONS)
         if self.fps != 10:
             raise ValueError(f"--env.fps={self.fps}: the fold env acts at 10 Hz (control_dt 0.1 s)")
         if self.episode_length < 1:
@@ -108,5 +114,5 @@ class FoldEnvConfig(EnvConfig):
             "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
             "image_height": self.observation_height, "depth": self.depth, "max_episode_steps": self.episode_length,
             "oracle_state": self.graph_state == "oracle", "flat_keys": True,
-            "success_classifier": self.success_classifier,
+            "success_classifier": self.success_classifier, "variation": self.variation,
         }

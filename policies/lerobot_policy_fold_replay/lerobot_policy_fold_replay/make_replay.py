@@ -18,6 +18,7 @@ import torch
 
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.datasets import read_local_frames
+from lerobot_fold.utils.replay import mean_actions_per_step
 from lerobot_policy_fold_replay.configuration_fold_replay import FoldReplayConfig
 from lerobot_policy_fold_replay.modeling_fold_replay import FoldReplayPolicy
 from lerobot_policy_fold_replay.processor_fold_replay import make_fold_replay_pre_post_processors
@@ -33,22 +34,6 @@ class ReplayDatasetConfig:
 class MakeReplayConfig:
     dataset: ReplayDatasetConfig = field(default_factory=ReplayDatasetConfig)
     output_dir: Path = Path("outputs/fold_replay")
-
-
-def mean_actions_per_step(episode_index: np.ndarray, frame_index: np.ndarray,
-                          actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean action (T x A) at each frame index over episodes, and how many episodes reach it (T,)."""
-    if actions.ndim != 2 or len(actions) != len(frame_index) or len(actions) != len(episode_index):
-        raise ValueError(f"actions {actions.shape}, frame_index {frame_index.shape} and episode_index "
-                         f"{episode_index.shape} must have one row per frame")
-    if not np.all(np.isfinite(actions)):
-        raise ValueError("the dataset's actions contain NaN or inf: re-record or delete those episodes")
-    horizon = int(frame_index.max()) + 1
-    sums = np.zeros((horizon, actions.shape[1]))
-    counts = np.zeros(horizon)
-    np.add.at(sums, frame_index, actions)
-    np.add.at(counts, frame_index, 1)
-    return sums / np.maximum(counts, 1)[:, None], counts
 
 
 def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> FoldReplayPolicy:
