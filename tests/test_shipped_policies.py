@@ -50,15 +50,17 @@ def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     assert metrics["max_rewards"] == [1.0]  # all four sub-processes
 
 
-def test_the_pure_stg_baseline_ships_beside_the_refined_policies():
-    """Table I's STG column (docs/results.md): the left fold's, trained with the refined run's recipe and
+@pytest.mark.parametrize("fold", FOLDS)
+def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
+    """Table I's STG column (docs/results.md): each fold's, trained with the refined run's recipe and
     budget, its cost every edge of the graph (--cost=stg)."""
     from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
 
-    path = ROOT / "policies" / "pretrained" / "stg" / "left_fold"
+    path = ROOT / "policies" / "pretrained" / "stg" / fold
     cfg = StgPilqrConfig.from_pretrained(path)
-    assert cfg.task == "left_fold" and cfg.graph_source == "perception"
+    assert cfg.task == fold and cfg.graph_source == "perception"
     assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
     card = json.loads((path / "train_summary.json").read_text())
-    refined = json.loads((SHIPPED / "left_fold" / "train_summary.json").read_text())
-    assert card["cost"] == "stg" and card["rollouts_used"] == refined["rollouts_used"] == 130
+    refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
+    assert card["cost"] == "stg" and refined["cost"] == "graph"
+    assert card["rollouts_used"] == refined["rollouts_used"] and card["init"] == refined["init"]
