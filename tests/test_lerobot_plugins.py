@@ -62,7 +62,7 @@ def test_lerobot_record_rejects_an_unknown_task_by_name(tmp_path):
 
 
 def test_mean_action_per_step_averages_over_episodes_reaching_it():
-    from lerobot_policy_fold_replay.make_replay import mean_actions_per_step
+    from lerobot_fold.utils.replay import mean_actions_per_step
 
     ep = np.array([0, 0, 0, 1, 1])
     fr = np.array([0, 1, 2, 0, 1])
@@ -119,8 +119,8 @@ def recorded_executions(tmp_path_factory):
 @pytest.mark.slow
 def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_path):
     """Recorded in the unmoved world and replayed there, the executions fold again. (On the paper's
-    protocol, the board put down anew per seed, open-loop replay folds at most 2 of 8:
-    benchmarks/protocol_baselines.py.)"""
+    protocol, the board put down anew per seed, open-loop replay folds 3/8 left, 0/8 right and 6/8 mid on
+    seeds 1000-1007: benchmarks/protocol_baselines.py, docs/benchmarks.md.)"""
     root = recorded_executions
     # A fresh process loads it: 7-D actions, decodable RGB, depth, the episode count; the state is the
     # env's 13 proprioceptive entries, the calibration its own features.

@@ -86,7 +86,7 @@ def _table_cells_as_ray_tasks(cluster, tmp_path):
     from lerobot_fold.cli.table import TableConfig, make_table
 
     cfg = TableConfig(output_dir=tmp_path / "cells", folds=["left_fold"], methods=["refined_stg"], shipped=True,
-                      quick=True, backend="ray", ray_address=cluster, results_path=tmp_path / "table1.json",
+                      quick=True, references=[], backend="ray", ray_address=cluster, results_path=tmp_path / "table1.json",
                       report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
     (cell,) = make_table(cfg)["cells"]
     assert cell["policy_path"] == "policies/pretrained/refined_stg/left_fold"

@@ -25,7 +25,7 @@ from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.geometry.tasks import PHASES
 from lerobot_fold.recording import RecordingSpec, record_expert_dataset
 from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions, FoldExpert
-from lerobot_fold.utils.replay import mean_actions_per_step
+from lerobot_fold.utils.replay import dataset_mean_actions
 
 # act(env, t, memory) -> the 7-D action at step t; memory is a dict kept over one episode
 Act = Callable[[FoldEnv, int, dict], np.ndarray]
@@ -34,15 +34,11 @@ Act = Callable[[FoldEnv, int, dict], np.ndarray]
 def replay_actions(task: str, train_seeds: list[int], root: Path, garment: str = "tshirt") -> np.ndarray:
     """The replay policy's actions [T, 7]: the UR5 expert's executions on ``train_seeds`` (training worlds,
     no variation), recorded as a LeRobot dataset at ``root``, averaged per step."""
-    import pandas as pd
-
-    record_expert_dataset(RecordingSpec(repo_id=f"local/{task}_exec", root=root, task=task, embodiment="robot",
-                                        garment=garment, episodes=len(train_seeds), seed0=train_seeds[0], image_width=64,
+    repo_id = f"local/{task}_exec"
+    record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=task, embodiment="robot", garment=garment,
+                                        episodes=len(train_seeds), seed0=train_seeds[0], image_width=64,
                                         image_height=48, depth=False))
-    table = pd.concat([pd.read_parquet(p) for p in sorted((root / "data").rglob("*.parquet"))])
-    mean, _ = mean_actions_per_step(table["episode_index"].to_numpy(), table["frame_index"].to_numpy(),
-                                    np.stack(table["action"].to_numpy()))
-    return mean.astype(np.float32)
+    return dataset_mean_actions(repo_id, root)[0].astype(np.float32)
 
 
 def reference_policy(name: str, task: str, train_seeds: list[int], garment: str = "tshirt") -> Act:

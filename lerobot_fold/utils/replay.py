@@ -3,7 +3,11 @@ the replay reference of Table I)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from lerobot_fold.utils.datasets import read_local_frames
 
 
 def mean_actions_per_step(episode_index: np.ndarray, frame_index: np.ndarray,
@@ -20,3 +24,17 @@ def mean_actions_per_step(episode_index: np.ndarray, frame_index: np.ndarray,
     np.add.at(sums, frame_index, actions)
     np.add.at(counts, frame_index, 1)
     return sums / np.maximum(counts, 1)[:, None], counts
+
+
+def dataset_mean_actions(repo_id: str, root: str | Path | None) -> tuple[np.ndarray, np.ndarray, int]:
+    """`mean_actions_per_step` over every episode of the local dataset at ``root`` (its frames only: the
+    videos may be missing), and the number of episodes; its 7-D ``action`` feature is checked."""
+    ds = read_local_frames(repo_id, root)
+    features = ds.meta.features
+    if "action" not in features or tuple(features["action"]["shape"]) != (7,):
+        raise ValueError(f"dataset {repo_id} at {root} has no 7-D 'action' feature (features: {list(features)}); "
+                         "record it with --robot.type=ur5_sim or --robot.type=ur5")
+    table = ds.columns
+    mean, counts = mean_actions_per_step(np.asarray(table["episode_index"]), np.asarray(table["frame_index"]),
+                                         table["action"].astype(np.float64))
+    return mean, counts, ds.meta.total_episodes

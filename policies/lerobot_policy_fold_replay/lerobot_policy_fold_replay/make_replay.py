@@ -13,12 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import draccus
-import numpy as np
 import torch
 
 from lerobot_fold.utils.cli import run_cli
-from lerobot_fold.utils.datasets import read_local_frames
-from lerobot_fold.utils.replay import mean_actions_per_step
+from lerobot_fold.utils.replay import dataset_mean_actions
 from lerobot_policy_fold_replay.configuration_fold_replay import FoldReplayConfig
 from lerobot_policy_fold_replay.modeling_fold_replay import FoldReplayPolicy
 from lerobot_policy_fold_replay.processor_fold_replay import make_fold_replay_pre_post_processors
@@ -37,15 +35,7 @@ class MakeReplayConfig:
 
 
 def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> FoldReplayPolicy:
-    # the replay needs only the actions: the videos may be missing
-    ds = read_local_frames(repo_id, root)
-    features = ds.meta.features
-    if "action" not in features or tuple(features["action"]["shape"]) != (7,):
-        raise ValueError(f"dataset {repo_id} at {root} has no 7-D 'action' feature (features: {list(features)}); "
-                         "record it with --robot.type=ur5_sim or --robot.type=ur5")
-    table = ds.columns
-    actions = table["action"].astype(np.float64)
-    mean, counts = mean_actions_per_step(np.asarray(table["episode_index"]), np.asarray(table["frame_index"]), actions)
+    mean, counts, episodes = dataset_mean_actions(repo_id, root)
     config = FoldReplayConfig(horizon=len(mean))
     policy = FoldReplayPolicy.from_actions(config, torch.as_tensor(mean, dtype=torch.float32),
                                            torch.as_tensor(counts, dtype=torch.float32))
@@ -54,7 +44,7 @@ def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> Fol
     pre, post = make_fold_replay_pre_post_processors(config)
     pre.save_pretrained(output_dir)
     post.save_pretrained(output_dir)
-    logging.info("replay policy of %d steps from %d episodes written to %s", len(mean), ds.meta.total_episodes, output_dir)
+    logging.info("replay policy of %d steps from %d episodes written to %s", len(mean), episodes, output_dir)
     return policy
 
 
