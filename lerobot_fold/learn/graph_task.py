@@ -17,6 +17,7 @@ has them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -223,6 +224,10 @@ class GraphCost:
         self.anchors = anchor_mask(demo.task)
 
     @property
+    def task(self) -> str:
+        return self.demo.task
+
+    @property
     def horizon(self) -> int:
         return len(self.demo)
 
@@ -293,7 +298,7 @@ class StgGraphTransform(Transform):
     def _encode(self, td: TensorDictBase) -> TensorDictBase:
         if self.encoder is None:
             rgb = td[self.keys["rgb"]]
-            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.demo.task, n_cloth=self.n_cloth),
+            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.task, n_cloth=self.n_cloth),
                                       ee_source="kinematics", quat_reference=self.quat_reference)
             self.encoder = StgEncoder.from_calibration(td[self.keys["intrinsics"]].double().numpy(),
                                                        td[self.keys["extrinsics"]].double().numpy(),
@@ -313,12 +318,15 @@ class StgGraphTransform(Transform):
         self.encoder = None
         return self._encode(tensordict_reset)
 
+    def step_cost(self, t: int, tensordict: TensorDictBase, u: np.ndarray) -> float:
+        """l_t of the observation ``tensordict`` (the state x_t before the action) and the action u_t."""
+        return self.cost.step_cost(t, tensordict["stg_ee"].double().numpy(),
+                                   tensordict["stg_board"].double().numpy().reshape(N_BOARD, 3),
+                                   tensordict["stg_quat"].double().numpy(), u)
+
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         t = min(int(tensordict["frame_index"].reshape(-1)[0]), self.cost.horizon - 1)
-        u = tensordict["action"].double().numpy()
-        c = self.cost.step_cost(t, tensordict["stg_ee"].double().numpy(),
-                                tensordict["stg_board"].double().numpy().reshape(N_BOARD, 3),
-                                tensordict["stg_quat"].double().numpy(), u)
+        c = self.step_cost(t, tensordict, tensordict["action"].double().numpy())
         crashed = not torch.isfinite(next_tensordict["reward"]).all()
         next_tensordict.set("reward", torch.full_like(next_tensordict["reward"],
                                                       float("nan") if crashed else -c))
@@ -365,54 +373,113 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
         env.close()
 
 
-def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
-                    horizon: int | None = None, garment: str = "tshirt", init: str = "video",
-                    camera: str = "workspace", seed: int = 0, lead_out: bool = True,
-                    quat_reference=None, approach_anchors: bool = False) -> TrainingTask:
-    """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
-    ``stg``: pure STG) on the robot's own camera; ``init``: hold, or video (`video_actions`). The frames
-    before the demonstration's first sighting of the marker become the lead-in from the robot's
-    start (`DemoGraph.with_lead_in`); with ``lead_out`` those after its last sighting become the
-    return to that start (`DemoGraph.with_lead_out`); with ``approach_anchors`` the anchor edges are
-    kept until the folded panel moves (`DemoGraph.with_approach_anchors`). ``horizon``: T (default: that graph's length).
-    ``quat_reference``: the plate quaternion's hemisphere in the state and the cost (default:
-    `DemoGraph.quat_reference`); a policy of this task must encode with the same."""
-    require_choice("cost", cost, GRAPH_COSTS)
+@dataclass
+class FoldImitation:
+    """What a task that imitates a fold's demonstration video shares, whatever its cost: the
+    demonstration graph on the controller's horizon (lead-in, lead-out, quaternion hemisphere), the
+    video frame each controller step imitates, the board the robot sees at its start, the env and the
+    initial controller."""
+
+    demo: DemoGraph
+    video_frame: np.ndarray
+    board_pose: Pose
+    quat_reference: tuple
+    options: FoldEnvOptions
+    camera: str
+    init: str
+    init_std: np.ndarray
+
+    @property
+    def horizon(self) -> int:
+        return len(self.demo)
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / self.options.control_dt
+
+    def initial(self) -> TVLG:
+        """The initial controller: hold (K = 0, k = 0), or video (`video_actions`)."""
+        k = video_actions(self.demo, self.board_pose) if self.init == "video" else None
+        return TVLG.initial(self.horizon, FOLD_STATE_DIM, ACTION_DIM, std=self.init_std, k=k)
+
+
+def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = None, garment: str = "tshirt",
+                   init: str = "video", camera: str = "workspace", seed: int = 0, lead_out: bool = True,
+                   quat_reference=None, approach_anchors: bool = False) -> FoldImitation:
+    """The `FoldImitation` of ``demo``: the frames before the demonstration's first sighting of the
+    marker become the lead-in from the robot's start (`DemoGraph.with_lead_in`); with ``lead_out``
+    those after its last sighting become the return to that start (`DemoGraph.with_lead_out`, whose
+    steps imitate the video's remaining frames spread over them); with ``approach_anchors`` the anchor
+    edges are kept until the folded panel moves (`DemoGraph.with_approach_anchors`). ``horizon``: T
+    (default: that graph's length). ``quat_reference``: the plate quaternion's hemisphere in the state
+    and the cost (default: `DemoGraph.quat_reference`); a policy of this task must encode with the
+    same."""
     require_choice("init", init, GRAPH_INITS)
-    task = demo.task
     reference = demo.quat_reference() if quat_reference is None else quat_reference
-    board_pose, start = robot_start(task, garment, seed, camera)
+    board_pose, start = robot_start(demo.task, garment, seed, camera)
     if approach_anchors:
         demo = demo.with_approach_anchors()
     led = demo.with_lead_in(start)
     if lead_out:
         led = led.with_lead_out(start)
+    frames = imitated_frames(demo.measured, len(led))
     T = horizon or len(led)
-    resampled = led.resample(T).in_hemisphere(reference)
-    loss = GraphCost(resampled, weights, use_flags=cost == "graph")
-
-    options = FoldEnvOptions(task=task, garment=garment, cameras=(camera,), flat_keys=True,
+    steps = resample_index(len(led), T)
+    options = FoldEnvOptions(task=demo.task, garment=garment, cameras=(camera,), flat_keys=True,
                              max_episode_steps=T + 10)
+    return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
+                         options, camera, init, np.asarray(init_std, np.float64))
+
+
+def imitated_frames(measured: np.ndarray, length: int) -> np.ndarray:
+    """The video frame [length] that each frame of a graph with its lead-out (`DemoGraph.with_lead_out`)
+    stands for, the video's marker sightings ``measured`` [N]: itself up to the last sighting, then the
+    video's remaining frames spread over the lead-out (``length == N``: the video's own frames)."""
+    n = len(measured)
+    if length == n:
+        return np.arange(n)
+    last = n - 1 - int(np.argmax(measured[::-1]))
+    if length <= last:
+        raise ValueError(f"a lead-out graph of {length} frames ends before the video's last sighting (frame {last})")
+    spread = np.linspace(last, n - 1, length - last)[1:]
+    return np.concatenate([np.arange(last + 1), np.round(spread).astype(int)])
+
+
+def imitation_task(setup: FoldImitation, name: str, transform: Callable[[], Transform],
+                   cost_model) -> TrainingTask:
+    """A `TrainingTask` on ``setup``'s env whose state and reward come from ``transform()`` (a
+    `StgGraphTransform` or a subclass); ``cost_model``: the trainer's (X, U, costs) -> `QuadraticCost`."""
+    camera = setup.camera
 
     def make_env():
-        return TrainingRollout(FoldEnv(options))
-
-    fps = 1.0 / options.control_dt
+        return TrainingRollout(FoldEnv(setup.options))
 
     def transforms():  # encoded: no depth in the rollouts (the trainer drops the RGB unless it records it)
-        return [StgGraphTransform(loss, camera=camera, fps=fps, quat_reference=reference),
-                ExcludeTransform(f"depth.{camera}")]
+        return [transform(), ExcludeTransform(f"depth.{camera}")]
 
     board_names = tuple(f"{b}.{axis}" for b in BOARD_IDS for axis in "xyz")
-    record = fold_rollout_record(task, fps, camera, {
+    record = fold_rollout_record(setup.demo.task, setup.fps, camera, {
         "observation.stg.plate_position": ("stg_ee", ("x", "y", "z")),
         "observation.stg.plate_quat": ("stg_quat", ("qw", "qx", "qy", "qz")),
         "observation.stg.board": ("stg_board", board_names)})
-
-    def initial():
-        k = video_actions(resampled, board_pose) if init == "video" else None
-        return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
-
-    return TrainingTask(f"{task}_{cost}", make_env, STATE_KEYS, T, lambda X, U, c: loss.model(X), initial,
+    return TrainingTask(name, make_env, STATE_KEYS, setup.horizon, cost_model, setup.initial,
                         success_key="is_success", transforms=transforms, record=record,
                         state_names=state_names(), action_names=ACTION_NAMES)
+
+
+def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
+                    horizon: int | None = None, garment: str = "tshirt", init: str = "video",
+                    camera: str = "workspace", seed: int = 0, lead_out: bool = True,
+                    quat_reference=None, approach_anchors: bool = False) -> TrainingTask:
+    """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
+    ``stg``: pure STG) on the robot's own camera, on `fold_imitation`'s horizon, env and initial
+    controller (``init``: hold, or video, `video_actions`)."""
+    require_choice("cost", cost, GRAPH_COSTS)
+    setup = fold_imitation(demo, init_std, horizon=horizon, garment=garment, init=init, camera=camera, seed=seed,
+                           lead_out=lead_out, quat_reference=quat_reference, approach_anchors=approach_anchors)
+    loss = GraphCost(setup.demo, weights, use_flags=cost == "graph")
+
+    def transform():
+        return StgGraphTransform(loss, camera=camera, fps=setup.fps, quat_reference=setup.quat_reference)
+
+    return imitation_task(setup, f"{demo.task}_{cost}", transform, lambda X, U, c: loss.model(X))

@@ -62,8 +62,9 @@ def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: in
                        ridge: float = 1e-6, min_curvature: float = 1e-6) -> QuadraticCost:
     """Structured regression of a black-box cost: diagonal C_t, c_t and cc_t by least squares.
 
-    Samples of steps t-pool..t+pool are pooled (the cost changes slowly in t); the diagonal of C is
-    floored at ``min_curvature`` so that the action block stays positive definite.
+    Samples of steps t-pool..t+pool are pooled (the cost changes slowly in t); ``ridge`` penalises the
+    slopes and curvatures in standardised units (not the level); the diagonal of C is floored at
+    ``min_curvature`` so that the action block stays positive definite.
     """
     N, T, dX = X.shape
     y = np.concatenate([X, U], axis=-1)
@@ -79,7 +80,9 @@ def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: in
         scale = ys.std(axis=0) + 1e-9
         z = (ys - mean) / scale
         A = np.concatenate([np.ones((len(z), 1)), z, 0.5 * z**2], axis=1)
-        sol = np.linalg.solve(A.T @ A + ridge * np.eye(A.shape[1]), A.T @ cs)
+        penalty = ridge * np.eye(A.shape[1])
+        penalty[0, 0] = 0.0  # the level is not shrunk: a constant cost is fitted as one
+        sol = np.linalg.solve(A.T @ A + penalty, A.T @ cs)
         a0, a1, a2 = sol[0], sol[1:n + 1], np.maximum(sol[n + 1:], min_curvature * scale**2)
         # Back to raw coordinates: l = a0 + a1·z + ½ a2·z², z = (y − mean)/scale.
         d = a2 / scale**2
