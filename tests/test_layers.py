@@ -30,7 +30,7 @@ ALLOWED = {
     "pilqr": {"utils"},
     "stg": {"perception", "geometry", "utils"},
     "sim": {"classify", "perception", "geometry", "utils", "lerobot_fold"},
-    "learn": {"pilqr", "stg", "sim", "geometry", "utils"},
+    "learn": {"pilqr", "stg", "sim", "baselines", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
     "evaluation": {"sim", "stg", "learn", "recording", "geometry", "utils"},

@@ -10,11 +10,15 @@ time-contrastive network and the imitation reward the paper compares against.
   beta = 0.001, gamma = 1e-5 (the paper's); its cost is -R.
 - `alignment_error`: how well embeddings align an execution with the demonstration in time (the
   nearest demonstration frame's phase against the execution's own).
+- `save_tcn` / `load_tcn`: a folder of ``model.safetensors`` and ``tcn_config.json``; `shipped_tcn`:
+  the folder shipped for a fold (``lerobot_fold/baselines/weights/<fold>``, no download at run time).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -25,6 +29,7 @@ from lerobot_fold.utils.validation import require_at_least
 
 EMBEDDING_DIM = 32
 ALPHA, BETA, GAMMA = 0.8, 0.001, 1e-5
+SHIPPED_WEIGHTS = Path(__file__).resolve().parent / "weights"
 
 
 def spatial_softmax(features: torch.Tensor) -> torch.Tensor:
@@ -171,3 +176,40 @@ def alignment_error(z_demo: np.ndarray, z_exec: np.ndarray) -> float:
                          f"execution {len(z_exec)})")
     nearest = np.argmin(((z_exec[:, None, :] - z_demo[None, :, :]) ** 2).sum(-1), axis=1)
     return float(np.abs(nearest / (len(z_demo) - 1) - np.arange(len(z_exec)) / (len(z_exec) - 1)).mean())
+
+
+def save_tcn(model: TCN, folder: Path) -> Path:
+    """Write ``model`` as ``folder/model.safetensors`` and ``folder/tcn_config.json``."""
+    from safetensors.torch import save_file
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    save_file({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, folder / "model.safetensors")
+    (folder / "tcn_config.json").write_text(json.dumps(asdict(model.config), indent=1))
+    return folder
+
+
+def load_tcn(folder: Path) -> TCN:
+    """The TCN `save_tcn` wrote to ``folder`` (in eval mode)."""
+    from safetensors.torch import load_file
+
+    path = Path(folder)
+    if not (path / "model.safetensors").exists() or not (path / "tcn_config.json").exists():
+        raise FileNotFoundError(f"{path} holds no TCN (model.safetensors and tcn_config.json): run "
+                                "lerobot-fold-tcn train --output_dir=... first")
+    config = json.loads((path / "tcn_config.json").read_text())
+    model = TCN(TCNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}))
+    model.load_state_dict(load_file(path / "model.safetensors"))
+    return model.eval()
+
+
+def shipped_tcn(task: str) -> Path:
+    """The TCN weights shipped for the fold ``task``; FileNotFoundError naming how to make them."""
+    folder = SHIPPED_WEIGHTS / task
+    if not (folder / "model.safetensors").exists():
+        have = sorted(p.name for p in SHIPPED_WEIGHTS.iterdir() if p.is_dir()) if SHIPPED_WEIGHTS.exists() else []
+        raise FileNotFoundError(f"no TCN weights ship for {task} (shipped: {have}): record and train them with "
+                                f"lerobot-fold-tcn record --task={task} --root=data/tcn_{task} and lerobot-fold-tcn "
+                                f"train --root=data/tcn_{task} --output_dir=<folder>, then pass "
+                                "--tcn_weights=<folder>")
+    return folder

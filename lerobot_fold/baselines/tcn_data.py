@@ -1,5 +1,6 @@
-"""Multi-view episodes for the TCN from LeRobot datasets: every episode's frames of two or more
-synchronised cameras, resized, as [T, V, 3, H, W] uint8."""
+"""Frames for the TCN: multi-view episodes from LeRobot datasets (every episode's frames of two or
+more synchronised cameras, resized, as [T, V, 3, H, W] uint8), and one camera image as the network
+takes it (`tcn_frame`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,12 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from lerobot_fold.utils.datasets import open_local_dataset
+
+
+def tcn_frame(rgb: np.ndarray, height: int, width: int) -> np.ndarray:
+    """An RGB image [H, W, 3] uint8 as the TCN's input [3, height, width] uint8 (area-resized: the
+    same path for the training episodes, the demonstration video and the robot's camera)."""
+    return cv2.resize(np.ascontiguousarray(rgb), (width, height), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
 
 
 def multiview_episodes(repo_id: str, root: str | Path, cameras: tuple[str, ...], height: int, width: int,
@@ -32,6 +39,6 @@ def multiview_episodes(repo_id: str, root: str | Path, cameras: tuple[str, ...],
             item = ds[i]
             for v, key in enumerate(keys):
                 rgb = (item[key].permute(1, 2, 0).numpy() * 255).round().clip(0, 255).astype(np.uint8)
-                frames[i - start, v] = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
+                frames[i - start, v] = tcn_frame(rgb, height, width)
         episodes.append(frames)
     return episodes

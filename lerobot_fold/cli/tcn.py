@@ -13,7 +13,7 @@ first demonstration (demonstrator camera) in time, against the same network untr
 
 import json
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -48,11 +48,12 @@ class RecordConfig:
 class TrainConfig:
     """Args: root: `record`'s output; output_dir: weights (model.safetensors), config and loss curve;
     steps, batch, lr, margin, min_gap, seed: the triplet training (`TCNTrainConfig`); image_height,
-    image_width: the network's input; device: cpu or cuda."""
+    image_width: the network's input; device: cpu or cuda. 800 steps: the shipped weights' (the triplet
+    loss falls from 0.15 over the first 100 steps to 0.03 over the last 100, 6 min on 2 cores)."""
 
     root: Path = Path("data/tcn_left_fold")
     output_dir: Path = Path("outputs/tcn/left_fold")
-    steps: int = 2000
+    steps: int = 800
     batch: int = 32
     lr: float = 1e-3
     margin: float = 0.2
@@ -98,19 +99,15 @@ def train(cfg: TrainConfig) -> dict:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from safetensors.torch import save_file
 
-    from lerobot_fold.baselines.tcn import TCN, TCNConfig, TCNTrainConfig, train_tcn
+    from lerobot_fold.baselines.tcn import TCN, TCNConfig, TCNTrainConfig, save_tcn, train_tcn
 
     data = _episodes(cfg.root, cfg.image_height, cfg.image_width)
     net = TCNConfig(image_height=cfg.image_height, image_width=cfg.image_width)
     model, losses = train_tcn(data["demonstrations"] + data["executions"],
                               TCNTrainConfig(cfg.steps, cfg.batch, cfg.lr, cfg.margin, cfg.min_gap, cfg.seed),
                               TCN(net), device=cfg.device)
-    out = Path(cfg.output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    save_file({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, out / "model.safetensors")
-    (out / "tcn_config.json").write_text(json.dumps(asdict(net), indent=1))
+    out = save_tcn(model, cfg.output_dir)
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.plot(losses), ax.set_xlabel("step"), ax.set_ylabel("triplet loss")
     fig.tight_layout(), fig.savefig(out / "loss.png", dpi=100), plt.close(fig)
@@ -121,26 +118,10 @@ def train(cfg: TrainConfig) -> dict:
     return report
 
 
-def load_tcn(weights: Path):
-    """The TCN saved by `train` in the folder ``weights``."""
-    from safetensors.torch import load_file
-
-    from lerobot_fold.baselines.tcn import TCN, TCNConfig
-
-    path = Path(weights)
-    if not (path / "model.safetensors").exists() or not (path / "tcn_config.json").exists():
-        raise FileNotFoundError(f"{path} holds no TCN (model.safetensors and tcn_config.json): run "
-                                "lerobot-fold-tcn train --output_dir=... first")
-    config = json.loads((path / "tcn_config.json").read_text())
-    model = TCN(TCNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}))
-    model.load_state_dict(load_file(path / "model.safetensors"))
-    return model.eval()
-
-
 def evaluate(cfg: EvalConfig) -> dict:
     import torch
 
-    from lerobot_fold.baselines.tcn import TCN, alignment_error, embed
+    from lerobot_fold.baselines.tcn import TCN, alignment_error, embed, load_tcn
 
     model = load_tcn(cfg.weights)
     torch.manual_seed(0)

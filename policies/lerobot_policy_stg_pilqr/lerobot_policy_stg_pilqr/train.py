@@ -12,6 +12,8 @@ Costs (`lerobot_fold.learn.graph_task`, the paper's Eq. (1)):
 - ``graph`` (default): refined Eq. (1), the demonstration's graph from its video against the robot's
   from its own camera, with the demonstration's refined-flow edge flags;
 - ``stg``: pure STG, the same with every edge kept;
+- ``tcn``: the TCN baseline, the robot camera's frame against the video's in a time-contrastive
+  embedding (`lerobot_fold.learn.tcn_task`; ``--tcn_weights``, default the weights shipped for the fold);
 - ``oracle``: the ablation, plate-to-anchor relations from simulator state against the scripted
   demonstrator's (`lerobot_fold.learn.fold_task`; evaluate with ``--env.graph_state=oracle``).
 
@@ -30,6 +32,7 @@ from pathlib import Path
 import draccus
 import numpy as np
 
+from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import (
@@ -39,6 +42,7 @@ from lerobot_fold.learn.graph_task import (
     GraphCostWeights,
     make_graph_task,
 )
+from lerobot_fold.learn.tcn_task import TcnCostWeights, demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.algorithm import PILQRConfig
 from lerobot_fold.pilqr.ray_backend import BACKENDS
 from lerobot_fold.pilqr.rollout_dataset import RolloutsConfig
@@ -50,7 +54,7 @@ from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
 
-COSTS = (*GRAPH_COSTS, "oracle")
+COSTS = (*GRAPH_COSTS, "tcn", "oracle")
 
 
 @dataclass
@@ -72,8 +76,9 @@ class FoldTrainConfig:
     """Args:
     task: left_fold, right_fold or mid_fold.
     garment: tshirt or shorts.
-    cost: graph (refined Eq. 1 from pixels), stg (pure STG) or oracle (the simulator-state ablation).
-    demo: the demonstration (graph and stg costs).
+    cost: graph (refined Eq. 1 from pixels), stg (pure STG), tcn (the TCN baseline) or oracle (the
+        simulator-state ablation).
+    demo: the demonstration (graph, stg and tcn costs).
     init: the initial controller: hold (K = 0, k = 0: the home pose, with exploration noise), video
         (k_t follows the plate path perceived in the demonstration video, mapped into the robot's
         frame through the board its camera sees at the start; graph, stg) or oracle (the scripted
@@ -99,7 +104,8 @@ class FoldTrainConfig:
         worlds every iteration, fresh noise (GPS-style conditions; the mid fold's resets are dear: each
         new world's start is the expert's left and right folds, cached per world).
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
-    weights: the oracle cost's; graph_weights: the graph costs'.
+    weights: the oracle cost's; graph_weights: the graph costs'; tcn_weights: the TCN cost's.
+    tcn_model: the TCN (a `lerobot-fold-tcn train` folder; None: the one shipped for the fold).
     """
 
     task: str = "left_fold"
@@ -128,6 +134,8 @@ class FoldTrainConfig:
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
     graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
+    tcn_weights: TcnCostWeights = field(default_factory=TcnCostWeights)
+    tcn_model: Path | None = None
     pilqr: PILQRConfig = field(default_factory=lambda: PILQRConfig(damping=10.0, pi2_kl_step=1.0))
 
     def __post_init__(self):
@@ -142,6 +150,8 @@ class FoldTrainConfig:
                              f"{self.num_envs}")
         if self.init is None:
             self.init = "oracle" if self.cost == "oracle" else "hold"
+        if self.tcn_model is not None and self.cost != "tcn":
+            raise ValueError(f"--tcn_model belongs to --cost=tcn, not --cost={self.cost}")
         require_choice(f"--init (with --cost={self.cost})", self.init,
                        INITS if self.cost == "oracle" else GRAPH_INITS)
         if self.horizon is not None and self.horizon < 2:
@@ -176,10 +186,17 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                      "demo_measured": int(demo.measured.sum()),
                      "demo_last_sighting": int(np.flatnonzero(demo.measured)[-1]),
                      "quat_reference": list(quat_reference)}
-        task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, horizon=cfg.horizon,
-                               garment=cfg.garment, init=cfg.init, seed=cfg.seed, lead_out=cfg.lead_out,
-                               quat_reference=quat_reference,
-                               approach_anchors=cfg.approach_anchors and cfg.cost == "graph")
+        imitation = dict(horizon=cfg.horizon, garment=cfg.garment, init=cfg.init, seed=cfg.seed,
+                         lead_out=cfg.lead_out, quat_reference=quat_reference,
+                         approach_anchors=cfg.approach_anchors and cfg.cost == "graph")
+        if cfg.cost == "tcn":
+            folder = cfg.tcn_model or shipped_tcn(cfg.task)
+            model = load_tcn(folder)
+            demo_info["tcn_model"] = str(folder)
+            z_video = demonstration_embeddings(model, repo_id, root, cfg.demo.episode)
+            task = make_tcn_task(demo, z_video, model, cfg.tcn_weights, std, **imitation)
+        else:
+            task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, **imitation)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
@@ -236,7 +253,7 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
 def save_policy(tvlg: TVLG, out: Path, task: str, cost: str,
                 quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)) -> Path:
     """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
-    graph and stg costs make a policy that reads pixels (graph source perception), its plate
+    graph, stg and tcn costs make a policy that reads pixels (graph source perception), its plate
     quaternion in ``quat_reference``'s hemisphere, as in training."""
     policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, cost=cost,
                                 graph_source="oracle" if cost == "oracle" else "perception",

@@ -1,0 +1,145 @@
+"""PILQR on a fold with the TCN baseline's cost (the paper's Sec. IV-B; Sermanet et al., arXiv 1704.06888).
+
+The robot camera's frame is compared with the demonstration video's frame of the same step in the
+time-contrastive embedding (`lerobot_fold.baselines.tcn`):
+
+    l_t = w_tcn · (−R_t) + ½ w_action ‖u_t‖²,   R_t = −α‖z^E_t − z^R_t‖² − β√(γ + ‖z^E_t − z^R_t‖²)
+
+z^E_t embeds the video frame that step t imitates (`FoldImitation.video_frame`: the graph costs'
+timeline, lead-in and lead-out included), z^R_t the robot camera's frame before the action. The state,
+horizon, env and initial controller are the graph costs' (`fold_imitation`), so Table I's columns
+differ in their cost alone, and the learned controller is an ``stg_pilqr`` policy like theirs. The
+embedding is not a function of the state that LQR can expand: the LQR step's model regresses the
+sampled costs on the plate's pose in the state (`fit_quadratic_cost`, ridge-regularised; the joint
+angles and anchors are near-collinear with it, and ten rollouts cannot fit a quadratic in all 21
+entries), the action's known curvature added, and PI2 takes the residual, as PILQR splits a
+black-box cost (Chebotar et al., arXiv 1703.03078).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Unbounded
+
+from lerobot_fold.baselines.tcn import TCN, embed, tcn_reward
+from lerobot_fold.baselines.tcn_data import tcn_frame
+from lerobot_fold.geometry.action import ACTION_DIM
+from lerobot_fold.learn.graph_task import DemoGraph, StgGraphTransform, fold_imitation, imitation_task
+from lerobot_fold.pilqr.cost import QuadraticCost, fit_quadratic_cost
+from lerobot_fold.pilqr.sampling import TrainingTask
+from lerobot_fold.stg.state import FOLD_STATE_DIM, state_slices
+from lerobot_fold.utils.validation import require_non_negative, require_positive
+
+# The state entries the LQR step's cost model is fitted on: the plate's position and quaternion.
+PLATE_ENTRIES = (state_slices()["plate_position"], state_slices()["plate_orientation"])
+
+
+@dataclass
+class TcnCostWeights:
+    """Weights of the TCN per-step loss. Args: tcn: per unit of −R (the graph costs' 10 per metre of
+    Eq. (1) by default); action: per unit² of ½‖u‖² (the graph costs')."""
+
+    tcn: float = 10.0
+    action: float = 1.0
+
+    def __post_init__(self):
+        require_positive("TcnCostWeights", tcn=self.tcn)
+        require_non_negative("TcnCostWeights", action=self.action)
+
+
+class TcnCost:
+    """The per-step TCN loss of one fold against the demonstration's embeddings ``z_demo`` [T, D], one
+    per controller step."""
+
+    def __init__(self, z_demo: np.ndarray, task: str, weights: TcnCostWeights, ridge: float = 1.0):
+        self.z_demo, self.task, self.weights, self.ridge = np.asarray(z_demo, np.float64), task, weights, ridge
+
+    @property
+    def horizon(self) -> int:
+        return len(self.z_demo)
+
+    def step_cost(self, t: int, z_robot: np.ndarray, u: np.ndarray) -> float:
+        """l_t of the robot frame's embedding [D] and the action u [7]."""
+        w = self.weights
+        return float(-w.tcn * tcn_reward(self.z_demo[t], np.asarray(z_robot, np.float64)) + 0.5 * w.action * u @ u)
+
+    def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
+        """The LQR step's model: the sampled costs less the action term, regressed on the plate's pose
+        in the states X [N, T, 21] (diagonal quadratic, `fit_quadratic_cost` with ``ridge`` in
+        standardised units), plus the action term, which is known."""
+        residual = costs - 0.5 * self.weights.action * np.sum(U**2, axis=-1)
+        idx = np.r_[PLATE_ENTRIES]
+        pose = fit_quadratic_cost(X[..., idx], U[..., :0], residual, ridge=self.ridge)
+        n = FOLD_STATE_DIM + ACTION_DIM
+        C, c = np.zeros((self.horizon, n, n)), np.zeros((self.horizon, n))
+        C[:, idx[:, None], idx[None, :]], c[:, idx] = pose.C, pose.c
+        C[:, FOLD_STATE_DIM:, FOLD_STATE_DIM:] = self.weights.action * np.eye(ACTION_DIM)
+        return QuadraticCost(C, c, pose.cc)
+
+
+class TcnCostTransform(StgGraphTransform):
+    """`StgGraphTransform`'s state from the robot's camera (the same graph, so the same policy reads it),
+    its reward the TCN loss of the camera frame before the action (written as ``tcn_embedding``)."""
+
+    def __init__(self, cost: TcnCost, model: TCN, camera: str = "workspace", fps: float = 10.0,
+                 quat_reference=(1.0, 0.0, 0.0, 0.0)):
+        super().__init__(cost, camera=camera, fps=fps, quat_reference=quat_reference)
+        self.model = model.eval()
+        self.out_keys = [*self.out_keys, "tcn_embedding"]
+
+    def _encode(self, td: TensorDictBase) -> TensorDictBase:
+        td = super()._encode(td)
+        c = self.model.config
+        frame = tcn_frame(td[self.keys["rgb"]].numpy(), c.image_height, c.image_width)
+        return td.set("tcn_embedding", torch.as_tensor(embed(self.model, frame[None])[0]))
+
+    def step_cost(self, t: int, tensordict: TensorDictBase, u: np.ndarray) -> float:
+        return self.cost.step_cost(t, tensordict["tcn_embedding"].double().numpy(), u)
+
+    def transform_observation_spec(self, observation_spec):
+        observation_spec = super().transform_observation_spec(observation_spec)
+        observation_spec["tcn_embedding"] = Unbounded(shape=(self.model.config.embedding_dim,), dtype=torch.float32,
+                                                      device=observation_spec.device)
+        return observation_spec
+
+
+def demonstration_embeddings(model: TCN, repo_id: str, root: str | Path, episode: int = 0) -> np.ndarray:
+    """The embedding [N, D] of every frame of episode ``episode`` of the demonstration dataset at
+    ``root`` (its one camera: the demonstrator's)."""
+    from lerobot_fold.utils.datasets import open_local_dataset
+
+    ds = open_local_dataset(repo_id, root)
+    cameras = [k for k in ds.meta.features if k.startswith("observation.images.")]
+    if len(cameras) != 1:
+        raise ValueError(f"the demonstration at {root} has cameras {cameras}: the TCN cost embeds one video")
+    if not 0 <= episode < ds.meta.total_episodes:
+        raise ValueError(f"the demonstration at {root} has {ds.meta.total_episodes} episode(s), not --demo.episode"
+                         f"={episode}")
+    start, stop = (int(ds.meta.episodes[k][episode]) for k in ("dataset_from_index", "dataset_to_index"))
+    c = model.config
+    frames = np.stack([tcn_frame((ds[i][cameras[0]].permute(1, 2, 0).numpy() * 255).round().clip(0, 255)
+                                 .astype(np.uint8), c.image_height, c.image_width) for i in range(start, stop)])
+    return embed(model, frames)
+
+
+def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: TcnCostWeights,
+                  init_std: np.ndarray, **imitation) -> TrainingTask:
+    """A `TrainingTask` for the demonstration's fold with the TCN cost: ``z_video`` [N, D] embeds the
+    demonstration video's N frames (`demonstration_embeddings`), ``demo`` is the same video's graph (for
+    the timeline, the robot's start and the initial controller: `fold_imitation`, whose keyword
+    arguments ``imitation`` are)."""
+    setup = fold_imitation(demo, init_std, **imitation)
+    if len(z_video) != len(demo):
+        raise ValueError(f"the demonstration's embeddings cover {len(z_video)} frames and its graph {len(demo)}: "
+                         "embed the same episode that was encoded")
+    loss = TcnCost(np.asarray(z_video)[setup.video_frame], demo.task, weights)
+
+    def transform():
+        return TcnCostTransform(loss, model, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference)
+
+    return imitation_task(setup, f"{demo.task}_tcn", transform, loss.model)
