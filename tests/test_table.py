@@ -55,7 +55,7 @@ def test_results_file_has_the_designs_schema_and_the_markdown_both_columns(tmp_p
 
 
 def test_unknown_methods_and_folds_are_refused():
-    res = subprocess.run([str(BIN / "lerobot-fold-table"), "--methods=[tcn]"], capture_output=True, text=True,
+    res = subprocess.run([str(BIN / "lerobot-fold-table"), "--methods=[bc]"], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode != 0 and "--methods" in res.stderr and "refined_stg" in res.stderr
 
@@ -79,7 +79,7 @@ def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained
                for s in cell_specs(TableConfig(folds=["left_fold", "mid_fold"], shipped=True, iterations=8))}
     assert budgets == {True: 8, False: None}  # only trained cells carry (and are checked for) a budget
     with pytest.raises(ValueError, match="--retrain"):
-        TableConfig(retrain=["tcn"])
+        TableConfig(retrain=["bc"])
 
 
 def test_a_world_condition_reaches_lerobot_eval_and_is_recorded_only_when_set(tmp_path):
@@ -157,3 +157,45 @@ def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
     assert run_cell(spec)["fold"] == "left_fold"  # the same settings: reused as it is
     with pytest.raises(ValueError, match="holds a cell run with"):
         run_cell(CellSpec(*[*spec.__dict__.values()][:6], 1, 1000, False))  # one evaluation episode, not 8
+
+
+def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path, monkeypatch):
+    import lerobot_fold.baselines.tcn as tcn
+    from lerobot_fold.cli.table import tcn_model_commands
+
+    shipped = tmp_path / "weights"
+    (shipped / "left_fold").mkdir(parents=True)
+    (shipped / "left_fold" / "model.safetensors").write_bytes(b"")
+    monkeypatch.setattr(tcn, "SHIPPED_WEIGHTS", shipped)
+    assert tcn_model_commands("left_fold", tmp_path / "cell", BIN) == (shipped / "left_fold", [])
+    cell = tmp_path / "cell"
+    model, steps = tcn_model_commands("mid_fold", cell, BIN, quick=True)
+    assert model == cell / "model" and [s[1] for s in steps] == ["record", "train"]
+    assert "--task=mid_fold" in steps[0] and "--episodes=1" in steps[0] and f"--output_dir={model}" in steps[1]
+    (cell / "data" / "executions" / "meta").mkdir(parents=True)
+    (cell / "data" / "executions" / "meta" / "info.json").write_text("{}")
+    assert [s[1] for s in tcn_model_commands("mid_fold", cell, BIN)[1]] == ["train"]  # the recording is kept
+    (cell / "model").mkdir()
+    (cell / "model" / "model.safetensors").write_bytes(b"")
+    assert tcn_model_commands("mid_fold", cell, BIN) == (model, [])
+
+
+def test_report_only_writes_the_finished_cells_and_marks_the_rest_not_run(tmp_path):
+    from lerobot_fold.cli.table import TableConfig, cell_settings, cell_specs, make_table
+
+    cfg = TableConfig(folds=["left_fold"], methods=["refined_stg", "tcn"], references=["hold"], report_only=True,
+                      output_dir=tmp_path / "cells", results_path=tmp_path / "table1.json",
+                      report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
+    spec = next(s for s in cell_specs(cfg) if s.method == "refined_stg")
+    folder = Path(spec.folder)
+    folder.mkdir(parents=True)
+    episodes = [_episode(4, True)] * 7 + [_episode(2, False)]
+    (folder / "cell.json").write_text(json.dumps({
+        "fold": "left_fold", "method": "refined_stg", "policy_path": "p", "rollouts_used": 130, "eval_args": ["a"],
+        "episodes": episodes, "train_dir": None, "extra": {"settings": cell_settings(spec), "seconds": 1.0}}))
+    out = make_table(cfg)
+    assert [(c["method"], c["fold"]) for c in out["cells"]] == [("refined_stg", "left_fold")] and out["references"] == []
+    assert not (tmp_path / "cells" / "tcn").exists()  # nothing was run
+    assert json.loads((tmp_path / "table1.json").read_text())["cells"][0]["episodes"] == episodes
+    summary = next(line for line in (tmp_path / "results.md").read_text().splitlines() if line.startswith("| Summary"))
+    assert summary.split(" | ")[1:4] == ["7/8", "7/8", "not run"]  # ours, the paper's, TCN (ours)

@@ -2,7 +2,8 @@
 `lerobot-eval` on the same held-out seeds.
 
 Each cell is a folder ``<output_dir>/<method>/<fold>/``: ``train/`` (a `lerobot-fold-train` run with the
-fold's recipe, only the cost changed: refined_stg ``--cost=graph``, stg ``--cost=stg``), ``eval/``
+fold's recipe, only the cost changed: refined_stg ``--cost=graph``, stg ``--cost=stg``, tcn ``--cost=tcn``
+with the TCN shipped for the fold, or one recorded and trained in the cell's ``tcn/``), ``eval/``
 (`lerobot-eval`) and ``cell.json`` once it is done. A rerun reuses finished cells and resumes unfinished
 training. ``--shipped=true`` scores the policies shipped under ``policies/pretrained/<method>/<fold>``
 where one exists instead of training. The reference rows (``--references``: hold, open-loop replay, the
@@ -15,6 +16,7 @@ its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`
 """
 
 import json
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -40,8 +42,8 @@ from lerobot_fold.utils.validation import require_at_least, require_choice
 
 REPO = Path(__file__).resolve().parents[2]
 # Table I's methods and the training cost each is: refined STG is Eq. (1) with the flags F; pure STG keeps
-# every edge (F = 1). (TCN, the paper's third column, is not built yet.)
-METHOD_COST = {"refined_stg": "graph", "stg": "stg"}
+# every edge (F = 1); TCN compares camera frames in the time-contrastive embedding shipped for the fold.
+METHOD_COST = {"refined_stg": "graph", "stg": "stg", "tcn": "tcn"}
 DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
                    "right_fold": "configs/train/right_fold_graph_gapfix.json",
                    "mid_fold": "configs/train/mid_fold_graph_pool.json"}
@@ -58,7 +60,7 @@ CPUS_PER_CELL = 2  # a cell's training steps two envs in parallel
 class TableConfig:
     """Args:
     output_dir: one folder per cell (<method>/<fold>/); a rerun reuses finished cells, resumes training.
-    folds, methods: the table's sub-tables and columns (refined_stg, stg).
+    folds, methods: the table's sub-tables and columns (refined_stg, stg, tcn).
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
     retrain: methods trained here even where --shipped finds a shipped policy for them.
@@ -74,6 +76,8 @@ class TableConfig:
     ray_address: an existing Ray cluster (auto, host:port); None starts a local one.
     results_path, report_path, images_dir: the results file, the Markdown report and its plots.
     quick: one iteration of three rollouts and one evaluation episode per cell (a test).
+    report_only: run nothing: write the results and the report from the cells and reference rows already
+        finished in output_dir (a cell not finished reads "not run").
     """
 
     output_dir: Path = Path("outputs/table1")
@@ -95,6 +99,7 @@ class TableConfig:
     report_path: Path = Path("docs/results.md")
     images_dir: Path = Path("docs/images")
     quick: bool = False
+    report_only: bool = False
 
     def __post_init__(self):
         for fold in self.folds:
@@ -178,6 +183,25 @@ def cell_settings(spec: CellSpec) -> dict:
     return kept | set_conditions(spec.garment, spec.variation)
 
 
+def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = False) -> tuple[Path, list[list[str]]]:
+    """The TCN a tcn cell's training costs with, and the commands still to run to have it: the weights
+    shipped for ``fold`` (none to run), else ``lerobot-fold-tcn record`` (the paper's 8 + 8 two-view
+    episodes; 1 + 1 with ``quick``) into ``folder/data`` and ``train`` into ``folder/model``; what is
+    already there is kept (a recording cut off is recorded again: `run_cell` clears it first)."""
+    from lerobot_fold.baselines.tcn import SHIPPED_WEIGHTS
+
+    if (SHIPPED_WEIGHTS / fold / "model.safetensors").exists():
+        return SHIPPED_WEIGHTS / fold, []
+    data, model, tcn = folder / "data", folder / "model", str(bin_dir / "lerobot-fold-tcn")
+    if (model / "model.safetensors").exists():
+        return model, []
+    steps = []
+    if not (data / "executions" / "meta" / "info.json").exists():
+        steps.append([tcn, "record", f"--task={fold}", f"--root={data}"] + (["--episodes=1"] if quick else []))
+    steps.append([tcn, "train", f"--root={data}", f"--output_dir={model}"] + (["--steps=5"] if quick else []))
+    return model, steps
+
+
 def run_cell(spec: CellSpec) -> dict:
     """Train (or take the shipped policy), evaluate and record one cell; a finished cell is read back."""
     from lerobot_fold.evaluation.table import episodes_from_eval
@@ -205,6 +229,13 @@ def run_cell(spec: CellSpec) -> dict:
                     "--rollouts.video=false"]
         if any(train_dir.glob("checkpoints/iteration_*")):
             cmd.append("--resume=true")
+        if spec.method == "tcn":
+            model, steps = tcn_model_commands(spec.fold, folder / "tcn", bin_dir, spec.quick)
+            for step in steps:
+                if step[1] == "record":
+                    shutil.rmtree(folder / "tcn" / "data", ignore_errors=True)
+                run_logged(step, folder / f"tcn_{step[1]}.log")
+            cmd.append(f"--tcn_model={model}")
         run_logged(cmd, folder / "train.log")
         summary_path = train_dir / "train_summary.json"
         policy_path = json.loads(summary_path.read_text())["policy_path"]
@@ -212,8 +243,6 @@ def run_cell(spec: CellSpec) -> dict:
     conditions = {"garment": spec.garment, "variation": spec.variation}
     args = eval_args(policy_path, spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
     if eval_dir.exists():  # an evaluation cut off before cell.json: lerobot-eval starts it again
-        import shutil
-
         shutil.rmtree(eval_dir)
     run_args = eval_args(str(_in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
     run_logged([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
@@ -228,9 +257,9 @@ def run_cell(spec: CellSpec) -> dict:
     return cell
 
 
-def run_references(cfg: TableConfig) -> list[dict]:
+def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
     """Every reference row of every fold, on this machine: ``{"fold", "reference", "episodes", "extra"}``;
-    a finished one is read back."""
+    a finished one is read back (``run=False``: only those)."""
     from lerobot_fold.evaluation.references import reference_policy, score_episodes
 
     seeds = list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))
@@ -241,7 +270,9 @@ def run_references(cfg: TableConfig) -> list[dict]:
         settings = {"fold": fold, "reference": name, "eval_seeds": seeds,
                     "replay_executions": cfg.replay_executions if name == "replay" else None}
         settings |= set_conditions(cfg.garment, cfg.variation)
-        if (row := _finished(folder, settings)) is None:
+        if (row := _finished(folder, settings)) is None and not run:
+            continue
+        if row is None:
             t0 = time.perf_counter()
             act = reference_policy(name, fold, list(range(cfg.replay_executions)), cfg.garment)
             episodes = score_episodes(fold, seeds, act, desc=f"{name}/{fold}", garment=cfg.garment,
@@ -340,8 +371,12 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
 
 def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
     t0 = time.perf_counter()
-    cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)
-    references = run_references(cfg)
+    if cfg.report_only:
+        found = (_finished(Path(spec.folder), cell_settings(spec)) for spec in cell_specs(cfg))
+        cells = [cell for cell in found if cell is not None]
+    else:
+        cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)
+    references = run_references(cfg, run=not cfg.report_only)
     wall = time.perf_counter() - t0
     results = write_results(cells, cfg.results_path, {"references": references, "wall_time_s": round(wall, 1),
                                                       "config": asdict(cfg), "command": command})

@@ -138,7 +138,8 @@ def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], p
 
 def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> Path:
     """Mean rollout cost against rollouts used, per fold, one line per method (from the run's CSV log, or
-    a shipped policy's training summary)."""
+    a shipped policy's training summary), relative to its first iteration's (the methods' costs have
+    their own units)."""
     fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
     for ax, fold in zip(axes[0], folds, strict=True):
         for c in cells:
@@ -150,8 +151,8 @@ def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> P
                 y = np.asarray(costs, float)
                 x = np.arange(1, len(y) + 1) * c["rollouts_used"] / len(y)
             if len(x):
-                ax.plot(x, y, marker="o", ms=3, label=METHOD_TITLES[c["method"]])
-        ax.set_xlabel("rollouts"), ax.set_ylabel("mean cost"), ax.set_title(fold.replace("_", " "))
+                ax.plot(x, y / y[0], marker="o", ms=3, label=METHOD_TITLES[c["method"]])
+        ax.set_xlabel("rollouts"), ax.set_ylabel("mean cost / first iteration's"), ax.set_title(fold.replace("_", " "))
         if ax.lines:
             ax.legend(fontsize=7)
     fig.tight_layout()
