@@ -62,3 +62,31 @@ def test_discrimination_reports_auc_and_separation():
     assert out["auc"] == {"refined": 1.0, "pure": 0.75}
     assert out["separation"]["refined"] == pytest.approx(6.0 / 2.0)
     assert out["separation"]["pure"] == pytest.approx(5.0 / 6.0)
+
+
+def test_step_costs_add_the_tcn_loss_on_the_resampled_embeddings(synthetic_graph):
+    from lerobot_fold.baselines.tcn import tcn_reward
+    from lerobot_fold.evaluation.cost_curves import step_costs
+    from lerobot_fold.learn.graph_task import DemoGraph
+    from lerobot_fold.stg.graph import resample_index
+
+    graph = synthetic_graph([0] * 9)
+    demo = DemoGraph.from_graph(graph, "left_fold")
+    z_demo = np.zeros((9, 4))
+    z_execution = np.arange(18 * 4, dtype=float).reshape(18, 4) / 100  # twice as many frames
+    costs = step_costs(demo, graph, z_demo, z_execution)
+    assert "tcn" not in step_costs(demo, graph)
+    want = -tcn_reward(z_demo, z_execution[resample_index(18, 9)])
+    np.testing.assert_allclose(costs["tcn"], want)
+    d2 = 0.01**2 + 0.02**2 + 0.03**2  # the execution's frame 0 against the demonstration's
+    assert costs["tcn"][0] == pytest.approx(0.8 * d2 + 0.001 * np.sqrt(1e-5 + d2), rel=1e-12)
+
+
+def test_discrimination_scores_only_the_methods_every_run_has():
+    from lerobot_fold.evaluation.cost_curves import discrimination
+
+    runs = [{"correct": True, "refined": [1.0], "pure": [1.0], "tcn": [5.0]},
+            {"correct": False, "refined": [2.0], "pure": [2.0], "tcn": [1.0]}]
+    out = discrimination(runs)
+    assert out["auc"] == {"refined": 1.0, "pure": 1.0, "tcn": 0.0}
+    assert set(discrimination([{k: v for k, v in r.items() if k != "tcn"} for r in runs])["auc"]) == {"refined", "pure"}

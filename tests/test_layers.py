@@ -33,7 +33,7 @@ ALLOWED = {
     "learn": {"pilqr", "stg", "sim", "baselines", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
-    "evaluation": {"sim", "stg", "learn", "recording", "geometry", "utils"},
+    "evaluation": {"sim", "stg", "learn", "baselines", "recording", "geometry", "utils"},
     "baselines": {"perception", "geometry", "utils"},
     "cli": {"sim", "stg", "evaluation", "learn", "baselines", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
             "lerobot_fold"},

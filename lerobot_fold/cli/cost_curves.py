@@ -2,7 +2,8 @@
 
     lerobot-fold-cost-curves --tasks='[left_fold]' --output=docs/images/cost_curves.png
 
-Refined STG (the demonstration's flags) and pure STG (every edge), as the paper's Fig. 4(e); see
+Refined STG (the demonstration's flags), pure STG (every edge) and, on the folds whose TCN weights
+ship, the TCN baseline's loss (``--tcn=false``: without it), as the paper's Fig. 4(e); see
 `lerobot_fold.evaluation.cost_curves`. Prints each fold's AUC per method as JSON.
 """
 
