@@ -106,6 +106,10 @@ def test_lerobot_fold_tcn_records_trains_and_evaluates(tmp_path):
     report = json.loads((out / "eval.json").read_text())
     assert report["executions"] == 2 and 0.0 <= report["alignment_error_trained"] <= 1.0
     assert len(report["per_execution"]["untrained"]) == 2
+    assert 0.0 <= report["alignment_error_other_embodiment_same_camera"] <= 1.0
+    assert 0.0 <= report["alignment_error_same_embodiment_other_camera"] <= 1.0
+    losses = report["episode_loss_mean"]
+    assert losses["execution"] > 0 and losses["hold_first_frame"] > 0
     missing = subprocess.run([str(tcn), "eval", f"--root={root}", f"--weights={tmp_path / 'none'}"],
                              capture_output=True, text=True, timeout=300)
     assert missing.returncode != 0 and "holds no TCN" in missing.stderr

@@ -8,7 +8,9 @@
 each filmed by the two synchronised cameras of the world (``workspace`` and ``demonstrator``), as two
 LeRobot datasets ``<root>/demonstrations`` and ``<root>/executions``. ``train``: the time-contrastive
 triplet loss over both. ``eval``: how well the embedding aligns each execution (robot camera) with the
-first demonstration (demonstrator camera) in time, against the same network untrained.
+first demonstration (demonstrator camera) in time, against the same network untrained; the same across
+only the embodiment and only the camera; and the TCN loss each execution sums against the
+demonstration beside holding still.
 """
 
 import json
@@ -136,9 +138,33 @@ def evaluate(cfg: EvalConfig) -> dict:
               "alignment_error_untrained": float(np.mean(errors["untrained"])),
               "per_execution": errors, "executions": len(execs)}
     report["ratio_untrained_over_trained"] = report["alignment_error_untrained"] / max(report["alignment_error_trained"], 1e-9)
+    report |= _views_and_cost(model, data, demo, execs)
     out = cfg.output or Path(cfg.weights) / "eval.json"
     Path(out).write_text(json.dumps(report, indent=2))
     return report
+
+
+def _views_and_cost(model, data: dict, demo: np.ndarray, execs: list[np.ndarray]) -> dict:
+    """What the trained embedding aligns across (the robot camera's executions against the first
+    demonstration filmed by the robot's own camera: another embodiment; against the first execution
+    filmed by the demonstrator camera: another view), and the TCN loss -R each execution sums against
+    the demonstration, beside the same execution's first frame held throughout."""
+    from lerobot_fold.baselines.tcn import alignment_error, embed, tcn_reward
+    from lerobot_fold.stg.graph import resample_index
+
+    z_demo, z_execs = embed(model, demo), [embed(model, e) for e in execs]
+    human_robot_camera = embed(model, data["demonstrations"][0][:, VIEWS.index("workspace")])
+    robot_other_view = embed(model, data["executions"][0][:, VIEWS.index("demonstrator")])
+    sums = {"execution": [], "hold_first_frame": []}
+    for z in z_execs:
+        aligned = z[resample_index(len(z), len(z_demo))]
+        sums["execution"].append(float(-tcn_reward(z_demo, aligned).sum()))
+        sums["hold_first_frame"].append(float(-tcn_reward(z_demo, np.repeat(aligned[:1], len(z_demo), 0)).sum()))
+    return {"alignment_error_other_embodiment_same_camera": float(np.mean(
+                [alignment_error(human_robot_camera, z) for z in z_execs])),
+            "alignment_error_same_embodiment_other_camera": float(np.mean(
+                [alignment_error(robot_other_view, z) for z in z_execs[1:]])) if len(z_execs) > 1 else None,
+            "episode_loss_mean": {k: float(np.mean(v)) for k, v in sums.items()}}
 
 
 COMMANDS = {"record": (RecordConfig, record), "train": (TrainConfig, train), "eval": (EvalConfig, evaluate)}
