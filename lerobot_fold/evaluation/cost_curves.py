@@ -232,8 +232,10 @@ def plot_cost_curves(report: dict, path: Path) -> Path:
                plt.Line2D([], [], color="tab:green", ls=(0, (4, 1)), label="correct (other viewpoint)")]
     handles += [plt.Line2D([], [], color="tab:red", ls=styles[m], label=m.replace("_", " "))
                 for m in MISTAKES]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    ncol = min(len(handles), 3 * len(tasks))
+    rows = -(-len(handles) // ncol)
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.025 * rows * 3 / len(methods), 1, 1))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
