@@ -339,10 +339,12 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
     curves = plot_cost_curves(cells, cfg.folds, images / "table1_cost_curves.png")
     report = Path(cfg.report_path)
     rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
+    this_run = ("this command ran none of them (--report_only)" if cfg.report_only else
+                f"this command {wall_s / 60:.1f} min (a rerun reuses finished cells)")
     lines = ["# Table I in simulation", "",
              f"Written by `{command}`: the cells took "
              f"{sum(c['extra'].get('seconds', 0) for c in [*cells, *references]) / 60:.1f} "
-             f"min of their own runs, this command {wall_s / 60:.1f} min (a rerun reuses finished cells). "
+             f"min of their own runs, {this_run}. "
              f"Held-out seeds {cfg.eval_seed}-{cfg.eval_seed + cfg.eval_episodes - 1}, "
              "start at the home pose 50 cm above the board; a sub-process reads \"k/n\": k of the n runs "
              "that reached it (the paper's convention), Summary the runs that solved all four and whose "
