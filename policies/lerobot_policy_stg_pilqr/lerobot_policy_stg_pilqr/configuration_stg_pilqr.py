@@ -15,7 +15,8 @@ from lerobot_policy_stg_pilqr.keys import camera_keys
 
 # perception: the robot's camera through the stg_encoder step; oracle: simulator state (the ablation).
 GRAPH_SOURCES = ("perception", "oracle")
-# graph: refined Eq. (1) from pixels; stg: pure STG (every edge); oracle: the simulator-state ablation.
+# graph: refined Eq. (1) from pixels; stg: pure STG (every edge); tcn: the TCN baseline; oracle: the
+# simulator-state ablation.
 COSTS = ("graph", "stg", "tcn", "oracle")
 
 

@@ -13,7 +13,7 @@ Costs (`lerobot_fold.learn.graph_task`, the paper's Eq. (1)):
   from its own camera, with the demonstration's refined-flow edge flags;
 - ``stg``: pure STG, the same with every edge kept;
 - ``tcn``: the TCN baseline, the robot camera's frame against the video's in a time-contrastive
-  embedding (`lerobot_fold.learn.tcn_task`; ``--tcn_weights``, default the weights shipped for the fold);
+  embedding (`lerobot_fold.learn.tcn_task`; ``--tcn_model``, default the TCN shipped for the fold);
 - ``oracle``: the ablation, plate-to-anchor relations from simulator state against the scripted
   demonstrator's (`lerobot_fold.learn.fold_task`; evaluate with ``--env.graph_state=oracle``).
 
