@@ -173,7 +173,9 @@ def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path,
     assert model == cell / "model" and [s[1] for s in steps] == ["record", "train"]
     assert "--task=mid_fold" in steps[0] and "--episodes=1" in steps[0] and f"--output_dir={model}" in steps[1]
     (cell / "data" / "executions" / "meta").mkdir(parents=True)
-    (cell / "data" / "executions" / "meta" / "info.json").write_text("{}")
+    (cell / "data" / "executions" / "meta" / "info.json").write_text("{}")  # LeRobot writes it at creation
+    assert [s[1] for s in tcn_model_commands("mid_fold", cell, BIN)[1]] == ["record", "train"]  # cut off
+    (cell / "data" / "recorded.json").write_text("{}")  # what `record` writes once both datasets are done
     assert [s[1] for s in tcn_model_commands("mid_fold", cell, BIN)[1]] == ["train"]  # the recording is kept
     (cell / "model").mkdir()
     (cell / "model" / "model.safetensors").write_bytes(b"")
@@ -199,3 +201,7 @@ def test_report_only_writes_the_finished_cells_and_marks_the_rest_not_run(tmp_pa
     assert json.loads((tmp_path / "table1.json").read_text())["cells"][0]["episodes"] == episodes
     summary = next(line for line in (tmp_path / "results.md").read_text().splitlines() if line.startswith("| Summary"))
     assert summary.split(" | ")[1:4] == ["7/8", "7/8", "not run"]  # ours, the paper's, TCN (ours)
+    other = TableConfig(**{**vars(cfg), "iterations": 3})  # not the settings the cell ran with
+    with pytest.raises(ValueError, match="pass the flags it was run with") as error:
+        make_table(other)
+    assert "delete" not in str(error.value) and (folder / "cell.json").exists()  # it loses nothing

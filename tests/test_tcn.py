@@ -101,6 +101,8 @@ def test_lerobot_fold_tcn_records_trains_and_evaluates(tmp_path):
                 ["eval", f"--root={root}", f"--weights={out}"]):
         res = subprocess.run([str(tcn), *cmd], capture_output=True, text=True, timeout=1200)
         assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads((root / "recorded.json").read_text()) == {"demonstrations": str(root / "demonstrations"),
+                                                                 "executions": str(root / "executions")}
     train = json.loads((out / "train.json").read_text())
     assert train["episodes"] == {"demonstrations": 2, "executions": 2} and (out / "model.safetensors").exists()
     report = json.loads((out / "eval.json").read_text())

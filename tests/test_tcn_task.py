@@ -38,12 +38,13 @@ def test_the_lqr_model_recovers_a_quadratic_in_the_plate_pose_and_keeps_the_know
     np.testing.assert_allclose(model.evaluate(X, U), costs, atol=1e-5)
     np.testing.assert_allclose(model.C[:, 21:, 21:], np.broadcast_to(3.0 * np.eye(7), (T, 7, 7)))
     assert model.C[0, x_plate, x_plate] == pytest.approx(3.0, rel=1e-4)
-    joint = 3  # the joint angles are not in the model: only the floor's curvature, no slope
+    joint = 3  # the joint angles are not in the model: no curvature, no slope
     assert model.C[0, joint, joint] == 0.0 and model.c[0, joint] == 0.0
-    # a cost that only the joints explain leaves the pose model flat: nothing spurious to follow
+    # a cost the pose does not explain (a constant) leaves the pose model flat: nothing spurious to follow
     flat = TcnCost(np.zeros((T, 32)), "left_fold", TcnCostWeights(tcn=1.0, action=0.0)).model(
         X, U, np.full((N, T), 2.0))
-    np.testing.assert_allclose(flat.evaluate(X, U), 2.0, atol=0.05)
+    np.testing.assert_allclose(flat.evaluate(X, U), 2.0, atol=1e-4)
+    np.testing.assert_allclose(flat.C[:, x_plate, x_plate], 0.0, atol=1e-5)  # the PSD floor only
 
 
 def test_each_step_imitates_the_video_frame_of_its_time_and_the_lead_out_spreads_the_rest():
@@ -76,11 +77,43 @@ def test_the_tcn_transform_costs_the_frame_before_the_action():
     assert float(after["tcn_embedding"].abs().sum()) == 0  # the next frame was embedded
 
 
+def test_the_video_is_embedded_frame_by_frame_from_its_rgb_camera_and_its_depth_stream_is_left_out(tmp_path):
+    from lerobot.datasets import LeRobotDataset
+
+    from lerobot_fold.baselines.tcn import TCN, TCNConfig, embed
+    from lerobot_fold.baselines.tcn_data import tcn_frame
+    from lerobot_fold.learn.tcn_task import demonstration_embeddings
+
+    shape = (24, 32)
+    features = {"action": {"dtype": "float32", "shape": (7,), "names": None},
+                "observation.images.demo": {"dtype": "image", "shape": (*shape, 3),
+                                            "names": ["height", "width", "channels"]},
+                "observation.images.demo_depth": {"dtype": "image", "shape": (*shape, 1),
+                                                  "names": ["height", "width", "channels"]}}
+    ds = LeRobotDataset.create("local/tcn_video", 10, root=tmp_path / "video", features=features, use_videos=False)
+    rng = np.random.default_rng(0)
+    videos = [rng.integers(0, 255, (n, *shape, 3), dtype=np.uint8) for n in (4, 3)]
+    for video in videos:
+        for rgb in video:
+            ds.add_frame({"action": np.zeros(7, np.float32), "task": "fold", "observation.images.demo": rgb,
+                          "observation.images.demo_depth": rng.integers(0, 9000, (*shape, 1), dtype=np.uint16)})
+        ds.save_episode()
+    ds.finalize()
+    model = TCN(TCNConfig(image_height=16, image_width=24)).eval()
+    z = demonstration_embeddings(model, "local/tcn_video", tmp_path / "video", episode=1)
+    want = embed(model, np.stack([tcn_frame(rgb, 16, 24) for rgb in videos[1]]))
+    assert z.shape == (3, model.config.embedding_dim)
+    np.testing.assert_allclose(z, want, atol=1e-5)  # episode 1's frames, in order, from the RGB camera
+    with pytest.raises(ValueError, match="2 episode"):
+        demonstration_embeddings(model, "local/tcn_video", tmp_path / "video", episode=2)
+
+
 def test_cost_tcn_without_shipped_weights_names_how_to_make_them(tmp_path):
     from lerobot_fold.baselines.tcn import shipped_tcn
 
-    with pytest.raises(FileNotFoundError, match="lerobot-fold-tcn record --task=mid_fold"):
+    with pytest.raises(FileNotFoundError, match="lerobot-fold-tcn record --task=mid_fold") as error:
         shipped_tcn("mid_fold")
+    assert "--tcn_model=<folder>" in str(error.value)  # the flag lerobot-fold-train takes
     res = subprocess.run([str(BIN / "lerobot-fold-train"), "--cost=graph", f"--tcn_model={tmp_path}"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode != 0 and "--tcn_model belongs to --cost=tcn" in res.stderr

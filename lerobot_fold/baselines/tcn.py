@@ -211,5 +211,5 @@ def shipped_tcn(task: str) -> Path:
         raise FileNotFoundError(f"no TCN weights ship for {task} (shipped: {have}): record and train them with "
                                 f"lerobot-fold-tcn record --task={task} --root=data/tcn_{task} and lerobot-fold-tcn "
                                 f"train --root=data/tcn_{task} --output_dir=<folder>, then pass "
-                                "--tcn_weights=<folder>")
+                                "--tcn_model=<folder> to lerobot-fold-train")
     return folder

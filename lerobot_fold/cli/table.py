@@ -164,15 +164,17 @@ def _in_repo(path: str) -> Path:
     return p if p.is_absolute() or p.exists() else REPO / p
 
 
-def _finished(folder: Path, settings: dict) -> dict | None:
-    """The cell recorded in ``folder`` (None if there is none yet); one run with other settings is refused."""
+def _finished(folder: Path, settings: dict, report_only: bool = False) -> dict | None:
+    """The cell recorded in ``folder`` (None if there is none yet); one run with other settings is refused
+    (``report_only``: the error asks for the flags the cell ran with, never to delete it)."""
     done = folder / "cell.json"
     if not done.exists():
         return None
     cell = json.loads(done.read_text())
     if cell.get("extra", {}).get("settings", settings) != settings:
-        raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: delete "
-                         "it to run it again, or use another --output_dir")
+        todo = ("pass the flags it was run with (--shipped, --iterations, --garment, --variation, ...) to "
+                "--report_only=true" if report_only else "delete it to run it again, or use another --output_dir")
+        raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: {todo}")
     return cell
 
 
@@ -187,8 +189,10 @@ def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = Fal
     """The TCN a tcn cell's training costs with, and the commands still to run to have it: the weights
     shipped for ``fold`` (none to run), else ``lerobot-fold-tcn record`` (the paper's 8 + 8 two-view
     episodes; 1 + 1 with ``quick``) into ``folder/data`` and ``train`` into ``folder/model``; what is
-    already there is kept (a recording cut off is recorded again: `run_cell` clears it first)."""
+    already there is kept, a recording only once `record` marked it complete (one cut off is recorded
+    again: `run_cell` clears it first)."""
     from lerobot_fold.baselines.tcn import SHIPPED_WEIGHTS
+    from lerobot_fold.cli.tcn import RECORDED
 
     if (SHIPPED_WEIGHTS / fold / "model.safetensors").exists():
         return SHIPPED_WEIGHTS / fold, []
@@ -196,7 +200,7 @@ def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = Fal
     if (model / "model.safetensors").exists():
         return model, []
     steps = []
-    if not (data / "executions" / "meta" / "info.json").exists():
+    if not (data / RECORDED).exists():
         steps.append([tcn, "record", f"--task={fold}", f"--root={data}"] + (["--episodes=1"] if quick else []))
     steps.append([tcn, "train", f"--root={data}", f"--output_dir={model}"] + (["--steps=5"] if quick else []))
     return model, steps
@@ -374,7 +378,7 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
 def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
     t0 = time.perf_counter()
     if cfg.report_only:
-        found = (_finished(Path(spec.folder), cell_settings(spec)) for spec in cell_specs(cfg))
+        found = (_finished(Path(spec.folder), cell_settings(spec), report_only=True) for spec in cell_specs(cfg))
         cells = [cell for cell in found if cell is not None]
     else:
         cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)

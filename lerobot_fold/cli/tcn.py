@@ -66,6 +66,9 @@ class TrainConfig:
     device: str = "cpu"
 
 
+RECORDED = "recorded.json"  # written by `record` once both datasets are complete
+
+
 @dataclass
 class EvalConfig:
     """Args: root: `record`'s output; weights: a `train` output_dir; output: the report (JSON)."""
@@ -86,6 +89,7 @@ def record(cfg: RecordConfig) -> dict:
                                             cameras=VIEWS, image_width=cfg.image_width,
                                             image_height=cfg.image_height, depth=False))
         out[name] = str(root)
+    (Path(cfg.root) / RECORDED).write_text(json.dumps(out, indent=2))  # both datasets are complete
     return out
 
 

@@ -27,7 +27,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 
 from lerobot_fold.baselines.tcn import TCN, embed, tcn_reward
-from lerobot_fold.baselines.tcn_data import tcn_frame
+from lerobot_fold.baselines.tcn_data import multiview_episodes, tcn_frame
 from lerobot_fold.geometry.action import ACTION_DIM
 from lerobot_fold.learn.graph_task import DemoGraph, StgGraphTransform, fold_imitation, imitation_task
 from lerobot_fold.pilqr.cost import QuadraticCost, fit_quadratic_cost
@@ -110,21 +110,22 @@ class TcnCostTransform(StgGraphTransform):
 
 def demonstration_embeddings(model: TCN, repo_id: str, root: str | Path, episode: int = 0) -> np.ndarray:
     """The embedding [N, D] of every frame of episode ``episode`` of the demonstration dataset at
-    ``root`` (its one camera: the demonstrator's)."""
+    ``root`` (its one RGB camera: the demonstrator's; depth streams are left out)."""
     from lerobot_fold.utils.datasets import open_local_dataset
 
     ds = open_local_dataset(repo_id, root)
-    cameras = [k for k in ds.meta.features if k.startswith("observation.images.")]
+    cameras = [k for k, f in ds.meta.features.items() if k.startswith("observation.images.")
+               and f.get("dtype") in ("video", "image") and tuple(f["shape"])[-1] == 3]
     if len(cameras) != 1:
-        raise ValueError(f"the demonstration at {root} has cameras {cameras}: the TCN cost embeds one video")
+        raise ValueError(f"the demonstration at {root} has RGB cameras {cameras}: the TCN cost embeds one video, "
+                         "the demonstrator's (record it with one camera)")
     if not 0 <= episode < ds.meta.total_episodes:
         raise ValueError(f"the demonstration at {root} has {ds.meta.total_episodes} episode(s), not --demo.episode"
                          f"={episode}")
-    start, stop = (int(ds.meta.episodes[k][episode]) for k in ("dataset_from_index", "dataset_to_index"))
     c = model.config
-    frames = np.stack([tcn_frame((ds[i][cameras[0]].permute(1, 2, 0).numpy() * 255).round().clip(0, 255)
-                                 .astype(np.uint8), c.image_height, c.image_width) for i in range(start, stop)])
-    return embed(model, frames)
+    (frames,) = multiview_episodes(repo_id, root, (cameras[0].removeprefix("observation.images."),),
+                                   c.image_height, c.image_width, progress=False, episodes=[episode])
+    return embed(model, frames[:, 0])
 
 
 def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: TcnCostWeights,
@@ -133,10 +134,10 @@ def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: Tcn
     demonstration video's N frames (`demonstration_embeddings`), ``demo`` is the same video's graph (for
     the timeline, the robot's start and the initial controller: `fold_imitation`, whose keyword
     arguments ``imitation`` are)."""
-    setup = fold_imitation(demo, init_std, **imitation)
     if len(z_video) != len(demo):
         raise ValueError(f"the demonstration's embeddings cover {len(z_video)} frames and its graph {len(demo)}: "
                          "embed the same episode that was encoded")
+    setup = fold_imitation(demo, init_std, **imitation)
     loss = TcnCost(np.asarray(z_video)[setup.video_frame], demo.task, weights)
 
     def transform():
