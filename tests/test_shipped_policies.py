@@ -1,5 +1,6 @@
 """The learned refined-STG policies shipped under policies/pretrained/refined_stg/<fold>: LeRobot
-pretrained folders that read pixels through their `stg_encoder` step, and fold in `lerobot-eval`."""
+pretrained folders that read pixels through their `stg_encoder` step, and fold in `lerobot-eval`; the
+baselines' (pure STG, TCN) beside them, each from the same recipe and budget."""
 
 import json
 import os
@@ -64,3 +65,22 @@ def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
     refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
     assert card["cost"] == "stg" and refined["cost"] == "graph"
     assert card["rollouts_used"] == refined["rollouts_used"] and card["init"] == refined["init"]
+
+
+@pytest.mark.parametrize("fold", FOLDS)
+def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_learned_from(fold):
+    """Table I's TCN column: the refined run's recipe and budget, its cost the TCN reward (--cost=tcn)
+    under the TCN weights shipped for the fold."""
+    from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+
+    path = ROOT / "policies" / "pretrained" / "tcn" / fold
+    cfg = StgPilqrConfig.from_pretrained(path)
+    assert cfg.task == fold and cfg.graph_source == "perception"
+    assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
+    card = json.loads((path / "train_summary.json").read_text())
+    refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
+    assert card["cost"] == "tcn" and card["rollouts_used"] == refined["rollouts_used"]
+    assert card["init"] == refined["init"] and card["horizon"] == refined["horizon"]
+    assert (ROOT / card["tcn_model"]).resolve() == shipped_tcn(fold).resolve()
+    assert load_tcn(shipped_tcn(fold)).config.embedding_dim == 32  # the paper's
