@@ -25,19 +25,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot_fold.baselines.tcn import TCN, alignment_error, embed, load_tcn, shipped_tcn
+from lerobot_fold.baselines.tcn import TCN, alignment_error, embed, load_tcn, phase_error, shipped_tcn
 from lerobot_fold.baselines.tcn_data import multiview_episodes
 from lerobot_fold.learn.graph_task import DemoGraph
 from lerobot_fold.learn.tcn_task import demonstration_embeddings
 from lerobot_fold.stg.cost import graph_cost
-
-
-def phase_error(distance: np.ndarray) -> float:
-    """Mean |phase of the nearest demonstration frame - the execution frame's phase| of a distance
-    matrix [N demonstration frames, M execution frames]."""
-    n, m = distance.shape
-    nearest = np.argmin(distance, axis=0)
-    return float(np.abs(nearest / (n - 1) - np.arange(m) / (m - 1)).mean())
 
 
 def eq1_distances(demo: DemoGraph, execution: DemoGraph, refined: bool) -> np.ndarray:
@@ -51,18 +43,18 @@ def eq1_distances(demo: DemoGraph, execution: DemoGraph, refined: bool) -> np.nd
     return out
 
 
-def encoded(root: Path, repo_id: str, work: Path, task: str) -> Path:
-    """``root`` if it is STG-encoded, else its encoding in ``work`` (made once)."""
+def encoded(root: Path, repo_id: str, work: Path, task: str) -> tuple[Path, str]:
+    """``root`` and ``repo_id`` if it is STG-encoded, else its encoding in ``work`` (made once) and its repo id."""
     from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset, is_stg_encoded
     from lerobot_fold.stg.sources import GraphSourceConfig
 
     info = json.loads((root / "meta" / "info.json").read_text())
     if is_stg_encoded(info["features"]):
-        return root
+        return root, repo_id
     out = work / f"{root.name}_stg"
     if not out.exists():
         encode_dataset(repo_id, root, out, f"{repo_id}_stg", EncodeOptions(task=task, graph=GraphSourceConfig(task=task)))
-    return out
+    return out, f"{repo_id}_stg"
 
 
 def main() -> None:
@@ -83,7 +75,7 @@ def main() -> None:
 
         record_expert_dataset(RecordingSpec(repo_id=args.executions_repo_id, root=args.executions, task=args.task,
                                             embodiment="robot", episodes=8, seed0=0, cameras=("workspace",)))
-    executions = encoded(args.executions, args.executions_repo_id, args.work, args.task)
+    executions, executions_stg_id = encoded(args.executions, args.executions_repo_id, args.work, args.task)
     demo = DemoGraph.from_dataset(args.demo_repo_id, args.demo, 0, task=args.task)
     folder = args.tcn or shipped_tcn(args.task)
     trained = load_tcn(folder)
@@ -96,7 +88,7 @@ def main() -> None:
                                 c.image_width, progress=False)
     rows = {"tcn": [], "tcn_untrained": [], "stg": [], "refined_stg": []}
     for episode, video in enumerate(frames):
-        graph = DemoGraph.from_dataset(f"{args.executions_repo_id}_stg", executions, episode, task=args.task)
+        graph = DemoGraph.from_dataset(executions_stg_id, executions, episode, task=args.task)
         rows["tcn"].append(alignment_error(z_demo["trained"], embed(trained, video[:, 0])))
         rows["tcn_untrained"].append(alignment_error(z_demo["untrained"], embed(untrained, video[:, 0])))
         rows["stg"].append(phase_error(eq1_distances(demo, graph, refined=False)))

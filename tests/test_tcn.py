@@ -11,6 +11,7 @@ from lerobot_fold.baselines.tcn import (
     TCNTrainConfig,
     alignment_error,
     embed,
+    phase_error,
     sample_triplets,
     spatial_softmax,
     tcn_reward,
@@ -68,6 +69,16 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+def test_the_phase_error_is_zero_when_aligned_two_thirds_for_a_reversed_clock_and_names_a_short_side():
+    demo, execution = np.linspace(0, 1, 5), np.linspace(0, 1, 3)
+    assert phase_error(np.abs(demo[:, None] - execution[None])) == 0.0  # every frame finds its own time
+    assert phase_error(np.abs(demo[::-1, None] - execution[None])) == pytest.approx(2 / 3)  # |1 - 2s|, s = 0, 1/2, 1
+    z_demo, z_exec = demo[:, None] * np.ones(4), execution[:, None] * np.ones(4)
+    assert alignment_error(z_demo, z_exec) == 0.0 and alignment_error(z_demo[::-1], z_exec) == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="demonstration 1, execution 3"):
+        phase_error(np.zeros((1, 3)))
 
 
 def test_a_trained_tcn_aligns_another_view_in_time(one_thread):

@@ -168,14 +168,20 @@ def embed(model: TCN, frames: np.ndarray, batch: int = 64, device: str = "cpu") 
     return np.concatenate(out) if out else np.zeros((0, model.config.embedding_dim), np.float32)
 
 
+def phase_error(distance: np.ndarray) -> float:
+    """Mean |phase of the nearest demonstration frame - the execution frame's own phase| over the
+    execution, from a distance matrix [N demonstration frames, M execution frames]; phases in [0, 1]
+    (0: aligned; about 1/3 for a representation that carries no time)."""
+    n, m = distance.shape
+    if n < 2 or m < 2:
+        raise ValueError(f"alignment needs two frames or more on each side (demonstration {n}, execution {m})")
+    nearest = np.argmin(distance, axis=0)
+    return float(np.abs(nearest / (n - 1) - np.arange(m) / (m - 1)).mean())
+
+
 def alignment_error(z_demo: np.ndarray, z_exec: np.ndarray) -> float:
-    """Mean |phase of the nearest demonstration embedding - the execution frame's own phase| over the
-    execution, phases in [0, 1] (0: aligned; about 1/3 for embeddings that carry no time)."""
-    if len(z_demo) < 2 or len(z_exec) < 2:
-        raise ValueError(f"alignment needs two frames or more on each side (demonstration {len(z_demo)}, "
-                         f"execution {len(z_exec)})")
-    nearest = np.argmin(((z_exec[:, None, :] - z_demo[None, :, :]) ** 2).sum(-1), axis=1)
-    return float(np.abs(nearest / (len(z_demo) - 1) - np.arange(len(z_exec)) / (len(z_exec) - 1)).mean())
+    """`phase_error` under the embedding's squared distance (the TCN reward's term)."""
+    return phase_error(((z_demo[:, None, :] - z_exec[None, :, :]) ** 2).sum(-1))
 
 
 def save_tcn(model: TCN, folder: Path) -> Path:
