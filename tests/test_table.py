@@ -168,6 +168,8 @@ def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path,
     (shipped / "left_fold" / "model.safetensors").write_bytes(b"")
     monkeypatch.setattr(tcn, "SHIPPED_WEIGHTS", shipped)
     assert tcn_model_commands("left_fold", tmp_path / "cell", BIN) == (shipped / "left_fold", [])
+    shorts_model, shorts = tcn_model_commands("left_fold", tmp_path / "shorts", BIN, garment="shorts")
+    assert shorts_model == tmp_path / "shorts" / "model" and "--garment=shorts" in shorts[0]  # shipped: T-shirt
     cell = tmp_path / "cell"
     model, steps = tcn_model_commands("mid_fold", cell, BIN, quick=True)
     assert model == cell / "model" and [s[1] for s in steps] == ["record", "train"]

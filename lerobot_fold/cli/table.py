@@ -185,23 +185,26 @@ def cell_settings(spec: CellSpec) -> dict:
     return kept | set_conditions(spec.garment, spec.variation)
 
 
-def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = False) -> tuple[Path, list[list[str]]]:
+def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = False,
+                       garment: str = "tshirt") -> tuple[Path, list[list[str]]]:
     """The TCN a tcn cell's training costs with, and the commands still to run to have it: the weights
-    shipped for ``fold`` (none to run), else ``lerobot-fold-tcn record`` (the paper's 8 + 8 two-view
-    episodes; 1 + 1 with ``quick``) into ``folder/data`` and ``train`` into ``folder/model``; what is
+    shipped for ``fold`` (none to run; they are the T-shirt's), else ``lerobot-fold-tcn record`` (the
+    paper's 8 + 8 two-view episodes of ``garment``; 1 + 1 with ``quick``) into ``folder/data`` and
+    ``train`` into ``folder/model``; what is
     already there is kept, a recording only once `record` marked it complete (one cut off is recorded
     again: `run_cell` clears it first)."""
     from lerobot_fold.baselines.tcn import SHIPPED_WEIGHTS
     from lerobot_fold.cli.tcn import RECORDED
 
-    if (SHIPPED_WEIGHTS / fold / "model.safetensors").exists():
+    if garment == "tshirt" and (SHIPPED_WEIGHTS / fold / "model.safetensors").exists():
         return SHIPPED_WEIGHTS / fold, []
     data, model, tcn = folder / "data", folder / "model", str(bin_dir / "lerobot-fold-tcn")
     if (model / "model.safetensors").exists():
         return model, []
     steps = []
     if not (data / RECORDED).exists():
-        steps.append([tcn, "record", f"--task={fold}", f"--root={data}"] + (["--episodes=1"] if quick else []))
+        steps.append([tcn, "record", f"--task={fold}", f"--root={data}", f"--garment={garment}"]
+                     + (["--episodes=1"] if quick else []))
     steps.append([tcn, "train", f"--root={data}", f"--output_dir={model}"] + (["--steps=5"] if quick else []))
     return model, steps
 
@@ -234,7 +237,7 @@ def run_cell(spec: CellSpec) -> dict:
         if any(train_dir.glob("checkpoints/iteration_*")):
             cmd.append("--resume=true")
         if spec.method == "tcn":
-            model, steps = tcn_model_commands(spec.fold, folder / "tcn", bin_dir, spec.quick)
+            model, steps = tcn_model_commands(spec.fold, folder / "tcn", bin_dir, spec.quick, spec.garment)
             for step in steps:
                 if step[1] == "record":
                     shutil.rmtree(folder / "tcn" / "data", ignore_errors=True)

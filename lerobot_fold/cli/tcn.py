@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import lerobot_fold  # noqa: F401
-from lerobot_fold.geometry.tasks import TASKS
+from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import require_at_least, require_choice
@@ -33,16 +33,18 @@ DEMO_SEED0, EXEC_SEED0 = 0, 100  # the executions' worlds are not the demonstrat
 @dataclass
 class RecordConfig:
     """Args: task: the fold; root: where the two datasets go (must not exist); episodes: per dataset
-    (the paper's 8); image_width, image_height: the recorded frames."""
+    (the paper's 8); image_width, image_height: the recorded frames; garment: the folded garment."""
 
     task: str = "left_fold"
     root: Path = Path("data/tcn_left_fold")
     episodes: int = 8
     image_width: int = 160
     image_height: int = 120
+    garment: str = "tshirt"
 
     def __post_init__(self):
         require_choice("--task", self.task, TASKS)
+        require_choice("--garment", self.garment, GARMENTS)
         require_at_least("RecordConfig", 1, episodes=self.episodes)
 
 
@@ -87,7 +89,7 @@ def record(cfg: RecordConfig) -> dict:
         record_expert_dataset(RecordingSpec(repo_id=f"local/tcn_{name}", root=root, task=cfg.task,
                                             embodiment=embodiment, episodes=cfg.episodes, seed0=seed0,
                                             cameras=VIEWS, image_width=cfg.image_width,
-                                            image_height=cfg.image_height, depth=False))
+                                            image_height=cfg.image_height, depth=False, garment=cfg.garment))
         out[name] = str(root)
     (Path(cfg.root) / RECORDED).write_text(json.dumps(out, indent=2))  # both datasets are complete
     return out
