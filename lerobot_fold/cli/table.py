@@ -190,9 +190,8 @@ def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = Fal
     """The TCN a tcn cell's training costs with, and the commands still to run to have it: the weights
     shipped for ``fold`` (none to run; they are the T-shirt's), else ``lerobot-fold-tcn record`` (the
     paper's 8 + 8 two-view episodes of ``garment``; 1 + 1 with ``quick``) into ``folder/data`` and
-    ``train`` into ``folder/model``; what is
-    already there is kept, a recording only once `record` marked it complete (one cut off is recorded
-    again: `run_cell` clears it first)."""
+    ``train`` into ``folder/model``. What is already there is kept, a recording only once `record`
+    marked it complete (one cut off is recorded again: `run_cell` clears it first)."""
     from lerobot_fold.baselines.tcn import SHIPPED_WEIGHTS
     from lerobot_fold.cli.tcn import RECORDED
 

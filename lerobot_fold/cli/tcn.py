@@ -28,6 +28,7 @@ from lerobot_fold.utils.validation import require_at_least, require_choice
 
 VIEWS = ("workspace", "demonstrator")
 DEMO_SEED0, EXEC_SEED0 = 0, 100  # the executions' worlds are not the demonstrations'
+RECORDED = "recorded.json"  # written by `record` once both datasets are complete
 
 
 @dataclass
@@ -66,9 +67,6 @@ class TrainConfig:
     image_height: int = 96
     image_width: int = 128
     device: str = "cpu"
-
-
-RECORDED = "recorded.json"  # written by `record` once both datasets are complete
 
 
 @dataclass
