@@ -51,20 +51,27 @@ def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     assert metrics["max_rewards"] == [1.0]  # all four sub-processes
 
 
-@pytest.mark.parametrize("fold", FOLDS)
-def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
-    """Table I's STG column (docs/results.md): each fold's, trained with the refined run's recipe and
-    budget, its cost every edge of the graph (--cost=stg)."""
+def _baseline_beside_refined(method: str, fold: str) -> tuple[dict, dict]:
+    """The training cards of the ``method`` baseline's shipped ``fold`` policy and of the refined one,
+    once the baseline loads as a pixel-reading policy of that fold."""
     from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
 
-    path = ROOT / "policies" / "pretrained" / "stg" / fold
+    path = ROOT / "policies" / "pretrained" / method / fold
     cfg = StgPilqrConfig.from_pretrained(path)
     assert cfg.task == fold and cfg.graph_source == "perception"
     assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
     card = json.loads((path / "train_summary.json").read_text())
     refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
-    assert card["cost"] == "stg" and refined["cost"] == "graph"
     assert card["rollouts_used"] == refined["rollouts_used"] and card["init"] == refined["init"]
+    return card, refined
+
+
+@pytest.mark.parametrize("fold", FOLDS)
+def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
+    """Table I's STG column (docs/results.md): each fold's, trained with the refined run's recipe and
+    budget, its cost every edge of the graph (--cost=stg)."""
+    card, refined = _baseline_beside_refined("stg", fold)
+    assert card["cost"] == "stg" and refined["cost"] == "graph"
 
 
 @pytest.mark.parametrize("fold", FOLDS)
@@ -72,15 +79,8 @@ def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_lear
     """Table I's TCN column: the refined run's recipe and budget, its cost the TCN reward (--cost=tcn)
     under the TCN weights shipped for the fold."""
     from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
-    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
 
-    path = ROOT / "policies" / "pretrained" / "tcn" / fold
-    cfg = StgPilqrConfig.from_pretrained(path)
-    assert cfg.task == fold and cfg.graph_source == "perception"
-    assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
-    card = json.loads((path / "train_summary.json").read_text())
-    refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
-    assert card["cost"] == "tcn" and card["rollouts_used"] == refined["rollouts_used"]
-    assert card["init"] == refined["init"] and card["horizon"] == refined["horizon"]
+    card, refined = _baseline_beside_refined("tcn", fold)
+    assert card["cost"] == "tcn" and card["horizon"] == refined["horizon"]
     assert (ROOT / card["tcn_model"]).resolve() == shipped_tcn(fold).resolve()
     assert load_tcn(shipped_tcn(fold)).config.embedding_dim == 32  # the paper's

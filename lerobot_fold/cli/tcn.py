@@ -136,27 +136,27 @@ def evaluate(cfg: EvalConfig) -> dict:
     data = _episodes(cfg.root, h, w)
     demo = data["demonstrations"][0][:, VIEWS.index("demonstrator")]
     execs = [e[:, VIEWS.index("workspace")] for e in data["executions"]]
-    errors = {name: [alignment_error(embed(net, demo), embed(net, e)) for e in execs]
-              for name, net in (("trained", model), ("untrained", untrained))}
+    z = {name: (embed(net, demo), [embed(net, e) for e in execs])  # each video embedded once per network
+         for name, net in (("trained", model), ("untrained", untrained))}
+    errors = {name: [alignment_error(z_demo, z_exec) for z_exec in z_execs] for name, (z_demo, z_execs) in z.items()}
     report = {"alignment_error_trained": float(np.mean(errors["trained"])),
               "alignment_error_untrained": float(np.mean(errors["untrained"])),
               "per_execution": errors, "executions": len(execs)}
     report["ratio_untrained_over_trained"] = report["alignment_error_untrained"] / max(report["alignment_error_trained"], 1e-9)
-    report |= _views_and_cost(model, data, demo, execs)
+    report |= _views_and_cost(model, data, *z["trained"])
     out = cfg.output or Path(cfg.weights) / "eval.json"
     Path(out).write_text(json.dumps(report, indent=2))
     return report
 
 
-def _views_and_cost(model, data: dict, demo: np.ndarray, execs: list[np.ndarray]) -> dict:
-    """What the trained embedding aligns across (the robot camera's executions against the first
-    demonstration filmed by the robot's own camera: another embodiment; against the first execution
-    filmed by the demonstrator camera: another view), and the TCN loss -R each execution sums against
-    the demonstration, beside the same execution's first frame held throughout."""
+def _views_and_cost(model, data: dict, z_demo: np.ndarray, z_execs: list[np.ndarray]) -> dict:
+    """What the trained embedding aligns across (the robot camera's executions ``z_execs`` against the
+    first demonstration filmed by the robot's own camera: another embodiment; against the first
+    execution filmed by the demonstrator camera: another view), and the TCN loss -R each execution sums
+    against the demonstration ``z_demo``, beside the same execution's first frame held throughout."""
     from lerobot_fold.baselines.tcn import alignment_error, embed, tcn_reward
     from lerobot_fold.stg.graph import resample_index
 
-    z_demo, z_execs = embed(model, demo), [embed(model, e) for e in execs]
     human_robot_camera = embed(model, data["demonstrations"][0][:, VIEWS.index("workspace")])
     robot_other_view = embed(model, data["executions"][0][:, VIEWS.index("demonstrator")])
     sums = {"execution": [], "hold_first_frame": []}

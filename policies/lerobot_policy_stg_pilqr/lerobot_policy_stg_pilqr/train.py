@@ -36,7 +36,6 @@ from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import (
-    GRAPH_COSTS,
     GRAPH_INITS,
     DemoGraph,
     GraphCostWeights,
@@ -50,11 +49,9 @@ from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.validation import require_choice
-from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
+from lerobot_policy_stg_pilqr.configuration_stg_pilqr import COSTS, StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
-
-COSTS = (*GRAPH_COSTS, "tcn", "oracle")
 
 
 @dataclass
