@@ -4,8 +4,20 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from lerobot_fold.geometry.action import ActionLimits, apply_delta_pose, delta_between
-from lerobot_fold.geometry.transforms import Pose, rotation_angle
+from lerobot_fold.geometry.action import (
+    ActionLimits,
+    apply_delta_pose,
+    delta_between,
+    frame_to_base,
+    quat_left_matrix,
+)
+from lerobot_fold.geometry.transforms import (
+    Pose,
+    axis_angle_matrix,
+    quat_from_matrix,
+    quat_multiply,
+    rotation_angle,
+)
 from lerobot_fold.sim.env import FoldEnv
 
 
@@ -68,6 +80,34 @@ def test_limits_clip_and_say_why():
     new, clipped = apply_delta_pose(low, down, limits)
     assert new.position[2] == pytest.approx(limits.workspace_low[2])
     assert any("workspace box" in c for c in clipped)
+
+
+@pytest.mark.parametrize("limit", [0.3, 0.05])  # 0.05 rad: the angular limit clips every step
+def test_a_board_frame_action_is_the_same_motion_in_the_base_frame(limit):
+    """frame_to_base: a step integrated in the board's frame and carried into the base frame lands where
+    the mapped action takes the base-frame pose (each quaternion in its w >= 0 form, as the env keeps the
+    commanded pose), through every sign of the quaternions and with the limits clipping; M is orthogonal."""
+    rng = np.random.default_rng(5)
+    q, b = rng.normal(size=4), rng.normal(size=4)
+    np.testing.assert_allclose(quat_left_matrix(q) @ b, quat_multiply(q, b), atol=1e-12)
+    board = Pose([0.45, -0.05, 0.02], quat_from_matrix(axis_angle_matrix([0, 0, 1], 2.9)))
+    limits = ActionLimits(max_angular_step=limit)
+    in_board = Pose([0.1, 0.2, 0.3], quat_from_matrix(axis_angle_matrix([1, 0, 0], 2.5)))  # inside the box
+    signs = set()
+    for _ in range(40):
+        a = np.concatenate([rng.normal(size=3) * 0.02, rng.normal(size=4) * 0.3])
+        base = board @ in_board  # w >= 0, as the env's commanded pose
+        M = frame_to_base(board, base.quat)
+        np.testing.assert_allclose(M.T @ M, np.eye(7), atol=1e-12)
+        signs.add(float(np.sign(M[3, 3] * board.quat[0])))
+        moved, clipped_board = apply_delta_pose(in_board, a, limits)
+        sent, clipped_base = apply_delta_pose(base, M @ a, limits)
+        want = board @ moved
+        np.testing.assert_allclose(sent.position, want.position, atol=1e-12)
+        assert rotation_angle(sent.rotation, want.rotation) < 1e-6  # arccos's resolution near 1
+        assert len(clipped_board) == len(clipped_base)
+        in_board = Pose(moved.position, quat_from_matrix(moved.rotation))
+    assert signs == {1.0, -1.0}  # both signs were needed
 
 
 def test_clipped_step_is_reported_by_the_env(env):

@@ -136,6 +136,36 @@ def test_the_rollout_transform_pairs_the_cost_with_the_state_before_the_action(s
         assert torch.equal(crashed[key], before[key]), key
 
 
+def test_a_board_frame_controller_is_sent_in_the_base_frame_and_keeps_its_own_action(synthetic_graph):
+    """action_frame=board: the env gets M(board, plate) u (`frame_to_base`), the rollout keeps u; the
+    video's initial controller is then the demonstration's own board-frame deltas."""
+    from types import SimpleNamespace
+
+    import torch
+    from tensordict import TensorDict
+
+    from lerobot_fold.geometry.action import frame_to_base
+    from lerobot_fold.learn.graph_task import StgGraphTransform
+
+    demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
+    loss = GraphCost(demo, GraphCostWeights(graph=10.0, action=1.0))
+    board = Pose([0.42, 0.03, 0.0], quat_from_matrix(axis_angle_matrix([0, 0, 1], -0.12)))
+    plate = quat_from_matrix(axis_angle_matrix([1, 0, 0], 2.8))
+    u = np.random.default_rng(2).normal(size=7) * 0.01
+    td = TensorDict({"action": torch.tensor(u), "agent_pos": torch.tensor(np.r_[np.zeros(9), plate])}, batch_size=[])
+    transform = StgGraphTransform(loss, action_frame="board")
+    with pytest.raises(RuntimeError, match="before any reset"):
+        transform.inv(td)
+    transform.encoder = SimpleNamespace(board_pose=board)
+    sent = transform.inv(td)
+    np.testing.assert_allclose(sent["action"].numpy(), frame_to_base(board, plate) @ u, atol=1e-12)
+    np.testing.assert_array_equal(td["action"].numpy(), u)
+    base = StgGraphTransform(loss)
+    base.encoder = transform.encoder
+    np.testing.assert_array_equal(base.inv(td)["action"].numpy(), u)
+    np.testing.assert_allclose(video_actions(demo, None), video_actions(demo, Pose(np.zeros(3), [1, 0, 0, 0])))
+
+
 def test_a_half_turn_keeps_its_quaternion_sign_in_the_demonstrations_hemisphere(synthetic_graph):
     """The right fold turns the plate about 180 degrees of yaw: with w >= 0 its quaternion flips sign
     at w = 0 (a jump of 2 in ||q - q^E||); in the hemisphere of `quat_reference_of` it is continuous."""

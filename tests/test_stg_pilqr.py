@@ -130,6 +130,43 @@ def test_policy_round_trip_and_mean_action(tmp_path):
         pre({"observation.state": torch.tensor(agent, dtype=torch.float32)})
 
 
+def test_a_board_frame_policy_sends_its_action_through_the_perceived_board(tmp_path):
+    """action_frame=board: the policy's u = M(board) (K x + k) for each batch entry's perceived board,
+    the saved folder keeps the frame, and the likelihood of a base-frame action is the board-frame one."""
+    from lerobot_fold.geometry.action import frame_to_base
+    from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, quat_from_matrix
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+    from lerobot_policy_stg_pilqr.keys import BOARD_POSE, PILQR_STATE
+    from lerobot_policy_stg_pilqr.train import save_policy
+
+    tvlg, _ = _policy(tmp_path)
+    path = save_policy(tvlg, tmp_path / "board", "mid_fold", "graph", action_frame="board")
+    assert StgPilqrConfig.from_pretrained(path).action_frame == "board"
+    policy = StgPilqrPolicy.from_pretrained(path)
+    boards = [Pose([0.4, 0.03, 0.0], quat_from_matrix(axis_angle_matrix([0, 0, 1], yaw))) for yaw in (0.15, -0.1)]
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=(2, FOLD_STATE_DIM))
+    plates = [quat_from_matrix(axis_angle_matrix([1, 0, 0], angle)) for angle in (0.3, 2.9)]
+    batch = {PILQR_STATE: torch.tensor(x, dtype=torch.float32),
+             "observation.state": torch.tensor(np.stack([np.r_[np.zeros(9), q] for q in plates]), dtype=torch.float32),
+             BOARD_POSE: torch.tensor(np.stack([np.r_[b.position, b.quat] for b in boards]), dtype=torch.float32)}
+    u = policy.action_at(2, batch).numpy()
+    maps = [frame_to_base(board, q) for board, q in zip(boards, plates, strict=True)]
+    for i, M in enumerate(maps):
+        np.testing.assert_allclose(u[i], M @ tvlg.act(2, x[i]), atol=1e-5)
+    assert not np.allclose(u[0], tvlg.act(2, x[0]), atol=1e-4)
+    base = StgPilqrPolicy.from_tvlg(StgPilqrConfig(horizon=5), tvlg)
+    nll_base, _ = base.forward({**batch, "frame_index": torch.tensor([2, 2]),
+                                "action": torch.tensor(np.stack([tvlg.act(2, xi) + 0.01 for xi in x]))})
+    sent = np.stack([M @ (tvlg.act(2, xi) + 0.01) for M, xi in zip(maps, x, strict=True)])
+    nll_board, _ = policy.forward({**batch, "frame_index": torch.tensor([2, 2]), "action": torch.tensor(sent)})
+    assert float(nll_board) == pytest.approx(float(nll_base), rel=1e-4)
+    with pytest.raises(KeyError, match="board_pose"):
+        policy.action_at(0, {PILQR_STATE: batch[PILQR_STATE]})
+    with pytest.raises(ValueError, match="graph_source=perception"):
+        StgPilqrConfig(horizon=5, graph_source="oracle", action_frame="board")
+
+
 def test_policy_config_refuses_wrong_shapes():
     from lerobot_policy_stg_pilqr import StgPilqrConfig
 

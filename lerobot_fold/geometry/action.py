@@ -3,7 +3,8 @@
 Action a = (dx, dy, dz, dq1, dq2, dq3, dq4): the commanded plate pose moves as p_t = p_{t-1} + dp,
 the quaternion (w, x, y, z) is renormalised (and kept in the hemisphere of the previous one).
 Positions in metres and the plate frame's quaternion, both in the robot's base frame, as a UR5 is
-commanded (paper Sec. III-C).
+commanded (paper Sec. III-C). A policy may compute its action in another frame F whose pose it
+knows (the board it perceives) and send it as `frame_to_base` maps it: the same motion in the base frame.
 """
 
 from __future__ import annotations
@@ -12,11 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_fold.geometry.transforms import Pose, rotation_angle, slerp
+from lerobot_fold.geometry.transforms import Pose, quat_multiply, rotation_angle, slerp
 from lerobot_fold.utils.validation import require_positive, require_vector
 
 ACTION_NAMES = ("delta_x", "delta_y", "delta_z", "delta_qw", "delta_qx", "delta_qy", "delta_qz")
 ACTION_DIM = len(ACTION_NAMES)
+# Where a policy's delta pose is expressed: the robot's base frame (sent as it is), or the board the
+# robot perceives at the episode's first frame (`frame_to_base` turns it into the base frame's).
+ACTION_FRAMES = ("base", "board")
 
 
 @dataclass(frozen=True)
@@ -102,3 +106,29 @@ def delta_between(a: Pose, b: Pose) -> np.ndarray:
     """The action that moves commanded pose ``a`` to ``b`` (quaternion in ``a``'s hemisphere)."""
     qb = b.quat if b.quat @ a.quat >= 0 else -b.quat
     return np.concatenate([b.position - a.position, qb - a.quat])
+
+
+def quat_left_matrix(q: np.ndarray) -> np.ndarray:
+    """L(q) [4, 4] with L(q) b = q ⊗ b (`quat_multiply`) for every quaternion b."""
+    w, x, y, z = np.asarray(q, dtype=float)
+    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+
+
+def frame_to_base(frame: Pose, plate_quat: np.ndarray) -> np.ndarray:
+    """M [7, 7] that turns a delta pose expressed in frame F (``frame`` = T_base_F) into the same motion's
+    base-frame action, for a plate whose base-frame quaternion is ``plate_quat``: dp_base = R_F dp_F and
+    dq_base = s q_F ⊗ dq_F.
+
+    A quaternion delta is added to the plate's quaternion in its w >= 0 form (`apply_delta_pose` on the
+    commanded pose) and the sum normalised; in F the same holds for the plate's quaternion in F. Since
+    q_base = ±q_F ⊗ q_in_F is linear in q_in_F, and left-multiplying by a unit quaternion keeps norms,
+    hemispheres and rotation angles, the step integrates (and the step limits clip) alike in both frames;
+    s = ±1 is the sign that relates the two w >= 0 forms (from ``plate_quat``). M is orthogonal (M.T maps
+    back), so ‖u‖ and Gaussian exploration are the same in either frame. The workspace box stays a
+    base-frame box."""
+    q = np.asarray(frame.quat, dtype=float)
+    in_frame = quat_multiply(q * [1.0, -1.0, -1.0, -1.0], np.asarray(plate_quat, dtype=float))
+    M = np.zeros((ACTION_DIM, ACTION_DIM))
+    M[:3, :3] = frame.rotation
+    M[3:, 3:] = quat_left_matrix(q) * (1.0 if in_frame[0] >= 0 else -1.0)
+    return M

@@ -27,7 +27,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 from torchrl.envs import ExcludeTransform, Transform
 
-from lerobot_fold.geometry.action import ACTION_DIM, ACTION_NAMES, delta_between
+from lerobot_fold.geometry.action import ACTION_DIM, ACTION_FRAMES, ACTION_NAMES, delta_between, frame_to_base
+from lerobot_fold.geometry.layout import AGENT_POS
 from lerobot_fold.geometry.transforms import Pose, slerp
 from lerobot_fold.learn.rollout_env import TrainingRollout, fold_rollout_record
 from lerobot_fold.pilqr.cost import QuadraticCost
@@ -284,15 +285,21 @@ class StgGraphTransform(Transform):
     step's cost reads). The reward of step t is the loss of the state x_t before the action and of
     u_t (as PILQR pairs them); a NaN reward from the env (a crashed rollout) stays NaN and the last
     graph is repeated. One env, unbatched.
+
+    ``action_frame="board"``: the controller's action is a delta pose in the board frame the camera
+    perceives at the reset; the env is sent the same motion in the base frame (`frame_to_base`), and
+    the rollout keeps the controller's action.
     """
 
     def __init__(self, cost: GraphCost, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16,
-                 quat_reference=(1.0, 0.0, 0.0, 0.0)):
+                 quat_reference=(1.0, 0.0, 0.0, 0.0), action_frame: str = "base"):
+        require_choice("action_frame", action_frame, ACTION_FRAMES)
         self.keys = _gym_keys(camera)
         self.quat_reference = tuple(quat_reference)
         out = [*STATE_KEYS, "stg_ee", "stg_quat", "stg_board"]
         super().__init__(in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"], out_keys=out)
         self.cost, self.fps, self.n_cloth = cost, fps, n_cloth
+        self.action_frame = action_frame
         self.encoder: StgEncoder | None = None
 
     def _encode(self, td: TensorDictBase) -> TensorDictBase:
@@ -317,6 +324,18 @@ class StgGraphTransform(Transform):
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         self.encoder = None
         return self._encode(tensordict_reset)
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """The controller's board-frame action as the base-frame action the env takes (`frame_to_base`
+        through the board perceived at the reset, at the plate's current quaternion)."""
+        if self.action_frame == "base":
+            return tensordict
+        if self.encoder is None:
+            raise RuntimeError("a board-frame action before any reset: no board has been perceived yet")
+        plate = tensordict["agent_pos"].double().numpy()[AGENT_POS["plate_quat"]]
+        M = frame_to_base(self.encoder.board_pose, plate)
+        action = tensordict["action"]
+        return tensordict.set("action", torch.as_tensor(M @ action.double().numpy(), dtype=action.dtype))
 
     def step_cost(self, t: int, tensordict: TensorDictBase, u: np.ndarray) -> float:
         """l_t of the observation ``tensordict`` (the state x_t before the action) and the action u_t."""
@@ -344,13 +363,15 @@ class StgGraphTransform(Transform):
         return observation_spec
 
 
-def video_actions(demo: DemoGraph, board_pose: Pose) -> np.ndarray:
+def video_actions(demo: DemoGraph, board_pose: Pose | None) -> np.ndarray:
     """k_t from the video: the delta poses [T, 7] that move the plate along the demonstration's plate
     trajectory, mapped into the robot's base frame through the board it perceives, ``board_pose``
-    (the last step holds). The deltas are fixed in the base frame: in a rollout whose board lies
-    elsewhere (seeds move it by up to 5 cm / 10 degrees) they are off by as much, which the learned
-    feedback K_t has to take up."""
-    poses = [board_pose @ Pose(p, q) for p, q in zip(demo.ee, demo.quat, strict=True)]
+    (the last step holds). Base-frame deltas are fixed: in a rollout whose board lies elsewhere (seeds
+    move it by up to 5 cm / 10 degrees) they are off by as much, which the learned feedback K_t has to
+    take up. ``board_pose=None``: the deltas in the board frame itself (a board-frame controller, which
+    each rollout maps through the board it perceives)."""
+    frame = Pose(np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])) if board_pose is None else board_pose
+    poses = [frame @ Pose(p, q) for p, q in zip(demo.ee, demo.quat, strict=True)]
     deltas = [delta_between(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True)]
     return np.array(deltas + [np.zeros(ACTION_DIM)])
 
@@ -388,6 +409,7 @@ class FoldImitation:
     camera: str
     init: str
     init_std: np.ndarray
+    action_frame: str = "base"
 
     @property
     def horizon(self) -> int:
@@ -398,14 +420,16 @@ class FoldImitation:
         return 1.0 / self.options.control_dt
 
     def initial(self) -> TVLG:
-        """The initial controller: hold (K = 0, k = 0), or video (`video_actions`)."""
-        k = video_actions(self.demo, self.board_pose) if self.init == "video" else None
+        """The initial controller: hold (K = 0, k = 0), or video (`video_actions`, in the action frame)."""
+        board = self.board_pose if self.action_frame == "base" else None
+        k = video_actions(self.demo, board) if self.init == "video" else None
         return TVLG.initial(self.horizon, FOLD_STATE_DIM, ACTION_DIM, std=self.init_std, k=k)
 
 
 def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = None, garment: str = "tshirt",
                    init: str = "video", camera: str = "workspace", seed: int = 0, lead_out: bool = True,
-                   quat_reference=None, approach_anchors: bool = False) -> FoldImitation:
+                   quat_reference=None, approach_anchors: bool = False,
+                   action_frame: str = "base") -> FoldImitation:
     """The `FoldImitation` of ``demo``: the frames before the demonstration's first sighting of the
     marker become the lead-in from the robot's start (`DemoGraph.with_lead_in`); with ``lead_out``
     those after its last sighting become the return to that start (`DemoGraph.with_lead_out`, whose
@@ -413,8 +437,9 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     edges are kept until the folded panel moves (`DemoGraph.with_approach_anchors`). ``horizon``: T
     (default: that graph's length). ``quat_reference``: the plate quaternion's hemisphere in the state
     and the cost (default: `DemoGraph.quat_reference`); a policy of this task must encode with the
-    same."""
+    same. ``action_frame``: where the controller's actions are (`ACTION_FRAMES`)."""
     require_choice("init", init, GRAPH_INITS)
+    require_choice("action_frame", action_frame, ACTION_FRAMES)
     reference = demo.quat_reference() if quat_reference is None else quat_reference
     board_pose, start = robot_start(demo.task, garment, seed, camera)
     if approach_anchors:
@@ -428,7 +453,7 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     options = FoldEnvOptions(task=demo.task, garment=garment, cameras=(camera,), flat_keys=True,
                              max_episode_steps=T + 10)
     return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
-                         options, camera, init, np.asarray(init_std, np.float64))
+                         options, camera, init, np.asarray(init_std, np.float64), action_frame)
 
 
 def imitated_frames(measured: np.ndarray, length: int) -> np.ndarray:
@@ -470,16 +495,19 @@ def imitation_task(setup: FoldImitation, name: str, transform: Callable[[], Tran
 def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
                     horizon: int | None = None, garment: str = "tshirt", init: str = "video",
                     camera: str = "workspace", seed: int = 0, lead_out: bool = True,
-                    quat_reference=None, approach_anchors: bool = False) -> TrainingTask:
+                    quat_reference=None, approach_anchors: bool = False,
+                    action_frame: str = "base") -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
-    ``stg``: pure STG) on the robot's own camera, on `fold_imitation`'s horizon, env and initial
-    controller (``init``: hold, or video, `video_actions`)."""
+    ``stg``: pure STG) on the robot's own camera, on `fold_imitation`'s horizon, env, initial
+    controller (``init``: hold, or video, `video_actions`) and action frame."""
     require_choice("cost", cost, GRAPH_COSTS)
     setup = fold_imitation(demo, init_std, horizon=horizon, garment=garment, init=init, camera=camera, seed=seed,
-                           lead_out=lead_out, quat_reference=quat_reference, approach_anchors=approach_anchors)
+                           lead_out=lead_out, quat_reference=quat_reference, approach_anchors=approach_anchors,
+                           action_frame=action_frame)
     loss = GraphCost(setup.demo, weights, use_flags=cost == "graph")
 
     def transform():
-        return StgGraphTransform(loss, camera=camera, fps=setup.fps, quat_reference=setup.quat_reference)
+        return StgGraphTransform(loss, camera=camera, fps=setup.fps, quat_reference=setup.quat_reference,
+                                 action_frame=setup.action_frame)
 
     return imitation_task(setup, f"{demo.task}_{cost}", transform, lambda X, U, c: loss.model(X))

@@ -87,8 +87,8 @@ class TcnCostTransform(StgGraphTransform):
     its reward the TCN loss of the camera frame before the action (written as ``tcn_embedding``)."""
 
     def __init__(self, cost: TcnCost, model: TCN, camera: str = "workspace", fps: float = 10.0,
-                 quat_reference=(1.0, 0.0, 0.0, 0.0)):
-        super().__init__(cost, camera=camera, fps=fps, quat_reference=quat_reference)
+                 quat_reference=(1.0, 0.0, 0.0, 0.0), action_frame: str = "base"):
+        super().__init__(cost, camera=camera, fps=fps, quat_reference=quat_reference, action_frame=action_frame)
         self.model = model.eval()
         self.out_keys = [*self.out_keys, "tcn_embedding"]
 
@@ -141,6 +141,7 @@ def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: Tcn
     loss = TcnCost(np.asarray(z_video)[setup.video_frame], demo.task, weights)
 
     def transform():
-        return TcnCostTransform(loss, model, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference)
+        return TcnCostTransform(loss, model, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference,
+                                action_frame=setup.action_frame)
 
     return imitation_task(setup, f"{demo.task}_tcn", transform, loss.model)

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature, PreTrainedConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
-from lerobot_fold.geometry.action import ACTION_DIM
+from lerobot_fold.geometry.action import ACTION_DIM, ACTION_FRAMES
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
 from lerobot_fold.stg.encoder import require_quat_reference
 from lerobot_fold.stg.state import FOLD_STATE_DIM
@@ -37,6 +37,9 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     task: the fold the controller was trained for (informative).
     quat_reference: the hemisphere of the plate quaternion in the state (`StgEncoderConfig`), the
         training run's (`DemoGraph.quat_reference`); (1, 0, 0, 0), w >= 0, for older folders.
+    action_frame: where K_t x_t + k_t is a delta pose: ``base`` (sent as it is) or ``board`` (the board
+        the stg_encoder perceives at the episode's first frame; the policy sends the same motion in the
+        base frame, `lerobot_fold.geometry.action.frame_to_base`). Perception only.
     """
 
     horizon: int = 80
@@ -48,12 +51,17 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     sample: bool = False
     task: str = "left_fold"
     quat_reference: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
+    action_frame: str = "base"
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=identity_normalization)
 
     def __post_init__(self):
         super().__post_init__()
         require_choice("graph_source", self.graph_source, GRAPH_SOURCES)
         require_choice("cost", self.cost, COSTS)
+        require_choice("action_frame", self.action_frame, ACTION_FRAMES)
+        if self.action_frame == "board" and self.graph_source != "perception":
+            raise ValueError("action_frame=board needs graph_source=perception: the board is the one the "
+                             "robot's camera perceives")
         self.quat_reference = list(require_quat_reference(self.quat_reference))
         if self.horizon < 1:
             raise ValueError(f"horizon={self.horizon} must be >= 1")

@@ -4,6 +4,8 @@ from lerobot.utils.constants import OBS_IMAGES, OBS_STR
 
 PILQR_STATE = f"{OBS_STR}.pilqr_state"
 FRAME_INDEX = f"{OBS_STR}.frame_index"
+# T_base_board as the stg_encoder perceived it at the episode's first frame (position, quaternion w x y z).
+BOARD_POSE = f"{OBS_STR}.stg.board_pose"
 
 
 def camera_keys(camera: str) -> dict[str, str]:

@@ -3,14 +3,19 @@
 The time-dependent policy of the paper's Eq. (10), learned by PILQR (Chebotar et al., arXiv 1703.03078).
 """
 
+import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
+from lerobot_fold.geometry.action import frame_to_base
+from lerobot_fold.geometry.layout import AGENT_POS
+from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.lerobot_policy import TimeIndexedPolicyMixin
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
-from lerobot_policy_stg_pilqr.keys import PILQR_STATE
+from lerobot_policy_stg_pilqr.keys import BOARD_POSE, PILQR_STATE
 
 
 class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
@@ -18,7 +23,9 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
 
     The mean of π_t(a_t | s_t) = N(K_t s_t + k_t, Σ_t), Eq. (10) of the paper.
 
-    ``config.sample`` adds chol Σ_tᵀ ε (exploration); evaluation sends the mean.
+    ``config.sample`` adds chol Σ_tᵀ ε (exploration); evaluation sends the mean. With
+    ``config.action_frame="board"`` u_t is a board-frame delta, sent in the base frame through the board
+    pose the stg_encoder perceived (``observation.stg.board_pose``).
     """
 
     config_class = StgPilqrConfig
@@ -56,13 +63,31 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
         u = x @ self.K[t].T + self.k[t]
         if self.config.sample:
             u = u + torch.randn_like(u) @ self.chol[t]
+        if self.config.action_frame == "board":
+            u = torch.einsum("bij,bj->bi", self.board_to_base(batch), u)
         return u
+
+    def board_to_base(self, batch: dict[str, Tensor]) -> Tensor:
+        """[B, 7, 7]: each batch entry's board-frame action as its base-frame action (`frame_to_base`, at the
+        plate's quaternion in ``observation.state``)."""
+        missing = [k for k in (BOARD_POSE, OBS_STATE) if k not in batch]
+        if missing:
+            raise KeyError(f"{missing} missing from the batch (keys {sorted(batch)}): a board-frame stg_pilqr "
+                           "policy needs the robot's state and the stg_encoder step of its saved preprocessor, run "
+                           "on the camera stream (an already-encoded dataset has no board pose)")
+        poses = batch[BOARD_POSE].double().cpu().numpy().reshape(-1, 7)
+        plates = batch[OBS_STATE].double().cpu().numpy().reshape(len(poses), -1)[:, AGENT_POS["plate_quat"]]
+        maps = [frame_to_base(Pose(p[:3], p[3:]), q) for p, q in zip(poses, plates, strict=True)]
+        return torch.as_tensor(np.stack(maps), dtype=self.K.dtype, device=self.K.device)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Negative log-likelihood of a batch's actions under the controller at its frame indices."""
         idx = self.frame_steps(batch)
         x = batch[PILQR_STATE].to(self.K.dtype)
         mean = torch.einsum("bij,bj->bi", self.K[idx], x) + self.k[idx]
+        action = batch["action"].to(self.K.dtype)
+        if self.config.action_frame == "board":  # the map is orthogonal: the same likelihood in either frame
+            action = torch.einsum("bji,bj->bi", self.board_to_base(batch), action)
         dist = torch.distributions.MultivariateNormal(mean, scale_tril=self.chol[idx].transpose(-1, -2))
-        loss = -dist.log_prob(batch["action"].to(self.K.dtype)).mean()
+        loss = -dist.log_prob(action).mean()
         return loss, {"nll": loss.item()}

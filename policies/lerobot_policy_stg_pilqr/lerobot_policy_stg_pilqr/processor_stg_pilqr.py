@@ -25,7 +25,7 @@ from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
-from lerobot_policy_stg_pilqr.keys import FRAME_INDEX, PILQR_STATE, camera_keys
+from lerobot_policy_stg_pilqr.keys import BOARD_POSE, FRAME_INDEX, PILQR_STATE, camera_keys
 
 
 @ProcessorStepRegistry.register("stg_pilqr_state")
@@ -52,7 +52,8 @@ class PilqrStateProcessorStep(ObservationProcessorStep):
 @ProcessorStepRegistry.register("stg_encoder")
 @dataclass
 class StgEncoderProcessorStep(ObservationProcessorStep):
-    """The spatio-temporal graph of the robot's camera, online: adds ``observation.stg.*`` and
+    """The spatio-temporal graph of the robot's camera, online: adds ``observation.stg.*`` (with
+    ``observation.stg.board_pose``, the board perceived at the episode's first frame) and
     ``observation.pilqr_state`` to every observation.
 
     One `StgEncoder` per batch entry, started anew where ``observation.frame_index`` is 0 (the fold
@@ -109,6 +110,8 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
             (frame,) = self._encoders[b].update(image, depth, observation[OBS_STATE][b].cpu().numpy())
             for key, value in frame.items():
                 out.setdefault(key, []).append(value)
+            board = self._encoders[b].board_pose
+            out.setdefault(BOARD_POSE, []).append(np.concatenate([board.position, board.quat]).astype(np.float32))
         observation = dict(observation)
         for key, values in out.items():
             observation[key] = torch.as_tensor(np.stack(values), device=device)
@@ -127,6 +130,7 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
         for key, info in stg_features(self.n_cloth).items():
             obs[key] = PolicyFeature(type=FeatureType.STATE, shape=info["shape"])
         obs[PILQR_STATE] = PolicyFeature(type=FeatureType.STATE, shape=(FOLD_STATE_DIM,))
+        obs[BOARD_POSE] = PolicyFeature(type=FeatureType.STATE, shape=(7,))
         return features
 
 

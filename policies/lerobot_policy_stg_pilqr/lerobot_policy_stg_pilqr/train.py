@@ -33,6 +33,7 @@ import draccus
 import numpy as np
 
 from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
+from lerobot_fold.geometry.action import ACTION_FRAMES
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import (
@@ -88,6 +89,9 @@ class FoldTrainConfig:
     approach_anchors: the refined flags also keep the anchor edges (plate to the folded panel's free
         edge) on every frame before that panel first moves in the video (graph;
         `DemoGraph.with_approach_anchors`); false: the online rule alone.
+    action_frame: where the controller's delta poses are: base (the robot's base frame, as the env takes
+        them) or board (the board the robot's camera perceives at each episode's first frame; the policy
+        sends the same motion in the base frame; graph, stg and tcn costs).
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
@@ -113,6 +117,7 @@ class FoldTrainConfig:
     horizon: int | None = None
     lead_out: bool = True
     approach_anchors: bool = False
+    action_frame: str = "base"
     init_std_position: float = 0.003
     init_std_orientation: float = 0.003
     demo_seed: int = 0
@@ -140,6 +145,10 @@ class FoldTrainConfig:
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
         require_choice("--backend", self.backend, BACKENDS)
+        require_choice("--action_frame", self.action_frame, ACTION_FRAMES)
+        if self.action_frame == "board" and self.cost == "oracle":
+            raise ValueError("--action_frame=board belongs to the costs from pixels (graph, stg, tcn): the "
+                             "oracle ablation's policy perceives no board")
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
         if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
@@ -185,7 +194,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                      "quat_reference": list(quat_reference)}
         imitation = dict(horizon=cfg.horizon, garment=cfg.garment, init=cfg.init, seed=cfg.seed,
                          lead_out=cfg.lead_out, quat_reference=quat_reference,
-                         approach_anchors=cfg.approach_anchors and cfg.cost == "graph")
+                         approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
+                         action_frame=cfg.action_frame)
         if cfg.cost == "tcn":
             folder = cfg.tcn_model or shipped_tcn(cfg.task)
             model = load_tcn(folder)
@@ -197,8 +207,9 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
-                      tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))))
-    summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "horizon": tvlg.T, **demo_info,
+                      tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))), cfg.action_frame)
+    summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "action_frame": cfg.action_frame,
+               "horizon": tvlg.T, **demo_info,
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
                "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
                "wall_time_s": round(time.perf_counter() - t0, 1),
@@ -248,13 +259,13 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
 
 
 def save_policy(tvlg: TVLG, out: Path, task: str, cost: str,
-                quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)) -> Path:
+                quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0), action_frame: str = "base") -> Path:
     """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
     graph, stg and tcn costs make a policy that reads pixels (graph source perception), its plate
-    quaternion in ``quat_reference``'s hemisphere, as in training."""
+    quaternion in ``quat_reference``'s hemisphere and its actions in ``action_frame``, as in training."""
     policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, cost=cost,
                                 graph_source="oracle" if cost == "oracle" else "perception",
-                                quat_reference=list(quat_reference))
+                                quat_reference=list(quat_reference), action_frame=action_frame)
     policy = StgPilqrPolicy.from_tvlg(policy_cfg, tvlg)
     policy.save_pretrained(out)
     pre, post = make_stg_pilqr_pre_post_processors(policy_cfg)
