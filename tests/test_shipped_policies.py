@@ -12,11 +12,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / ".venv" / "bin"
 SHIPPED = ROOT / "policies" / "pretrained" / "refined_stg"
-FOLDS = sorted(p.name for p in SHIPPED.iterdir() if p.is_dir()) if SHIPPED.exists() else []
 
 
-def test_the_left_and_right_folds_are_shipped():
-    assert {"left_fold", "right_fold"} <= set(FOLDS)
+def _shipped(method: str) -> list[str]:
+    folder = ROOT / "policies" / "pretrained" / method
+    return sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.exists() else []
+
+
+FOLDS = _shipped("refined_stg")
+
+
+def test_every_fold_is_shipped_and_the_baselines_beside_the_left_and_right():
+    assert set(FOLDS) == {"left_fold", "right_fold", "mid_fold"}
+    # the mid fold's baseline cells are not trained yet (docs/results.md, "Not run yet")
+    assert set(_shipped("stg")) == set(_shipped("tcn")) == {"left_fold", "right_fold"}
 
 
 @pytest.mark.parametrize("fold", FOLDS)
@@ -66,7 +75,7 @@ def _baseline_beside_refined(method: str, fold: str) -> tuple[dict, dict]:
     return card, refined
 
 
-@pytest.mark.parametrize("fold", FOLDS)
+@pytest.mark.parametrize("fold", _shipped("stg"))
 def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
     """Table I's STG column (docs/results.md): each fold's, trained with the refined run's recipe and
     budget, its cost every edge of the graph (--cost=stg)."""
@@ -74,7 +83,7 @@ def test_the_pure_stg_baseline_ships_beside_the_refined_policies(fold):
     assert card["cost"] == "stg" and refined["cost"] == "graph"
 
 
-@pytest.mark.parametrize("fold", FOLDS)
+@pytest.mark.parametrize("fold", _shipped("tcn"))
 def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_learned_from(fold):
     """Table I's TCN column: the refined run's recipe and budget, its cost the TCN reward (--cost=tcn)
     under the TCN weights shipped for the fold."""

@@ -46,7 +46,7 @@ REPO = Path(__file__).resolve().parents[2]
 METHOD_COST = {"refined_stg": "graph", "stg": "stg", "tcn": "tcn"}
 DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
                    "right_fold": "configs/train/right_fold_graph_gapfix.json",
-                   "mid_fold": "configs/train/mid_fold_graph_pool.json"}
+                   "mid_fold": "configs/train/mid_fold_graph_board.json"}
 BACKENDS = ("local", "ray")
 REFERENCE_NOTES = {"hold": "the initial hold controller without noise (stays at home)",
                    "replay": "the mean per-step action of the expert's recorded robot executions, open loop",
