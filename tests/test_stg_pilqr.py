@@ -226,9 +226,12 @@ def test_stg_encoder_step_reads_the_state_from_the_camera():
             errors.append([np.linalg.norm(x[:3] - ref[:3]), np.linalg.norm(x[9:12] - ref[9:12]),
                            np.linalg.norm(x[12:15] - ref[12:15]), np.abs(x[3:9] - ref[3:9]).max()])
             obs, *_ = env.step(expert.act())
+    board = env.world.in_base(env.world.board_pose)  # the simulator's T_base_board
     env.close()
     e = np.array(errors)
     assert step._encoders[0] is not first_encoder  # frame_index 0 started a new graph
+    perceived = o["observation.stg.board_pose"][0].double().numpy()  # what a board-frame policy maps through
+    assert np.linalg.norm(perceived[:3] - board.position) < 0.01 and abs(perceived[3:] @ board.quat) > 0.9995
     assert np.median(e[:, 0]) < 0.008 and np.median(e[:, 1:3]) < 0.005 and e[:, 3].max() < 1e-6
     # the flags and vertices entries are there, with their shapes
     assert tuple(o["observation.stg.board"].shape) == (1, 48) and tuple(o["observation.stg.flags"].shape) == (1, 16)
