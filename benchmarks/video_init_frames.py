@@ -2,12 +2,19 @@
 board carries before any learning.
 
 The controller is `--init=video`'s mean (no noise, K = 0): the plate path perceived in the demonstration
-video, on the training run's timeline (lead-in, lead-out, approach anchors). In the base frame its deltas
-are mapped once, through the board the robot perceives in the training run's first world (seed
-``--seed``), and sent unchanged on every held-out seed, as `--action_frame=base` trains from; in the board
-frame each held-out episode maps them through the board its own camera perceives at its first frame
-(`--action_frame=board`). Both are scored as lerobot-eval scores a cell (sub-processes in order, success
-with the classifier accepting).
+video, on the training run's timeline (lead-in from the robot's start, lead-out, approach anchors),
+planned in the training run's first world (seed ``--seed``). Three ways to send it on each held-out seed:
+
+- ``base``: its deltas mapped once through that world's perceived board and sent unchanged, as
+  `--action_frame=base` trains from;
+- ``board``: its board-frame deltas sent through the board each episode's camera perceives at its first
+  frame, as `--action_frame=board` trains from (this turns the path with the board; the board's shift
+  still moves where the path ends against the robot's start);
+- ``replanned`` (a reference, no trained controller does this): the path planned again in each episode,
+  from its own start and through its own perceived board.
+
+Each is scored as lerobot-eval scores a cell (sub-processes in order, success with the classifier
+accepting).
 
     .venv/bin/python benchmarks/video_init_frames.py --task mid_fold
 
@@ -58,17 +65,19 @@ def main() -> None:
     std = np.full(ACTION_DIM, 0.003)
     imitation = dict(init="video", quat_reference=demo.quat_reference(), approach_anchors=True)
     k_base = fold_imitation(demo, std, seed=args.seed, **imitation).initial().k
+    k_board = fold_imitation(demo, std, seed=args.seed, action_frame="board", **imitation).initial().k
     rows = []
     for seed in range(args.eval_seed, args.eval_seed + args.episodes):
-        setup = fold_imitation(demo, std, seed=seed, action_frame="board", **imitation)
+        own = fold_imitation(demo, std, seed=seed, action_frame="board", **imitation)
         acts = {"base": lambda env, t, memory: (k_base[t] if t < len(k_base) else np.zeros(ACTION_DIM)).astype(
                     np.float32),
-                "board": board_frame_act(setup.initial().k, setup.board_pose)}
+                "board": board_frame_act(k_board, own.board_pose),
+                "replanned": board_frame_act(own.initial().k, own.board_pose)}
         for frame, act in acts.items():
             (episode,) = score_episodes(args.task, [seed], act, desc=f"{frame}/{seed}")
             rows.append({"action_frame": frame, **episode})
     summary = {}
-    for frame in ("base", "board"):
+    for frame in ("base", "board", "replanned"):
         mine = [r for r in rows if r["action_frame"] == frame]
         summary[frame] = {"success": sum(r["success"] for r in mine),
                           "approaching": sum(r["approaching"] for r in mine), "episodes": len(mine)}
@@ -76,7 +85,8 @@ def main() -> None:
               "summary": summary, "episodes": rows, "wall_time_s": round(time.perf_counter() - t0, 1)}
     print(json.dumps(summary))
     print(f"board frame folds {summary['board']['success']}/{args.episodes}, base frame "
-          f"{summary['base']['success']}/{args.episodes} ({report['wall_time_s']} s)")
+          f"{summary['base']['success']}/{args.episodes}, replanned {summary['replanned']['success']}/"
+          f"{args.episodes} ({report['wall_time_s']} s)")
     output = args.output or work / "video_init_frames.json"
     output.parent.mkdir(parents=True, exist_ok=True)
     output.write_text(json.dumps(report, indent=1))

@@ -163,7 +163,27 @@ def test_a_board_frame_controller_is_sent_in_the_base_frame_and_keeps_its_own_ac
     base = StgGraphTransform(loss)
     base.encoder = transform.encoder
     np.testing.assert_array_equal(base.inv(td)["action"].numpy(), u)
-    np.testing.assert_allclose(video_actions(demo, None), video_actions(demo, Pose(np.zeros(3), [1, 0, 0, 0])))
+    # the video's board-frame deltas, sent through the board, are its base-frame deltas, step for step
+    # (a board turned 2.9 rad, so that the sign of the quaternion map changes along the way)
+    demo.quat[:] = [quat_from_matrix(axis_angle_matrix([0.3, 0, 1], 0.15 * k)) for k in range(5)]
+    turned = Pose(board.position, quat_from_matrix(axis_angle_matrix([0, 0, 1], 2.9)))
+    in_board, in_base = video_actions(demo, None), video_actions(demo, turned)
+    signs = set()
+    for t in range(4):
+        plate = (turned @ Pose(demo.ee[t], demo.quat[t])).quat
+        M = frame_to_base(turned, plate)
+        signs.add(float(np.sign(M[3, 3] / turned.quat[0])))
+        np.testing.assert_allclose(M @ in_board[t], in_base[t], atol=1e-12)
+    assert signs == {1.0, -1.0}
+
+
+def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_the_board(synthetic_graph):
+    from lerobot_fold.learn.graph_task import fold_imitation
+
+    demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "right_fold")
+    demo.quat[:] = [quat_from_matrix(axis_angle_matrix([0, 0, 1], a)) for a in np.linspace(2.0, np.pi, 5)]
+    with pytest.raises(ValueError, match="--action_frame=base"):
+        fold_imitation(demo, np.full(7, 0.003), action_frame="board")
 
 
 def test_a_half_turn_keeps_its_quaternion_sign_in_the_demonstrations_hemisphere(synthetic_graph):

@@ -50,6 +50,14 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     assert again.rollouts_used == resumed.rollouts_used
 
 
+def test_a_checkpoint_of_another_task_is_not_resumed(tmp_path):
+    PILQRTrainer(toy_task(), config(tmp_path, "run", 1)).train(progress=False)
+    other = toy_task()
+    other.name = "point_contact_board"
+    with pytest.raises(ValueError, match="another cost or action frame"):
+        PILQRTrainer(other, config(tmp_path, "run", 2, resume=True))
+
+
 class CrashingEnv(PointContactEnv):
     """Raises in step 5 of the episodes whose start lands left of x = 0 (about half of them)."""
 

@@ -43,6 +43,7 @@ def test_a_shipped_policy_loads_and_reads_pixels(fold):
     assert any(type(step).__name__ == "StgEncoderProcessorStep" for step in pre.steps)
     card = json.loads((path / "train_summary.json").read_text())
     assert card["task"] == fold and card["cost"] == "graph" and card["rollouts_used"] <= 200
+    assert cfg.action_frame == card.get("action_frame", "base")  # the frame it was trained in
 
 
 @pytest.mark.slow

@@ -58,6 +58,9 @@ N_BOARD = len(BOARD_IDS)
 LEAD_OUT_STEP_M = 0.04
 # The folded panel "moves" once its perceived free edge is this far from where the video first saw it.
 PANEL_MOVE_M = 0.005
+# A board-frame controller's quaternion step changes sign with the plate's board-frame w
+# (`frame_to_base`): refused for a demonstration whose plate comes this near w = 0 in the board frame.
+BOARD_FRAME_MIN_W = 0.2
 
 
 @dataclass
@@ -344,6 +347,7 @@ class StgGraphTransform(Transform):
                                    tensordict["stg_quat"].double().numpy(), u)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        # with action_frame=board this is the action sent (M u): the same cost, M being orthogonal
         t = min(int(tensordict["frame_index"].reshape(-1)[0]), self.cost.horizon - 1)
         c = self.step_cost(t, tensordict, tensordict["action"].double().numpy())
         crashed = not torch.isfinite(next_tensordict["reward"]).all()
@@ -419,6 +423,12 @@ class FoldImitation:
     def fps(self) -> float:
         return 1.0 / self.options.control_dt
 
+    @property
+    def name_suffix(self) -> str:
+        """What a training task's name adds for the action frame (a checkpoint of one frame is not resumed
+        in the other)."""
+        return "" if self.action_frame == "base" else f"_{self.action_frame}"
+
     def initial(self) -> TVLG:
         """The initial controller: hold (K = 0, k = 0), or video (`video_actions`, in the action frame)."""
         board = self.board_pose if self.action_frame == "base" else None
@@ -440,6 +450,8 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     same. ``action_frame``: where the controller's actions are (`ACTION_FRAMES`)."""
     require_choice("init", init, GRAPH_INITS)
     require_choice("action_frame", action_frame, ACTION_FRAMES)
+    if action_frame == "board":
+        require_board_frame(demo)
     reference = demo.quat_reference() if quat_reference is None else quat_reference
     board_pose, start = robot_start(demo.task, garment, seed, camera)
     if approach_anchors:
@@ -454,6 +466,17 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
                              max_episode_steps=T + 10)
     return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
                          options, camera, init, np.asarray(init_std, np.float64), action_frame)
+
+
+def require_board_frame(demo: DemoGraph) -> None:
+    """``ValueError`` if a board-frame controller cannot imitate ``demo``: where the plate's board-frame
+    quaternion nears w = 0 (a half turn against the board, the right fold's), the sign that
+    `frame_to_base` takes from the plate flips with noise, and each flip reverses a quaternion step."""
+    w = np.abs(demo.quat[demo.measured, 0])
+    if w.size and w.min() < BOARD_FRAME_MIN_W:
+        raise ValueError(f"--action_frame=board: the demonstration's plate turns to |w| = {w.min():.2f} in the "
+                         f"board frame (below {BOARD_FRAME_MIN_W}), where a board-frame quaternion step changes "
+                         "sign with noise; train this fold with --action_frame=base")
 
 
 def imitated_frames(measured: np.ndarray, length: int) -> np.ndarray:
@@ -510,4 +533,4 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
         return StgGraphTransform(loss, camera=camera, fps=setup.fps, quat_reference=setup.quat_reference,
                                  action_frame=setup.action_frame)
 
-    return imitation_task(setup, f"{demo.task}_{cost}", transform, lambda X, U, c: loss.model(X))
+    return imitation_task(setup, f"{demo.task}_{cost}{setup.name_suffix}", transform, lambda X, U, c: loss.model(X))

@@ -144,4 +144,4 @@ def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: Tcn
         return TcnCostTransform(loss, model, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference,
                                 action_frame=setup.action_frame)
 
-    return imitation_task(setup, f"{demo.task}_tcn", transform, loss.model)
+    return imitation_task(setup, f"{demo.task}_tcn{setup.name_suffix}", transform, loss.model)

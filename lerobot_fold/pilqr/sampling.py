@@ -41,7 +41,7 @@ class TrainingTask:
     """What the trainer learns on.
 
     Args:
-        name: label for logs.
+        name: label for logs, and what a resumed run checks its checkpoint against.
         make_env: builds one gymnasium env whose reward is minus the black-box per-step cost of
             (x_t, u_t) and whose Dict observation holds ``state_keys``; it must not terminate early.
         state_keys: observation entries concatenated (in this order) into the TVLG state x.
