@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -64,8 +65,8 @@ def main() -> None:
     demo = DemoGraph.from_dataset(repo_id, root, 0, task=args.task)
     std = np.full(ACTION_DIM, 0.003)
     imitation = dict(init="video", quat_reference=demo.quat_reference(), approach_anchors=True)
-    k_base = fold_imitation(demo, std, seed=args.seed, **imitation).initial().k
-    k_board = fold_imitation(demo, std, seed=args.seed, action_frame="board", **imitation).initial().k
+    first = fold_imitation(demo, std, seed=args.seed, action_frame="board", **imitation)  # one reset, both frames
+    k_base, k_board = replace(first, action_frame="base").initial().k, first.initial().k
     rows = []
     for seed in range(args.eval_seed, args.eval_seed + args.episodes):
         own = fold_imitation(demo, std, seed=seed, action_frame="board", **imitation)
