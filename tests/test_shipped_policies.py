@@ -22,10 +22,9 @@ def _shipped(method: str) -> list[str]:
 FOLDS = _shipped("refined_stg")
 
 
-def test_every_fold_is_shipped_and_the_baselines_beside_the_left_and_right():
+def test_every_fold_is_shipped_with_both_baselines_beside_it():
     assert set(FOLDS) == {"left_fold", "right_fold", "mid_fold"}
-    # the mid fold's baseline cells are not trained yet (docs/results.md, "Not run yet")
-    assert set(_shipped("stg")) == set(_shipped("tcn")) == {"left_fold", "right_fold"}
+    assert set(_shipped("stg")) == set(_shipped("tcn")) == set(FOLDS)
 
 
 @pytest.mark.parametrize("fold", FOLDS)
@@ -73,6 +72,8 @@ def _baseline_beside_refined(method: str, fold: str) -> tuple[dict, dict]:
     card = json.loads((path / "train_summary.json").read_text())
     refined = json.loads((SHIPPED / fold / "train_summary.json").read_text())
     assert card["rollouts_used"] == refined["rollouts_used"] and card["init"] == refined["init"]
+    frame = refined.get("action_frame", "base")  # the same recipe: the same frame of the controller
+    assert card.get("action_frame", "base") == cfg.action_frame == frame
     return card, refined
 
 

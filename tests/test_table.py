@@ -60,8 +60,16 @@ def test_unknown_methods_and_folds_are_refused():
     assert res.returncode != 0 and "--methods" in res.stderr and "refined_stg" in res.stderr
 
 
-def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained(tmp_path):
+def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained(tmp_path, monkeypatch):
+    from lerobot_fold.cli import table
     from lerobot_fold.cli.table import TableConfig, cell_specs
+
+    repo = tmp_path / "repo"  # the left fold's refined and pure-STG policies ship, no mid-fold one
+    for method in ("refined_stg", "stg"):
+        (repo / "policies" / "pretrained" / method / "left_fold").mkdir(parents=True)
+        (repo / "policies" / "pretrained" / method / "left_fold" / "config.json").write_text("{}")
+    (repo / "policies" / "pretrained" / "stg" / "mid_fold").mkdir()  # no config.json: not a policy
+    monkeypatch.setattr(table, "REPO", repo)
 
     def sources(**kw):
         cfg = TableConfig(folds=["left_fold", "mid_fold"], methods=["refined_stg", "stg"], output_dir=tmp_path, **kw)

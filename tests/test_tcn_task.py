@@ -108,11 +108,16 @@ def test_the_video_is_embedded_frame_by_frame_from_its_rgb_camera_and_its_depth_
         demonstration_embeddings(model, "local/tcn_video", tmp_path / "video", episode=2)
 
 
-def test_cost_tcn_without_shipped_weights_names_how_to_make_them(tmp_path):
+def test_cost_tcn_without_shipped_weights_names_how_to_make_them(tmp_path, monkeypatch):
+    from lerobot_fold.baselines import tcn
     from lerobot_fold.baselines.tcn import shipped_tcn
 
+    assert shipped_tcn("mid_fold") == tcn.SHIPPED_WEIGHTS / "mid_fold"  # every fold's ships
+    (tmp_path / "weights" / "left_fold").mkdir(parents=True)  # a folder without weights is not shipped
+    monkeypatch.setattr(tcn, "SHIPPED_WEIGHTS", tmp_path / "weights")
     with pytest.raises(FileNotFoundError, match="lerobot-fold-tcn record --task=mid_fold") as error:
         shipped_tcn("mid_fold")
+    assert "shipped: ['left_fold']" in str(error.value)
     assert "--tcn_model=<folder>" in str(error.value)  # the flag lerobot-fold-train takes
     res = subprocess.run([str(BIN / "lerobot-fold-train"), "--cost=graph", f"--tcn_model={tmp_path}"],
                          capture_output=True, text=True, timeout=120)
