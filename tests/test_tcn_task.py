@@ -113,7 +113,8 @@ def test_cost_tcn_without_shipped_weights_names_how_to_make_them(tmp_path, monke
     from lerobot_fold.baselines.tcn import shipped_tcn
 
     assert shipped_tcn("mid_fold") == tcn.SHIPPED_WEIGHTS / "mid_fold"  # every fold's ships
-    (tmp_path / "weights" / "left_fold").mkdir(parents=True)  # a folder without weights is not shipped
+    (tmp_path / "weights" / "left_fold").mkdir(parents=True)  # only the left fold's weights ship here
+    (tmp_path / "weights" / "left_fold" / "model.safetensors").write_bytes(b"")
     monkeypatch.setattr(tcn, "SHIPPED_WEIGHTS", tmp_path / "weights")
     with pytest.raises(FileNotFoundError, match="lerobot-fold-tcn record --task=mid_fold") as error:
         shipped_tcn("mid_fold")
