@@ -139,6 +139,10 @@ class PILQRTrainer:
         d = self._checkpoint_dir(iteration)
         if not (d / "progress.json").exists():
             raise FileNotFoundError(f"no checkpoint of iteration {iteration}: {d} is missing or incomplete")
+        progress = json.loads((d / "progress.json").read_text())
+        if progress.get("task", self.task.name) != self.task.name:
+            raise ValueError(f"checkpoint {d} was written by task {progress['task']!r}, this run is "
+                             f"{self.task.name!r} (another cost or action frame): use another output_dir")
         arrays = load_file(str(d / "tvlg.safetensors"))
         policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
         init = self.learner.policy
@@ -149,10 +153,6 @@ class PILQRTrainer:
             state = pickle.load(fh)
         self.learner.policy, self.learner.step_mult = policy, arrays["step_mult"]
         self.learner.prior, self.learner.iteration = state["prior"], state["iteration"]
-        progress = json.loads((d / "progress.json").read_text())
-        if progress.get("task", self.task.name) != self.task.name:
-            raise ValueError(f"checkpoint {d} was written by task {progress['task']!r}, this run is "
-                             f"{self.task.name!r} (another cost or action frame): use another output_dir")
         self.history, self.rollouts_used = progress["history"], progress["rollouts_used"]
         log.info("loaded %s (iteration %d, %d rollouts used)", d, self.learner.iteration, self.rollouts_used)
 
