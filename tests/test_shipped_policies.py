@@ -95,3 +95,16 @@ def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_lear
     assert card["cost"] == "tcn" and card["horizon"] == refined["horizon"]
     assert (ROOT / card["tcn_model"]).resolve() == shipped_tcn(fold).resolve()
     assert load_tcn(shipped_tcn(fold)).config.embedding_dim == 32  # the paper's
+
+
+@pytest.mark.parametrize("fold", _shipped("oracle"))
+def test_the_oracle_cost_reference_ships_beside_the_refined_policies(fold):
+    """Table I's oracle-cost row: the refined run's recipe and budget, its training cost from simulator
+    state (--cost=oracle_video); the policy itself reads pixels like the methods'."""
+    card, refined = _baseline_beside_refined("oracle", fold)
+    assert card["cost"] == "oracle_video" and card["horizon"] == refined["horizon"]
+    assert card["quat_reference"] == pytest.approx(refined["quat_reference"], abs=0.05)  # the same video's fold
+
+
+def test_every_shipped_oracle_policy_has_a_fold_with_a_refined_one():
+    assert set(_shipped("oracle")) <= set(FOLDS)

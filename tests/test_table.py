@@ -105,11 +105,11 @@ def test_a_world_condition_reaches_lerobot_eval_and_is_recorded_only_when_set(tm
 
 @pytest.mark.slow
 def test_lerobot_fold_table_quick_then_reused(tmp_path):
-    """A shipped refined-STG cell (scored only) and a pure-STG cell trained for one iteration although a
-    pure-STG policy ships too (--retrain); the rerun reuses both cells, and the recorded lerobot-eval
-    arguments are what scored them."""
+    """A shipped refined-STG cell (scored only), a pure-STG cell trained for one iteration although a
+    pure-STG policy ships too (--retrain) and the oracle-cost reference row trained as a cell; the rerun
+    reuses them all, and the recorded lerobot-eval arguments are what scored them."""
     args = [str(BIN / "lerobot-fold-table"), "--quick=true", "--folds=[left_fold]", "--methods=[refined_stg,stg]",
-            "--shipped=true", "--retrain=[stg]", f"--output_dir={tmp_path / 'cells'}", f"--results_path={tmp_path / 'table1.json'}",
+            "--shipped=true", "--retrain=[stg,oracle]", f"--output_dir={tmp_path / 'cells'}", f"--results_path={tmp_path / 'table1.json'}",
             f"--report_path={tmp_path / 'results.md'}", f"--images_dir={tmp_path / 'images'}"]
     res = subprocess.run(args, capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, res.stderr[-3000:]
@@ -121,11 +121,16 @@ def test_lerobot_fold_table_quick_then_reused(tmp_path):
     for c in cells.values():
         assert len(c["episodes"]) == 1 and "--seed=1000" in c["eval_args"] and "--env.task=left_fold" in c["eval_args"]
     refs = {r["reference"]: r["episodes"] for r in body["references"]}
-    assert set(refs) == {"hold", "replay", "expert"} and all(len(e) == 1 for e in refs.values())
+    assert set(refs) == {"hold", "replay", "expert", "oracle"} and all(len(e) == 1 for e in refs.values())
+    oracle = next(r for r in body["references"] if r["reference"] == "oracle")  # trained like a cell: re-runnable
+    assert oracle["rollouts_used"] == 3 and "--env.task=left_fold" in oracle["eval_args"]
+    assert json.loads((tmp_path / "cells" / "reference" / "oracle" / "left_fold" / "train" / "train_summary.json")
+                      .read_text())["cost"] == "oracle_video"
     assert not refs["hold"][0]["approaching"] and not refs["hold"][0]["success"]  # standing still folds nothing
     assert refs["expert"][0]["success"]  # the scripted expert sees the board: it folds
     report = (tmp_path / "results.md").read_text()
-    assert "## Left fold" in report and "| Approaching |" in report and "| Hold | Replay | Expert (sim. board) |" in report
+    assert "## Left fold" in report and "| Approaching |" in report
+    assert "| Hold | Replay | Expert (sim. board) | Oracle cost |" in report and "| left_fold | Oracle cost |" in report
     assert (tmp_path / "images" / "table1_success.png").stat().st_size > 5000
     mtime = (tmp_path / "cells" / "stg" / "left_fold" / "cell.json").stat().st_mtime
     replay_mtime = (tmp_path / "cells" / "reference" / "replay" / "left_fold" / "cell.json").stat().st_mtime
@@ -215,3 +220,44 @@ def test_report_only_writes_the_finished_cells_and_marks_the_rest_not_run(tmp_pa
     with pytest.raises(ValueError, match="pass the flags it was run with") as error:
         make_table(other)
     assert "delete" not in str(error.value) and (folder / "cell.json").exists()  # it loses nothing
+
+
+def test_cells_and_rows_recorded_in_the_results_file_are_reused_only_with_their_settings(tmp_path):
+    from lerobot_fold.cli.table import (
+        TableConfig,
+        cell_settings,
+        cell_specs,
+        make_table,
+        reference_settings,
+        trained_reference_specs,
+    )
+
+    paths = dict(output_dir=tmp_path / "cells", results_path=tmp_path / "table1.json",
+                 report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
+    cfg = TableConfig(folds=["left_fold"], methods=["refined_stg", "stg"], references=["hold", "oracle"],
+                      report_only=True, reuse_results=True, **paths)
+    refined = next(s for s in cell_specs(cfg) if s.method == "refined_stg")
+    (oracle,) = trained_reference_specs(cfg)
+    assert (oracle.method, Path(oracle.folder)) == ("oracle", tmp_path / "cells" / "reference" / "oracle" / "left_fold")
+    folded, missed = _episode(4, True), _episode(1, False)
+    recorded = {
+        "cells": [{"fold": "left_fold", "method": "refined_stg", "policy_path": "p", "rollouts_used": 130,
+                   "eval_args": ["a"], "episodes": [folded] * 8, "extra": {"settings": cell_settings(refined)}},
+                  {"fold": "left_fold", "method": "stg", "policy_path": "q", "rollouts_used": 9, "eval_args": ["b"],
+                   "episodes": [missed] * 8, "extra": {"settings": {"iterations": 1}}}],  # other settings
+        "references": [{"fold": "left_fold", "reference": "hold", "episodes": [missed] * 8,
+                        "extra": {"settings": reference_settings(cfg, "hold", "left_fold")}},
+                       {"fold": "left_fold", "method": "oracle", "reference": "oracle", "policy_path": "o",
+                        "rollouts_used": 130, "eval_args": ["c"], "episodes": [folded] * 6 + [missed] * 2,
+                        "extra": {"settings": cell_settings(oracle)}}]}
+    (tmp_path / "table1.json").write_text(json.dumps(recorded))
+    out = make_table(cfg)
+    assert [c["method"] for c in out["cells"]] == ["refined_stg"]  # the pure-STG cell ran with other settings
+    assert [r["reference"] for r in out["references"]] == ["hold", "oracle"]
+    assert not (tmp_path / "cells" / "stg").exists()
+    report = (tmp_path / "results.md").read_text()
+    summary = next(line for line in report.splitlines() if line.startswith("| Summary"))
+    assert summary.split(" | ")[1:] == ["8/8", "7/8", "not run", "5/8", "0/8", "6/8 |"]  # ours, paper, ...; refs
+    assert "| left_fold | Oracle cost | `o` | 130 |" in report
+    again = make_table(TableConfig(**{**vars(cfg), "reuse_results": False}))  # the cells are in their folders now
+    assert again["references"] == out["references"]

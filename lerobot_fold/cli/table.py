@@ -6,9 +6,12 @@ fold's recipe, only the cost changed: refined_stg ``--cost=graph``, stg ``--cost
 with the TCN shipped for the fold, or one recorded and trained in the cell's ``tcn/``), ``eval/``
 (`lerobot-eval`) and ``cell.json`` once it is done. A rerun reuses finished cells and resumes unfinished
 training. ``--shipped=true`` scores the policies shipped under ``policies/pretrained/<method>/<fold>``
-where one exists instead of training. The reference rows (``--references``: hold, open-loop replay, the
-scripted expert; `lerobot_fold.evaluation.references`) are folders ``<output_dir>/reference/<name>/<fold>/``
-scored on the same seeds. ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
+where one exists instead of training. The reference rows (``--references``) are folders
+``<output_dir>/reference/<name>/<fold>/`` scored on the same seeds: hold, open-loop replay and the
+scripted expert, which learn nothing (`lerobot_fold.evaluation.references`), and the oracle cost, a cell
+like a method's, trained with ``--cost=oracle_video`` (shipped under ``policies/pretrained/oracle/<fold>``).
+``--reuse_results=true`` counts the cells and rows recorded in ``--results_path`` with the same settings
+as finished (a fresh clone then runs only what is new). ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
 its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`` with the plots.
 
     lerobot-fold-table --shipped=true
@@ -30,6 +33,7 @@ from lerobot_fold.evaluation.table import (
     METHOD_TITLES,
     REFERENCE_TITLES,
     REFERENCES,
+    TRAINED_REFERENCES,
     markdown_table,
     plot_cost_curves,
     plot_success_bars,
@@ -44,13 +48,18 @@ REPO = Path(__file__).resolve().parents[2]
 # Table I's methods and the training cost each is: refined STG is Eq. (1) with the flags F; pure STG keeps
 # every edge (F = 1); TCN compares camera frames in the time-contrastive embedding shipped for the fold.
 METHOD_COST = {"refined_stg": "graph", "stg": "stg", "tcn": "tcn"}
+# The reference rows trained like a method's cell, and their cost: the same protocol, its cost from simulator state.
+REFERENCE_COST = {"oracle": "oracle_video"}
+TRAINING_COST = METHOD_COST | REFERENCE_COST
 DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
                    "right_fold": "configs/train/right_fold_graph_gapfix.json",
                    "mid_fold": "configs/train/mid_fold_graph_board.json"}
 BACKENDS = ("local", "ray")
 REFERENCE_NOTES = {"hold": "the initial hold controller without noise (stays at home)",
                    "replay": "the mean per-step action of the expert's recorded robot executions, open loop",
-                   "expert": "the scripted expert, which sees the simulator's board pose"}
+                   "expert": "the scripted expert, which sees the simulator's board pose",
+                   "oracle": "PILQR with the fold's recipe, its training cost from simulator state (--cost=oracle_video), "
+                             "scored from pixels like the methods"}
 # What follows this line in the report is written by hand and kept when the table is written again.
 NOTES_MARK = "<!-- notes: kept by lerobot-fold-table -->"
 CPUS_PER_CELL = 2  # a cell's training steps two envs in parallel
@@ -63,12 +72,13 @@ class TableConfig:
     folds, methods: the table's sub-tables and columns (refined_stg, stg, tcn).
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
-    retrain: methods trained here even where --shipped finds a shipped policy for them.
+    retrain: methods (or the oracle reference) trained here even where --shipped finds a shipped policy for them.
     garment: the garment of every cell's worlds (tshirt; shorts: trained cells learn the shorts, shipped
         T-shirt policies are scored on them).
     variation: the held-out worlds' generalisation condition (none, viewpoint, colours, placement;
         `lerobot_fold.sim.variations`): cells are trained as usual and scored in those worlds.
-    references: the reference rows scored beside the methods (hold, replay, expert); [] for none.
+    references: the reference rows scored beside the methods (hold, replay, expert, and oracle: trained like a
+        method's cell, or shipped); [] for none.
     replay_executions: the expert's robot executions (seeds 0, 1, ...) the replay reference averages.
     iterations: each trained cell's PILQR iterations (None: the recipe's budget); shipped cells are only scored.
     eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
@@ -78,6 +88,8 @@ class TableConfig:
     quick: one iteration of three rollouts and one evaluation episode per cell (a test).
     report_only: run nothing: write the results and the report from the cells and reference rows already
         finished in output_dir (a cell not finished reads "not run").
+    reuse_results: a cell or reference row recorded in results_path with the settings asked for counts as
+        finished: it is written into its folder of output_dir and not run again.
     """
 
     output_dir: Path = Path("outputs/table1")
@@ -88,7 +100,7 @@ class TableConfig:
     retrain: list[str] = field(default_factory=list)
     garment: str = "tshirt"
     variation: str = "none"
-    references: list[str] = field(default_factory=lambda: list(REFERENCES))
+    references: list[str] = field(default_factory=lambda: [*REFERENCES, *TRAINED_REFERENCES])
     replay_executions: int = 8
     iterations: int | None = None
     eval_episodes: int = 8
@@ -100,6 +112,7 @@ class TableConfig:
     images_dir: Path = Path("docs/images")
     quick: bool = False
     report_only: bool = False
+    reuse_results: bool = False
 
     def __post_init__(self):
         for fold in self.folds:
@@ -109,11 +122,11 @@ class TableConfig:
         for method in self.methods:
             require_choice("--methods", method, tuple(METHOD_COST))
         for method in self.retrain:
-            require_choice("--retrain", method, tuple(METHOD_COST))
+            require_choice("--retrain", method, tuple(TRAINING_COST))
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--variation", self.variation, VARIATIONS)
         for name in self.references:
-            require_choice("--references", name, REFERENCES)
+            require_choice("--references", name, (*REFERENCES, *TRAINED_REFERENCES))
         require_at_least("TableConfig", 1, replay_executions=self.replay_executions)
         require_choice("--backend", self.backend, BACKENDS)
         require_at_least("TableConfig", 1, eval_episodes=self.eval_episodes)
@@ -225,7 +238,7 @@ def run_cell(spec: CellSpec) -> dict:
         summary_path = _in_repo(spec.shipped_policy) / "train_summary.json"
     else:
         cmd = [str(bin_dir / "lerobot-fold-train"), f"--config_path={_in_repo(spec.recipe)}",
-               f"--cost={METHOD_COST[spec.method]}", f"--output_dir={train_dir}"]
+               f"--cost={TRAINING_COST[spec.method]}", f"--output_dir={train_dir}"]
         if spec.iterations is not None:
             cmd.append(f"--iterations={spec.iterations}")
         if "garment" in set_conditions(spec.garment):
@@ -263,19 +276,25 @@ def run_cell(spec: CellSpec) -> dict:
     return cell
 
 
+def reference_settings(cfg: TableConfig, name: str, fold: str) -> dict:
+    """What a finished reference row without learning must have been scored with to be reused."""
+    seeds = list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))
+    settings = {"fold": fold, "reference": name, "eval_seeds": seeds,
+                "replay_executions": cfg.replay_executions if name == "replay" else None}
+    return settings | set_conditions(cfg.garment, cfg.variation)
+
+
 def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
-    """Every reference row of every fold, on this machine: ``{"fold", "reference", "episodes", "extra"}``;
-    a finished one is read back (``run=False``: only those)."""
+    """Every reference row without learning of every fold, on this machine: ``{"fold", "reference",
+    "episodes", "extra"}``; a finished one is read back (``run=False``: only those)."""
     from lerobot_fold.evaluation.references import reference_policy, score_episodes
 
     seeds = list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))
-    pairs = [(name, fold) for fold in cfg.folds for name in cfg.references]
+    pairs = [(name, fold) for fold in cfg.folds for name in cfg.references if name in REFERENCES]
     rows = []
     for name, fold in tqdm(pairs, desc="Table I references"):
         folder = Path(cfg.output_dir) / "reference" / name / fold
-        settings = {"fold": fold, "reference": name, "eval_seeds": seeds,
-                    "replay_executions": cfg.replay_executions if name == "replay" else None}
-        settings |= set_conditions(cfg.garment, cfg.variation)
+        settings = reference_settings(cfg, name, fold)
         if (row := _finished(folder, settings)) is None and not run:
             continue
         if row is None:
@@ -291,17 +310,53 @@ def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
     return rows
 
 
+def _cell_spec(cfg: TableConfig, fold: str, method: str, folder: Path) -> CellSpec:
+    shipped = REPO / "policies" / "pretrained" / method / fold
+    use_shipped = cfg.shipped and method not in cfg.retrain and (shipped / "config.json").exists()
+    return CellSpec(fold, method, str(folder), cfg.recipes[fold], str(shipped.relative_to(REPO)) if use_shipped else None,
+                    None if use_shipped else cfg.iterations,  # a shipped cell is not trained
+                    cfg.eval_episodes, cfg.eval_seed, cfg.quick, cfg.garment, cfg.variation)
+
+
 def cell_specs(cfg: TableConfig) -> list[CellSpec]:
-    specs = []
+    """The fold x method cells, in the table's order."""
+    return [_cell_spec(cfg, fold, method, Path(cfg.output_dir) / method / fold)
+            for fold in cfg.folds for method in cfg.methods]
+
+
+def trained_reference_specs(cfg: TableConfig) -> list[CellSpec]:
+    """The cells of the reference rows that are trained (`TRAINED_REFERENCES`), in
+    ``<output_dir>/reference/<name>/<fold>``."""
+    return [_cell_spec(cfg, fold, name, Path(cfg.output_dir) / "reference" / name / fold)
+            for fold in cfg.folds for name in cfg.references if name in TRAINED_REFERENCES]
+
+
+def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> int:
+    """Write each cell and reference row recorded in ``cfg.results_path`` with the settings asked for into
+    its folder of ``cfg.output_dir`` where that folder holds none (`--reuse_results`); how many were."""
+    path = Path(cfg.results_path)
+    if not path.exists():
+        return 0
+    body = json.loads(path.read_text())
+    recorded = [*body.get("cells", []), *body.get("references", [])]
+
+    def reuse(folder: Path, settings: dict, same) -> int:
+        if (folder / "cell.json").exists():
+            return 0
+        for row in recorded:
+            if same(row) and row.get("extra", {}).get("settings") == settings:
+                folder.mkdir(parents=True, exist_ok=True)
+                (folder / "cell.json").write_text(json.dumps(row, indent=1))
+                return 1
+        return 0
+
+    count = sum(reuse(Path(spec.folder), cell_settings(spec),
+                      lambda r, s=spec: (r["fold"], r.get("method")) == (s.fold, s.method)) for spec in specs)
     for fold in cfg.folds:
-        for method in cfg.methods:
-            shipped = REPO / "policies" / "pretrained" / method / fold
-            use_shipped = cfg.shipped and method not in cfg.retrain and (shipped / "config.json").exists()
-            specs.append(CellSpec(fold, method, str(Path(cfg.output_dir) / method / fold), cfg.recipes[fold],
-                                  str(shipped.relative_to(REPO)) if use_shipped else None,
-                                  None if use_shipped else cfg.iterations,  # a shipped cell is not trained
-                                  cfg.eval_episodes, cfg.eval_seed, cfg.quick, cfg.garment, cfg.variation))
-    return specs
+        for name in (k for k in cfg.references if k in REFERENCES):
+            count += reuse(Path(cfg.output_dir) / "reference" / name / fold, reference_settings(cfg, name, fold),
+                           lambda r, f=fold, k=name: (r["fold"], r.get("reference")) == (f, k))
+    return count
 
 
 def run_cells(specs: list[CellSpec], backend: str, ray_address: str | None = None) -> list[dict]:
@@ -342,7 +397,8 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
     images = Path(cfg.images_dir)
     images.mkdir(parents=True, exist_ok=True)
     bars = plot_success_bars(cells, cfg.folds, cfg.methods, images / "table1_success.png", references)
-    curves = plot_cost_curves(cells, cfg.folds, images / "table1_cost_curves.png")
+    trained = [r for r in references if r["reference"] in TRAINED_REFERENCES]
+    curves = plot_cost_curves([*cells, *trained], cfg.folds, images / "table1_cost_curves.png")
     report = Path(cfg.report_path)
     rel = lambda p: Path(p).resolve().relative_to(report.parent.resolve(), walk_up=True)  # noqa: E731
     this_run = ("this command ran none of them (--report_only)" if cfg.report_only else
@@ -367,9 +423,10 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
         lines += [f"## {fold.replace('_', ' ').capitalize()}", "", markdown_table(cells, fold, cfg.methods, references), ""]
     lines += [f"![success]({rel(bars)})", "", f"![cost curves]({rel(curves)})", "", "## Cells", "",
               "| fold | method | policy | rollouts | source | re-run |", "| --- | --- | --- | --- | --- | --- |"]
-    for c in cells:
+    titles = {**METHOD_TITLES, **REFERENCE_TITLES}
+    for c in [*cells, *trained]:
         source = "shipped" if c["extra"].get("shipped") else "trained here"
-        lines.append(f"| {c['fold']} | {METHOD_TITLES[c['method']]} | `{c['policy_path']}` | {c['rollouts_used']} | "
+        lines.append(f"| {c['fold']} | {titles[c['method']]} | `{c['policy_path']}` | {c['rollouts_used']} | "
                      f"{source} | `lerobot-eval {' '.join(c['eval_args'])}` |")
     kept = report.read_text().partition(NOTES_MARK)[2] if report.exists() else ""
     report.parent.mkdir(parents=True, exist_ok=True)
@@ -379,12 +436,18 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
 
 def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
     t0 = time.perf_counter()
+    specs, reference_specs = cell_specs(cfg), trained_reference_specs(cfg)
+    if cfg.reuse_results:
+        reuse_recorded(cfg, [*specs, *reference_specs])
     if cfg.report_only:
-        found = (_finished(Path(spec.folder), cell_settings(spec), report_only=True) for spec in cell_specs(cfg))
-        cells = [cell for cell in found if cell is not None]
+        found = (_finished(Path(spec.folder), cell_settings(spec), report_only=True) for spec in [*specs, *reference_specs])
+        done = [cell for cell in found if cell is not None]
     else:
-        cells = run_cells(cell_specs(cfg), cfg.backend, cfg.ray_address)
-    references = run_references(cfg, run=not cfg.report_only)
+        done = run_cells([*specs, *reference_specs], cfg.backend, cfg.ray_address)
+    cells = [c for c in done if c["method"] in METHOD_COST]
+    rows = {(r["reference"], r["fold"]): r for r in run_references(cfg, run=not cfg.report_only)}
+    rows |= {(c["method"], c["fold"]): {**c, "reference": c["method"]} for c in done if c["method"] in REFERENCE_COST}
+    references = [rows[k] for k in ((name, fold) for fold in cfg.folds for name in cfg.references) if k in rows]
     wall = time.perf_counter() - t0
     results = write_results(cells, cfg.results_path, {"references": references, "wall_time_s": round(wall, 1),
                                                       "config": asdict(cfg), "command": command})

@@ -21,8 +21,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 ROWS = (*PHASES, "summary")
 METHOD_TITLES = {"refined_stg": "Ref. STG", "stg": "STG", "tcn": "TCN"}
-REFERENCES = ("hold", "replay", "expert")  # the reference rows (`lerobot_fold.evaluation.references`)
-REFERENCE_TITLES = {"hold": "Hold", "replay": "Replay", "expert": "Expert (sim. board)"}
+REFERENCES = ("hold", "replay", "expert")  # the reference rows without learning (`lerobot_fold.evaluation.references`)
+# The reference rows learned like a method's cell: PILQR on the same protocol, its cost from simulator state.
+TRAINED_REFERENCES = ("oracle",)
+REFERENCE_TITLES = {"hold": "Hold", "replay": "Replay", "expert": "Expert (sim. board)", "oracle": "Oracle cost"}
 # The paper's Table I (T-shirt), as printed: (k, n) per sub-process.
 PAPER_TABLE = {
     "left_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (7, 8), (7, 8)),
@@ -137,8 +139,8 @@ def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], p
 
 
 def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> Path:
-    """Mean rollout cost against rollouts used, per fold, one line per method (from the run's CSV log, or
-    a shipped policy's training summary), relative to its first iteration's (the methods' costs have
+    """Mean rollout cost against rollouts used, per fold, one line per method or trained reference row
+    (from the run's CSV log, or a shipped policy's training summary), relative to its first iteration's (the methods' costs have
     their own units)."""
     fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
     for ax, fold in zip(axes[0], folds, strict=True):
@@ -151,7 +153,7 @@ def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> P
                 y = np.asarray(costs, float)
                 x = np.arange(1, len(y) + 1) * c["rollouts_used"] / len(y)
             if len(x):
-                ax.plot(x, y / y[0], marker="o", ms=3, label=METHOD_TITLES[c["method"]])
+                ax.plot(x, y / y[0], marker="o", ms=3, label={**METHOD_TITLES, **REFERENCE_TITLES}[c["method"]])
         ax.set_xlabel("rollouts"), ax.set_ylabel("mean cost / first iteration's"), ax.set_title(fold.replace("_", " "))
         if ax.lines:
             ax.legend(fontsize=7)

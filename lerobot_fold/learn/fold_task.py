@@ -92,12 +92,18 @@ def record_expert_reference(task: str, embodiment: str = "human", garment: str =
                            s[:, GRAPH_STATE["anchors"]], np.array(actions, dtype=np.float64))
 
 
-def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights) -> QuadraticCost:
+def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights,
+                      plate_mask: np.ndarray | None = None) -> QuadraticCost:
     """The oracle cost as residuals D_t x − r_t with weights, turned into a QuadraticCost over y = [x; u].
 
     Its relation term is the edge term of the paper's Eq. (1), squared, every edge kept (F = 1, w = w_rel).
+    ``plate_mask`` [T] (default all): the steps whose plate terms (relation, rotation) are costed; the
+    anchor and action terms are costed on every step.
     """
     T = reference.horizon
+    mask = np.ones(T, bool) if plate_mask is None else np.asarray(plate_mask, bool)
+    if mask.shape != (T,):
+        raise ValueError(f"plate_mask has shape {mask.shape}, the reference {T} steps")
     sl = state_slices()
     n = FOLD_STATE_DIM + ACTION_DIM
     rows, targets, w = [], [], []
@@ -125,10 +131,12 @@ def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights) ->
     rows.append(Du)
     targets.append(np.zeros((T, ACTION_DIM)))
     w.append(np.full(ACTION_DIM, weights.action))
+    on_plate = [True, False] * N_ANCHORS + [True, False]  # the blocks: relation, anchor (per anchor), rotation, action
     D = np.concatenate(rows)
-    W = np.concatenate(w)
+    W = np.concatenate([np.outer(mask if plate else np.ones(T), wk) for plate, wk in zip(on_plate, w, strict=True)],
+                       axis=1)  # [T, m]
     r = np.concatenate(targets, axis=1)  # [T, m]
-    C = np.tile(D.T @ (W[:, None] * D), (T, 1, 1))
+    C = np.einsum("im,tm,mj->tij", D.T, W, D)
     c = -(r * W) @ D
     cc = 0.5 * np.sum(W * r**2, axis=1)
     return QuadraticCost(C, c, cc)

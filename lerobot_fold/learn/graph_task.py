@@ -402,8 +402,8 @@ def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -
 class FoldImitation:
     """What a task that imitates a fold's demonstration video shares, whatever its cost: the
     demonstration graph on the controller's horizon (lead-in, lead-out, quaternion hemisphere), the
-    video frame each controller step imitates, the board the robot sees at its start, the env and the
-    initial controller."""
+    video frame each controller step imitates, the steps of the lead-out's return to the start
+    (``lead_out`` [T]), the board the robot sees at its start, the env and the initial controller."""
 
     demo: DemoGraph
     video_frame: np.ndarray
@@ -413,6 +413,7 @@ class FoldImitation:
     camera: str
     init: str
     init_std: np.ndarray
+    lead_out: np.ndarray
     action_frame: str = "base"
 
     @property
@@ -464,8 +465,10 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     steps = resample_index(len(led), T)
     options = FoldEnvOptions(task=demo.task, garment=garment, cameras=(camera,), flat_keys=True,
                              max_episode_steps=T + 10)
+    last = len(demo) - 1 - int(np.argmax(demo.measured[::-1]))  # the video's last sighting
+    returning = steps > last if lead_out else np.zeros(T, bool)
     return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
-                         options, camera, init, np.asarray(init_std, np.float64), action_frame)
+                         options, camera, init, np.asarray(init_std, np.float64), returning, action_frame)
 
 
 def require_board_frame(demo: DemoGraph) -> None:

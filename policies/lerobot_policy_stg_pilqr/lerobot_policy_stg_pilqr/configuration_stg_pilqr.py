@@ -15,9 +15,10 @@ from lerobot_policy_stg_pilqr.keys import camera_keys
 
 # perception: the robot's camera through the stg_encoder step; oracle: simulator state (the ablation).
 GRAPH_SOURCES = ("perception", "oracle")
-# graph: refined Eq. (1) from pixels; stg: pure STG (every edge); tcn: the TCN baseline; oracle: the
-# simulator-state ablation.
-COSTS = ("graph", "stg", "tcn", "oracle")
+# graph: refined Eq. (1) from pixels; stg: pure STG (every edge); tcn: the TCN baseline; oracle_video:
+# the video protocol with its cost from simulator state (Table I's reference); oracle: the simulator-state
+# ablation.
+COSTS = ("graph", "stg", "tcn", "oracle_video", "oracle")
 
 
 @PreTrainedConfig.register_subclass("stg_pilqr")
@@ -32,7 +33,7 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         ``observation.stg.state``), or ``oracle`` (observation.environment_state from simulator state,
         ``--env.graph_state=oracle``: the ablation).
     camera: the camera the stg_encoder reads (perception).
-    cost: the cost the controller was trained with (graph, stg, tcn or oracle; informative).
+    cost: the cost the controller was trained with (`COSTS`; informative).
     sample: draw u ~ N(K x + k, Σ) instead of the mean action (evaluation uses the mean).
     task: the fold the controller was trained for (informative).
     quat_reference: the hemisphere of the plate quaternion in the state (`StgEncoderConfig`), the

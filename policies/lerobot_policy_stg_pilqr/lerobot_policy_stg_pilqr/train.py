@@ -42,6 +42,7 @@ from lerobot_fold.learn.graph_task import (
     GraphCostWeights,
     make_graph_task,
 )
+from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
 from lerobot_fold.learn.tcn_task import TcnCostWeights, demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.algorithm import PILQRConfig
 from lerobot_fold.pilqr.ray_backend import BACKENDS
@@ -74,9 +75,11 @@ class FoldTrainConfig:
     """Args:
     task: left_fold, right_fold or mid_fold.
     garment: tshirt or shorts.
-    cost: graph (refined Eq. 1 from pixels), stg (pure STG), tcn (the TCN baseline) or oracle (the
-        simulator-state ablation).
-    demo: the demonstration (graph, stg and tcn costs).
+    cost: graph (refined Eq. 1 from pixels), stg (pure STG), tcn (the TCN baseline), oracle_video (Table
+        I's oracle-cost reference: the video protocol of the three, its cost from simulator state,
+        `lerobot_fold.learn.oracle_task`) or oracle (the earlier simulator-state bench: its state, start
+        and reference from the simulator).
+    demo: the demonstration (graph, stg, tcn and oracle_video costs).
     init: the initial controller: hold (K = 0, k = 0: the home pose, with exploration noise), video
         (k_t follows the plate path perceived in the demonstration video, mapped into the robot's
         frame through the board its camera sees at the start; graph, stg) or oracle (the scripted
@@ -91,10 +94,11 @@ class FoldTrainConfig:
         `DemoGraph.with_approach_anchors`); false: the online rule alone.
     action_frame: where the controller's delta poses are: base (the robot's base frame, as the env takes
         them) or board (the board the robot's camera perceives at each episode's first frame; the policy
-        sends the same motion in the base frame; graph, stg and tcn costs).
+        sends the same motion in the base frame; graph, stg, tcn and oracle_video costs).
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
-    demo_seed: world seed of the scripted demonstration (oracle; and the recorded one without --demo.root).
+    demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
+        against the video; and the recorded one without --demo.root).
     iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
     rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
         (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
@@ -105,7 +109,7 @@ class FoldTrainConfig:
         worlds every iteration, fresh noise (GPS-style conditions; the mid fold's resets are dear: each
         new world's start is the expert's left and right folds, cached per world).
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
-    weights: the oracle cost's; graph_weights: the graph costs'; tcn_weights: the TCN cost's.
+    weights: the oracle costs'; graph_weights: the graph costs'; tcn_weights: the TCN cost's.
     tcn_model: the TCN (a `lerobot-fold-tcn train` folder; None: the one shipped for the fold).
     """
 
@@ -147,7 +151,7 @@ class FoldTrainConfig:
         require_choice("--backend", self.backend, BACKENDS)
         require_choice("--action_frame", self.action_frame, ACTION_FRAMES)
         if self.action_frame == "board" and self.cost == "oracle":
-            raise ValueError("--action_frame=board belongs to the costs from pixels (graph, stg, tcn): the "
+            raise ValueError("--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
                              "oracle ablation's policy perceives no board")
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
@@ -196,7 +200,11 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
                          lead_out=cfg.lead_out, quat_reference=quat_reference,
                          approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
                          action_frame=cfg.action_frame)
-        if cfg.cost == "tcn":
+        if cfg.cost == "oracle_video":
+            truth = recorded_demonstration_truth(repo_id, root, cfg.demo.episode, cfg.task, cfg.garment,
+                                                 cfg.demo_seed)
+            task = make_oracle_video_task(demo, truth, cfg.weights, std, **imitation)
+        elif cfg.cost == "tcn":
             folder = cfg.tcn_model or shipped_tcn(cfg.task)
             model = load_tcn(folder)
             demo_info["tcn_model"] = str(folder)
