@@ -8,11 +8,12 @@ with the TCN shipped for the fold, or one recorded and trained in the cell's ``t
 training. ``--shipped=true`` scores the policies shipped under ``policies/pretrained/<method>/<fold>``
 where one exists instead of training. The reference rows (``--references``) are folders
 ``<output_dir>/reference/<name>/<fold>/`` scored on the same seeds: hold, open-loop replay and the
-scripted expert, which learn nothing (`lerobot_fold.evaluation.references`), and the oracle cost, a cell
-like a method's, trained with ``--cost=oracle_video`` (shipped under ``policies/pretrained/oracle/<fold>``).
-``--reuse_results=true`` counts the cells and rows recorded in ``--results_path`` with the same settings
-as finished (a fresh clone then runs only what is new). ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs
-its two rollout envs use). Writes ``results/table1.json`` and ``docs/results.md`` with the plots.
+scripted expert, which learn nothing (`lerobot_fold.evaluation.references`), and the oracle cost, a
+cell like a method's, trained with ``--cost=oracle_video`` (or shipped under
+``policies/pretrained/oracle/<fold>``). ``--reuse_results=true`` counts the cells and rows recorded in
+``--results_path`` with the same settings as finished (a fresh clone then runs only what is new).
+``--backend=ray`` runs the cells as Ray tasks (each with the CPUs its two rollout envs use). Writes
+``results/table1.json`` and ``docs/results.md`` with the plots.
 
     lerobot-fold-table --shipped=true
     lerobot-fold-table --methods='[refined_stg,stg]' --backend=ray --ray_address=auto
