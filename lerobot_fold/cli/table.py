@@ -418,7 +418,7 @@ def write_report(cfg: TableConfig, cells: list[dict], wall_s: float, command: st
     if references:
         notes = {**REFERENCE_NOTES, "replay": REFERENCE_NOTES["replay"] + f" (seeds 0-{cfg.replay_executions - 1})"}
         names = dict.fromkeys(r["reference"] for r in references)
-        lines += ["Reference rows, no learning. " + "; ".join(f"{REFERENCE_TITLES[n]}: {notes[n]}" for n in names)
+        lines += ["Reference rows, not in the paper. " + "; ".join(f"{REFERENCE_TITLES[n]}: {notes[n]}" for n in names)
                   + ".", ""]
     for fold in cfg.folds:
         lines += [f"## {fold.replace('_', ' ').capitalize()}", "", markdown_table(cells, fold, cfg.methods, references), ""]
