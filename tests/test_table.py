@@ -261,3 +261,10 @@ def test_cells_and_rows_recorded_in_the_results_file_are_reused_only_with_their_
     assert "| left_fold | Oracle cost | `o` | 130 |" in report
     again = make_table(TableConfig(**{**vars(cfg), "reuse_results": False}))  # the cells are in their folders now
     assert again["references"] == out["references"]
+
+
+def test_a_table_of_reference_rows_alone_has_one_column_per_row():
+    oracle = {"fold": "left_fold", "reference": "oracle", "episodes": [_episode(4, True)] * 4 + [_episode(0, False)] * 4}
+    lines = markdown_table([], "left_fold", [], [oracle]).splitlines()
+    assert lines[:2] == ["| Process | Oracle cost |", "| --- | --- |"]
+    assert lines[2] == "| Approaching | 4/8 |" and lines[-1] == "| Summary | 4/8 |"

@@ -85,9 +85,9 @@ def markdown_table(cells: list[dict], fold: str, methods: list[str], references:
     rows' counts (``references``: ``{"fold", "reference", "episodes"}``, no paper column)."""
     by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
     refs = [(r["reference"], conditional_counts(r["episodes"])) for r in references if r["fold"] == fold]
-    head = "| Process | " + " | ".join(f"{METHOD_TITLES[m]} (ours) | {METHOD_TITLES[m]} (paper)" for m in methods)
-    head += "".join(f" | {REFERENCE_TITLES[name]}" for name, _ in refs)
-    lines = [head + " |", "| --- |" + " --- | --- |" * len(methods) + " --- |" * len(refs)]
+    titles = ["Process", *(f"{METHOD_TITLES[m]} ({whose})" for m in methods for whose in ("ours", "paper")),
+              *(REFERENCE_TITLES[name] for name, _ in refs)]
+    lines = ["| " + " | ".join(titles) + " |", "|" + " --- |" * len(titles)]
     for i, row in enumerate(ROWS):
         cols = []
         for m in methods:
