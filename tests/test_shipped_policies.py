@@ -100,10 +100,12 @@ def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_lear
 @pytest.mark.parametrize("fold", _shipped("oracle"))
 def test_the_oracle_cost_reference_ships_beside_the_refined_policies(fold):
     """Table I's oracle-cost row: the refined run's recipe and budget, its training cost from simulator
-    state (--cost=oracle_video); the policy itself reads pixels like the methods'."""
-    card, refined = _baseline_beside_refined("oracle", fold)
-    assert card["cost"] == "oracle_video" and card["horizon"] == refined["horizon"]
-    assert card["quat_reference"] == pytest.approx(refined["quat_reference"], abs=0.05)  # the same video's fold
+    state (--cost=oracle_video); the policy itself reads pixels like the methods'. Its demonstration was
+    recorded anew from the same seed, so its horizon is that recording's (docs/results.md: the mid fold's
+    came out 5 frames shorter than the methods')."""
+    card, _ = _baseline_beside_refined("oracle", fold)
+    assert card["cost"] == "oracle_video" and card["init"] == "video"
+    assert card["horizon"] > card["demo_last_sighting"]  # the lead-out's return follows the last sighting
 
 
 def test_every_shipped_oracle_policy_has_a_fold_with_a_refined_one():
