@@ -15,8 +15,9 @@ replayed from the video's seed (`demonstration_truth`), at the video frame each 
 term); on the lead-out the plate follows the graph costs' return to the start
 (`DemoGraph.with_lead_out`: the protocol's own path, not something the video measured). The cost is
 quadratic in the state: a rollout is costed by that quadratic at the simulator's state, the LQR step
-models it by the same quadratic at the perceived state. What it measures is how far learning gets when
-the cost is exact; the gap to refined STG is what perception costs.
+models it by the same quadratic at the perceived state. It measures how far learning gets with a cost
+free of perception error; its gap to refined STG mixes that error with the cost's shape (squared
+distances here, Eq. (1)'s norms there).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.stg.encoder import in_hemisphere
 from lerobot_fold.stg.state import STATE_KEYS, state_parts
 
-# The replayed demonstrator's robot-independent state must match the recording's to this (its
-# observation.state, in metres and quaternion units): the same world, step for step.
+# The replayed demonstrator's observation.state must match the recording's to this (metres and quaternion
+# units; the recording stores float32): the same world, step for step.
 REPLAY_TOLERANCE = 1e-4
 
 
