@@ -14,8 +14,8 @@ BIN = ROOT / ".venv" / "bin"
 SHIPPED = ROOT / "policies" / "pretrained" / "refined_stg"
 
 
-def _shipped(method: str) -> list[str]:
-    folder = ROOT / "policies" / "pretrained" / method
+def _shipped(method: str, kind: str = "pretrained") -> list[str]:
+    folder = ROOT / "policies" / kind / method
     return sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.exists() else []
 
 
@@ -60,12 +60,12 @@ def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     assert metrics["max_rewards"] == [1.0]  # all four sub-processes
 
 
-def _baseline_beside_refined(method: str, fold: str) -> tuple[dict, dict]:
+def _baseline_beside_refined(method: str, fold: str, kind: str = "pretrained") -> tuple[dict, dict]:
     """The training cards of the ``method`` baseline's shipped ``fold`` policy and of the refined one,
     once the baseline loads as a pixel-reading policy of that fold."""
     from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
 
-    path = ROOT / "policies" / "pretrained" / method / fold
+    path = ROOT / "policies" / kind / method / fold
     cfg = StgPilqrConfig.from_pretrained(path)
     assert cfg.task == fold and cfg.graph_source == "perception"
     assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
@@ -97,16 +97,25 @@ def test_the_tcn_baseline_ships_beside_the_refined_policies_with_the_tcn_it_lear
     assert load_tcn(shipped_tcn(fold)).config.embedding_dim == 32  # the paper's
 
 
-@pytest.mark.parametrize("fold", _shipped("oracle"))
+@pytest.mark.parametrize("fold", _shipped("oracle", "ablations"))
 def test_the_oracle_cost_reference_ships_beside_the_refined_policies(fold):
     """Table I's oracle-cost row: the refined run's recipe and budget, its training cost from simulator
     state (--cost=oracle_video); the policy itself reads pixels like the methods'. Its demonstration was
     recorded anew from the same seed, so its horizon is that recording's (docs/results.md: the mid fold's
     came out 5 frames shorter than the methods')."""
-    card, _ = _baseline_beside_refined("oracle", fold)
+    card, _ = _baseline_beside_refined("oracle", fold, "ablations")
     assert card["cost"] == "oracle_video" and card["init"] == "video"
     assert card["horizon"] > card["demo_last_sighting"]  # the lead-out's return follows the last sighting
 
 
 def test_every_shipped_oracle_policy_has_a_fold_with_a_refined_one():
-    assert set(_shipped("oracle")) <= set(FOLDS)
+    assert set(_shipped("oracle", "ablations")) == set(FOLDS)
+
+
+def test_no_policy_under_pretrained_learned_from_simulator_state():
+    """policies/pretrained holds what learned from the video alone; the oracle ablation ships elsewhere."""
+    configs = sorted((ROOT / "policies" / "pretrained").rglob("config.json"))
+    assert len(configs) >= 9
+    for path in configs:
+        cfg = json.loads(path.read_text())
+        assert "oracle" not in (cfg.get("cost"), cfg.get("graph_source")) and cfg.get("cost") != "oracle_video", path

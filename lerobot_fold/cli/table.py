@@ -10,7 +10,7 @@ where one exists instead of training. The reference rows (``--references``) are 
 ``<output_dir>/reference/<name>/<fold>/`` scored on the same seeds: hold, open-loop replay and the
 scripted expert, which learn nothing (`lerobot_fold.evaluation.references`), and the oracle cost, a
 cell like a method's, trained with ``--cost=oracle_video`` (or shipped under
-``policies/pretrained/oracle/<fold>``). ``--reuse_results=true`` counts the cells and rows recorded in
+``policies/ablations/oracle/<fold>``). ``--reuse_results=true`` counts the cells and rows recorded in
 ``--results_path`` with the same settings as finished (a fresh clone then runs only what is new).
 ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs its two rollout envs use). Writes
 ``results/table1.json`` and ``docs/results.md`` with the plots.
@@ -312,7 +312,8 @@ def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
 
 
 def _cell_spec(cfg: TableConfig, fold: str, method: str, folder: Path) -> CellSpec:
-    shipped = REPO / "policies" / "pretrained" / method / fold
+    # policies/pretrained holds learners of the video alone; an oracle row's training read the simulator
+    shipped = REPO / "policies" / ("ablations" if method in REFERENCE_COST else "pretrained") / method / fold
     use_shipped = cfg.shipped and method not in cfg.retrain and (shipped / "config.json").exists()
     return CellSpec(fold, method, str(folder), cfg.recipes[fold], str(shipped.relative_to(REPO)) if use_shipped else None,
                     None if use_shipped else cfg.iterations,  # a shipped cell is not trained
