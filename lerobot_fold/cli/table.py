@@ -333,32 +333,29 @@ def trained_reference_specs(cfg: TableConfig) -> list[CellSpec]:
             for fold in cfg.folds for name in cfg.references if name in TRAINED_REFERENCES]
 
 
-def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> int:
+def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> None:
     """Write each cell and reference row recorded in ``cfg.results_path`` with the settings asked for into
-    its folder of ``cfg.output_dir`` where that folder holds none (`--reuse_results`); how many were."""
+    its folder of ``cfg.output_dir`` where that folder holds none (`--reuse_results`)."""
     path = Path(cfg.results_path)
     if not path.exists():
-        return 0
+        return
     body = json.loads(path.read_text())
     recorded = [*body.get("cells", []), *body.get("references", [])]
 
-    def reuse(folder: Path, settings: dict, same) -> int:
+    def reuse(folder: Path, settings: dict, same) -> None:
         if (folder / "cell.json").exists():
-            return 0
-        for row in recorded:
-            if same(row) and row.get("extra", {}).get("settings") == settings:
-                folder.mkdir(parents=True, exist_ok=True)
-                (folder / "cell.json").write_text(json.dumps(row, indent=1))
-                return 1
-        return 0
+            return
+        row = next((r for r in recorded if same(r) and r.get("extra", {}).get("settings") == settings), None)
+        if row is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "cell.json").write_text(json.dumps(row, indent=1))
 
-    count = sum(reuse(Path(spec.folder), cell_settings(spec),
-                      lambda r, s=spec: (r["fold"], r.get("method")) == (s.fold, s.method)) for spec in specs)
+    for spec in specs:
+        reuse(Path(spec.folder), cell_settings(spec), lambda r, s=spec: (r["fold"], r.get("method")) == (s.fold, s.method))
     for fold in cfg.folds:
         for name in (k for k in cfg.references if k in REFERENCES):
-            count += reuse(Path(cfg.output_dir) / "reference" / name / fold, reference_settings(cfg, name, fold),
-                           lambda r, f=fold, k=name: (r["fold"], r.get("reference")) == (f, k))
-    return count
+            reuse(Path(cfg.output_dir) / "reference" / name / fold, reference_settings(cfg, name, fold),
+                  lambda r, f=fold, k=name: (r["fold"], r.get("reference")) == (f, k))
 
 
 def run_cells(specs: list[CellSpec], backend: str, ray_address: str | None = None) -> list[dict]:
