@@ -76,7 +76,7 @@ class TableConfig:
     retrain: methods (or the oracle reference) trained here even where --shipped finds a shipped policy for them.
     garment: the garment of every cell's worlds (tshirt; shorts: trained cells learn the shorts, shipped
         T-shirt policies are scored on them).
-    variation: the held-out worlds' generalisation condition (none, viewpoint, colours, placement;
+    variation: the held-out worlds' generalisation condition (none, viewpoint, colours, placement, table;
         `lerobot_fold.sim.variations`): cells are trained as usual and scored in those worlds.
     references: the reference rows scored beside the methods (hold, replay, expert, and oracle: trained like a
         method's cell, or shipped); [] for none.

@@ -52,7 +52,7 @@ from lerobot_fold.sim.expert_steps import run_expert_fold
 from lerobot_fold.sim.judge import ClassifierJudge
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.phases import PhaseThresholds, PhaseTracker
-from lerobot_fold.sim.variations import VARIATIONS
+from lerobot_fold.sim.variations import VARIATIONS, variation_limits
 from lerobot_fold.sim.world import EMBODIMENTS, FoldWorld, WorldConfig
 from lerobot_fold.utils.validation import require_choice
 
@@ -80,7 +80,7 @@ class FoldEnvOptions:
             after the four sub-processes (Table I's rule); False: the sub-processes alone.
         classifier_model: a saved classifier for that check (None: the shipped one).
         variation: a generalisation condition of the worlds (`lerobot_fold.sim.variations`): none,
-            viewpoint, colours or placement.
+            viewpoint, colours, placement or table.
     """
 
     task: str = "left_fold"
@@ -153,7 +153,7 @@ class FoldEnv(gym.Env):
         self.control_dt = config.control_dt
         self.render_mode = config.render_mode
         self._max_episode_steps = config.max_episode_steps
-        self.limits = config.limits
+        self.limits = variation_limits(config.limits, config.variation)
         self.thresholds = config.thresholds
         self.judge = (ClassifierJudge(DEFAULT_CAMERA[config.embodiment], config.classifier_model)
                       if config.success_classifier else None)

@@ -96,6 +96,7 @@ class Randomization:
     colour: str = "navy"
     board_offset: tuple[float, float] = (0.0, 0.0)  # metres, table plane
     board_yaw: float = 0.0  # radians
+    table_height: float = 0.0  # metres, the table top (the board on it) above its nominal height (`variations`)
     garment_offset: tuple[float, float] = (0.0, 0.0)  # metres, board plane
     garment_yaw: float = 0.0  # radians
     camera_jitter: dict = field(default_factory=dict)  # camera name -> eye offset (3,) metres
@@ -147,7 +148,7 @@ class WorldConfig:
         wrist_camera: mount an RGB-D camera ``wrist`` on the UR5's wrist (`WRIST_CAMERA_IN_TOOL0`), as
             the paper does to collect the descriptor's training views.
         variation: a generalisation condition on top of the seed's randomisation (`sim.variations`):
-            none, viewpoint, colours or placement.
+            none, viewpoint, colours, placement or table.
     """
 
     garment: str = "tshirt"
@@ -194,7 +195,7 @@ class FoldWorld:
             self.config.variation, self.config.seed)
         r = self.randomization
         self.board_pose = Pose(
-            [r.board_offset[0], r.board_offset[1], self.board.base_height],
+            [r.board_offset[0], r.board_offset[1], self.board.base_height + r.table_height],
             [np.cos(r.board_yaw / 2), 0.0, 0.0, np.sin(r.board_yaw / 2)],
         )
         # Where the board would lie unmoved: the robot's workspace (cameras, home) is laid out round it.
@@ -242,7 +243,7 @@ class FoldWorld:
         wb.add_light(name="key", pos=[0.3, -0.3, 1.6], dir=[-0.2, 0.2, -1.0], castshadow=True,
                      diffuse=[0.6, 0.6, 0.6])
         wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.8, 0.05],
-                    pos=[0.0, -0.1, -0.05], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
+                    pos=[0.0, -0.1, -0.05 + r.table_height], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
         add_board(spec, self.board, self.board_pose.position, r.board_yaw)
 
         garment = mujoco.MjSpec.from_string(

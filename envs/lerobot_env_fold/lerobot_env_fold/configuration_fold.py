@@ -40,8 +40,9 @@ class FoldEnvConfig(EnvConfig):
     success_classifier: Table I's success, the four sub-processes in order and the clothing-state
         classifier accepting the garment (True), or the sub-processes alone (False).
     variation: a generalisation condition (the paper's Sec. IV-B) on top of the seed's world: none,
-        viewpoint (the robot's camera moved), colours (a garment colour no training world has) or
-        placement (the garment's offset and yaw doubled).
+        viewpoint (the robot's camera moved), colours (a garment colour no training world has),
+        placement (the garment's offset and yaw doubled) or table (the work table, the board on it, up
+        to 3 cm higher or lower than the robot's base).
     Every episode also sends the camera's calibration, ``observation.intrinsics.<camera>`` (fx, fy,
     cx, cy) and ``observation.extrinsics.<camera>`` (T_base_cam, to the robot's base), and
     ``observation.frame_index``. Actions and the plate pose are in the robot's base frame; each
