@@ -18,6 +18,8 @@ CASES = [
     ("lerobot_policy_stg_pilqr.train", ["--config_path=/no/such/config.json"], "/no/such/config.json"),
     ("lerobot_policy_stg_pilqr.train", ["--backend=dask"], "--backend='dask'"),
     ("lerobot_policy_stg_pilqr.train", ["--backend=ray", "--ray_workers=0"], "--ray_workers=0"),
+    ("lerobot_policy_stg_pilqr.train", ["--variation=fog"], "--variation='fog'"),
+    ("lerobot_policy_stg_pilqr.train", ["--cost=oracle", "--variation=table"], "--variation belongs to the video"),
     ("lerobot_fold.cli.expert", ["--task=bogus"], "bogus"),
     ("lerobot_fold.cli.record_expert", ["--episodes=0"], "episodes"),
     ("lerobot_policy_stg_pilqr.train", ["--demo.root={missing}", "--output_dir={tmp}/out"], "--demo.root={missing}"),

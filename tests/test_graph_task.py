@@ -186,6 +186,20 @@ def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_th
         fold_imitation(demo, np.full(7, 0.003), action_frame="board")
 
 
+def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollouts_env(synthetic_graph, monkeypatch):
+    from lerobot_fold.learn import graph_task
+
+    asked = []
+    start = Pose(np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))
+    monkeypatch.setattr(graph_task, "robot_start", lambda *a: asked.append(a) or (start, start))
+    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
+    setup = graph_task.fold_imitation(demo, np.full(7, 0.003), variation="table")
+    assert asked[0][-1] == "table" and setup.options.variation == "table"
+    assert graph_task.fold_imitation(demo, np.full(7, 0.003)).options.variation == "none"
+    with pytest.raises(ValueError, match="viewpoint"):
+        graph_task.fold_imitation(demo, np.full(7, 0.003), variation="fog")
+
+
 def test_a_half_turn_keeps_its_quaternion_sign_in_the_demonstrations_hemisphere(synthetic_graph):
     """The right fold turns the plate about 180 degrees of yaw: with w >= 0 its quaternion flips sign
     at w = 0 (a jump of 2 in ||q - q^E||); in the hemisphere of `quat_reference_of` it is continuous."""

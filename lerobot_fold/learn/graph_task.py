@@ -380,10 +380,11 @@ def video_actions(demo: DemoGraph, board_pose: Pose | None) -> np.ndarray:
     return np.array(deltas + [np.zeros(ACTION_DIM)])
 
 
-def robot_start(task: str, garment: str, seed: int, camera: str = "workspace") -> tuple[Pose, Pose]:
-    """What the robot knows at the first frame of a reset with ``seed``: the board pose its camera
-    sees (T_base_board) and its plate in that board frame (from its kinematics)."""
-    env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True)
+def robot_start(task: str, garment: str, seed: int, camera: str = "workspace",
+                variation: str = "none") -> tuple[Pose, Pose]:
+    """What the robot knows at the first frame of a reset with ``seed`` (its world under ``variation``): the
+    board pose its camera sees (T_base_board) and its plate in that board frame (from its kinematics)."""
+    env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True, variation=variation)
     try:
         obs, _ = env.reset(seed=seed)
         rgb = obs["pixels"][camera]
@@ -440,7 +441,7 @@ class FoldImitation:
 def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = None, garment: str = "tshirt",
                    init: str = "video", camera: str = "workspace", seed: int = 0, lead_out: bool = True,
                    quat_reference=None, approach_anchors: bool = False,
-                   action_frame: str = "base") -> FoldImitation:
+                   action_frame: str = "base", variation: str = "none") -> FoldImitation:
     """The `FoldImitation` of ``demo``: the frames before the demonstration's first sighting of the
     marker become the lead-in from the robot's start (`DemoGraph.with_lead_in`); with ``lead_out``
     those after its last sighting become the return to that start (`DemoGraph.with_lead_out`, whose
@@ -448,13 +449,14 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     edges are kept until the folded panel moves (`DemoGraph.with_approach_anchors`). ``horizon``: T
     (default: that graph's length). ``quat_reference``: the plate quaternion's hemisphere in the state
     and the cost (default: `DemoGraph.quat_reference`); a policy of this task must encode with the
-    same. ``action_frame``: where the controller's actions are (`ACTION_FRAMES`)."""
+    same. ``action_frame``: where the controller's actions are (`ACTION_FRAMES`). ``variation``: the
+    training worlds' generalisation condition (`lerobot_fold.sim.variations`)."""
     require_choice("init", init, GRAPH_INITS)
     require_choice("action_frame", action_frame, ACTION_FRAMES)
     if action_frame == "board":
         require_board_frame(demo)
     reference = demo.quat_reference() if quat_reference is None else quat_reference
-    board_pose, start = robot_start(demo.task, garment, seed, camera)
+    board_pose, start = robot_start(demo.task, garment, seed, camera, variation)
     if approach_anchors:
         demo = demo.with_approach_anchors()
     led = demo.with_lead_in(start)
@@ -464,7 +466,7 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     T = horizon or len(led)
     steps = resample_index(len(led), T)
     options = FoldEnvOptions(task=demo.task, garment=garment, cameras=(camera,), flat_keys=True,
-                             max_episode_steps=T + 10)
+                             max_episode_steps=T + 10, variation=variation)
     last = len(demo) - 1 - int(np.argmax(demo.measured[::-1]))  # the video's last sighting
     returning = steps > last if lead_out else np.zeros(T, bool)
     return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
@@ -522,14 +524,14 @@ def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_
                     horizon: int | None = None, garment: str = "tshirt", init: str = "video",
                     camera: str = "workspace", seed: int = 0, lead_out: bool = True,
                     quat_reference=None, approach_anchors: bool = False,
-                    action_frame: str = "base") -> TrainingTask:
+                    action_frame: str = "base", variation: str = "none") -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
     ``stg``: pure STG) on the robot's own camera, on `fold_imitation`'s horizon, env, initial
     controller (``init``: hold, or video, `video_actions`) and action frame."""
     require_choice("cost", cost, GRAPH_COSTS)
     setup = fold_imitation(demo, init_std, horizon=horizon, garment=garment, init=init, camera=camera, seed=seed,
                            lead_out=lead_out, quat_reference=quat_reference, approach_anchors=approach_anchors,
-                           action_frame=action_frame)
+                           action_frame=action_frame, variation=variation)
     loss = GraphCost(setup.demo, weights, use_flags=cost == "graph")
 
     def transform():

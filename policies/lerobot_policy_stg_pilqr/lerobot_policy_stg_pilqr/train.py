@@ -49,6 +49,7 @@ from lerobot_fold.pilqr.ray_backend import BACKENDS
 from lerobot_fold.pilqr.rollout_dataset import RolloutsConfig
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.validation import require_choice
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import COSTS, StgPilqrConfig
@@ -95,6 +96,8 @@ class FoldTrainConfig:
     action_frame: where the controller's delta poses are: base (the robot's base frame, as the env takes
         them) or board (the board the robot's camera perceives at each episode's first frame; the policy
         sends the same motion in the base frame; graph, stg, tcn and oracle_video costs).
+    variation: the training worlds' generalisation condition (`lerobot_fold.sim.variations`; graph, stg,
+        tcn and oracle_video costs): none, or e.g. table (the work table up to 3 cm higher or lower).
     init_std_position: initial exploration std of the position deltas (m per step).
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
@@ -122,6 +125,7 @@ class FoldTrainConfig:
     lead_out: bool = True
     approach_anchors: bool = False
     action_frame: str = "base"
+    variation: str = "none"
     init_std_position: float = 0.003
     init_std_orientation: float = 0.003
     demo_seed: int = 0
@@ -153,6 +157,10 @@ class FoldTrainConfig:
         if self.action_frame == "board" and self.cost == "oracle":
             raise ValueError("--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
                              "oracle ablation's policy perceives no board")
+        require_choice("--variation", self.variation, VARIATIONS)
+        if self.variation != "none" and self.cost == "oracle":
+            raise ValueError("--variation belongs to the video protocol (graph, stg, tcn, oracle_video): the "
+                             "oracle ablation trains in the nominal worlds")
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
         if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
@@ -199,7 +207,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
         imitation = dict(horizon=cfg.horizon, garment=cfg.garment, init=cfg.init, seed=cfg.seed,
                          lead_out=cfg.lead_out, quat_reference=quat_reference,
                          approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
-                         action_frame=cfg.action_frame)
+                         action_frame=cfg.action_frame, variation=cfg.variation)
         if cfg.cost == "oracle_video":
             truth = recorded_demonstration_truth(repo_id, root, cfg.demo.episode, cfg.task, cfg.garment,
                                                  cfg.demo_seed)
@@ -217,6 +225,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
                       tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))), cfg.action_frame)
     summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "action_frame": cfg.action_frame,
+               **({"variation": cfg.variation} if cfg.variation != "none" else {}),
                "horizon": tvlg.T, **demo_info,
                "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
                "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
