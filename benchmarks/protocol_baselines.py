@@ -31,6 +31,7 @@ def main() -> None:
     parser.add_argument("--folds", default="left_fold,right_fold,mid_fold")
     parser.add_argument("--train_seeds", default="0-7")
     parser.add_argument("--eval_seeds", default="1000-1007")
+    parser.add_argument("--variation", default="none", help="the held-out worlds' generalisation condition")
     parser.add_argument("--output", type=Path, default=Path("outputs/benchmarks/protocol_baselines.json"))
     args = parser.parse_args()
     train, held_out = seed_range(args.train_seeds), seed_range(args.eval_seeds)
@@ -38,12 +39,14 @@ def main() -> None:
     for task in args.folds.split(","):
         results[task] = {}
         for name in REFERENCES:
-            runs = score_episodes(task, held_out, reference_policy(name, task, train), desc=f"{name}/{task}")
+            runs = score_episodes(task, held_out, reference_policy(name, task, train), desc=f"{name}/{task}",
+                                  variation=args.variation)
             results[task][name] = runs
             counts = " ".join(f"{k}/{n}" for k, n in conditional_counts(runs))
             print(f"{task:10s} {name:7s} approach, lift, rotate, push, success: {counts}", flush=True)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps({"train_seeds": train, "eval_seeds": held_out, "results": results,
+    args.output.write_text(json.dumps({"train_seeds": train, "eval_seeds": held_out, "variation": args.variation,
+                                       "results": results,
                                        "wall_time_s": round(time.perf_counter() - t0, 1)}, indent=1))
     print(f"wrote {args.output} ({time.perf_counter() - t0:.0f} s)")
 

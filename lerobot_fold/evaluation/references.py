@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from lerobot_fold.evaluation.table import REFERENCES
-from lerobot_fold.geometry.action import ACTION_DIM
+from lerobot_fold.geometry.action import ACTION_DIM, ActionLimits
 from lerobot_fold.geometry.tasks import PHASES
 from lerobot_fold.recording import RecordingSpec, record_expert_dataset
 from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions, FoldExpert
@@ -64,11 +64,12 @@ def reference_policy(name: str, task: str, train_seeds: list[int], garment: str 
 
 
 def score_episodes(task: str, seeds: list[int], act: Act, episode_length: int | None = None,
-                   desc: str | None = None, garment: str = "tshirt", variation: str = "none") -> list[dict]:
-    """Roll ``act`` out from each seed's reset (worlds of ``garment`` under ``variation``); per episode its
-    seed, the sub-process flags (solved in order) and success, as
-    `lerobot_fold.evaluation.table.episodes_from_eval` gives them."""
-    env = FoldEnv(task=task, pixels=False, garment=garment, variation=variation,
+                   desc: str | None = None, garment: str = "tshirt", variation: str = "none",
+                   limits: ActionLimits | None = None) -> list[dict]:
+    """Roll ``act`` out from each seed's reset (worlds of ``garment`` under ``variation``, the robot's safety
+    ``limits``: None, the env's); per episode its seed, the sub-process flags (solved in order) and success,
+    as `lerobot_fold.evaluation.table.episodes_from_eval` gives them."""
+    env = FoldEnv(task=task, pixels=False, garment=garment, variation=variation, limits=limits,
                   max_episode_steps=episode_length or FoldEnvOptions.max_episode_steps)
     out = []
     try:
