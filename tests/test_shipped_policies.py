@@ -119,3 +119,35 @@ def test_no_policy_under_pretrained_learned_from_simulator_state():
     for path in configs:
         cfg = json.loads(path.read_text())
         assert "oracle" not in (cfg.get("cost"), cfg.get("graph_source")) and cfg.get("cost") != "oracle_video", path
+
+
+TABLE_TRAINED = ROOT / "policies" / "pretrained" / "refined_stg_table" / "left_fold"
+
+
+def test_the_left_fold_learned_on_tables_of_varying_height_ships_with_its_recipe():
+    from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
+
+    cfg = StgPilqrConfig.from_pretrained(TABLE_TRAINED)
+    assert cfg.task == "left_fold" and cfg.graph_source == "perception" and cfg.cost == "graph"
+    assert StgPilqrPolicy.from_pretrained(TABLE_TRAINED).K.shape[0] == cfg.horizon
+    card = json.loads((TABLE_TRAINED / "train_summary.json").read_text())
+    recipe = json.loads((ROOT / "configs" / "train" / "left_fold_graph_video_table.json").read_text())
+    assert card["variation"] == recipe["variation"] == "table" and card["rollouts_used"] <= 200
+    assert card["iterations"] == recipe["iterations"] and card["init"] == recipe["init"]
+
+
+@pytest.mark.slow
+def test_the_left_fold_learned_on_tables_of_varying_height_folds_the_lowest_held_out_table(tmp_path):
+    """Held-out seed 1004 puts the table 3.0 cm low, where the policy learned at one height misses."""
+    from lerobot_fold.sim.variations import apply_variation
+    from lerobot_fold.sim.world import sample_randomization
+
+    assert apply_variation(sample_randomization(1004), "table", 1004).table_height < -0.029
+    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={TABLE_TRAINED}", "--env.type=fold",
+                         "--env.task=left_fold", "--env.variation=table", "--eval.n_episodes=1", "--seed=1004",
+                         f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
+                        timeout=900)
+    assert ev.returncode == 0, ev.stderr[-3000:]
+    metrics = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    assert metrics["successes"] == [True] and metrics["max_rewards"] == [1.0]
