@@ -22,6 +22,7 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from protocol_baselines import seed_range  # the sibling script's seed-range parser
 
 import lerobot_fold.sim.world as world_module
 from lerobot_fold.evaluation.references import reference_policy, score_episodes
@@ -64,8 +65,7 @@ def main() -> None:
     parser.add_argument("--train_seeds", default="0-7")
     parser.add_argument("--output", type=Path, default=Path("outputs/benchmarks/replay_sensitivity.json"))
     args = parser.parse_args()
-    lo, _, hi = args.train_seeds.partition("-")
-    train = list(range(int(lo), int(hi or lo) + 1))
+    train = seed_range(args.train_seeds)
     results, t0 = {}, time.perf_counter()
     with mock.patch.object(world_module, "sample_randomization", probe_worlds(world_module.sample_randomization)):
         for task in args.folds.split(","):
