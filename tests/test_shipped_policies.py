@@ -121,31 +121,40 @@ def test_no_policy_under_pretrained_learned_from_simulator_state():
         assert "oracle" not in (cfg.get("cost"), cfg.get("graph_source")) and cfg.get("cost") != "oracle_video", path
 
 
-TABLE_TRAINED = ROOT / "policies" / "pretrained" / "refined_stg_table" / "left_fold"
+TABLE_TRAINED = ROOT / "policies" / "pretrained" / "refined_stg_table"
+TABLE_FOLDS = _shipped("refined_stg_table")
+TABLE_RECIPES = {"left_fold": "left_fold_graph_video_table.json", "right_fold": "right_fold_graph_gapfix_table.json",
+                 "mid_fold": "mid_fold_graph_board_table.json"}
 
 
-def test_the_left_fold_learned_on_tables_of_varying_height_ships_with_its_recipe():
+@pytest.mark.parametrize("fold", TABLE_FOLDS)
+def test_a_fold_learned_on_tables_of_varying_height_ships_with_its_recipe(fold):
     from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
 
-    cfg = StgPilqrConfig.from_pretrained(TABLE_TRAINED)
-    assert cfg.task == "left_fold" and cfg.graph_source == "perception" and cfg.cost == "graph"
-    assert StgPilqrPolicy.from_pretrained(TABLE_TRAINED).K.shape[0] == cfg.horizon
-    card = json.loads((TABLE_TRAINED / "train_summary.json").read_text())
-    recipe = json.loads((ROOT / "configs" / "train" / "left_fold_graph_video_table.json").read_text())
+    path = TABLE_TRAINED / fold
+    cfg = StgPilqrConfig.from_pretrained(path)
+    assert cfg.task == fold and cfg.graph_source == "perception" and cfg.cost == "graph"
+    assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
+    card = json.loads((path / "train_summary.json").read_text())
+    recipe = json.loads((ROOT / "configs" / "train" / TABLE_RECIPES[fold]).read_text())
+    assert card["task"] == recipe["task"] == fold
     assert card["variation"] == recipe["variation"] == "table" and card["rollouts_used"] <= 200
     assert card["iterations"] == recipe["iterations"] and card["init"] == recipe["init"]
+    assert cfg.action_frame == card["action_frame"] == recipe.get("action_frame", "base")
 
 
 @pytest.mark.slow
-def test_the_left_fold_learned_on_tables_of_varying_height_folds_the_lowest_held_out_table(tmp_path):
-    """Held-out seed 1004 puts the table 3.0 cm low, where the policy learned at one height misses."""
+@pytest.mark.parametrize("fold", TABLE_FOLDS)
+def test_a_fold_learned_on_tables_of_varying_height_folds_the_lowest_held_out_table(fold, tmp_path):
+    """Held-out seed 1004 puts the table 3.0 cm low, where the left and right policies learned at one
+    height miss the approach."""
     from lerobot_fold.sim.variations import apply_variation
     from lerobot_fold.sim.world import sample_randomization
 
     assert apply_variation(sample_randomization(1004), "table", 1004).table_height < -0.029
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={TABLE_TRAINED}", "--env.type=fold",
-                         "--env.task=left_fold", "--env.variation=table", "--eval.n_episodes=1", "--seed=1004",
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={TABLE_TRAINED / fold}", "--env.type=fold",
+                         f"--env.task={fold}", "--env.variation=table", "--eval.n_episodes=1", "--seed=1004",
                          f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
                         timeout=900)
     assert ev.returncode == 0, ev.stderr[-3000:]
