@@ -10,6 +10,8 @@ replay misses.
 
     .venv/bin/python benchmarks/replay_sensitivity.py --folds left_fold,mid_fold \\
         --output outputs/benchmarks/replay_sensitivity.json
+    .venv/bin/python benchmarks/replay_sensitivity.py --folds mid_fold --only "(8|12|20) cm" \\
+        --output outputs/benchmarks/replay_reach.json          # placements beyond the protocol's
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import re
 import time
 from pathlib import Path
 from unittest import mock
@@ -44,6 +47,11 @@ PROBES = {
     "table 0.75 cm lower": {"table_height": -0.0075},
     "table 1.5 cm higher": {"table_height": 0.015},
     "table 3 cm higher": {"table_height": 0.03},
+    # beyond the protocol's placement, along the mid fold's approach axis (appended: earlier probes keep their seeds)
+    "board 8 cm farther": {"board_offset": (0.0, 0.08)},
+    "board 12 cm farther": {"board_offset": (0.0, 0.12)},
+    "board 20 cm farther": {"board_offset": (0.0, 0.20)},
+    "board 8 cm nearer the robot": {"board_offset": (0.0, -0.08)},
 }
 PROBE_SEED0 = 9000  # the probes' worlds are asked for by these seeds (none of the training or held-out ones)
 
@@ -63,6 +71,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--folds", default="left_fold,mid_fold")
     parser.add_argument("--train_seeds", default="0-7")
+    parser.add_argument("--only", default="", help="run only the probes whose name this regular expression matches (default: all)")
     parser.add_argument("--output", type=Path, default=Path("outputs/benchmarks/replay_sensitivity.json"))
     args = parser.parse_args()
     train = seed_range(args.train_seeds)
@@ -72,6 +81,8 @@ def main() -> None:
             policies = {name: reference_policy(name, task, train) for name in ("replay", "expert")}
             results[task] = {}
             for i, (probe, change) in enumerate(PROBES.items()):
+                if not re.search(args.only, probe):
+                    continue
                 limits = variation_limits(ActionLimits(), "table" if "table_height" in change else "none")
                 row = {name: score_episodes(task, [PROBE_SEED0 + i], act, desc=f"{name}/{task}/{probe}",
                                             limits=limits)[0]
