@@ -195,7 +195,10 @@ def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollou
     demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
     setup = graph_task.fold_imitation(demo, np.full(7, 0.003), variation="table")
     assert asked[0][-1] == "table" and setup.options.variation == "table"
-    assert graph_task.fold_imitation(demo, np.full(7, 0.003)).options.variation == "none"
+    nominal = graph_task.fold_imitation(demo, np.full(7, 0.003))
+    assert nominal.options.variation == "none"
+    # A checkpoint learned in one variation is not resumed in the other: the task names differ.
+    assert setup.name_suffix == "_table" and nominal.name_suffix == ""
     with pytest.raises(ValueError, match="viewpoint"):
         graph_task.fold_imitation(demo, np.full(7, 0.003), variation="fog")
 

@@ -54,7 +54,7 @@ def test_a_checkpoint_of_another_task_is_not_resumed(tmp_path):
     PILQRTrainer(toy_task(), config(tmp_path, "run", 1)).train(progress=False)
     other = toy_task()
     other.name = "point_contact_board"
-    with pytest.raises(ValueError, match="another cost or action frame"):
+    with pytest.raises(ValueError, match="another cost, action frame or variation"):
         PILQRTrainer(other, config(tmp_path, "run", 2, resume=True))
 
 

@@ -427,9 +427,10 @@ class FoldImitation:
 
     @property
     def name_suffix(self) -> str:
-        """What a training task's name adds for the action frame (a checkpoint of one frame is not resumed
-        in the other)."""
-        return "" if self.action_frame == "base" else f"_{self.action_frame}"
+        """What a training task's name adds for the action frame and the worlds' variation (a checkpoint of
+        one frame or variation is not resumed in another)."""
+        frame = "" if self.action_frame == "base" else f"_{self.action_frame}"
+        return frame + ("" if self.options.variation == "none" else f"_{self.options.variation}")
 
     def initial(self) -> TVLG:
         """The initial controller: hold (K = 0, k = 0), or video (`video_actions`, in the action frame)."""

@@ -142,7 +142,7 @@ class PILQRTrainer:
         progress = json.loads((d / "progress.json").read_text())
         if progress.get("task", self.task.name) != self.task.name:
             raise ValueError(f"checkpoint {d} was written by task {progress['task']!r}, this run is "
-                             f"{self.task.name!r} (another cost or action frame): use another output_dir")
+                             f"{self.task.name!r} (another cost, action frame or variation): use another output_dir")
         arrays = load_file(str(d / "tvlg.safetensors"))
         policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
         init = self.learner.policy
