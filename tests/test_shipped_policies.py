@@ -127,6 +127,10 @@ TABLE_RECIPES = {"left_fold": "left_fold_graph_video_table.json", "right_fold": 
                  "mid_fold": "mid_fold_graph_board_table.json"}
 
 
+def test_every_fold_is_shipped_learned_on_tables_of_varying_height():
+    assert set(TABLE_FOLDS) == set(TABLE_RECIPES) == set(FOLDS)
+
+
 @pytest.mark.parametrize("fold", TABLE_FOLDS)
 def test_a_fold_learned_on_tables_of_varying_height_ships_with_its_recipe(fold):
     from lerobot_policy_stg_pilqr import StgPilqrConfig, StgPilqrPolicy
