@@ -22,6 +22,16 @@ def _shipped(method: str, kind: str = "pretrained") -> list[str]:
 FOLDS = _shipped("refined_stg")
 
 
+def _eval_one_episode(policy: Path, fold: str, seed: int, tmp_path: Path, *flags: str) -> dict:
+    """The issue's `lerobot-eval` command for one episode of ``seed``: its metrics (successes, max_rewards)."""
+    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={policy}", "--env.type=fold", f"--env.task={fold}",
+                         *flags, "--eval.n_episodes=1", f"--seed={seed}", f"--output_dir={tmp_path / 'eval'}"],
+                        env=env, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert ev.returncode == 0, ev.stderr[-3000:]
+    return json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
+
+
 def test_every_fold_is_shipped_with_both_baselines_beside_it():
     assert set(FOLDS) == {"left_fold", "right_fold", "mid_fold"}
     assert set(_shipped("stg")) == set(_shipped("tcn")) == set(FOLDS)
@@ -49,13 +59,7 @@ def test_a_shipped_policy_loads_and_reads_pixels(fold):
 @pytest.mark.parametrize("fold", FOLDS)
 def test_a_shipped_fold_folds_a_held_out_seed(fold, tmp_path):
     """The issue's command, one episode: the board placed by held-out seed 1000, pixels only."""
-    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={SHIPPED / fold}", "--env.type=fold",
-                         f"--env.task={fold}", "--eval.n_episodes=1", "--seed=1000",
-                         f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
-                        timeout=900)
-    assert ev.returncode == 0, ev.stderr[-3000:]
-    metrics = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    metrics = _eval_one_episode(SHIPPED / fold, fold, 1000, tmp_path)
     assert metrics["successes"] == [True]
     assert metrics["max_rewards"] == [1.0]  # all four sub-processes
 
@@ -123,12 +127,29 @@ def test_no_policy_under_pretrained_learned_from_simulator_state():
 
 TABLE_TRAINED = ROOT / "policies" / "pretrained" / "refined_stg_table"
 TABLE_FOLDS = _shipped("refined_stg_table")
-TABLE_RECIPES = {"left_fold": "left_fold_graph_video_table.json", "right_fold": "right_fold_graph_gapfix_table.json",
-                 "mid_fold": "mid_fold_graph_board_table.json"}
+
+
+def _table_recipe(fold: str) -> Path:
+    """The fold's recipe learned under `--variation=table`: its Table I recipe's file with ``_table``."""
+    from lerobot_fold.cli.table import DEFAULT_RECIPES
+
+    nominal = ROOT / DEFAULT_RECIPES[fold]
+    return nominal.with_name(f"{nominal.stem}_table.json")
 
 
 def test_every_fold_is_shipped_learned_on_tables_of_varying_height():
-    assert set(TABLE_FOLDS) == set(TABLE_RECIPES) == set(FOLDS)
+    assert set(TABLE_FOLDS) == set(FOLDS)
+
+
+@pytest.mark.parametrize("fold", FOLDS)
+def test_a_table_recipe_is_its_folds_recipe_with_the_variation(fold):
+    from lerobot_fold.cli.table import DEFAULT_RECIPES
+
+    nominal = json.loads((ROOT / DEFAULT_RECIPES[fold]).read_text())
+    table = json.loads(_table_recipe(fold).read_text())
+    assert table.pop("variation") == "table" and "variation" not in nominal
+    assert table.pop("output_dir") != nominal.pop("output_dir")
+    assert table == nominal
 
 
 @pytest.mark.parametrize("fold", TABLE_FOLDS)
@@ -140,7 +161,7 @@ def test_a_fold_learned_on_tables_of_varying_height_ships_with_its_recipe(fold):
     assert cfg.task == fold and cfg.graph_source == "perception" and cfg.cost == "graph"
     assert StgPilqrPolicy.from_pretrained(path).K.shape[0] == cfg.horizon
     card = json.loads((path / "train_summary.json").read_text())
-    recipe = json.loads((ROOT / "configs" / "train" / TABLE_RECIPES[fold]).read_text())
+    recipe = json.loads(_table_recipe(fold).read_text())
     assert card["task"] == recipe["task"] == fold
     assert card["variation"] == recipe["variation"] == "table" and card["rollouts_used"] <= 200
     assert card["iterations"] == recipe["iterations"] and card["init"] == recipe["init"]
@@ -156,11 +177,5 @@ def test_a_fold_learned_on_tables_of_varying_height_folds_the_lowest_held_out_ta
     from lerobot_fold.sim.world import sample_randomization
 
     assert apply_variation(sample_randomization(1004), "table", 1004).table_height < -0.029
-    env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={TABLE_TRAINED / fold}", "--env.type=fold",
-                         f"--env.task={fold}", "--env.variation=table", "--eval.n_episodes=1", "--seed=1004",
-                         f"--output_dir={tmp_path / 'eval'}"], env=env, cwd=ROOT, capture_output=True, text=True,
-                        timeout=900)
-    assert ev.returncode == 0, ev.stderr[-3000:]
-    metrics = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
+    metrics = _eval_one_episode(TABLE_TRAINED / fold, fold, 1004, tmp_path, "--env.variation=table")
     assert metrics["successes"] == [True] and metrics["max_rewards"] == [1.0]
