@@ -154,3 +154,35 @@ def test_a_world_pool_resets_into_the_same_worlds_with_fresh_noise(tmp_path):
 def test_a_world_pool_that_splits_a_round_is_refused(tmp_path):
     with pytest.raises(ValueError, match="world_pool=5 must be 0 or a positive multiple of the 12"):
         config(tmp_path, "pool", 1, world_pool=5)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_each_env_sampling_its_rollouts_gives_what_stepping_the_batch_together_gives(parallel):
+    """`collect` has every env of the batch sample its rollouts in one call (in its own process under
+    ParallelEnv); the rollouts are those of TorchRL stepping the batch with one actor drawing the noise."""
+    import torch
+
+    from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
+    from lerobot_fold.pilqr.sampling import collect, make_torchrl_env, round_seed
+
+    task = toy_task()
+    rng = np.random.default_rng(0)
+    policy = TVLG.initial(PARAMS.horizon, 4, 2, std=0.5, k=rng.normal(size=(PARAMS.horizon, 2)))
+    policy.K[:] = 0.1 * rng.normal(size=policy.K.shape)
+    env = make_torchrl_env(task, 3, parallel=parallel)
+    try:
+        got = collect(env, policy, 5, PARAMS.horizon, seed=40)
+        rounds = []
+        for r in range(2):  # the batch stepped together, as a single TorchRL rollout
+            seed = round_seed(40, r, 3)
+            env.set_seed(seed)
+            with torch.no_grad():
+                rounds.append(env.rollout(PARAMS.horizon, tvlg_module(TVLGActor(policy, seed=seed)),
+                                          break_when_any_done=False))
+    finally:
+        env.close()
+    td = torch.cat(rounds, 0)[:5]
+    np.testing.assert_array_equal(got.noise, td["noise"].double().numpy())
+    np.testing.assert_array_equal(got.U, td["action"].double().numpy())
+    np.testing.assert_array_equal(got.X, td["observation"].double().numpy())
+    assert len({tuple(x) for x in got.X[:, 0].round(9)}) == 5  # five worlds

@@ -308,7 +308,9 @@ class StgGraphTransform(Transform):
     def _encode(self, td: TensorDictBase) -> TensorDictBase:
         if self.encoder is None:
             rgb = td[self.keys["rgb"]]
-            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.task, n_cloth=self.n_cloth),
+            # the robot's own flags are not computed: Eq. (1) takes the demonstration's
+            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.cost.task, n_cloth=self.n_cloth,
+                                                              edge_flags=False),
                                       ee_source="kinematics", quat_reference=self.quat_reference)
             self.encoder = StgEncoder.from_calibration(td[self.keys["intrinsics"]].double().numpy(),
                                                        td[self.keys["extrinsics"]].double().numpy(),

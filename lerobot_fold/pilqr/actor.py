@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
@@ -13,16 +14,19 @@ class TVLGActor(nn.Module):
     """u = K_t x + k_t + C_tᵀ ε, t = the env's ``step_count`` (clamped to the horizon); returns (u, ε).
 
     A draw from the paper's Eq. (10), ε kept because PILQR (Chebotar et al., arXiv 1703.03078) replays it.
-
-    ``deterministic=True`` sends the mean action (ε = 0), as in evaluation.
+    ε is drawn from the actor's generator (seeded ``seed``, `reseed`), or read from ``noise`` [T, dU] (one
+    rollout's, `round_noise`); ``deterministic=True`` sends the mean action (ε = 0), as in evaluation.
     """
 
-    def __init__(self, policy: TVLG, seed: int = 0, deterministic: bool = False):
+    def __init__(self, policy: TVLG, seed: int = 0, deterministic: bool = False, noise: np.ndarray | None = None):
         super().__init__()
         self.register_buffer("K", torch.empty(0))
         self.register_buffer("k", torch.empty(0))
         self.register_buffer("chol", torch.empty(0))
         self.load_policy(policy)
+        if noise is not None and tuple(np.shape(noise)) != (policy.T, policy.dU):
+            raise ValueError(f"noise of shape {np.shape(noise)}: one rollout's ε is [T, dU] = [{policy.T}, {policy.dU}]")
+        self.noise = None if noise is None else torch.as_tensor(noise, dtype=torch.float64)
         self.deterministic = deterministic
         self.generator = torch.Generator().manual_seed(seed)
 
@@ -40,10 +44,21 @@ class TVLGActor(nn.Module):
         u = torch.einsum("...ij,...j->...i", self.K[t], x) + self.k[t]
         if self.deterministic:
             eps = torch.zeros_like(u)
+        elif self.noise is not None:
+            eps = self.noise[t]
         else:
             eps = torch.randn(u.shape, generator=self.generator, dtype=torch.float64)
+        if not self.deterministic:
             u = u + torch.einsum("...j,...ji->...i", eps, self.chol[t])
         return u.to(observation.dtype), eps.to(observation.dtype)
+
+
+def round_noise(seed: int, width: int, horizon: int, action_dim: int) -> np.ndarray:
+    """The exploration noise ε [width, horizon, dU] of a round of ``width`` rollouts seeded ``seed``: the
+    draws an actor seeded ``seed`` makes stepping the ``width`` envs together, one [width, dU] per step."""
+    generator = torch.Generator().manual_seed(seed)
+    steps = [torch.randn((width, action_dim), generator=generator, dtype=torch.float64) for _ in range(horizon)]
+    return torch.stack(steps, 1).numpy()
 
 
 def tvlg_module(actor: TVLGActor) -> TensorDictModule:

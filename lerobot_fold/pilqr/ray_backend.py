@@ -1,6 +1,6 @@
 """An iteration's rollouts collected on Ray: actors around our env, each sampling whole rounds.
 
-The unit of work is the local collection's round (`collect_round`): ``width`` envs reset with the
+The unit of work is the local collection's round (`collect_rounds`): ``width`` envs reset with the
 round's seed and one noise generator seeded with it. A Ray actor builds the task's env once (its
 own MuJoCo worlds, `SerialEnv` of ``width``) and samples the rounds it is given with the
 iteration's controller, so the rollouts are the local backend's, bit for bit, whatever actor took
@@ -19,8 +19,7 @@ import logging
 
 import numpy as np
 
-from lerobot_fold.pilqr.actor import TVLGActor
-from lerobot_fold.pilqr.sampling import collect_round, make_torchrl_env, rollouts_from, round_seed
+from lerobot_fold.pilqr.sampling import collect_rounds, make_torchrl_env, rollouts_from, round_seed
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.ray_cluster import connect
 
@@ -36,8 +35,7 @@ class _RoundWorker:
     def round(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int, deterministic: bool = False,
               world_seed: int | None = None):
         """The round seeded ``seed`` (its resets ``world_seed``) with the TVLG (K, k, cov) ``policy``."""
-        return collect_round(self.env, TVLGActor(TVLG(*policy), deterministic=deterministic), self.horizon, seed,
-                             world_seed)
+        return collect_rounds(self.env, TVLG(*policy), self.horizon, [(seed, world_seed)], deterministic)[0]
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)

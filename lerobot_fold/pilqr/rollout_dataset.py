@@ -43,11 +43,34 @@ class RolloutsConfig:
     video: with the camera frames the policy saw, as video at the control rate (the task's record
         says which); false: the numbers only.
     repo_id: the dataset's repo id.
+    vcodec, preset, g: the videos' encoder (LeRobot's `RGBEncoderConfig`): H.264 at x264's veryfast
+        preset with a keyframe every 10 frames by default, which costs half the CPU of LeRobot's
+        default (SVT-AV1 preset 12, a keyframe every 2 frames: ``--rollouts.vcodec=libsvtav1
+        --rollouts.preset=12 --rollouts.g=2``) and writes a third of the bytes; the videos are written
+        on the sampling path, and the frames are read back sequentially (measured 2026-12-24,
+        docs/benchmarks.md).
     """
 
     enabled: bool = True
     video: bool = True
     repo_id: str = "local/rollouts"
+    vcodec: str = "h264"
+    preset: str | None = "veryfast"
+    g: int = 10
+
+    def __post_init__(self):
+        if self.g < 1:
+            raise ValueError(f"--rollouts.g={self.g}: the keyframe interval must be >= 1 frame")
+
+    def encoder(self):
+        """LeRobot's encoder configuration of these settings (``ValueError`` naming an unknown codec)."""
+        from lerobot.configs.video import RGBEncoderConfig
+
+        preset = int(self.preset) if self.preset is not None and self.preset.isdigit() else self.preset
+        try:
+            return RGBEncoderConfig(vcodec=self.vcodec, preset=preset, g=self.g)
+        except ValueError as exc:
+            raise ValueError(f"--rollouts.vcodec={self.vcodec} --rollouts.preset={self.preset}: {exc}") from exc
 
 
 @dataclass(frozen=True)
@@ -134,14 +157,19 @@ class RolloutDatasetWriter:
         cut.rename(self.root)
 
     def _open(self, columns: dict[str, np.ndarray]):
+        """The dataset, created with the first batch; its camera frames are encoded as they are added
+        (LeRobot's streaming encoder: no PNG round trip), with room for a whole episode's frames so
+        that none is dropped."""
         from lerobot.datasets import LeRobotDataset
 
+        streaming = {"streaming_encoding": True, "encoder_queue_maxsize": columns[ACTION_FEATURE].shape[1] + 1,
+                     "rgb_encoder": self.config.encoder()}
         if self.root.exists():
-            return LeRobotDataset.resume(self.config.repo_id, root=self.root)
+            return LeRobotDataset.resume(self.config.repo_id, root=self.root, **streaming)
         features = rollout_features(self.record, columns, self.state_names, self.action_names)
         return LeRobotDataset.create(self.config.repo_id, fps=int(round(self.record.fps)), features=features,
                                      root=self.root, robot_type=self.record.robot_type,
-                                     use_videos=bool(self.record.videos))
+                                     use_videos=bool(self.record.videos), **streaming)
 
     def write(self, iteration: int, columns: dict[str, np.ndarray]) -> None:
         """Append one iteration's rollouts: ``columns`` feature name -> [N, T, ...] (`rollout_columns`)."""

@@ -3,6 +3,15 @@
 An iteration's N rollouts are sampled in rounds of ``width`` envs; round r resets its envs and
 seeds the controller's exploration noise with `round_seed`, so a round is reproducible wherever it
 runs (`LocalRollouts` here, `lerobot_fold.pilqr.ray_backend.RayRollouts` on Ray workers).
+
+Each env of the batch (`RolloutEnv`) samples its rollouts itself, TorchRL's `EnvBase.rollout` of
+the TVLG with its seed and its row of each round's noise (`batch_seeds`, `round_noise`: what
+stepping the batch together gave it), called on every env of the batch at once through
+`SerialEnv` / `ParallelEnv`'s method dispatch. Under `ParallelEnv` a worker process so samples all
+its rollouts of an iteration without an exchange with the trainer: the trainer hands out the
+controller, the seeds and the noise, and gets the rollouts back. (Stepping a `ParallelEnv` from the
+trainer costs a round trip of every step's camera frame, and the workers wait for each other at
+every step; `benchmarks/iteration_profile.py` measures both.)
 """
 
 from __future__ import annotations
@@ -13,6 +22,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 import torch
+from torchrl._utils import seed_generator
 from torchrl.envs import (
     CatTensors,
     Compose,
@@ -28,7 +38,7 @@ from torchrl.envs import (
 )
 from torchrl.envs.gym_like import default_info_dict_reader
 
-from lerobot_fold.pilqr.actor import TVLGActor, tvlg_module
+from lerobot_fold.pilqr.actor import TVLGActor, round_noise, tvlg_module
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.rollout_dataset import RolloutRecord, Rollouts, rollout_columns
 from lerobot_fold.pilqr.tvlg import TVLG
@@ -77,22 +87,59 @@ class TrainingTask:
         return keys + [key for key, _ in outcomes if key not in keys]
 
 
+class RolloutEnv(TransformedEnv):
+    """One env of a task's batch, under its transforms, that samples whole rollouts of a TVLG itself
+    (`sample_rollouts`); ``index``: its place in the batch, which seed and row of noise it takes."""
+
+    def __init__(self, env: EnvBase, transform: Transform, index: int = 0):
+        super().__init__(env, transform)
+        self.__dict__["rollout_index"] = index
+
+    def sample_rollouts(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray],
+                        rounds: list[tuple[list[int], np.ndarray | None]], horizon: int) -> list:
+        """This env's rollout [horizon] of each round, with the TVLG (K, k, cov) ``policy``: a round is the
+        batch's seeds (`batch_seeds`) and its noise [width, horizon, dU] (`round_noise`; None: the mean
+        action, ε = 0); the env takes its own entry of each."""
+        out = []
+        for seeds, noise in rounds:
+            self.set_seed(seeds[self.rollout_index])
+            own = None if noise is None else noise[self.rollout_index]
+            actor = TVLGActor(TVLG(*policy), deterministic=noise is None, noise=own)
+            with torch.no_grad():
+                out.append(self.rollout(horizon, tvlg_module(actor), break_when_any_done=False))
+        return out
+
+
+def batch_seeds(seed: int, width: int) -> list[int]:
+    """The seed each of ``width`` batched envs gets from TorchRL's ``set_seed(seed)`` on the batch (the
+    first ``seed``, each next one TorchRL's successor of the one before)."""
+    seeds = [seed]
+    for _ in range(width - 1):
+        seeds.append(seed_generator(seeds[-1]))
+    return seeds
+
+
 def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool, videos: bool = False) -> EnvBase:
     """The task's gymnasium env under GymWrapper, StepCounter(T), the task's transforms and
-    CatTensors(state_keys -> observation); ``videos``: keep the frames its record names."""
+    CatTensors(state_keys -> observation), ``num_envs`` `RolloutEnv`s in a `ParallelEnv` (one process
+    each; with ``parallel``) or a `SerialEnv`; ``videos``: keep the frames its record names."""
     frames = list(task.record.videos.values()) if task.record and not videos else []
 
-    def make() -> EnvBase:
+    def make(index: int = 0) -> EnvBase:
         base = GymWrapper(task.make_env())
         if task.info_keys():
             base.set_info_dict_reader(default_info_dict_reader(task.info_keys()))
         drop = [ExcludeTransform(*frames), RemoveEmptySpecs()] if frames else []
-        return TransformedEnv(base, Compose(
+        return RolloutEnv(base, Compose(
             StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []), *drop,
-            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)))
+            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)), index)
 
-    cls = ParallelEnv if parallel and num_envs > 1 else SerialEnv
-    return cls(num_envs, make)
+    indices = [{"index": i} for i in range(num_envs)]
+    if parallel and num_envs > 1:
+        # no shared step buffers: the workers are never stepped from here (and with them the trainer
+        # would spin on their done flags, a core's worth of CPU on a 2-core machine)
+        return ParallelEnv(num_envs, make, create_env_kwargs=indices, use_buffers=False)
+    return SerialEnv(num_envs, make, create_env_kwargs=indices)
 
 
 def round_seed(seed: int, round_index: int, width: int) -> int:
@@ -111,25 +158,31 @@ def world_rounds(first_seed: int, pool: int, width: int, iteration: int, rounds:
     return [seeds[(iteration * rounds + r) % len(seeds)] for r in range(rounds)]
 
 
-def collect_round(env: EnvBase, actor: TVLGActor, horizon: int, seed: int, world_seed: int | None = None):
-    """One round: a rollout of ``actor`` in each of the batched ``env``'s envs, seeded ``seed``
-    (a TensorDict [width, horizon]); ``world_seed``: the env resets' seed instead (the noise keeps
-    ``seed``)."""
-    env.set_seed(seed if world_seed is None else world_seed)
-    actor.reseed(seed)
-    with torch.no_grad():
-        return env.rollout(horizon, tvlg_module(actor), break_when_any_done=False)
-
-
-def collect(env: EnvBase, actor: TVLGActor, n: int, horizon: int, seed: int,
-            success_key: str | None = None, record: RolloutRecord | None = None,
-            world_seeds: list[int] | None = None) -> Rollouts:
-    """n rollouts of ``actor`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
-    columns for the rollouts dataset too (`rollout_columns`); ``world_seeds``: round r resets its
-    envs with ``world_seeds[r]`` (`world_rounds`)."""
+def collect_rounds(env: EnvBase, policy: TVLG, horizon: int, rounds: list[tuple[int, int | None]],
+                   deterministic: bool = False) -> list:
+    """Rounds of rollouts of ``policy``, each a TensorDict [width, horizon] of a rollout in each of the
+    batched ``env``'s `RolloutEnv`s: round (seed, world_seed) seeds the exploration noise with
+    ``seed`` and the env resets with ``world_seed`` (None: ``seed``); ``deterministic``: the mean
+    action. Every env samples all its rounds in one call, the envs of a `ParallelEnv` side by side."""
     width = env.batch_size[0]
-    parts = [collect_round(env, actor, horizon, round_seed(seed, r, width), world_seeds[r] if world_seeds else None)
-             for r in range(int(np.ceil(n / width)))]
+    if env.is_closed:
+        env.start()
+    jobs = [(batch_seeds(seed if world_seed is None else world_seed, width),
+             None if deterministic else round_noise(seed, width, horizon, policy.dU)) for seed, world_seed in rounds]
+    per_env = env.sample_rollouts((policy.K, policy.k, policy.cov), jobs, horizon)
+    return [torch.stack([rollouts[r] for rollouts in per_env], 0) for r in range(len(jobs))]
+
+
+def collect(env: EnvBase, policy: TVLG, n: int, horizon: int, seed: int,
+            success_key: str | None = None, record: RolloutRecord | None = None,
+            world_seeds: list[int] | None = None, deterministic: bool = False) -> Rollouts:
+    """n rollouts of ``policy`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
+    columns for the rollouts dataset too (`rollout_columns`); ``world_seeds``: round r resets its
+    envs with ``world_seeds[r]`` (`world_rounds`); ``deterministic``: the mean action."""
+    width = env.batch_size[0]
+    rounds = [(round_seed(seed, r, width), world_seeds[r] if world_seeds else None)
+              for r in range(int(np.ceil(n / width)))]
+    parts = collect_rounds(env, policy, horizon, rounds, deterministic)
     return rollouts_from(parts, n, horizon, success_key, record)
 
 
@@ -160,8 +213,7 @@ class LocalRollouts:
     def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None,
                 record: RolloutRecord | None = None, deterministic: bool = False,
                 world_seeds: list[int] | None = None) -> Rollouts:
-        actor = TVLGActor(policy, deterministic=deterministic)
-        return collect(self.env, actor, n, self.task.horizon, seed, success_key, record, world_seeds)
+        return collect(self.env, policy, n, self.task.horizon, seed, success_key, record, world_seeds, deterministic)
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do

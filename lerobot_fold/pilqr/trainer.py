@@ -9,6 +9,7 @@ import json
 import logging
 import pickle
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -91,6 +92,13 @@ class TrainerConfig:
             raise ValueError(f"pi2_kl_step={self.pilqr.pi2_kl_step} must be < log(rollouts_per_iteration) = "
                              f"{np.log(self.rollouts_per_iteration):.3f}: raise rollouts_per_iteration or lower "
                              "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)")
+
+
+def _timed(fn, *args) -> float:
+    """Run ``fn(*args)``; its wall time in seconds."""
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
 
 
 class PILQRTrainer:
@@ -177,6 +185,17 @@ class PILQRTrainer:
         """Mean total cost of n noise-free rollouts of the current controller."""
         return float(sampler.collect(self.learner.policy, n, seed, deterministic=True).costs.sum(axis=1).mean())
 
+    def _checkpoint_written(self, written: Future | None, info: dict, loggers: list) -> None:
+        """Wait for an iteration's rollouts to be written (its ``info`` then gets the seconds it took),
+        log the iteration and checkpoint it."""
+        info["rollouts_write_seconds"] = written.result() if written else 0.0
+        self.history.append(info)
+        for lg in loggers:
+            for key, value in info.items():
+                if isinstance(value, (int, float, bool)):
+                    lg.log_scalar(key, float(value), step=info["rollouts_used"])
+        self.save_checkpoint()
+
     def train(self, progress: bool = True) -> TVLG:
         cfg = self.config
         self.output_dir.mkdir(parents=True, exist_ok=True)
@@ -196,6 +215,12 @@ class PILQRTrainer:
         start = self.learner.iteration
         bar = tqdm(range(start, cfg.iterations), initial=start, total=cfg.iterations, disable=not progress,
                    desc=f"PILQR {self.task.name}")
+        # Iteration i's rollouts are written to the dataset by a thread while the next iteration samples
+        # (after the update, which the writer would slow 4x by holding the GIL); iteration i is
+        # checkpointed once they are written (before anything of i + 1 is applied), so a checkpoint's
+        # rollouts are always in the dataset, and an interruption keeps what was sampled before it.
+        pending: tuple[Future | None, dict] | None = None
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rollouts-writer")
         try:
             for it in bar:
                 t0 = time.perf_counter()
@@ -203,10 +228,10 @@ class PILQRTrainer:
                                       int(np.ceil(cfg.rollouts_per_iteration / width)))
                 batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
                                         self.task.success_key, record, world_seeds=worlds)
-                t_write = time.perf_counter()
-                if writer:
-                    writer.write(it, batch.columns)
-                t_write = time.perf_counter() - t_write
+                if pending:
+                    self._checkpoint_written(*pending, loggers)
+                    pending = None
+                columns = batch.columns
                 self.rollouts_used += len(batch)
                 success_rate = None if batch.success is None else float(batch.success.mean())
                 batch, dropped = batch.finite()
@@ -222,19 +247,20 @@ class PILQRTrainer:
                 with threadpool_limits(limits=1, user_api="blas"):
                     cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
                     info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
+                written = pool.submit(_timed, writer.write, it, columns) if writer else None
                 info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,
-                            seconds=time.perf_counter() - t0, rollouts_write_seconds=t_write)
+                            seconds=time.perf_counter() - t0)
                 if success_rate is not None:
                     info["success_rate"] = success_rate
                 if cfg.eval_rollouts:
                     info["eval_cost"] = self.evaluate(sampler, cfg.eval_rollouts, self.iteration_seed(it) + 7)
-                self.history.append(info)
-                for lg in loggers:
-                    for key, value in info.items():
-                        if isinstance(value, (int, float, bool)):
-                            lg.log_scalar(key, float(value), step=self.rollouts_used)
-                self.save_checkpoint()
+                pending = (written, info)
                 bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
         finally:
-            sampler.close()
+            try:
+                if pending:
+                    self._checkpoint_written(*pending, loggers)
+            finally:
+                pool.shutdown(wait=True)
+                sampler.close()
         return self.learner.policy

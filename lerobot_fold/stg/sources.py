@@ -74,6 +74,9 @@ class GraphSourceConfig:
     flag_radius_px: the refined flow's moving mask is dilated by this before vertices are looked up.
     move_threshold_m: the oracle's "moving": a corner displaced more than this in one frame.
     refined: the refined flow (λ, ε, flow method).
+    edge_flags: compute F from the refined flow; False skips the flow, and the flags then say that
+        nothing moved (the anchor edge alone): for a graph whose flags nothing reads, as the robot's
+        own in training, whose Eq. (1) takes the demonstration's F^E.
     """
 
     task: str = "left_fold"
@@ -82,6 +85,7 @@ class GraphSourceConfig:
     flag_radius_px: int = 3
     move_threshold_m: float = 0.002
     refined: RefinedFlowConfig = field(default_factory=RefinedFlowConfig)
+    edge_flags: bool = True
 
     def __post_init__(self):
         require_choice("GraphSourceConfig.task", self.task, TASKS)
@@ -163,11 +167,12 @@ class PerceptionGraphSource:
             self._cloth = np.repeat(to_board.transform(state.corners["middle"]).mean(0, keepdims=True),
                                     self.config.n_cloth, axis=0)
         moving = np.zeros(len(BOARD_IDS), bool)
-        if self._prev_rgb is not None:
-            flow = refined_flow(self._prev_rgb, rgb, self.config.refined)
-            uv = project(corners_world, self.K, self.T_world_cam)
-            moving = points_on_mask(flow.mask, uv, self.config.flag_radius_px)
-        self._prev_rgb = np.asarray(rgb).copy()
+        if self.config.edge_flags:
+            if self._prev_rgb is not None:
+                flow = refined_flow(self._prev_rgb, rgb, self.config.refined)
+                uv = project(corners_world, self.K, self.T_world_cam)
+                moving = points_on_mask(flow.mask, uv, self.config.flag_radius_px)
+            self._prev_rgb = np.asarray(rgb).copy()
         flags = self._flags.update(moving)
         board_age = self._ages.update(observed)
         rest = (to_board.transform(corners_world), BOARD_IDS, self._cloth.copy())
