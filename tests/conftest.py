@@ -1,13 +1,46 @@
 import os
-import tempfile
+from pathlib import Path
 
 import pytest
 
-# Every test session computes the mid-fold start state from nothing, in its own cache.
-os.environ.setdefault("LEROBOT_FOLD_CACHE", tempfile.mkdtemp(prefix="lerobot_fold_cache_"))
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import lerobot_fold.sim  # noqa: E402,F401  (chooses the GL backend before any test imports mujoco)
+
+
+@pytest.fixture(scope="session")
+def run_dir(tmp_path_factory, worker_id) -> Path:
+    """A folder of this test run shared by its xdist workers (pytest's own base folder without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base if worker_id == "master" else base.parent
+
+
+@pytest.fixture(scope="session", autouse=True)
+def mid_fold_cache(run_dir):
+    """Every test run computes the mid-fold start states from nothing, in one cache its workers share
+    (the entries are keyed by the world and written atomically), unless ``LEROBOT_FOLD_CACHE`` is set."""
+    if "LEROBOT_FOLD_CACHE" not in os.environ:
+        os.environ["LEROBOT_FOLD_CACHE"] = str(run_dir / "lerobot_fold_cache")
+    yield
+
+
+@pytest.fixture(scope="session")
+def build_once(run_dir):
+    """``build_once(name, build)``: the folder ``name`` of this run, made by ``build(folder)`` in the first
+    worker that asks for it while the others wait (a file lock), then shared: for what several tests read
+    and none changes (a recorded dataset)."""
+    from filelock import FileLock
+
+    def _build(name: str, build) -> Path:
+        folder, done = run_dir / "shared" / name, run_dir / "shared" / f"{name}.done"
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        with FileLock(str(folder) + ".lock"):
+            if not done.exists():
+                build(folder)
+                done.touch()
+        return folder
+
+    return _build
 
 
 def _ordinary_scheduling() -> str | None:

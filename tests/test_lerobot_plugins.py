@@ -106,14 +106,16 @@ def _lerobot_record(root, episodes, log=subprocess.PIPE, extra=()):
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True, preexec_fn=_default_sigint)
 
 
-@pytest.fixture(scope="module")
-def recorded_executions(tmp_path_factory):
-    """4 left-fold executions recorded by lerobot-record (ur5_sim, unmoved world, depth on)."""
-    root = tmp_path_factory.mktemp("record") / "fold_exec"
-    rec = _lerobot_record(root, 4, extra=("--robot.randomize=false",))
-    _, err = rec.communicate(timeout=900)
-    assert rec.returncode == 0, err[-3000:]
-    return root
+@pytest.fixture(scope="session")
+def recorded_executions(build_once):
+    """4 left-fold executions recorded by lerobot-record (ur5_sim, unmoved world, depth on), once per test run."""
+
+    def record(root):
+        rec = _lerobot_record(root, 4, extra=("--robot.randomize=false",))
+        _, err = rec.communicate(timeout=900)
+        assert rec.returncode == 0, err[-3000:]
+
+    return build_once("left_fold_executions", record)
 
 
 @pytest.mark.slow

@@ -128,18 +128,21 @@ def _check_v3_layout(root: Path, new_features: dict) -> None:
     assert int(episodes["length"].sum()) == info["total_frames"]
 
 
-@pytest.fixture(scope="module")
-def demonstration(tmp_path_factory):
-    """One demonstration of the left fold recorded with lerobot-record (fold_demonstrator + fold_expert)."""
-    root = tmp_path_factory.mktemp("demo") / "fold_demo"
-    cmd = [str(BIN / "lerobot-record"), "--robot.type=fold_demonstrator", "--robot.task=left_fold",
-           "--robot.seed=61", "--teleop.type=fold_expert", "--dataset.repo_id=local/fold_demo",
-           f"--dataset.root={root}", "--dataset.single_task=left fold", "--dataset.num_episodes=1",
-           "--dataset.episode_time_s=30", "--dataset.reset_time_s=0", "--dataset.push_to_hub=false",
-           "--dataset.fps=10", "--display_data=false", "--play_sounds=false"]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-3000:]
-    return root
+@pytest.fixture(scope="session")
+def demonstration(build_once):
+    """One demonstration of the left fold recorded with lerobot-record (fold_demonstrator + fold_expert),
+    once per test run."""
+
+    def record(root):
+        cmd = [str(BIN / "lerobot-record"), "--robot.type=fold_demonstrator", "--robot.task=left_fold",
+               "--robot.seed=61", "--teleop.type=fold_expert", "--dataset.repo_id=local/fold_demo",
+               f"--dataset.root={root}", "--dataset.single_task=left fold", "--dataset.num_episodes=1",
+               "--dataset.episode_time_s=30", "--dataset.reset_time_s=0", "--dataset.push_to_hub=false",
+               "--dataset.fps=10", "--display_data=false", "--play_sounds=false"]
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+        assert out.returncode == 0, out.stderr[-3000:]
+
+    return build_once("left_fold_demonstration", record)
 
 
 @pytest.mark.slow

@@ -102,3 +102,28 @@ def test_perception_builds_the_oracle_graph_from_pixels(demonstration):
     assert np.median(ee) < 0.005 and np.median(vb) < 0.010, (np.median(ee), np.median(vb))
     # the refined flow sees the left panel turn: its corners are flagged in some frame, mostly with the oracle
     assert any(b.flags[0, 4:8].any() for b in built[2:])
+
+
+@pytest.mark.slow
+def test_a_graph_without_edge_flags_has_the_same_vertices_and_skips_the_flow(demonstration, monkeypatch):
+    """``edge_flags=False`` (the robot's own graph in training and in the stg_pilqr policy, which read no
+    flags): the same vertices from the same pixels, the refined flow never computed, the anchor edge
+    alone flagged."""
+    import lerobot_fold.stg.sources as sources
+
+    K, T, _, frames = demonstration
+    full = PerceptionGraphSource(K, T, GraphSourceConfig(task="left_fold"), fps=5.0)
+    with_flags = [g for rgb, depth, _ in frames[:12] for g in full.update(rgb, depth)]
+
+    def no_flow(*args, **kwargs):
+        raise AssertionError("the refined flow was computed for a graph without edge flags")
+
+    monkeypatch.setattr(sources, "refined_flow", no_flow)
+    lean = PerceptionGraphSource(K, T, GraphSourceConfig(task="left_fold", edge_flags=False), fps=5.0)
+    without = [g for rgb, depth, _ in frames[:12] for g in lean.update(rgb, depth)]
+    assert len(without) == len(with_flags) > 5
+    for a, b in zip(with_flags, without, strict=True):
+        for name in ("ee", "ee_quat", "board", "cloth"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        np.testing.assert_array_equal(b.flags[0], anchor_mask("left_fold"))
+    assert any(not np.array_equal(a.flags, b.flags) for a, b in zip(with_flags, without, strict=True))

@@ -193,7 +193,8 @@ def pipeline(cfg: DemoConfig) -> dict:
     train = json.loads((train_dir / "train_summary.json").read_text())
     _run([str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}", "--env.type=fold",
           f"--env.task={cfg.task}", f"--env.garment={cfg.garment}", f"--eval.n_episodes={cfg.eval_episodes}",
-          "--eval.batch_size=1", f"--seed={EVAL_SEED}", "--policy.device=cpu", f"--output_dir={eval_dir}"],
+          # two envs in two processes: the same episodes per seed as one at a time (measured 2026-12-24)
+          f"--eval.batch_size={min(2, cfg.eval_episodes)}", f"--seed={EVAL_SEED}", "--policy.device=cpu", f"--output_dir={eval_dir}"],
          logs / "eval.log")
     times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]

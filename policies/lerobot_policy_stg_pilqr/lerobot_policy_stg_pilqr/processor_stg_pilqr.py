@@ -61,8 +61,11 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     the arm's kinematics (``observation.state``); the board, cloth and flags from the pixels.
 
     Args: camera: whose stream; task: the fold (its anchor edge); n_cloth: cloth vertices; fps: the
-    stream's rate; quat_reference: the plate quaternion's hemisphere (the policy's, as trained). (A marker-only video, a demonstrator's, is encoded offline by lerobot-fold-encode:
-    its first frames wait for the marker's first sighting.)
+    stream's rate; quat_reference: the plate quaternion's hemisphere (the policy's, as trained);
+    edge_flags: compute the flags from the refined flow (False: skip the flow, the flags then hold the
+    anchor edge alone; the stg_pilqr policy's own step, which reads the state and no flag). (A
+    marker-only video, a demonstrator's, is encoded offline by lerobot-fold-encode: its first frames
+    wait for the marker's first sighting.)
     """
 
     camera: str = "workspace"
@@ -70,15 +73,17 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     n_cloth: int = 16
     fps: float = 10.0
     quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)
+    edge_flags: bool = True
     _encoders: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
-        self._config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth),
+        self._config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth,
+                                                                edge_flags=self.edge_flags),
                                         ee_source="kinematics", quat_reference=tuple(self.quat_reference))
 
     def get_config(self) -> dict:
         return {"camera": self.camera, "task": self.task, "n_cloth": self.n_cloth, "fps": self.fps,
-                "quat_reference": list(self._config.quat_reference)}
+                "quat_reference": list(self._config.quat_reference), "edge_flags": self.edge_flags}
 
     def reset(self) -> None:
         self._encoders = {}
@@ -139,8 +144,9 @@ def make_stg_pilqr_pre_post_processors(config, dataset_stats=None):
     if config.graph_source == "oracle":
         state = PilqrStateProcessorStep()
     else:
+        # the policy reads the state alone: its encoder skips the refined flow's flags
         state = StgEncoderProcessorStep(camera=config.camera, task=config.task,
-                                        quat_reference=tuple(config.quat_reference))
+                                        quat_reference=tuple(config.quat_reference), edge_flags=False)
     return make_policy_processor_pipelines(
         input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, state],
         output_steps=[s.unnormalize, s.to_cpu],
