@@ -73,6 +73,29 @@ def test_expert_folds_shorts(task, seed):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("task", ["left_fold", "mid_fold"])
-def test_demonstrator_tool_folds_too(task):
-    summary, _ = _fold(task, "tshirt", 0, embodiment="human")
+def test_the_demonstrators_tool_folds_on_three_seeds_in_four(task):
+    """The demonstrator's hand-held tool folds too. A rate over seeds, not one seed: MuJoCo's cloth
+    differs between CPUs, and the mid fold of seed 0 misses the push on an AMD EPYC (AVX-512; fold error
+    4.9 cm) though it folds on another machine."""
+    outcomes = [(seed, _fold(task, "tshirt", seed, embodiment="human")[0]) for seed in range(4)]
+    assert sum(s.success for _, s in outcomes) >= 3, [(seed, s.to_json()) for seed, s in outcomes]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ls_iterations", [19, 18])
+def test_the_main_jobs_mid_fold_demonstration_folds_when_the_physics_is_perturbed(ls_iterations):
+    """The demonstration `lerobot-fold-demo --task=mid_fold` records by default folds under the kind of
+    difference another CPU makes: the solver's line search cut short by a step or two changes a
+    fold's outcome by millimetres, as the floating point of another CPU does."""
+    from lerobot_fold.cli.demo import DEMO_SEEDS
+
+    seed = DEMO_SEEDS["mid_fold"]
+    env = FoldEnv(task="mid_fold", garment="tshirt", embodiment="human", seed=seed, depth=False,
+                  image_width=160, image_height=120)
+    try:
+        env.reset(seed=seed)
+        env.world.model.opt.ls_iterations = ls_iterations
+        summary = run_expert_episode(env, seed)
+    finally:
+        env.close()
     assert summary.success, summary.to_json()

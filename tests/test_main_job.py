@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lerobot_fold.evaluation.report import table_counts
@@ -28,6 +29,9 @@ def test_table_counts_read_the_sub_processes_from_max_reward():
 
 @pytest.mark.slow
 def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
+    """The whole pipeline at its smallest: a demonstration recorded by lerobot-record, encoded, PILQR with
+    the refined graph cost from its video (with the lead-out home), lerobot-eval of a policy that reads
+    the robot's camera through stg_encoder, the report."""
     res = subprocess.run([str(BIN / "lerobot-fold-demo"), f"--output_dir={tmp_path}", "--quick=true"],
                          capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, (res.stdout[-2000:], res.stderr[-3000:])
@@ -38,7 +42,14 @@ def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
     assert info["robot_type"] == "fold_demonstrator" and info["total_episodes"] == 1
     encoded = json.loads((tmp_path / "demonstration_stg" / "meta" / "info.json").read_text())
     assert "observation.stg.state" in encoded["features"]
-    assert (Path(result["policy_path"]) / "config.json").exists()
+    config = json.loads((Path(result["policy_path"]) / "config.json").read_text())
+    assert (config["graph_source"], config["cost"]) == ("perception", "graph")  # it reads the robot's camera
+    summary = json.loads((tmp_path / "train" / "train_summary.json").read_text())
+    assert summary["cost"] == "graph" and 0 < summary["demo_measured"] <= summary["demo_frames"]
+    # T: the frames up to the marker's last sighting, then the lead-out home (4 cm a frame, under 80 cm)
+    lead_out = summary["horizon"] - summary["demo_last_sighting"] - 1
+    assert 0 < lead_out <= 20, summary
+    assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
     assert (tmp_path / "report.png").stat().st_size > 20_000
     assert set(result["times_s"]) == {"record_s", "encode_s", "train_s", "eval_s"}
     rollouts = json.loads((tmp_path / "train" / "rollouts" / "meta" / "info.json").read_text())

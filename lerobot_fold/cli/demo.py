@@ -43,6 +43,10 @@ EVAL_SEED = 1000
 # Exploration std per step (m, and quaternion units) of each initial controller, as measured
 # (configs/train/left_fold_graph_video.json, left_fold_graph.json).
 INIT_STD = {"video": 0.003, "hold": 0.01}
+# The demonstration each fold's main job records by default: a world the demonstrator folds on every CPU
+# tried, with a margin (tests/test_expert.py folds it perturbed). The mid fold's seed 0 misses the push
+# on an AMD EPYC (AVX-512) though it folds elsewhere: MuJoCo's cloth differs between CPUs.
+DEMO_SEEDS = {"left_fold": 0, "right_fold": 0, "mid_fold": 3}
 
 
 @dataclass
@@ -51,7 +55,7 @@ class DemoConfig:
     output_dir: where the datasets, the policy, the evaluation and the report go.
     task: the fold to demonstrate, learn and evaluate.
     garment: tshirt or shorts.
-    demo_seed: the demonstrator's world seed.
+    demo_seed: the demonstrator's world seed (default: the fold's `DEMO_SEEDS` entry).
     init: the initial controller, video (the plate path perceived in the video) or hold (the home pose),
         each with the exploration measured for it (3 mm and 1 cm per step).
     iterations, rollouts: PILQR iterations and rollouts per iteration.
@@ -64,7 +68,7 @@ class DemoConfig:
     output_dir: Path = Path("outputs/demo")
     task: str = "left_fold"
     garment: str = "tshirt"
-    demo_seed: int = 0
+    demo_seed: int | None = None
     init: str = "video"
     iterations: int = 7
     rollouts: int = 10
@@ -78,6 +82,8 @@ class DemoConfig:
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--init", self.init, GRAPH_INITS)
+        if self.demo_seed is None:
+            self.demo_seed = DEMO_SEEDS[self.task]
         require_non_negative("DemoConfig", demo_seed=self.demo_seed)
         for embodiment in self.embodiments:
             require_choice("--embodiments", embodiment, EMBODIMENTS)
