@@ -4,19 +4,22 @@ rendering it contains.
 The recipe is `lerobot-fold-demo`'s: the left fold, the refined graph cost from the scripted
 demonstrator's video, the video-initialised controller, 10 rollouts per iteration on 2 envs in
 parallel, every rollout written to the rollouts dataset with the robot camera's video. The script
-trains ``--iterations`` iterations and reports the last one (the first also starts the env workers).
+trains ``--iterations`` iterations (3) and reports the next-to-last: from the start of its sampling to
+the start of the next one's, the trainer's steady cycle (the first iteration also starts the env
+workers; an iteration's rollouts are written while the next one samples).
 
 Every process (this one and each env worker) times the pieces below, each exclusive of the pieces
 nested in it: physics (`FoldWorld.step`), rendering (`FoldWorld.render`), world building and resets,
 the success judge, the rest of the env step (inverse kinematics, sub-process checks, observation),
 perception and STG encoding (`StgEncoder`), the graph cost (Eq. (1)), the rest of the graph
-transform; in this process the rollouts dataset's writing (video encoding included), the PILQR update
-(cost model, dynamics fit, LQR-FLM and PI2) and the checkpoint. What the workers' clocks do not
-account for during sampling is process, IPC and TorchRL overhead (``width`` x sampling wall minus
-their busy time). The reference is the physics and rendering of the iteration spread over the
+transform, in CPU seconds (a worker waiting for a core does not inflate them), and the rest of each
+worker's CPU (TorchRL); in this process, in wall seconds, the rollouts dataset's writing (video
+encoding included), the PILQR update (cost model, dynamics fit, LQR-FLM and PI2) and the
+checkpoint. The sampling's wall time not spent in the workers' CPU is their waiting (IPC, the other
+worker, the trainer). The reference is the physics and rendering of the iteration spread over the
 workers (their sum / ``width``): the wall time two cores need for them alone.
 
-    .venv/bin/python benchmarks/iteration_profile.py [--iterations 2] [--output_dir outputs/benchmarks/iteration_profile]
+    .venv/bin/python benchmarks/iteration_profile.py [--iterations 3] [--output_dir outputs/benchmarks/iteration_profile]
 """
 
 from __future__ import annotations
@@ -51,20 +54,20 @@ PIECES = {
                      ("lerobot_fold.learn.graph_task", "GraphCost", "model")],
     "checkpoint": [("lerobot_fold.pilqr.trainer", "PILQRTrainer", "save_checkpoint")],
 }
-WORKER_PIECES = ("physics", "rendering", "world building and resets", "success judge",
-                 "env step (IK, sub-processes, observation)", "perception and STG encoding",
-                 "graph cost (Eq. 1)", "graph transform (rest)")
+# a worker writes its totals after each of these (an env step, its transform), so they are current
+# whenever the trainer has a rollout back
+DUMP_AFTER = ("env step (IK, sub-processes, observation)", "graph transform (rest)")
 DIR_VAR = "LEROBOT_FOLD_PROFILE_DIR"
 CPU_KEY = "cpu"  # a worker's whole CPU time
-TOTALS: dict[str, float] = defaultdict(float)
-# The env workers' pieces are timed in CPU seconds of the whole process (the renderer's threads
-# included), so a worker waiting for a core does not inflate them; this process's in wall seconds.
 MAIN_VAR = "LEROBOT_FOLD_PROFILE_MAIN"
+TOTALS: dict[str, float] = defaultdict(float)
+_STACKS: dict[int, list[list[float]]] = {}  # each thread's stack of [start, nested seconds]
 
 
 def _clock() -> float:
+    """The env workers' pieces in CPU seconds of the whole process (the renderer's threads included), so
+    that a worker waiting for a core does not inflate them; this process's in wall seconds."""
     return time.perf_counter() if os.environ.get(MAIN_VAR) == str(os.getpid()) else time.process_time()
-_STACKS: dict[int, list[list[float]]] = {}  # each thread's stack of [start, nested seconds]
 
 
 def _timed(label: str, fn):
@@ -80,7 +83,7 @@ def _timed(label: str, fn):
             TOTALS[label] += elapsed - nested
             if stack:
                 stack[-1][1] += elapsed
-            if label == "env step (IK, sub-processes, observation)" or label == "graph transform (rest)":
+            if label in DUMP_AFTER:
                 _dump()
     return wrapper
 
