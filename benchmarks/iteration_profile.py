@@ -134,6 +134,9 @@ def main() -> None:
     ap.add_argument("--rollouts", type=int, default=10)
     ap.add_argument("--output_dir", type=Path, default=Path("outputs/benchmarks/iteration_profile"))
     ap.add_argument("--output", type=Path, default=None, help="the figures as JSON (default: in output_dir)")
+    ap.add_argument("--demo_root", type=Path, default=None,
+                    help="a recorded demonstration (e.g. the main job's outputs/demo/demonstration); default: "
+                         "the scripted demonstrator records one into output_dir/demo, kept for the next run")
     args = ap.parse_args()
 
     import lerobot_policy_stg_pilqr.train as train_cli
@@ -177,7 +180,7 @@ def main() -> None:
 
     trainer.PILQRTrainer.train = timed_train
 
-    demo_root = out / "demo"
+    demo_root = args.demo_root or out / "demo"
     cfg = train_cli.FoldTrainConfig(
         task="left_fold", cost="graph", init="video", init_std_position=0.003, init_std_orientation=0.003,
         graph_weights=train_cli.GraphCostWeights(rotation=20.0), iterations=args.iterations,
@@ -186,7 +189,7 @@ def main() -> None:
         cfg.demo.root = demo_root
     t0 = time.perf_counter()
     summary = train_cli.train_fold_policy(cfg, progress=False)
-    if cfg.demo.root is None:  # keep the recorded demonstration for the next run
+    if cfg.demo.root is None and args.demo_root is None:  # keep the recorded demonstration for the next run
         shutil.rmtree(demo_root, ignore_errors=True)
         shutil.copytree(out / "train" / "demo", demo_root)
     total = time.perf_counter() - t0
