@@ -111,3 +111,32 @@ def test_the_rollouts_load_with_lerobot_in_a_fresh_process(run):
     episodes, frames, iteration, rollout, done = result.stdout.split()[-5:]
     assert int(episodes) == trainer.rollouts_used and int(frames) == trainer.rollouts_used * PARAMS.horizon
     assert (int(iteration), int(rollout), done) == (2, N - 1, "True")
+
+
+def test_the_streamed_videos_hold_every_frame_of_every_rollout(tmp_path):
+    """The rollouts' camera frames are encoded as they are added (LeRobot's streaming encoder, which drops
+    frames when its queue is full): each episode's video decodes to all its frames, in order."""
+    from lerobot.datasets import LeRobotDataset
+
+    from lerobot_fold.pilqr.rollout_dataset import (
+        RolloutDatasetWriter,
+        RolloutRecord,
+        RolloutsConfig,
+        rollout_columns,
+    )
+
+    n, T = 2, 45
+    frames = np.zeros((n, T, 48, 64, 3), np.uint8)
+    for i in range(n):
+        for t in range(T):  # a bright bar sweeping across: each frame tells its index
+            frames[i, t, :, t + i : t + i + 8] = 255
+    columns = rollout_columns(np.zeros((n, T, 4)), np.zeros((n, T, 2)), np.zeros((n, T, 2)), np.zeros((n, T)), None,
+                              {"observation.images.cam": frames})
+    record = RolloutRecord(fps=10.0, task="sweep", videos={"observation.images.cam": "pixels"})
+    RolloutDatasetWriter(tmp_path / "rollouts", record, RolloutsConfig()).write(0, columns)
+    ds = LeRobotDataset("local/rollouts", root=tmp_path / "rollouts", video_backend="pyav")
+    assert ds.num_episodes == n and ds.num_frames == n * T
+    for k in (0, T - 1, T, 2 * T - 1):  # first and last frames of both episodes
+        i, t = divmod(k, T)
+        image = ds[k]["observation.images.cam"].numpy().mean(axis=(0, 1))  # [W], 0..1
+        assert abs(int(np.argmax(image > 0.5)) - (t + i)) <= 1, (k, np.flatnonzero(image > 0.5)[:3])

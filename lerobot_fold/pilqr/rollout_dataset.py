@@ -6,9 +6,10 @@ per-step cost l(x_t, u_t) (``pilqr.cost``), ``next.success`` and ``next.done``, 
 and the rollout's index in it, and what the task lists in its `RolloutRecord` (the robot's
 proprioception, the STG features, the sub-process flags, its camera's frames as video).
 
-An iteration's rollouts are written, and the dataset finalized, before the update and the
-checkpoint; a resumed run first cuts the dataset back to the checkpoint's rollout count (LeRobot's
-`delete_episodes`), so the episodes are exactly the rollouts the checkpoints used, none twice.
+An iteration's rollouts are written, and the dataset finalized, before its checkpoint (the trainer
+writes them beside the next iteration's sampling); a resumed run first cuts the dataset back to the
+checkpoint's rollout count (LeRobot's `delete_episodes`), so the episodes are exactly the rollouts
+the checkpoints used, none twice.
 """
 
 from __future__ import annotations

@@ -229,8 +229,8 @@ class PILQRTrainer:
                 batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
                                         self.task.success_key, record, world_seeds=worlds)
                 if pending:
-                    self._checkpoint_written(*pending, loggers)
-                    pending = None
+                    done, pending = pending, None
+                    self._checkpoint_written(*done, loggers)
                 columns = batch.columns
                 self.rollouts_used += len(batch)
                 success_rate = None if batch.success is None else float(batch.success.mean())
