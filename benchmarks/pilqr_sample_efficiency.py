@@ -46,9 +46,9 @@ def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) ->
                         output_dir=out / mode, logger="none", eval_rollouts=0,
                         pilqr=PILQRConfig(mode=mode, damping=10.0, pi2_kl_step=1.0))
     trainer = PILQRTrainer(task(), cfg)
-    from lerobot_fold.pilqr.trainer import make_torchrl_env
+    from lerobot_fold.pilqr.trainer import LocalRollouts
 
-    eval_env = make_torchrl_env(task(), EVAL_ROLLOUTS, parallel=False)
+    eval_env = LocalRollouts(task(), EVAL_ROLLOUTS, parallel=False, videos=False)
     curve = [(0, trainer.evaluate(eval_env, EVAL_ROLLOUTS, EVAL_SEED))]
     for it in range(iterations):
         trainer.config.iterations = it + 1
