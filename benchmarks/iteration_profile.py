@@ -215,7 +215,8 @@ def main() -> None:
         shares[key] += main.get(key, 0.0)
     # this process's pieces run beside the sampling and each other (the writer thread): the time they
     # share with the rest of the cycle is counted once (a negative share)
-    shares["run beside other pieces (overlap)"] = (wall - it["sampling_s"]) - sum(main.get(p, 0.0) for p in main_pieces)
+    shares["run beside other pieces (overlap)"] = ((wall - it["sampling_s"])
+                                                   - sum(main.get(p, 0.0) for p in main_pieces))
     reference = shares["physics"] + shares["rendering"]
     steps = args.rollouts * summary["horizon"]
     print(f"PILQR iteration {k} of the main job's recipe: {args.rollouts} rollouts x "

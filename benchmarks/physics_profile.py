@@ -46,7 +46,8 @@ def _apply(env: FoldEnv, setting: str | None) -> None:
 
 
 def fold(task: str, seed: int, setting: str | None) -> dict:
-    """The expert's fold of ``seed`` with ``setting``: success, fold error, physics seconds and MuJoCo's timers."""
+    """The expert's fold of ``seed`` with ``setting``: success, fold error, physics seconds and MuJoCo's
+    timers."""
     env = FoldEnv(task=task, garment="tshirt", embodiment="robot", seed=seed, depth=False, image_width=160,
                   image_height=120, success_classifier=False)
     env.reset(seed=seed)

@@ -130,8 +130,8 @@ def test_the_streamed_videos_hold_every_frame_of_every_rollout(tmp_path):
     for i in range(n):
         for t in range(T):  # a bright bar sweeping across: each frame tells its index
             frames[i, t, :, t + i : t + i + 8] = 255
-    columns = rollout_columns(np.zeros((n, T, 4)), np.zeros((n, T, 2)), np.zeros((n, T, 2)), np.zeros((n, T)), None,
-                              {"observation.images.cam": frames})
+    columns = rollout_columns(np.zeros((n, T, 4)), np.zeros((n, T, 2)), np.zeros((n, T, 2)), np.zeros((n, T)),
+                              None, {"observation.images.cam": frames})
     record = RolloutRecord(fps=10.0, task="sweep", videos={"observation.images.cam": "pixels"})
     RolloutDatasetWriter(tmp_path / "rollouts", record, RolloutsConfig()).write(0, columns)
     ds = LeRobotDataset("local/rollouts", root=tmp_path / "rollouts", video_backend="pyav")

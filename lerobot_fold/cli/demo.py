@@ -43,9 +43,9 @@ EVAL_SEED = 1000
 # Exploration std per step (m, and quaternion units) of each initial controller, as measured
 # (configs/train/left_fold_graph_video.json, left_fold_graph.json).
 INIT_STD = {"video": 0.003, "hold": 0.01}
-# The demonstration each fold's main job records by default: a world the demonstrator folds on every CPU
-# tried, with a margin (tests/test_expert.py folds it perturbed). The mid fold's seed 0 misses the push
-# on an AMD EPYC (AVX-512) though it folds elsewhere: MuJoCo's cloth differs between CPUs.
+# The demonstration each fold's main job records by default. MuJoCo's cloth differs between CPUs: the
+# mid fold's seed 0 misses the push on an AMD EPYC (AVX-512) though it folds elsewhere; its seed 3 has
+# the smallest fold error of seeds 0-5 there and folds under a perturbed solver (tests/test_expert.py).
 DEMO_SEEDS = {"left_fold": 0, "right_fold": 0, "mid_fold": 3}
 
 
@@ -200,7 +200,8 @@ def pipeline(cfg: DemoConfig) -> dict:
     _run([str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}", "--env.type=fold",
           f"--env.task={cfg.task}", f"--env.garment={cfg.garment}", f"--eval.n_episodes={cfg.eval_episodes}",
           # two envs in two processes: the same episodes per seed as one at a time (measured 2026-12-24)
-          f"--eval.batch_size={min(2, cfg.eval_episodes)}", f"--seed={EVAL_SEED}", "--policy.device=cpu", f"--output_dir={eval_dir}"],
+          f"--eval.batch_size={min(2, cfg.eval_episodes)}", f"--seed={EVAL_SEED}", "--policy.device=cpu",
+          f"--output_dir={eval_dir}"],
          logs / "eval.log")
     times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]

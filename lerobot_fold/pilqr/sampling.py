@@ -132,7 +132,8 @@ def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool, videos: 
         drop = [ExcludeTransform(*frames), RemoveEmptySpecs()] if frames else []
         return RolloutEnv(base, Compose(
             StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []), *drop,
-            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)), index)
+            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)),
+            index)
 
     indices = [{"index": i} for i in range(num_envs)]
     if parallel and num_envs > 1:
@@ -168,7 +169,8 @@ def collect_rounds(env: EnvBase, policy: TVLG, horizon: int, rounds: list[tuple[
     if env.is_closed:
         env.start()
     jobs = [(batch_seeds(seed if world_seed is None else world_seed, width),
-             None if deterministic else round_noise(seed, width, horizon, policy.dU)) for seed, world_seed in rounds]
+             None if deterministic else round_noise(seed, width, horizon, policy.dU))
+            for seed, world_seed in rounds]
     per_env = env.sample_rollouts((policy.K, policy.k, policy.cov), jobs, horizon)
     return [torch.stack([rollouts[r] for rollouts in per_env], 0) for r in range(len(jobs))]
 
@@ -213,7 +215,8 @@ class LocalRollouts:
     def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None,
                 record: RolloutRecord | None = None, deterministic: bool = False,
                 world_seeds: list[int] | None = None) -> Rollouts:
-        return collect(self.env, policy, n, self.task.horizon, seed, success_key, record, world_seeds, deterministic)
+        return collect(self.env, policy, n, self.task.horizon, seed, success_key, record, world_seeds,
+                       deterministic)
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do
