@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import mujoco
+from protocol_baselines import seed_range  # the sibling script's seed-range parser
 
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.rollout import run_expert_episode
@@ -31,11 +32,6 @@ TIMERS = {  # what we report: MuJoCo's timer(s) behind each share
     "kinematics and inertia": ["mjTIMER_POS_KINEMATICS", "mjTIMER_POS_INERTIA"],
     "velocity, passive forces (cloth elasticity), actuation": ["mjTIMER_VELOCITY", "mjTIMER_ACTUATION"],
 }
-
-
-def seed_range(text: str) -> list[int]:
-    lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
 
 
 def _apply(env: FoldEnv, setting: str | None) -> None:

@@ -100,11 +100,11 @@ class RolloutEnv(TransformedEnv):
         """This env's rollout [horizon] of each round, with the TVLG (K, k, cov) ``policy``: a round is the
         batch's seeds (`batch_seeds`) and its noise [width, horizon, dU] (`round_noise`; None: the mean
         action, ε = 0); the env takes its own entry of each."""
-        out = []
+        out, tvlg = [], TVLG(*policy)
         for seeds, noise in rounds:
             self.set_seed(seeds[self.rollout_index])
             own = None if noise is None else noise[self.rollout_index]
-            actor = TVLGActor(TVLG(*policy), deterministic=noise is None, noise=own)
+            actor = TVLGActor(tvlg, deterministic=noise is None, noise=own)
             with torch.no_grad():
                 out.append(self.rollout(horizon, tvlg_module(actor), break_when_any_done=False))
         return out
