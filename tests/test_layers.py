@@ -6,6 +6,7 @@ included), so a dependency hidden in a function body counts like any other.
 
 import ast
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -128,6 +129,53 @@ def test_subpackages_depend_one_way_and_only_downwards():
     assert set(graph) <= set(ALLOWED), f"new subpackages {set(graph) - set(ALLOWED)}: place them in ALLOWED"
     wrong = {layer: sorted(deps - ALLOWED[layer]) for layer, deps in graph.items() if deps - ALLOWED[layer]}
     assert not wrong, f"imports across layers that the design does not allow: {wrong}"
+
+
+def layer_tables(markdown: str) -> list[dict[str, set[str]]]:
+    """Every table of ``markdown`` whose header is ``subpackage | ... | imports (within `lerobot_fold`)``,
+    as subpackage -> the subpackages its imports column names (backticked; ``nothing`` for none, a
+    parenthesised remark ignored). A row may name several subpackages in its first column."""
+    tables, table = [], None
+    for line in markdown.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.lstrip().startswith("|") else None
+        if cells is None:
+            table = None
+        elif cells[0] == "subpackage" and cells[-1].startswith("imports (within"):
+            table = {}
+            tables.append(table)
+        elif table is not None and not set(cells[0]) <= set("-: "):
+            names = re.findall(r"`([^`]+)`", cells[0])
+            column = re.sub(r"\([^)]*\)", "", cells[-1])
+            imports = set(re.findall(r"`([^`]+)`", column))
+            assert names and (imports or column.strip() == "nothing"), f"a layer row that says no subpackage: {line}"
+            for name in names:
+                assert name not in table, f"{name} has two rows"
+                table[name] = imports
+    return tables
+
+
+def test_layer_tables_read_rows_and_ignore_remarks():
+    text = ("| subpackage | holds | imports (within `lerobot_fold`) |\n| --- | --- | --- |\n"
+            "| `a` | the `x` | nothing |\n| `b`, `c` | y | `a` (its `z`), `d` |\n\n| other | table |\n")
+    assert layer_tables(text) == [{"a": set(), "b": {"a", "d"}, "c": {"a", "d"}}]
+    with pytest.raises(AssertionError):
+        layer_tables("| subpackage | imports (within `lerobot_fold`) |\n| --- | --- |\n| `a` | any |\n")
+
+
+def test_the_architecture_docs_table_is_the_layer_rule():
+    """docs/architecture.md's table of layers says what ``ALLOWED`` holds, row by row; README.md
+    repeats no other version of it."""
+    tables = layer_tables((ROOT / "docs" / "architecture.md").read_text())
+    assert len(tables) == 1, f"docs/architecture.md holds {len(tables)} layer tables, not one"
+    documented = tables[0]
+    assert set(documented) == set(ALLOWED) - {"lerobot_fold"}, (
+        f"rows missing: {sorted(set(ALLOWED) - {'lerobot_fold'} - set(documented))}, "
+        f"rows not in ALLOWED: {sorted(set(documented) - set(ALLOWED))}")
+    wrong = {name: {"docs": sorted(documented[name]), "ALLOWED": sorted(ALLOWED[name])}
+             for name in documented if documented[name] != ALLOWED[name]}
+    assert not wrong, f"docs/architecture.md disagrees with ALLOWED: {wrong}"
+    for readme_table in layer_tables((ROOT / "README.md").read_text()):
+        assert readme_table == documented, "README.md's layer table differs from docs/architecture.md's"
 
 
 def test_the_core_imports_no_plugin_and_only_the_simulator_imports_mujoco():
