@@ -61,15 +61,16 @@ def test_unknown_methods_and_folds_are_refused():
 
 
 def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained(tmp_path, monkeypatch):
-    from lerobot_fold.cli import table
-    from lerobot_fold.cli.table import TableConfig, cell_specs
+    from lerobot_fold.evaluation import table_cells
+    from lerobot_fold.evaluation.table_cells import cell_specs
+    from lerobot_fold.evaluation.table_config import TableConfig
 
     repo = tmp_path / "repo"  # the left fold's refined and pure-STG policies ship, no mid-fold one
     for method in ("refined_stg", "stg"):
         (repo / "policies" / "pretrained" / method / "left_fold").mkdir(parents=True)
         (repo / "policies" / "pretrained" / method / "left_fold" / "config.json").write_text("{}")
     (repo / "policies" / "pretrained" / "stg" / "mid_fold").mkdir()  # no config.json: not a policy
-    monkeypatch.setattr(table, "REPO", repo)
+    monkeypatch.setattr(table_cells, "REPO", repo)
 
     def sources(**kw):
         cfg = TableConfig(folds=["left_fold", "mid_fold"], methods=["refined_stg", "stg"], output_dir=tmp_path, **kw)
@@ -91,7 +92,8 @@ def test_shipped_cells_score_the_shipped_policy_unless_their_method_is_retrained
 
 
 def test_a_world_condition_reaches_lerobot_eval_and_is_recorded_only_when_set(tmp_path):
-    from lerobot_fold.cli.table import TableConfig, cell_specs, eval_args
+    from lerobot_fold.evaluation.table_cells import cell_specs, eval_args
+    from lerobot_fold.evaluation.table_config import TableConfig
 
     nominal = eval_args("p", "left_fold", 8, 1000)
     assert not any(a.startswith(("--env.garment", "--env.variation")) for a in nominal)
@@ -142,16 +144,17 @@ def test_lerobot_fold_table_quick_then_reused(tmp_path):
 
 
 def test_the_report_keeps_its_hand_written_notes(tmp_path):
-    from lerobot_fold.cli.table import NOTES_MARK, TableConfig, write_report
+    from lerobot_fold.evaluation.table_config import TableConfig
+    from lerobot_fold.evaluation.table_report import NOTES_MARK, write_table_report
 
     cfg = TableConfig(folds=["left_fold"], methods=["stg"], report_path=tmp_path / "results.md",
                       images_dir=tmp_path / "images")
     cells = [{"fold": "left_fold", "method": "stg", "policy_path": "p", "rollouts_used": 3, "eval_args": ["--seed=1000"],
               "episodes": [_episode(1, False)], "extra": {"seconds": 60.0}}]
-    write_report(cfg, cells, 1.0, "lerobot-fold-table")
+    write_table_report(cfg, cells, 1.0, "lerobot-fold-table")
     report = tmp_path / "results.md"
     report.write_text(report.read_text() + NOTES_MARK + "\nwhy the mid fold is open\n")
-    write_report(cfg, cells, 2.0, "lerobot-fold-table")
+    write_table_report(cfg, cells, 2.0, "lerobot-fold-table")
     text = report.read_text()
     assert text.count("why the mid fold is open") == 1 and text.count("# Table I in simulation") == 1
     assert "| Approaching | 1/1 | 8/8 |" in text
@@ -160,7 +163,7 @@ def test_the_report_keeps_its_hand_written_notes(tmp_path):
 def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
     from dataclasses import replace
 
-    from lerobot_fold.cli.table import CellSpec, cell_settings, run_cell
+    from lerobot_fold.evaluation.table_cells import CellSpec, cell_settings, run_cell
 
     spec = CellSpec("left_fold", "stg", str(tmp_path), "configs/train/left_fold_graph_video.json", None, 13, 8, 1000,
                     False)
@@ -174,7 +177,10 @@ def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
 
 def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path, monkeypatch):
     import lerobot_fold.baselines.tcn as tcn
-    from lerobot_fold.cli.table import tcn_model_commands
+    from lerobot_fold.cli.tcn import RECORDED
+    from lerobot_fold.evaluation.table_cells import TCN_RECORDED, tcn_model_commands
+
+    assert TCN_RECORDED == RECORDED  # the file `lerobot-fold-tcn record` writes once it is complete
 
     shipped = tmp_path / "weights"
     (shipped / "left_fold").mkdir(parents=True)
@@ -198,7 +204,9 @@ def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path,
 
 
 def test_report_only_writes_the_finished_cells_and_marks_the_rest_not_run(tmp_path):
-    from lerobot_fold.cli.table import TableConfig, cell_settings, cell_specs, make_table
+    from lerobot_fold.cli.table import make_table
+    from lerobot_fold.evaluation.table_cells import cell_settings, cell_specs
+    from lerobot_fold.evaluation.table_config import TableConfig
 
     cfg = TableConfig(folds=["left_fold"], methods=["refined_stg", "tcn"], references=["hold"], report_only=True,
                       output_dir=tmp_path / "cells", results_path=tmp_path / "table1.json",
@@ -223,14 +231,10 @@ def test_report_only_writes_the_finished_cells_and_marks_the_rest_not_run(tmp_pa
 
 
 def test_cells_and_rows_recorded_in_the_results_file_are_reused_only_with_their_settings(tmp_path):
-    from lerobot_fold.cli.table import (
-        TableConfig,
-        cell_settings,
-        cell_specs,
-        make_table,
-        reference_settings,
-        trained_reference_specs,
-    )
+    from lerobot_fold.cli.table import make_table
+    from lerobot_fold.evaluation.table_cells import cell_settings, cell_specs, trained_reference_specs
+    from lerobot_fold.evaluation.table_config import TableConfig
+    from lerobot_fold.evaluation.table_references import reference_settings
 
     paths = dict(output_dir=tmp_path / "cells", results_path=tmp_path / "table1.json",
                  report_path=tmp_path / "results.md", images_dir=tmp_path / "images")
