@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_fold.evaluation.report import table_counts
+from lerobot_fold.evaluation.main_job_report import table_counts
 
 BIN = Path(sys.executable).parent
 

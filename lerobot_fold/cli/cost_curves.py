@@ -16,7 +16,7 @@ from lerobot_fold.evaluation.cost_curves import (
     CostCurvesConfig,
     plot_cost_curves,
     run_cost_curves,
-    write_report,
+    write_cost_curve_report,
 )
 from lerobot_fold.utils.cli import run_cli
 
@@ -24,7 +24,7 @@ from lerobot_fold.utils.cli import run_cli
 @draccus.wrap()
 def _main(cfg: CostCurvesConfig) -> None:
     report = run_cost_curves(cfg)
-    write_report(report, cfg.report)
+    write_cost_curve_report(report, cfg.report)
     plot_cost_curves(report, cfg.output)
     print(json.dumps({task: {"auc": entry["auc"], "separation": entry["separation"]}
                       for task, entry in report["tasks"].items()}))

@@ -30,7 +30,7 @@ import numpy as np
 
 import lerobot_fold  # noqa: F401
 from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
-from lerobot_fold.learn.graph_task import GRAPH_INITS
+from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
@@ -158,7 +158,7 @@ def _has_episodes(root: Path) -> bool:
 
 def pipeline(cfg: DemoConfig) -> dict:
     """Record, encode, learn, evaluate and report (the module docstring); returns the result summary."""
-    from lerobot_fold.evaluation.report import table_counts, write_report
+    from lerobot_fold.evaluation.main_job_report import table_counts, write_main_job_report
 
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -206,9 +206,9 @@ def pipeline(cfg: DemoConfig) -> dict:
     times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]
     counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), EVAL_SEED)
-    report = write_report(out, demo_video, train, eval_dir, counts,
-                          f"{cfg.task} from one demonstration video: PILQR from the home pose ({cfg.init} start), "
-                          f"refined Eq. (1), {train['rollouts_used']} rollouts")
+    report = write_main_job_report(out, demo_video, train, eval_dir, counts,
+                                   f"{cfg.task} from one demonstration video: PILQR from the home pose "
+                                   f"({cfg.init} start), refined Eq. (1), {train['rollouts_used']} rollouts")
     result = {"task": cfg.task, "rollouts_used": train["rollouts_used"], "table": counts,
               "policy_path": train["policy_path"], "eval_dir": str(eval_dir), "report": str(report),
               "times_s": {k: round(v, 1) for k, v in times.items()},

@@ -243,7 +243,8 @@ def plot_cost_curves(report: dict, path: Path) -> Path:
     return path
 
 
-def write_report(report: dict, path: Path) -> Path:
+def write_cost_curve_report(report: dict, path: Path) -> Path:
+    """``report`` (`run_cost_curves`: the costs and AUCs) as JSON at ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=1))

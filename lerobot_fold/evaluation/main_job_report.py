@@ -46,8 +46,8 @@ def table_counts(eval_info: dict, first_seed: int | None = None) -> dict:
     return {"episodes": len(solved), **counts, "success": sum(successes), "sub_processes": solved, "seeds": seeds}
 
 
-def write_report(out_dir: str | Path, demo_video: str | Path, train_summary: dict, eval_dir: str | Path,
-                 counts: dict, title: str) -> Path:
+def write_main_job_report(out_dir: str | Path, demo_video: str | Path, train_summary: dict,
+                          eval_dir: str | Path, counts: dict, title: str) -> Path:
     """``out_dir``/report.png (and report.json): demonstration strip, the first and last frame of up to
     four episodes of the evaluation in ``eval_dir``, the learning curve, and ``counts`` (`table_counts`)."""
     out_dir, eval_dir = Path(out_dir), Path(eval_dir)
