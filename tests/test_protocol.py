@@ -8,13 +8,13 @@ import pytest
 from lerobot_fold.geometry.transforms import Pose, rotation_angle
 from lerobot_fold.sim.cameras import ROBOT_CAMERA
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
-from lerobot_fold.sim.world import (
+from lerobot_fold.sim.world import FoldWorld
+from lerobot_fold.sim.world_config import (
     BOARD_OFFSET_M,
     BOARD_YAW_DEG,
     GARMENT_OFFSET_M,
     GARMENT_YAW_DEG,
     ROBOT_BASE_IN_WORLD,
-    FoldWorld,
     WorldConfig,
     sample_randomization,
 )
