@@ -27,7 +27,7 @@ import torch
 
 from lerobot_fold.baselines.tcn import TCN, alignment_error, embed, load_tcn, phase_error, shipped_tcn
 from lerobot_fold.baselines.tcn_data import multiview_episodes
-from lerobot_fold.learn.graph_task import DemoGraph
+from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.tcn_task import demonstration_embeddings
 from lerobot_fold.stg.cost import graph_cost
 

@@ -45,13 +45,14 @@ PIECES = {
     "env step (IK, sub-processes, observation)": [("lerobot_fold.sim.env", "FoldEnv", "step")],
     "perception and STG encoding": [("lerobot_fold.stg.encoder", "StgEncoder", "update"),
                                     ("lerobot_fold.stg.encoder", "StgEncoder", "from_calibration")],
-    "graph cost (Eq. 1)": [("lerobot_fold.learn.graph_task", "GraphCost", "step_cost")],
-    "graph transform (rest)": [("lerobot_fold.learn.graph_task", "StgGraphTransform", "_step"),
-                               ("lerobot_fold.learn.graph_task", "StgGraphTransform", "_reset")],
+    "graph cost (Eq. 1)": [("lerobot_fold.learn.graph_cost", "GraphCost", "step_cost")],
+    "graph transform (rest)": [("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_step"),
+                               ("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_reset"),
+                               ("lerobot_fold.learn.robot_graph", "StepCostReward", "_step")],
     "rollouts dataset (video encoding included)": [
         ("lerobot_fold.pilqr.rollout_dataset", "RolloutDatasetWriter", "write")],
     "PILQR update": [("lerobot_fold.pilqr.algorithm", "PILQR", "update"),
-                     ("lerobot_fold.learn.graph_task", "GraphCost", "model")],
+                     ("lerobot_fold.learn.graph_cost", "GraphCost", "model")],
     "checkpoint": [("lerobot_fold.pilqr.trainer", "PILQRTrainer", "save_checkpoint")],
 }
 # a worker writes its totals after each of these (an env step, its transform), so they are current

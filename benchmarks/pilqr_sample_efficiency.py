@@ -28,7 +28,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from lerobot_fold.pilqr import TVLG, PILQRConfig
-from lerobot_fold.pilqr.toy_task import PointContactEnv, PointContactParams, surrogate_cost
+from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(n_points=3)
@@ -38,7 +38,7 @@ EVAL_ROLLOUTS = 10
 
 def task() -> TrainingTask:
     return TrainingTask("point_contact", lambda: PointContactEnv(PARAMS), ("position", "velocity"), PARAMS.horizon,
-                        lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0))
+                        PointContactCost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0))
 
 
 def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) -> list[tuple[int, float]]:

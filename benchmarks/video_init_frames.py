@@ -33,7 +33,8 @@ import numpy as np
 
 from lerobot_fold.evaluation.references import score_episodes
 from lerobot_fold.geometry.action import ACTION_DIM, frame_to_base
-from lerobot_fold.learn.graph_task import DemoGraph, fold_imitation
+from lerobot_fold.learn.demo_graph import DemoGraph
+from lerobot_fold.learn.imitation import fold_imitation
 from lerobot_fold.sim.env import FoldEnv
 
 

@@ -18,7 +18,7 @@ from lerobot_fold.classify.features import clothing_features, hu_moments, princi
 from lerobot_fold.geometry.action import ActionLimits, apply_delta_pose, validate_action
 from lerobot_fold.geometry.camera import CameraIntrinsics, backproject, project
 from lerobot_fold.geometry.transforms import Pose, kabsch, slerp
-from lerobot_fold.learn.graph_task import GraphCostWeights
+from lerobot_fold.learn.graph_cost import GraphCostWeights
 from lerobot_fold.perception.descriptor import DenseDescriptor
 from lerobot_fold.perception.flow import compute_flow
 from lerobot_fold.perception.garment_mask import garment_mask

@@ -34,7 +34,7 @@ def test_every_mistake_lasts_as_long_as_the_fold_and_departs_from_it(task):
 
 def test_step_costs_are_zero_for_the_demonstration_itself_and_grow_with_a_shift(synthetic_graph):
     from lerobot_fold.evaluation.cost_curves import step_costs
-    from lerobot_fold.learn.graph_task import DemoGraph
+    from lerobot_fold.learn.demo_graph import DemoGraph
 
     graph = synthetic_graph([0] * 9)
     demo = DemoGraph.from_graph(graph, "left_fold")
@@ -67,7 +67,7 @@ def test_discrimination_reports_auc_and_separation():
 def test_step_costs_add_the_tcn_loss_on_the_resampled_embeddings(synthetic_graph):
     from lerobot_fold.baselines.tcn import tcn_reward
     from lerobot_fold.evaluation.cost_curves import step_costs
-    from lerobot_fold.learn.graph_task import DemoGraph
+    from lerobot_fold.learn.demo_graph import DemoGraph
     from lerobot_fold.stg.graph import resample_index
 
     graph = synthetic_graph([0] * 9)

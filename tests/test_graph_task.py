@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, quat_from_matrix
-from lerobot_fold.learn.graph_task import DemoGraph, GraphCost, GraphCostWeights, video_actions
+from lerobot_fold.learn.demo_graph import DemoGraph
+from lerobot_fold.learn.graph_cost import GraphCost, GraphCostWeights
+from lerobot_fold.learn.imitation import video_actions
 from lerobot_fold.stg.cost import graph_cost
 from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph
 from lerobot_fold.stg.sources import anchor_mask
@@ -54,7 +56,7 @@ def test_lead_out_returns_from_the_last_sighting_to_home_and_is_costed_on_every_
     assert led.flags[7:].all() and (led.board[7:] == demo.board[6]).all()
     cost = GraphCost(led, GraphCostWeights(graph=1.0, action=1.0))
     off = led.ee[-1] + [0.0, 0.0, 0.1]  # 10 cm off home: each of the 16 edges counts it
-    assert cost.step_cost(len(led) - 1, off, led.board[-1], led.quat[-1], np.zeros(7)) == pytest.approx(1.6)
+    assert cost.graph_loss(len(led) - 1, off, led.board[-1], led.quat[-1], np.zeros(7)) == pytest.approx(1.6)
     with pytest.raises(ValueError, match="step_m"):
         demo.with_lead_out(home, step_m=0.0)
 
@@ -67,12 +69,12 @@ def test_step_cost_is_eq1_on_measured_steps_and_pure_stg_bounds_refined(syntheti
     u = rng.normal(size=7) * 0.01
     for t in range(len(demo)):
         ee, board = demo.ee[t] + rng.normal(size=3) * 0.02, demo.board[t] + rng.normal(size=(16, 3)) * 0.01
-        c = refined.step_cost(t, ee, board, demo.quat[t], u)
+        c = refined.graph_loss(t, ee, board, demo.quat[t], u)
         eq1 = graph_cost(demo.ee[t][None], demo.board[t], ee[None], board, flags=demo.flags[t][None])
         want = (10.0 * eq1 if demo.measured[t] else 0.0) + u @ u
         assert c == pytest.approx(want)
-        assert pure.step_cost(t, ee, board, demo.quat[t], u) >= c - 1e-12
-    assert refined.step_cost(0, demo.ee[0] + 1.0, demo.board[0], demo.quat[0], 0 * u) == 0.0  # unmeasured
+        assert pure.graph_loss(t, ee, board, demo.quat[t], u) >= c - 1e-12
+    assert refined.graph_loss(0, demo.ee[0] + 1.0, demo.board[0], demo.quat[0], 0 * u) == 0.0  # unmeasured
 
 
 def test_the_cost_model_is_the_smoothed_cost_at_its_expansion_point(synthetic_graph):
@@ -84,11 +86,11 @@ def test_the_cost_model_is_the_smoothed_cost_at_its_expansion_point(synthetic_gr
     X[..., sl["plate_position"]] = demo.ee + rng.normal(size=(3, len(demo), 3)) * 0.03
     X[..., sl["anchor_points"]] = demo.board[:, anchor_mask("left_fold")].reshape(len(demo), 6) + 0.01
     X[..., sl["plate_orientation"]] = [1.0, 0, 0, 0.05]
-    model = loss.model(X)
+    model = loss.model(X, None, None)
     x0, u = X.mean(0), rng.normal(size=(len(demo), 7)) * 0.01
     board = demo.board.copy()
     board[:, anchor_mask("left_fold")] = x0[:, sl["anchor_points"]].reshape(len(demo), 2, 3)
-    want = [loss.step_cost(t, x0[t, sl["plate_position"]], board[t], x0[t, sl["plate_orientation"]], u[t])
+    want = [loss.graph_loss(t, x0[t, sl["plate_position"]], board[t], x0[t, sl["plate_orientation"]], u[t])
             for t in range(len(demo))]
     np.testing.assert_allclose(model.evaluate(x0[None], u[None])[0], want, rtol=1e-4, atol=1e-6)
 
@@ -113,24 +115,28 @@ def test_the_rollout_transform_pairs_the_cost_with_the_state_before_the_action(s
     import torch
     from tensordict import TensorDict
 
-    from lerobot_fold.learn.graph_task import StgGraphTransform
+    from lerobot_fold.learn.robot_graph import RobotGraphObservation, StepCostReward
     from lerobot_fold.stg.state import STATE_SIZES
 
     demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
     loss = GraphCost(demo, GraphCostWeights(graph=10.0, action=1.0))
-    transform = StgGraphTransform(loss)
-    transform._encode = lambda td: td.set("stg_ee", torch.zeros(3))  # no camera here: mark the re-encoding
+    graph, reward = RobotGraphObservation("left_fold"), StepCostReward(loss)
+    graph._encode = lambda td: td.set("stg_ee", torch.zeros(3))  # no camera here: mark the re-encoding
+
+    def step(before, after):  # the transforms in their rollout order
+        return reward._step(before, graph._step(before, after))
+
     rng = np.random.default_rng(3)
     ee, board, u = demo.ee[2] + 0.01, demo.board[2] + 0.002, rng.normal(size=7) * 0.01
     before = TensorDict({**{k: torch.full((n,), 0.5) for k, n in STATE_SIZES.items()},
                          "stg_ee": torch.tensor(ee), "stg_quat": torch.tensor(demo.quat[2]),
                          "stg_board": torch.tensor(board.ravel()), "frame_index": torch.tensor([2]),
                          "action": torch.tensor(u)}, batch_size=[])
-    after = transform._step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
-    want = loss.step_cost(2, ee, board, demo.quat[2], u)
+    after = step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
+    want = loss.graph_loss(2, ee, board, demo.quat[2], u)
     assert (float(after["reward"]) == pytest.approx(-want, rel=1e-6)
             and float(after["stg_ee"].abs().sum()) == 0)
-    crashed = transform._step(before, TensorDict({"reward": torch.tensor([float("nan")])}, batch_size=[]))
+    crashed = step(before, TensorDict({"reward": torch.tensor([float("nan")])}, batch_size=[]))
     assert torch.isnan(crashed["reward"]).all()
     for key in (*STATE_SIZES, "stg_ee", "stg_board"):  # the last graph repeated, as the env repeats its frame
         assert torch.equal(crashed[key], before[key]), key
@@ -145,24 +151,21 @@ def test_a_board_frame_controller_is_sent_in_the_base_frame_and_keeps_its_own_ac
     from tensordict import TensorDict
 
     from lerobot_fold.geometry.action import frame_to_base
-    from lerobot_fold.learn.graph_task import StgGraphTransform
+    from lerobot_fold.learn.robot_graph import BoardFrameAction, RobotGraphObservation
 
     demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
-    loss = GraphCost(demo, GraphCostWeights(graph=10.0, action=1.0))
     board = Pose([0.42, 0.03, 0.0], quat_from_matrix(axis_angle_matrix([0, 0, 1], -0.12)))
     plate = quat_from_matrix(axis_angle_matrix([1, 0, 0], 2.8))
     u = np.random.default_rng(2).normal(size=7) * 0.01
     td = TensorDict({"action": torch.tensor(u), "agent_pos": torch.tensor(np.r_[np.zeros(9), plate])}, batch_size=[])
-    transform = StgGraphTransform(loss, action_frame="board")
+    graph = RobotGraphObservation("left_fold")
+    transform = BoardFrameAction(graph)
     with pytest.raises(RuntimeError, match="before any reset"):
         transform.inv(td)
-    transform.encoder = SimpleNamespace(board_pose=board)
+    graph.encoder = SimpleNamespace(board_pose=board)
     sent = transform.inv(td)
     np.testing.assert_allclose(sent["action"].numpy(), frame_to_base(board, plate) @ u, atol=1e-12)
     np.testing.assert_array_equal(td["action"].numpy(), u)
-    base = StgGraphTransform(loss)
-    base.encoder = transform.encoder
-    np.testing.assert_array_equal(base.inv(td)["action"].numpy(), u)
     # the video's board-frame deltas, sent through the board, are its base-frame deltas, step for step
     # (a board turned 2.9 rad, so that the sign of the quaternion map changes along the way)
     demo.quat[:] = [quat_from_matrix(axis_angle_matrix([0.3, 0, 1], 0.15 * k)) for k in range(5)]
@@ -178,7 +181,7 @@ def test_a_board_frame_controller_is_sent_in_the_base_frame_and_keeps_its_own_ac
 
 
 def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_the_board(synthetic_graph):
-    from lerobot_fold.learn.graph_task import fold_imitation
+    from lerobot_fold.learn.imitation import fold_imitation
 
     demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "right_fold")
     demo.quat[:] = [quat_from_matrix(axis_angle_matrix([0, 0, 1], a)) for a in np.linspace(2.0, np.pi, 5)]
@@ -187,20 +190,20 @@ def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_th
 
 
 def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollouts_env(synthetic_graph, monkeypatch):
-    from lerobot_fold.learn import graph_task
+    from lerobot_fold.learn import imitation
 
     asked = []
     start = Pose(np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))
-    monkeypatch.setattr(graph_task, "robot_start", lambda *a: asked.append(a) or (start, start))
+    monkeypatch.setattr(imitation, "robot_start", lambda *a: asked.append(a) or (start, start))
     demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
-    setup = graph_task.fold_imitation(demo, np.full(7, 0.003), variation="table")
+    setup = imitation.fold_imitation(demo, np.full(7, 0.003), variation="table")
     assert asked[0][-1] == "table" and setup.options.variation == "table"
-    nominal = graph_task.fold_imitation(demo, np.full(7, 0.003))
+    nominal = imitation.fold_imitation(demo, np.full(7, 0.003))
     assert nominal.options.variation == "none"
     # A checkpoint learned in one variation is not resumed in the other: the task names differ.
     assert setup.name_suffix == "_table" and nominal.name_suffix == ""
     with pytest.raises(ValueError, match="viewpoint"):
-        graph_task.fold_imitation(demo, np.full(7, 0.003), variation="fog")
+        imitation.fold_imitation(demo, np.full(7, 0.003), variation="fog")
 
 
 def test_a_half_turn_keeps_its_quaternion_sign_in_the_demonstrations_hemisphere(synthetic_graph):

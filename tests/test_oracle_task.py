@@ -6,11 +6,11 @@ import pytest
 
 from lerobot_fold.geometry.layout import GRAPH_STATE, GRAPH_STATE_DIM
 from lerobot_fold.geometry.transforms import Pose
-from lerobot_fold.learn import graph_task
+from lerobot_fold.learn import imitation
+from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.fold_task import ExpertReference, OracleCostWeights, oracle_cost_model
-from lerobot_fold.learn.graph_task import DemoGraph, fold_imitation
+from lerobot_fold.learn.imitation import fold_imitation
 from lerobot_fold.learn.oracle_task import (
-    OracleCostTransform,
     OracleVideoCost,
     oracle_reference,
     require_same_world,
@@ -82,7 +82,7 @@ def _imitation(synthetic_graph, monkeypatch):
     """`fold_imitation` of a synthetic video (9 frames, the marker seen on frames 3-6, then lost), the robot
     starting above the board (no camera: its start is given)."""
     start = Pose(np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))
-    monkeypatch.setattr(graph_task, "robot_start", lambda *a: (Pose(np.zeros(3), np.array([1.0, 0, 0, 0])), start))
+    monkeypatch.setattr(imitation, "robot_start", lambda *a: (Pose(np.zeros(3), np.array([1.0, 0, 0, 0])), start))
     demo = DemoGraph.from_graph(synthetic_graph([3, 2, 1, 0, 1, 0, 0, 1, 2]), "left_fold")
     return demo, fold_imitation(demo, np.full(7, 0.003), init="video")
 
@@ -110,9 +110,10 @@ def test_the_rollout_reward_is_the_oracle_cost_of_the_simulators_state_before_th
     from tensordict import TensorDict
 
     ref = _reference(4)
+    from lerobot_fold.learn.robot_graph import StepCostReward
+
     loss = OracleVideoCost(oracle_cost_model(ref, W), "left_fold")
-    transform = OracleCostTransform(loss)
-    transform._encode = lambda td: td  # no camera here
+    transform = StepCostReward(loss)
     graph = np.concatenate([ref.plate[2] + [0.02, 0.0, 0.0], ref.quat[2], ref.anchors[2]])
     u = np.full(7, 0.01)
     before = TensorDict({"agent_pos": torch.zeros(13, dtype=torch.float64),

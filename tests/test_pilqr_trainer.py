@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lerobot_fold.pilqr import TVLG, PILQRConfig
-from lerobot_fold.pilqr.toy_task import PointContactEnv, PointContactParams, surrogate_cost
+from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(horizon=25)
@@ -14,7 +14,7 @@ PARAMS = PointContactParams(horizon=25)
 
 def toy_task(make_env=None) -> TrainingTask:
     return TrainingTask("point_contact", make_env or (lambda: PointContactEnv(PARAMS)), ("position", "velocity"),
-                        PARAMS.horizon, lambda X, U, c: surrogate_cost(PARAMS),
+                        PARAMS.horizon, PointContactCost(PARAMS),
                         lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0))
 
 
@@ -125,7 +125,7 @@ def test_a_pi2_step_that_would_collapse_the_weights_is_refused_up_front(tmp_path
 def test_resume_refuses_a_checkpoint_of_another_shape(tmp_path):
     PILQRTrainer(toy_task(), config(tmp_path, "shape", 1)).train(progress=False)
     other = TrainingTask("other", lambda: PointContactEnv(PARAMS), ("position", "velocity"), 10,
-                         lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(10, 4, 2, std=1.0))
+                         PointContactCost(PARAMS), lambda: TVLG.initial(10, 4, 2, std=1.0))
     with pytest.raises(ValueError, match="another output_dir"):
         PILQRTrainer(other, config(tmp_path, "shape", 2, resume=True))
 

@@ -15,7 +15,7 @@ import pytest
 
 from lerobot_fold.pilqr import TVLG, PILQRConfig
 from lerobot_fold.pilqr.rollout_dataset import read_rollouts
-from lerobot_fold.pilqr.toy_task import PointContactEnv, PointContactParams, surrogate_cost
+from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 RAY = Path(sys.executable).parent / "ray"
@@ -25,7 +25,7 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers canno
 
 def toy_task() -> TrainingTask:
     return TrainingTask("point_contact", lambda: PointContactEnv(PARAMS), ("position", "velocity"), PARAMS.horizon,
-                        lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0))
+                        PointContactCost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0))
 
 
 def config(out, **kw) -> TrainerConfig:

@@ -10,7 +10,7 @@ import pytest
 
 from lerobot_fold.pilqr import TVLG, PILQRConfig
 from lerobot_fold.pilqr.rollout_dataset import read_rollouts
-from lerobot_fold.pilqr.toy_task import PointContactEnv, PointContactParams, surrogate_cost
+from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(horizon=20)
@@ -19,7 +19,7 @@ N = 8
 
 def toy_task() -> TrainingTask:
     return TrainingTask("point_contact", lambda: PointContactEnv(PARAMS), ("position", "velocity"), PARAMS.horizon,
-                        lambda X, U, c: surrogate_cost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
+                        PointContactCost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
                         state_names=("x", "y", "vx", "vy"), action_names=("fx", "fy"))
 
 
@@ -59,7 +59,7 @@ def test_one_iterations_update_refit_from_the_stored_rollouts_gives_the_checkpoi
     refit = PILQRTrainer(task, config(out, 3))
     refit.load_checkpoint(1)  # the learner before iteration 1's update
     stored = read_rollouts(out / "rollouts", 1)
-    refit.learner.update(stored.X, stored.U, stored.noise, stored.costs, task.cost_model(stored.X, stored.U,
+    refit.learner.update(stored.X, stored.U, stored.noise, stored.costs, task.cost.model(stored.X, stored.U,
                                                                                           stored.costs))
     saved = PILQRTrainer(task, config(out, 3))
     saved.load_checkpoint(2)
@@ -70,7 +70,7 @@ def test_one_iterations_update_refit_from_the_stored_rollouts_gives_the_checkpoi
     other = read_rollouts(out / "rollouts", 0)
     wrong = PILQRTrainer(task, config(out, 3))
     wrong.load_checkpoint(1)
-    wrong.learner.update(other.X, other.U, other.noise, other.costs, task.cost_model(other.X, other.U, other.costs))
+    wrong.learner.update(other.X, other.U, other.noise, other.costs, task.cost.model(other.X, other.U, other.costs))
     assert not np.allclose(wrong.learner.policy.k, saved.learner.policy.k)
 
 

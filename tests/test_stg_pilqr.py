@@ -13,6 +13,7 @@ import torch
 from lerobot_fold.geometry.board import panel_corners
 from lerobot_fold.learn.fold_task import ExpertReference, FoldPILQREnv, OracleCostWeights, oracle_cost_model
 from lerobot_fold.pilqr import TVLG
+from lerobot_fold.pilqr.cost import StateQuadraticCost
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, assemble_state, state_parts
 
@@ -76,7 +77,8 @@ def test_training_env_reports_minus_the_oracle_cost_and_survives_a_crash():
     T = 5
     ref = ExpertReference(rng.normal(size=(T, 3)), rng.normal(size=(T, 4)), rng.normal(size=(T, 6)), np.zeros((T, 7)))
     cost = oracle_cost_model(ref, OracleCostWeights())
-    env = FoldPILQREnv(FoldEnv(task="left_fold", seed=0, pixels=False, oracle_state=True), cost)
+    env = FoldPILQREnv(FoldEnv(task="left_fold", seed=0, pixels=False, oracle_state=True),
+                       StateQuadraticCost(cost, STATE_KEYS))
     obs, _ = env.reset()
     x = np.concatenate([obs[k] for k in STATE_KEYS]).astype(float)
     u = np.array([0.01, 0, 0, 0, 0, 0, 0])

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from lerobot_fold.baselines.tcn import ALPHA, BETA, GAMMA
-from lerobot_fold.learn.graph_task import imitated_frames
+from lerobot_fold.learn.imitation import imitated_frames
 from lerobot_fold.learn.tcn_task import PLATE_ENTRIES, TcnCost, TcnCostWeights
 
 BIN = Path(sys.executable).parent
@@ -23,8 +23,8 @@ def test_the_step_cost_is_the_papers_reward_negated_and_weighted_plus_the_action
     u = np.full(7, 0.02)
     cost = TcnCost(z_demo, "left_fold", TcnCostWeights(tcn=10.0, action=2.0))
     want = 10.0 * (ALPHA * 0.01 + BETA * np.sqrt(GAMMA + 0.01)) + 0.5 * 2.0 * 7 * 0.02**2
-    assert cost.step_cost(1, z, u) == pytest.approx(want, rel=1e-12)
-    assert cost.step_cost(1, z_demo[1], np.zeros(7)) == pytest.approx(10.0 * BETA * np.sqrt(GAMMA), rel=1e-12)
+    assert cost.embedding_loss(1, z, u) == pytest.approx(want, rel=1e-12)
+    assert cost.step_cost(1, {"tcn_embedding": z_demo[1]}, np.zeros(7)) == pytest.approx(10.0 * BETA * np.sqrt(GAMMA), rel=1e-12)
     assert cost.horizon == 3 and cost.task == "left_fold"
 
 
@@ -63,18 +63,21 @@ def test_the_tcn_transform_costs_the_frame_before_the_action():
     from tensordict import TensorDict
 
     from lerobot_fold.baselines.tcn import TCN, TCNConfig
-    from lerobot_fold.learn.tcn_task import TcnCostTransform
+    from lerobot_fold.learn.robot_graph import StepCostReward
+    from lerobot_fold.learn.tcn_task import TcnEmbedding
 
     rng = np.random.default_rng(1)
     cost = TcnCost(rng.normal(size=(5, 8)), "left_fold", TcnCostWeights())
-    transform = TcnCostTransform(cost, TCN(TCNConfig(embedding_dim=8)))
-    transform._encode = lambda td: td.set("tcn_embedding", torch.zeros(8))  # no camera here
+    embedding, reward = TcnEmbedding(TCN(TCNConfig(embedding_dim=8))), StepCostReward(cost)
+    embedding._embed = lambda td: td.set("tcn_embedding", torch.zeros(8))  # no camera here
     z, u = rng.normal(size=8), 0.01 * rng.normal(size=7)
     before = TensorDict({"tcn_embedding": torch.tensor(z), "frame_index": torch.tensor([2]),
                          "action": torch.tensor(u)}, batch_size=[])
-    after = transform._step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
-    assert float(after["reward"]) == pytest.approx(-cost.step_cost(2, z, u), rel=1e-6)
+    after = reward._step(before, embedding._step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[])))
+    assert float(after["reward"]) == pytest.approx(-cost.embedding_loss(2, z, u), rel=1e-6)
     assert float(after["tcn_embedding"].abs().sum()) == 0  # the next frame was embedded
+    crashed = embedding._step(before, TensorDict({"reward": torch.tensor([float("nan")])}, batch_size=[]))
+    assert torch.equal(crashed["tcn_embedding"], before["tcn_embedding"])  # the last frame's, repeated
 
 
 def test_the_video_is_embedded_frame_by_frame_from_its_rgb_camera_and_its_depth_stream_is_left_out(tmp_path):

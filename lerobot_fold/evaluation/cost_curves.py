@@ -28,7 +28,8 @@ import numpy as np
 from lerobot_fold.baselines.tcn import embed, load_tcn, shipped_tcn, tcn_reward
 from lerobot_fold.baselines.tcn_data import tcn_frame
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
-from lerobot_fold.learn.graph_task import DemoGraph, GraphCost, GraphCostWeights
+from lerobot_fold.learn.demo_graph import DemoGraph
+from lerobot_fold.learn.graph_cost import GraphCost, GraphCostWeights
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.expert import plan_fold
 from lerobot_fold.sim.imitations import MISTAKES, mistaken_plan
@@ -120,7 +121,7 @@ def step_costs(demo: DemoGraph, execution: SpatioTemporalGraph, z_demo: np.ndarr
     out = {}
     for method in ("refined", "pure"):
         cost = GraphCost(demo, weights, use_flags=method == "refined")
-        out[method] = np.array([cost.step_cost(t, ee[t], board[t], quat[t], zero) for t in range(len(demo))])
+        out[method] = np.array([cost.graph_loss(t, ee[t], board[t], quat[t], zero) for t in range(len(demo))])
     if z_demo is not None and z_execution is not None:
         out["tcn"] = -tcn_reward(z_demo, z_execution[resample_index(len(z_execution), len(demo))])
     return out

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lerobot_fold.geometry.layout import AGENT_POS
 from lerobot_fold.geometry.transforms import Pose, quat_multiply, rotation_angle, slerp
 from lerobot_fold.utils.validation import require_positive, require_vector
 
@@ -132,3 +133,12 @@ def frame_to_base(frame: Pose, plate_quat: np.ndarray) -> np.ndarray:
     M[:3, :3] = frame.rotation
     M[3:, 3:] = quat_left_matrix(q) * (1.0 if in_frame[0] >= 0 else -1.0)
     return M
+
+
+def board_to_base_maps(boards: list[Pose], agent_pos: np.ndarray) -> np.ndarray:
+    """M [B, 7, 7]: each board-frame action as the base-frame action the robot is sent (`frame_to_base`
+    through board b, T_base_board, at the plate quaternion of the robot's state ``agent_pos`` [B, 13]).
+    Training (`BoardFrameAction`) and the ``stg_pilqr`` policy both send board-frame actions through it."""
+    plates = np.asarray(agent_pos, dtype=float).reshape(len(boards), -1)[:, AGENT_POS["plate_quat"]]
+    return np.stack([frame_to_base(board, plate) for board, plate in zip(boards, plates, strict=True)])
+

@@ -1,6 +1,6 @@
 """PILQR on a fold task of the simulated workspace: the expert reference, the oracle cost, the env wrapper.
 
-The ``oracle`` cost (an explicit ablation until the graph cost of the paper's Eq. (1) exists) compares,
+The ``oracle`` cost (an ablation on the simulator's state, beside the paper's graph cost) compares,
 per step t, the robot's plate-to-anchor relations, anchor positions and plate orientation with the
 demonstration's, all in the board frame and all from simulator state:
 l_t = ½ w_rel Σ_j ‖(p − a_j) − (p^E_t − a^E_{j,t})‖² + ½ w_anchor Σ_j ‖a_j − a^E_{j,t}‖²
@@ -20,7 +20,7 @@ from gymnasium import spaces
 from lerobot_fold.geometry.action import ACTION_DIM, ACTION_NAMES
 from lerobot_fold.geometry.layout import GRAPH_STATE, N_ANCHORS
 from lerobot_fold.learn.rollout_env import TrainingRollout, fold_rollout_record
-from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.cost import QuadraticCost, StateQuadraticCost, StepCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.sim.env import FoldEnv, FoldEnvOptions, FoldExpert
@@ -150,19 +150,17 @@ class FoldPILQREnv(gym.Wrapper):
     rewards are NaN (`TrainingRollout`), which the trainer skips.
     """
 
-    def __init__(self, env, cost: QuadraticCost):
+    def __init__(self, env, cost: StepCost):
         super().__init__(TrainingRollout(env))
         self.cost = cost
         self.observation_space = spaces.Dict({k: spaces.Box(-np.inf, np.inf, (STATE_SIZES[k],), np.float32)
                                               for k in STATE_KEYS})
         self._t = 0
-        self._x: np.ndarray | None = None
         self._obs: dict | None = None
 
-    def _parts(self, obs) -> dict:
-        parts = state_parts(obs["agent_pos"], obs["environment_state"])
-        self._x = np.concatenate([parts[k] for k in STATE_KEYS]).astype(np.float64)
-        return parts
+    @staticmethod
+    def _parts(obs) -> dict:
+        return state_parts(obs["agent_pos"], obs["environment_state"])
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -172,9 +170,9 @@ class FoldPILQREnv(gym.Wrapper):
 
     def step(self, action):
         u = np.asarray(action, dtype=np.float64)
-        t = min(self._t, self.cost.T - 1)
+        t = min(self._t, self.cost.horizon - 1)
         self._t += 1
-        c = self.cost.step_cost(t, self._x, u)
+        c = self.cost.step_cost(t, self._obs, u)
         obs, _, _, _, info = self.env.step(u)
         if info.get("crashed"):
             return self._obs, float("nan"), False, False, info
@@ -191,7 +189,7 @@ def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWei
     """
     require_choice("init", init, INITS)
     T = reference.horizon
-    cost = oracle_cost_model(reference, weights)
+    cost = StateQuadraticCost(oracle_cost_model(reference, weights), STATE_KEYS)
 
     def make_env():
         return FoldPILQREnv(FoldEnv(task=task, garment=garment, pixels=False, oracle_state=True,
@@ -201,6 +199,6 @@ def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWei
         k = reference.actions if init == "oracle" else None
         return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
 
-    return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, lambda X, U, c: cost, initial,
+    return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, cost, initial,
                         success_key="is_success", record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt),
                         state_names=state_names(), action_names=ACTION_NAMES)

@@ -25,17 +25,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from tensordict import TensorDictBase
 
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE, GRAPH_STATE_DIM
+from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.fold_task import ExpertReference, OracleCostWeights, oracle_cost_model
-from lerobot_fold.learn.graph_task import (
-    DemoGraph,
-    FoldImitation,
-    StgGraphTransform,
-    fold_imitation,
-    imitation_task,
-)
+from lerobot_fold.learn.graph_task import imitation_task
+from lerobot_fold.learn.imitation import FoldImitation, fold_imitation
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
@@ -130,28 +125,27 @@ def simulator_state(agent_pos: np.ndarray, graph_state: np.ndarray, quat_referen
 
 
 class OracleVideoCost:
-    """The oracle quadratic of one fold (`oracle_cost_model`, T steps), costed at the simulator's state."""
+    """The oracle quadratic of one fold (`oracle_cost_model`, T steps) as a `StepCost` of the simulator's
+    state before the action (the env's ``agent_pos`` and ``environment_state``, `FoldEnv` with
+    ``oracle_state=True``), its plate quaternion in ``quat_reference``'s hemisphere; the LQR step's model
+    is the quadratic itself, at the perceived state."""
 
-    def __init__(self, quadratic: QuadraticCost, task: str):
-        self.quadratic, self.task = quadratic, task
+    observation_keys = ("agent_pos", "environment_state")
+
+    def __init__(self, quadratic: QuadraticCost, task: str, quat_reference=(1.0, 0.0, 0.0, 0.0)):
+        self.quadratic, self.task, self.quat_reference = quadratic, task, tuple(quat_reference)
 
     @property
     def horizon(self) -> int:
         return self.quadratic.T
 
-    def step_cost(self, t: int, x_sim: np.ndarray, u: np.ndarray) -> float:
-        """l_t of the simulator's state x [21] (`simulator_state`) and the action u [7]."""
-        return self.quadratic.step_cost(t, x_sim, u)
+    def step_cost(self, t: int, observation, u: np.ndarray) -> float:
+        x = simulator_state(np.asarray(observation["agent_pos"], np.float64),
+                            np.asarray(observation["environment_state"], np.float64), self.quat_reference)
+        return self.quadratic.step_cost(t, x, np.asarray(u, np.float64))
 
-
-class OracleCostTransform(StgGraphTransform):
-    """`StgGraphTransform`'s state from the robot's camera, its reward the oracle cost of the simulator's
-    state before the action (the env's ``environment_state``: `FoldEnv` with ``oracle_state=True``)."""
-
-    def step_cost(self, t: int, tensordict: TensorDictBase, u: np.ndarray) -> float:
-        x = simulator_state(tensordict["agent_pos"].double().numpy(),
-                            tensordict["environment_state"].double().numpy(), self.quat_reference)
-        return self.cost.step_cost(t, x, u)
+    def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
+        return self.quadratic
 
 
 def make_oracle_video_task(demo: DemoGraph, truth: np.ndarray, weights: OracleCostWeights, init_std: np.ndarray,
@@ -166,11 +160,6 @@ def make_oracle_video_task(demo: DemoGraph, truth: np.ndarray, weights: OracleCo
     setup = fold_imitation(demo, init_std, **imitation)
     setup = replace(setup, options=replace(setup.options, oracle_state=True))
     reference, plate_mask = oracle_reference(setup, truth)
-    loss = OracleVideoCost(oracle_cost_model(reference, weights, plate_mask=plate_mask), demo.task)
-
-    def transform():
-        return OracleCostTransform(loss, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference,
-                                   action_frame=setup.action_frame)
-
-    return imitation_task(setup, f"{demo.task}_oracle_video{setup.name_suffix}", transform,
-                          lambda X, U, c: loss.quadratic)
+    loss = OracleVideoCost(oracle_cost_model(reference, weights, plate_mask=plate_mask), demo.task,
+                           setup.quat_reference)
+    return imitation_task(setup, f"{demo.task}_oracle_video{setup.name_suffix}", loss)

@@ -25,11 +25,15 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Unbounded
+from torchrl.envs import Transform
 
 from lerobot_fold.baselines.tcn import TCN, embed, tcn_reward
 from lerobot_fold.baselines.tcn_data import multiview_episodes, tcn_frame
 from lerobot_fold.geometry.action import ACTION_DIM
-from lerobot_fold.learn.graph_task import DemoGraph, StgGraphTransform, fold_imitation, imitation_task
+from lerobot_fold.learn.demo_graph import DemoGraph
+from lerobot_fold.learn.graph_task import imitation_task
+from lerobot_fold.learn.imitation import fold_imitation
+from lerobot_fold.learn.robot_graph import camera_keys, crashed
 from lerobot_fold.pilqr.cost import QuadraticCost, fit_quadratic_cost
 from lerobot_fold.pilqr.sampling import TrainingTask
 from lerobot_fold.stg.state import FOLD_STATE_DIM, state_slices
@@ -54,7 +58,9 @@ class TcnCostWeights:
 
 class TcnCost:
     """The per-step TCN loss of one fold against the demonstration's embeddings ``z_demo`` [T, D], one
-    per controller step."""
+    per controller step: a `StepCost` of the robot camera's embedding (`TcnEmbedding`)."""
+
+    observation_keys = ("tcn_embedding",)
 
     def __init__(self, z_demo: np.ndarray, task: str, weights: TcnCostWeights, ridge: float = 1.0):
         self.z_demo, self.task, self.weights, self.ridge = np.asarray(z_demo, np.float64), task, weights, ridge
@@ -63,7 +69,11 @@ class TcnCost:
     def horizon(self) -> int:
         return len(self.z_demo)
 
-    def step_cost(self, t: int, z_robot: np.ndarray, u: np.ndarray) -> float:
+    def step_cost(self, t: int, observation, u: np.ndarray) -> float:
+        """l_t of the robot frame's embedding ``observation["tcn_embedding"]`` [D] and the action u [7]."""
+        return self.embedding_loss(t, observation["tcn_embedding"], u)
+
+    def embedding_loss(self, t: int, z_robot: np.ndarray, u: np.ndarray) -> float:
         """l_t of the robot frame's embedding [D] and the action u [7]."""
         w = self.weights
         return float(-w.tcn * tcn_reward(self.z_demo[t], np.asarray(z_robot, np.float64)) + 0.5 * w.action * u @ u)
@@ -82,27 +92,29 @@ class TcnCost:
         return QuadraticCost(C, c, pose.cc)
 
 
-class TcnCostTransform(StgGraphTransform):
-    """`StgGraphTransform`'s state from the robot's camera (the same graph, so the same policy reads it),
-    its reward the TCN loss of the camera frame before the action (written as ``tcn_embedding``)."""
+class TcnEmbedding(Transform):
+    """The time-contrastive embedding ``tcn_embedding`` [D] of the robot camera's frame, at a reset and
+    at each step (after a crashed step the last one is repeated, as the env repeats its frame)."""
 
-    def __init__(self, cost: TcnCost, model: TCN, camera: str = "workspace", fps: float = 10.0,
-                 quat_reference=(1.0, 0.0, 0.0, 0.0), action_frame: str = "base"):
-        super().__init__(cost, camera=camera, fps=fps, quat_reference=quat_reference, action_frame=action_frame)
+    def __init__(self, model: TCN, camera: str = "workspace"):
+        self.rgb = camera_keys(camera)["rgb"]
+        super().__init__(in_keys=[self.rgb], out_keys=["tcn_embedding"])
         self.model = model.eval()
-        self.out_keys = [*self.out_keys, "tcn_embedding"]
 
-    def _encode(self, td: TensorDictBase) -> TensorDictBase:
-        td = super()._encode(td)
+    def _embed(self, td: TensorDictBase) -> TensorDictBase:
         c = self.model.config
-        frame = tcn_frame(td[self.keys["rgb"]].numpy(), c.image_height, c.image_width)
+        frame = tcn_frame(td[self.rgb].numpy(), c.image_height, c.image_width)
         return td.set("tcn_embedding", torch.as_tensor(embed(self.model, frame[None])[0]))
 
-    def step_cost(self, t: int, tensordict: TensorDictBase, u: np.ndarray) -> float:
-        return self.cost.step_cost(t, tensordict["tcn_embedding"].double().numpy(), u)
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._embed(tensordict_reset)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if crashed(next_tensordict):
+            return next_tensordict.set("tcn_embedding", tensordict["tcn_embedding"].clone())
+        return self._embed(next_tensordict)
 
     def transform_observation_spec(self, observation_spec):
-        observation_spec = super().transform_observation_spec(observation_spec)
         observation_spec["tcn_embedding"] = Unbounded(shape=(self.model.config.embedding_dim,), dtype=torch.float32,
                                                       device=observation_spec.device)
         return observation_spec
@@ -139,9 +151,5 @@ def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: Tcn
                          "embed the same episode that was encoded")
     setup = fold_imitation(demo, init_std, **imitation)
     loss = TcnCost(np.asarray(z_video)[setup.video_frame], demo.task, weights)
-
-    def transform():
-        return TcnCostTransform(loss, model, camera=setup.camera, fps=setup.fps, quat_reference=setup.quat_reference,
-                                action_frame=setup.action_frame)
-
-    return imitation_task(setup, f"{demo.task}_tcn{setup.name_suffix}", transform, loss.model)
+    return imitation_task(setup, f"{demo.task}_tcn{setup.name_suffix}", loss,
+                          observations=lambda: [TcnEmbedding(model, setup.camera)])

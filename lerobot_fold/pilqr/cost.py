@@ -1,12 +1,15 @@
-"""Quadratic cost models over y = [x; u]: l_t(y) = cc_t + ½ yᵀ C_t y + yᵀ c_t.
+"""Per-step costs: the `StepCost` protocol every task's cost implements, and quadratic cost models over
+y = [x; u], l_t(y) = cc_t + ½ yᵀ C_t y + yᵀ c_t.
 
-The per-step loss l(s_t, a_t) of the paper's Eq. (8), as the quadratic model PILQR's LQR-FLM step needs
-(Chebotar et al., arXiv 1703.03078).
+The per-step loss l(s_t, a_t) of the paper's Eq. (8), and the quadratic model of it PILQR's LQR-FLM
+step needs (Chebotar et al., arXiv 1703.03078).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -90,3 +93,50 @@ def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: in
         c[t] = a1 / scale - d * mean
         cc[t] = a0 - a1 @ (mean / scale) + 0.5 * np.sum(d * mean**2)
     return QuadraticCost(C, c, cc)
+
+
+@runtime_checkable
+class StepCost(Protocol):
+    """A task's per-step loss l_t(x_t, u_t) and the quadratic model of it that the LQR step takes.
+
+    ``observation_keys``: the entries of a rollout's observation (before the action) that `step_cost`
+    reads; a rollout's reward at step t is −`step_cost` of them and of u_t, and the trainer fits the
+    LQR step's model with `model`.
+    """
+
+    observation_keys: tuple[str, ...]
+
+    @property
+    def horizon(self) -> int:
+        """T, the steps the cost is defined for."""
+
+    def step_cost(self, t: int, observation: Mapping[str, np.ndarray], u: np.ndarray) -> float:
+        """l_t of the observation entries ``observation_keys`` and the action u [dU]."""
+
+    def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
+        """The quadratic model [T] for the LQR step from an iteration's states X [N, T, dX], actions
+        U [N, T, dU] and sampled costs [N, T]."""
+
+
+@dataclass
+class StateQuadraticCost:
+    """The `StepCost` that is a quadratic of the state itself: l_t is ``quadratic`` at x = the
+    ``state_keys`` entries concatenated, and the LQR step's model is that quadratic."""
+
+    quadratic: QuadraticCost
+    state_keys: tuple[str, ...]
+
+    @property
+    def observation_keys(self) -> tuple[str, ...]:
+        return self.state_keys
+
+    @property
+    def horizon(self) -> int:
+        return self.quadratic.T
+
+    def step_cost(self, t: int, observation: Mapping[str, np.ndarray], u: np.ndarray) -> float:
+        x = np.concatenate([np.asarray(observation[k], np.float64).ravel() for k in self.state_keys])
+        return self.quadratic.step_cost(t, x, np.asarray(u, np.float64))
+
+    def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
+        return self.quadratic

@@ -39,11 +39,9 @@ from torchrl.envs import (
 from torchrl.envs.gym_like import default_info_dict_reader
 
 from lerobot_fold.pilqr.actor import TVLGActor, round_noise, tvlg_module
-from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.cost import StepCost
 from lerobot_fold.pilqr.rollout_dataset import RolloutRecord, Rollouts, rollout_columns
 from lerobot_fold.pilqr.tvlg import TVLG
-
-CostModel = Callable[[np.ndarray, np.ndarray, np.ndarray], QuadraticCost]
 
 
 @dataclass
@@ -52,11 +50,11 @@ class TrainingTask:
 
     Args:
         name: label for logs, and what a resumed run checks its checkpoint against.
-        make_env: builds one gymnasium env whose reward is minus the black-box per-step cost of
-            (x_t, u_t) and whose Dict observation holds ``state_keys``; it must not terminate early.
+        make_env: builds one gymnasium env whose Dict observation holds ``state_keys``; it must not
+            terminate early. Its reward (after ``transforms``) is −``cost.step_cost`` of (x_t, u_t).
         state_keys: observation entries concatenated (in this order) into the TVLG state x.
         horizon: T, steps per rollout.
-        cost_model: (X [N,T,dX], U [N,T,dU], costs [N,T]) -> QuadraticCost (analytic surrogate or regression).
+        cost: the per-step loss (`StepCost`); the trainer takes the LQR step's model from its ``model``.
         initial_policy: the TVLG the first iteration samples with.
         success_key: a boolean ``info`` entry of the env; the share of rollouts where it was ever
             true is logged as ``success_rate`` (None: not logged).
@@ -72,7 +70,7 @@ class TrainingTask:
     make_env: Callable[[], gym.Env]
     state_keys: tuple[str, ...]
     horizon: int
-    cost_model: CostModel
+    cost: StepCost
     initial_policy: Callable[[], TVLG]
     success_key: str | None = None
     transforms: Callable[[], list[Transform]] | None = None

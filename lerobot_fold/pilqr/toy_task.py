@@ -77,7 +77,7 @@ class PointContactEnv(gym.Env):
     def step(self, action):
         P = self.params
         u = np.clip(np.asarray(action, dtype=np.float64), -10, 10)
-        cost = step_cost(self.p, u, P)
+        cost = point_cost(self.p, u, P)
         self.v = self.v + P.dt * (u - P.drag * self.v)
         self.p = self.p + P.dt * self.v
         below = self.p[1::2] < 0.0  # the floor: inelastic contact
@@ -92,7 +92,8 @@ def _layout(point: tuple[float, float], params: PointContactParams) -> np.ndarra
     return np.stack([point[0] + i * params.goal_spacing, np.full(params.n_points, point[1])], axis=1).ravel()
 
 
-def step_cost(p: np.ndarray, u: np.ndarray, params: PointContactParams) -> float:
+def point_cost(p: np.ndarray, u: np.ndarray, params: PointContactParams) -> float:
+    """The per-step cost of the points' positions p (2n,) and forces u (2n,) (the env's −reward)."""
     d = np.linalg.norm((p - _layout(params.goal, params)).reshape(-1, 2), axis=1)
     return float(np.sum(0.5 * params.w_pos * d**2 - params.bonus * (d < params.radius)) + 0.5 * params.w_u * u @ u)
 
@@ -103,3 +104,23 @@ def surrogate_cost(params: PointContactParams) -> QuadraticCost:
     x_ref = np.tile(np.concatenate([_layout(params.goal, params), np.zeros(n)]), (T, 1))
     return QuadraticCost.tracking(x_ref, wx=np.concatenate([np.full(n, params.w_pos), np.zeros(n)]),
                                   wu=np.full(n, params.w_u))
+
+
+@dataclass(frozen=True)
+class PointContactCost:
+    """The task's `StepCost`: the env's own cost of the positions and forces, modelled for the LQR step
+    by its quadratic surrogate (`surrogate_cost`)."""
+
+    params: PointContactParams
+    observation_keys: tuple[str, ...] = ("position",)
+
+    @property
+    def horizon(self) -> int:
+        return self.params.horizon
+
+    def step_cost(self, t: int, observation, u: np.ndarray) -> float:
+        return point_cost(np.asarray(observation["position"], np.float64),
+                          np.clip(np.asarray(u, np.float64), -10, 10), self.params)
+
+    def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
+        return surrogate_cost(self.params)

@@ -22,7 +22,6 @@ from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
 from lerobot_fold.pilqr.ray_backend import BACKENDS, RayRollouts
 from lerobot_fold.pilqr.rollout_dataset import RolloutDatasetWriter, RolloutRecord, RolloutsConfig
 from lerobot_fold.pilqr.sampling import (  # noqa: F401  (re-exported: the trainer's public names)
-    CostModel,
     LocalRollouts,
     Rollouts,
     TrainingTask,
@@ -245,7 +244,7 @@ class PILQRTrainer:
                 # 600 x 49 samples: 8x slower with OpenBLAS's default threads, 20x with two such
                 # processes on two cores, measured 2026-12-18)
                 with threadpool_limits(limits=1, user_api="blas"):
-                    cost_model = self.task.cost_model(batch.X, batch.U, batch.costs)
+                    cost_model = self.task.cost.model(batch.X, batch.U, batch.costs)
                     info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
                 written = pool.submit(_timed, writer.write, it, columns) if writer else None
                 info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,

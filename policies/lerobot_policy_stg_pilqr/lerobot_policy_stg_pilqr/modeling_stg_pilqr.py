@@ -3,14 +3,12 @@
 The time-dependent policy of the paper's Eq. (10), learned by PILQR (Chebotar et al., arXiv 1703.03078).
 """
 
-import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_STATE
 from torch import Tensor
 
-from lerobot_fold.geometry.action import frame_to_base
-from lerobot_fold.geometry.layout import AGENT_POS
+from lerobot_fold.geometry.action import board_to_base_maps
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.lerobot_policy import TimeIndexedPolicyMixin
@@ -68,17 +66,16 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
         return u
 
     def board_to_base(self, batch: dict[str, Tensor]) -> Tensor:
-        """[B, 7, 7]: each batch entry's board-frame action as its base-frame action (`frame_to_base`, at the
-        plate's quaternion in ``observation.state``)."""
+        """[B, 7, 7]: each batch entry's board-frame action as its base-frame action (`board_to_base_maps`,
+        through the perceived board pose, at the plate's quaternion in ``observation.state``)."""
         missing = [k for k in (BOARD_POSE, OBS_STATE) if k not in batch]
         if missing:
             raise KeyError(f"{missing} missing from the batch (keys {sorted(batch)}): a board-frame stg_pilqr "
                            "policy needs the robot's state and the stg_encoder step of its saved preprocessor, run "
                            "on the camera stream (an already-encoded dataset has no board pose)")
         poses = batch[BOARD_POSE].double().cpu().numpy().reshape(-1, 7)
-        plates = batch[OBS_STATE].double().cpu().numpy().reshape(len(poses), -1)[:, AGENT_POS["plate_quat"]]
-        maps = [frame_to_base(Pose(p[:3], p[3:]), q) for p, q in zip(poses, plates, strict=True)]
-        return torch.as_tensor(np.stack(maps), dtype=self.K.dtype, device=self.K.device)
+        maps = board_to_base_maps([Pose(p[:3], p[3:]) for p in poses], batch[OBS_STATE].double().cpu().numpy())
+        return torch.as_tensor(maps, dtype=self.K.dtype, device=self.K.device)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
         """Negative log-likelihood of a batch's actions under the controller at its frame indices."""

@@ -7,7 +7,7 @@ The command lives in the policy plugin it writes, so the core library never impo
     lerobot-eval --policy.path=outputs/train/left_fold_graph/pretrained_model --env.type=fold \\
         --env.task=left_fold --eval.n_episodes=8 --eval.batch_size=2 --policy.device=cpu
 
-Costs (`lerobot_fold.learn.graph_task`, the paper's Eq. (1)):
+Costs (`lerobot_fold.learn.graph_cost`, the paper's Eq. (1)):
 
 - ``graph`` (default): refined Eq. (1), the demonstration's graph from its video against the robot's
   from its own camera, with the demonstration's refined-flow edge flags;
@@ -35,13 +35,11 @@ import numpy as np
 from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
 from lerobot_fold.geometry.action import ACTION_FRAMES
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
+from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
-from lerobot_fold.learn.graph_task import (
-    GRAPH_INITS,
-    DemoGraph,
-    GraphCostWeights,
-    make_graph_task,
-)
+from lerobot_fold.learn.graph_cost import GraphCostWeights
+from lerobot_fold.learn.graph_task import make_graph_task
+from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
 from lerobot_fold.learn.tcn_task import TcnCostWeights, demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.algorithm import PILQRConfig
