@@ -78,7 +78,8 @@ def finished_cell(folder: Path, settings: dict, report_only: bool = False) -> di
 
 def cell_settings(spec: CellSpec) -> dict:
     """What a finished cell must have been run with to be reused: the spec but its folder, and its world
-    conditions only where they are not the defaults (a cell recorded before they existed stays valid)."""
+    conditions only where they are not the defaults (recorded settings that name no condition are the
+    nominal worlds')."""
     kept = {k: v for k, v in asdict(spec).items() if k not in ("folder", *DEFAULT_CONDITIONS)}
     return kept | set_conditions(spec.garment, spec.variation)
 
