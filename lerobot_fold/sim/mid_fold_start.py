@@ -24,8 +24,8 @@ from lerobot_fold.sim.world import FoldWorld
 
 _MEMORY: dict[str, np.ndarray] = {}
 SETTLE_SECONDS = 0.5
-# Bumped whenever the way the start is made changes (3: the tool leaves first, flipped
-# panels lift off the fold without contacts).
+# The version of how a start is made, part of the cache key: changing the recipe changes it, so that
+# no cached start of another recipe is reused.
 START_RECIPE = 4
 
 
@@ -36,7 +36,7 @@ def cache_dir() -> Path:
 def cache_key(world: FoldWorld) -> str:
     cfg = asdict(world.config)
     cfg.pop("image_width"), cfg.pop("image_height"), cfg.pop("render_forearm")
-    if cfg.get("variation") == "none":  # the key of a world without a variation is the one it always had
+    if cfg.get("variation") == "none":  # a nominal world's key has no variation entry (its caches stay valid)
         cfg.pop("variation")
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]

@@ -9,8 +9,8 @@ It reads both layouts our recorders write:
 
 - ``lerobot-record`` with ``--robot.type=fold_demonstrator`` / ``ur5_sim`` (or the real ``ur5``):
   ``observation.images.<cam>`` and ``observation.images.<cam>_depth``, the calibration as
-  ``observation.intrinsics.<cam>`` / ``observation.extrinsics.<cam>`` (recordings made before
-  2026-12-18: as ``<cam>.fx`` .. ``<cam>.qz`` entries of ``observation.state``);
+  ``observation.intrinsics.<cam>`` / ``observation.extrinsics.<cam>``, or as ``<cam>.fx`` .. ``<cam>.qz``
+  entries of ``observation.state`` (the layout of recordings before 2026-12-18, still read);
 - ``lerobot-fold-record-expert``: ``observation.images.<cam>``, ``observation.depth.<cam>``,
   ``observation.intrinsics.<cam>`` and ``observation.extrinsics.<cam>``.
 """

@@ -76,7 +76,7 @@ class FoldTrainConfig:
     garment: tshirt or shorts.
     cost: graph (refined Eq. 1 from pixels), stg (pure STG), tcn (the TCN baseline), oracle_video (Table
         I's oracle-cost reference: the video protocol of the three, its cost from simulator state,
-        `lerobot_fold.learn.oracle_task`) or oracle (the earlier simulator-state bench: its state, start
+        `lerobot_fold.learn.oracle_task`) or oracle (the simulator-state bench: its state, start
         and reference from the simulator).
     demo: the demonstration (graph, stg, tcn and oracle_video costs).
     init: the initial controller: hold (K = 0, k = 0: the home pose, with exploration noise), video
