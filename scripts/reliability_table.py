@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/reliability_table.py > /tmp/table.md
 
-Runs every case of the table-driven tests (tests/test_bad_inputs.py, test_cli_errors.py,
+Runs every case of the table-driven tests (tests/bad_input/: test_bad_inputs.py, test_cli_errors.py,
 test_dataset_errors.py) and prints one Markdown row per case: class, input, outcome (the exception
 type, or "accepted" / a raw library error, which the tests forbid) and the message's first 160
 characters.
@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "bad_input"))
 
 CLEAR = (ValueError, FileNotFoundError)
 

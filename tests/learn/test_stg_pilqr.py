@@ -17,7 +17,7 @@ from lerobot_fold.pilqr.cost import StateQuadraticCost
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, assemble_state, state_parts
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 
 

@@ -10,7 +10,7 @@ import pytest
 
 PY = sys.executable
 BIN = Path(sys.executable).parent
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _run(code: str, timeout: int = 300) -> str:
