@@ -38,8 +38,13 @@ def eq1_distances(demo: DemoGraph, execution: DemoGraph, refined: bool) -> np.nd
     out = np.zeros((len(demo), m))
     for t in range(len(demo)):
         flags = demo.flags[t][None] if refined else None
-        out[t] = graph_cost(np.repeat(demo.ee[t][None, None], m, 0), np.repeat(demo.board[t][None], m, 0),
-                            execution.ee[:, None], execution.board, flags=flags)
+        out[t] = graph_cost(
+            np.repeat(demo.ee[t][None, None], m, 0),
+            np.repeat(demo.board[t][None], m, 0),
+            execution.ee[:, None],
+            execution.board,
+            flags=flags,
+        )
     return out
 
 
@@ -53,7 +58,9 @@ def encoded(root: Path, repo_id: str, work: Path, task: str) -> tuple[Path, str]
         return root, repo_id
     out = work / f"{root.name}_stg"
     if not out.exists():
-        encode_dataset(repo_id, root, out, f"{repo_id}_stg", EncodeOptions(task=task, graph=GraphSourceConfig(task=task)))
+        encode_dataset(
+            repo_id, root, out, f"{repo_id}_stg", EncodeOptions(task=task, graph=GraphSourceConfig(task=task))
+        )
     return out, f"{repo_id}_stg"
 
 
@@ -64,7 +71,9 @@ def main() -> None:
     parser.add_argument("--demo_repo_id", default="local/fold_demo_stg")
     parser.add_argument("--executions", type=Path, default=Path("data/fold_exec_left_fold"))
     parser.add_argument("--executions_repo_id", default="local/fold_exec_left_fold")
-    parser.add_argument("--tcn", type=Path, default=None, help="a TCN folder (default: the one shipped for --task)")
+    parser.add_argument(
+        "--tcn", type=Path, default=None, help="a TCN folder (default: the one shipped for --task)"
+    )
     parser.add_argument("--work", type=Path, default=Path("outputs/benchmarks/alignment"))
     parser.add_argument("--output", type=Path, default=Path("outputs/benchmarks/alignment.json"))
     args = parser.parse_args()
@@ -73,19 +82,36 @@ def main() -> None:
     if not args.executions.exists():
         from lerobot_fold.recording import RecordingSpec, record_expert_dataset
 
-        record_expert_dataset(RecordingSpec(repo_id=args.executions_repo_id, root=args.executions, task=args.task,
-                                            embodiment="robot", episodes=8, seed0=0, cameras=("workspace",)))
+        record_expert_dataset(
+            RecordingSpec(
+                repo_id=args.executions_repo_id,
+                root=args.executions,
+                task=args.task,
+                embodiment="robot",
+                episodes=8,
+                seed0=0,
+                cameras=("workspace",),
+            )
+        )
     executions, executions_stg_id = encoded(args.executions, args.executions_repo_id, args.work, args.task)
     demo = DemoGraph.from_dataset(args.demo_repo_id, args.demo, 0, task=args.task)
     folder = args.tcn or shipped_tcn(args.task)
     trained = load_tcn(folder)
     torch.manual_seed(0)
     untrained = TCN(trained.config).eval()
-    z_demo = {name: demonstration_embeddings(net, args.demo_repo_id, args.demo, 0)
-              for name, net in (("trained", trained), ("untrained", untrained))}
+    z_demo = {
+        name: demonstration_embeddings(net, args.demo_repo_id, args.demo, 0)
+        for name, net in (("trained", trained), ("untrained", untrained))
+    }
     c = trained.config
-    frames = multiview_episodes(args.executions_repo_id, args.executions, ("workspace",), c.image_height,
-                                c.image_width, progress=False)
+    frames = multiview_episodes(
+        args.executions_repo_id,
+        args.executions,
+        ("workspace",),
+        c.image_height,
+        c.image_width,
+        progress=False,
+    )
     rows = {"tcn": [], "tcn_untrained": [], "stg": [], "refined_stg": []}
     for episode, video in enumerate(frames):
         graph = DemoGraph.from_dataset(executions_stg_id, executions, episode, task=args.task)
@@ -93,10 +119,16 @@ def main() -> None:
         rows["tcn_untrained"].append(alignment_error(z_demo["untrained"], embed(untrained, video[:, 0])))
         rows["stg"].append(phase_error(eq1_distances(demo, graph, refined=False)))
         rows["refined_stg"].append(phase_error(eq1_distances(demo, graph, refined=True)))
-    report = {"task": args.task, "demo": str(args.demo), "executions": str(args.executions), "tcn": str(folder),
-              "episodes": len(frames), "per_execution": rows,
-              "mean_phase_error": {k: float(np.mean(v)) for k, v in rows.items()},
-              "seconds": round(time.perf_counter() - t0, 1)}
+    report = {
+        "task": args.task,
+        "demo": str(args.demo),
+        "executions": str(args.executions),
+        "tcn": str(folder),
+        "episodes": len(frames),
+        "per_execution": rows,
+        "mean_phase_error": {k: float(np.mean(v)) for k, v in rows.items()},
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
     means = report["mean_phase_error"]
     report["ratio_tcn_over_stg"] = means["tcn"] / max(means["stg"], 1e-9)
     args.output.parent.mkdir(parents=True, exist_ok=True)

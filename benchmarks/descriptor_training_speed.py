@@ -20,8 +20,13 @@ from lerobot_fold.descriptor.training import DescriptorTrainConfig, DescriptorTr
 
 
 def steps_per_second(scenes, precision: str, steps: int) -> float:
-    cfg = DescriptorTrainConfig(steps=steps + 3, precision=precision, checkpoint_every=10**9, log_every=10**9,
-                                augment=AugmentConfig(enabled=True))
+    cfg = DescriptorTrainConfig(
+        steps=steps + 3,
+        precision=precision,
+        checkpoint_every=10**9,
+        log_every=10**9,
+        augment=AugmentConfig(enabled=True),
+    )
     with tempfile.TemporaryDirectory() as out:
         trainer = DescriptorTrainer(scenes, cfg, out)
         trainer.train(stop_after=3)  # warm-up
@@ -33,8 +38,10 @@ def steps_per_second(scenes, precision: str, steps: int) -> float:
 def main() -> None:
     root, steps = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 40
     scenes = load_scenes(root)
-    print(f"{len(scenes)} scenes, {sum(len(s.rgb) for s in scenes)} views, torch {torch.__version__}, "
-          f"{torch.get_num_threads()} threads, {steps} steps each")
+    print(
+        f"{len(scenes)} scenes, {sum(len(s.rgb) for s in scenes)} views, torch {torch.__version__}, "
+        f"{torch.get_num_threads()} threads, {steps} steps each"
+    )
     fp32 = steps_per_second(scenes, "fp32", steps)
     bf16 = steps_per_second(scenes, "bf16", steps)
     print(f"float32:  {fp32:.2f} steps/s")

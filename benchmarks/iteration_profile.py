@@ -39,20 +39,29 @@ from pathlib import Path
 PIECES = {
     "physics": [("lerobot_fold.sim.world", "FoldWorld", "step")],
     "rendering": [("lerobot_fold.sim.world", "FoldWorld", "render")],
-    "world building and resets": [("lerobot_fold.sim.world", "FoldWorld", "__init__"),
-                                  ("lerobot_fold.sim.env", "FoldEnv", "reset")],
+    "world building and resets": [
+        ("lerobot_fold.sim.world", "FoldWorld", "__init__"),
+        ("lerobot_fold.sim.env", "FoldEnv", "reset"),
+    ],
     "success judge": [("lerobot_fold.sim.judge", "ClassifierJudge", "accepts")],
     "env step (IK, sub-processes, observation)": [("lerobot_fold.sim.env", "FoldEnv", "step")],
-    "perception and STG encoding": [("lerobot_fold.stg.encoder", "StgEncoder", "update"),
-                                    ("lerobot_fold.stg.encoder", "StgEncoder", "from_calibration")],
+    "perception and STG encoding": [
+        ("lerobot_fold.stg.encoder", "StgEncoder", "update"),
+        ("lerobot_fold.stg.encoder", "StgEncoder", "from_calibration"),
+    ],
     "graph cost (Eq. 1)": [("lerobot_fold.learn.graph_cost", "GraphCost", "step_cost")],
-    "graph transform (rest)": [("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_step"),
-                               ("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_reset"),
-                               ("lerobot_fold.learn.robot_graph", "StepCostReward", "_step")],
+    "graph transform (rest)": [
+        ("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_step"),
+        ("lerobot_fold.learn.robot_graph", "RobotGraphObservation", "_reset"),
+        ("lerobot_fold.learn.robot_graph", "StepCostReward", "_step"),
+    ],
     "rollouts dataset (video encoding included)": [
-        ("lerobot_fold.pilqr.rollout_dataset", "RolloutDatasetWriter", "write")],
-    "PILQR update": [("lerobot_fold.pilqr.algorithm", "PILQR", "update"),
-                     ("lerobot_fold.learn.graph_cost", "GraphCost", "model")],
+        ("lerobot_fold.pilqr.rollout_dataset", "RolloutDatasetWriter", "write")
+    ],
+    "PILQR update": [
+        ("lerobot_fold.pilqr.algorithm", "PILQR", "update"),
+        ("lerobot_fold.learn.graph_cost", "GraphCost", "model"),
+    ],
     "checkpoint": [("lerobot_fold.pilqr.trainer", "PILQRTrainer", "save_checkpoint")],
 }
 # a worker writes its totals after each of these (an env step, its transform), so they are current
@@ -86,6 +95,7 @@ def _timed(label: str, fn):
                 stack[-1][1] += elapsed
             if label in DUMP_AFTER:
                 _dump()
+
     return wrapper
 
 
@@ -135,9 +145,13 @@ def main() -> None:
     ap.add_argument("--rollouts", type=int, default=10)
     ap.add_argument("--output_dir", type=Path, default=Path("outputs/benchmarks/iteration_profile"))
     ap.add_argument("--output", type=Path, default=None, help="the figures as JSON (default: in output_dir)")
-    ap.add_argument("--demo_root", type=Path, default=None,
-                    help="a recorded demonstration (e.g. the main job's outputs/demo/demonstration); default: "
-                         "the scripted demonstrator records one into output_dir/demo, kept for the next run")
+    ap.add_argument(
+        "--demo_root",
+        type=Path,
+        default=None,
+        help="a recorded demonstration (e.g. the main job's outputs/demo/demonstration); default: "
+        "the scripted demonstrator records one into output_dir/demo, kept for the next run",
+    )
     args = ap.parse_args()
 
     import lerobot_policy_stg_pilqr.train as train_cli
@@ -158,8 +172,14 @@ def main() -> None:
     marks: list[dict] = []  # at each iteration's start (its sampling) and at the end of the run
 
     def mark(width: int | None = None) -> None:
-        marks.append({"t": time.perf_counter(), "main": dict(TOTALS), "width": width,
-                      "workers": worker_totals(profile_dir, os.getpid())})
+        marks.append(
+            {
+                "t": time.perf_counter(),
+                "main": dict(TOTALS),
+                "width": width,
+                "workers": worker_totals(profile_dir, os.getpid()),
+            }
+        )
 
     collect = sampling.LocalRollouts.collect
 
@@ -183,9 +203,16 @@ def main() -> None:
 
     demo_root = args.demo_root or out / "demo"
     cfg = train_cli.FoldTrainConfig(
-        task="left_fold", cost="graph", init="video", init_std_position=0.003, init_std_orientation=0.003,
-        graph_weights=train_cli.GraphCostWeights(rotation=20.0), iterations=args.iterations,
-        rollouts_per_iteration=args.rollouts, output_dir=out / "train")
+        task="left_fold",
+        cost="graph",
+        init="video",
+        init_std_position=0.003,
+        init_std_orientation=0.003,
+        graph_weights=train_cli.GraphCostWeights(rotation=20.0),
+        iterations=args.iterations,
+        rollouts_per_iteration=args.rollouts,
+        output_dir=out / "train",
+    )
     if (demo_root / "meta" / "info.json").exists():
         cfg.demo.root = demo_root
     t0 = time.perf_counter()
@@ -200,8 +227,10 @@ def main() -> None:
     k = max(0, len(marks) - 3)
     it, nxt = marks[k], marks[k + 1]
     width, wall = it["width"], nxt["t"] - it["t"]
-    workers = {pid: {key: v - it["workers"].get(pid, {}).get(key, 0.0) for key, v in after.items()}
-               for pid, after in it["workers_sampled"].items()}
+    workers = {
+        pid: {key: v - it["workers"].get(pid, {}).get(key, 0.0) for key, v in after.items()}
+        for pid, after in it["workers_sampled"].items()
+    }
     shares: dict[str, float] = defaultdict(float)
     for totals in workers.values():
         cpu = totals.pop(CPU_KEY)
@@ -216,24 +245,38 @@ def main() -> None:
         shares[key] += main.get(key, 0.0)
     # this process's pieces run beside the sampling and each other (the writer thread): the time they
     # share with the rest of the cycle is counted once (a negative share)
-    shares["run beside other pieces (overlap)"] = ((wall - it["sampling_s"])
-                                                   - sum(main.get(p, 0.0) for p in main_pieces))
+    shares["run beside other pieces (overlap)"] = (wall - it["sampling_s"]) - sum(
+        main.get(p, 0.0) for p in main_pieces
+    )
     reference = shares["physics"] + shares["rendering"]
     steps = args.rollouts * summary["horizon"]
-    print(f"PILQR iteration {k} of the main job's recipe: {args.rollouts} rollouts x "
-          f"{summary['horizon']} steps on {width} envs ({len(workers)} worker processes)")
+    print(
+        f"PILQR iteration {k} of the main job's recipe: {args.rollouts} rollouts x "
+        f"{summary['horizon']} steps on {width} envs ({len(workers)} worker processes)"
+    )
     print(f"{'piece':52s} {'s':>7s} {'share':>6s}")
     for key, v in sorted(shares.items(), key=lambda kv: -kv[1]):
         print(f"{key:52s} {v:7.2f} {v / wall:6.1%}")
     print(f"{'iteration wall time (sampling start to the next)':52s} {wall:7.2f}")
-    print(f"physics + rendering it contains (over {width} workers): {reference:.2f} s "
-          f"({1e3 * reference * width / steps:.1f} ms per step on one core)")
+    print(
+        f"physics + rendering it contains (over {width} workers): {reference:.2f} s "
+        f"({1e3 * reference * width / steps:.1f} ms per step on one core)"
+    )
     print(f"ratio wall / (physics + rendering): {wall / reference:.2f}x")
-    result = {"iteration": k, "rollouts": args.rollouts, "horizon": summary["horizon"], "width": width,
-              "wall_s": wall, "sampling_s": it["sampling_s"], "physics_rendering_s": reference,
-              "ratio": wall / reference, "shares_s": dict(shares),
-              "cycle_walls_s": [b["t"] - a["t"] for a, b in zip(marks[:-1], marks[1:], strict=True)],
-              "run_s": total, "workers": {str(p): w for p, w in workers.items()}}
+    result = {
+        "iteration": k,
+        "rollouts": args.rollouts,
+        "horizon": summary["horizon"],
+        "width": width,
+        "wall_s": wall,
+        "sampling_s": it["sampling_s"],
+        "physics_rendering_s": reference,
+        "ratio": wall / reference,
+        "shares_s": dict(shares),
+        "cycle_walls_s": [b["t"] - a["t"] for a, b in zip(marks[:-1], marks[1:], strict=True)],
+        "run_s": total,
+        "workers": {str(p): w for p, w in workers.items()},
+    }
     path = args.output or out / "iteration_profile.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1))

@@ -44,10 +44,17 @@ from lerobot_fold.sim.ground_truth import (
 from lerobot_fold.sim.mid_fold_start import mid_fold_start
 from lerobot_fold.sim.world import FoldWorld, WorldConfig
 
-FLOWS = {"dis_ultrafast": FlowConfig(dis_preset="ultrafast"), "dis_fast": FlowConfig(dis_preset="fast"),
-         "dis_medium": FlowConfig(dis_preset="medium"), "farneback": FlowConfig(method="farneback")}
-SESSIONS = (("human", "demonstrator", "left_fold"), ("robot", "workspace", "right_fold"),
-            ("human", "demonstrator", "mid_fold"))
+FLOWS = {
+    "dis_ultrafast": FlowConfig(dis_preset="ultrafast"),
+    "dis_fast": FlowConfig(dis_preset="fast"),
+    "dis_medium": FlowConfig(dis_preset="medium"),
+    "farneback": FlowConfig(method="farneback"),
+}
+SESSIONS = (
+    ("human", "demonstrator", "left_fold"),
+    ("robot", "workspace", "right_fold"),
+    ("human", "demonstrator", "mid_fold"),
+)
 LAMBDAS = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 RAW_THRESHOLDS = (0.25, 0.35, 0.5, 0.7, 1.0, 1.5, 2.0)
 MOVING_PX = 0.5
@@ -67,11 +74,18 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
     board = BoardVertexTracker(world.intrinsics(), world.extrinsics(camera), world.board)
     truth = np.concatenate([world.panel_corners_world(p) for p in PANELS])
     init = board.initialize(rgb, depth)
-    out = {"board_before_mm": (np.linalg.norm(init.all_corners() - truth, axis=1) * 1e3).tolist(),
-           "board_during_mm": [], "flow": [], "segmentation": [], "tool": {"640": [], "320": []},
-           "garment_iou": {"colour": [], "colour_depth": []}}
-    trackers = {str(w): ToolPoseTracker(world.intrinsics(w, h), world.extrinsics(camera), world.tool)
-                for w, h in ((640, 480), (320, 240))}
+    out = {
+        "board_before_mm": (np.linalg.norm(init.all_corners() - truth, axis=1) * 1e3).tolist(),
+        "board_during_mm": [],
+        "flow": [],
+        "segmentation": [],
+        "tool": {"640": [], "320": []},
+        "garment_iou": {"colour": [], "colour_depth": []},
+    }
+    trackers = {
+        str(w): ToolPoseTracker(world.intrinsics(w, h), world.extrinsics(camera), world.tool)
+        for w, h in ((640, 480), (320, 240))
+    }
     probe = MotionFieldProbe(world, camera, 320, 240)
     gen = expert_fold_steps(world, task)
     for k, _ in gen:
@@ -86,17 +100,26 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
             for name, cfg in FLOWS.items():
                 F = computed[name] = compute_flow(frame.rgb0, frame.rgb1, cfg)
                 epe = np.linalg.norm(F - frame.flow, axis=-1)
-                rec[name] = (float(epe[frame.valid].mean()),
-                             float(epe[moving].mean()) if moving.sum() >= 50 else float("nan"))
+                rec[name] = (
+                    float(epe[frame.valid].mean()),
+                    float(epe[moving].mean()) if moving.sum() >= 50 else float("nan"),
+                )
             out["flow"].append(rec)
             if moving.sum() >= 100:
                 seg = {}
                 for name in SEGMENTATION_FLOWS:
                     F = computed[name]
                     mag = np.linalg.norm(F, axis=-1)
-                    seg[name] = {"raw": [iou(mag >= t, moving) for t in RAW_THRESHOLDS],
-                                 "refined": [iou(refined_flow(frame.rgb0, frame.rgb1, RefinedFlowConfig(lam=lam),
-                                                              flow=F).mask, moving) for lam in LAMBDAS]}
+                    seg[name] = {
+                        "raw": [iou(mag >= t, moving) for t in RAW_THRESHOLDS],
+                        "refined": [
+                            iou(
+                                refined_flow(frame.rgb0, frame.rgb1, RefinedFlowConfig(lam=lam), flow=F).mask,
+                                moving,
+                            )
+                            for lam in LAMBDAS
+                        ],
+                    }
                 out["segmentation"].append(seg)
         rgb, depth = world.render(camera)
         seen = render_segmentation(world, camera, rgb.shape[1], rgb.shape[0])[1] == OBJ_FLEX
@@ -104,7 +127,9 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
             colour_only = garment_mask(rgb)
         except ValueError:  # the board's colour region is lost (the arm over it)
             colour_only = np.zeros_like(seen)
-        mask = garment_mask(rgb, depth=depth, board=board.board_space())  # the board as the last frame left it
+        mask = garment_mask(
+            rgb, depth=depth, board=board.board_space()
+        )  # the board as the last frame left it
         out["garment_iou"]["colour"].append(iou(colour_only, seen))
         out["garment_iou"]["colour_depth"].append(iou(mask, seen))
         garment = garment_geometry(mask, depth, world.intrinsics(), world.extrinsics(camera))
@@ -121,8 +146,13 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
                 continue
             est = tracker.update(img, d)
             if est.detected:
-                out["tool"][size].append([1, float(np.linalg.norm(est.pose_world.position - plate.position) * 1e3),
-                                          float(np.rad2deg(rotation_angle(est.pose_world.rotation, plate.rotation)))])
+                out["tool"][size].append(
+                    [
+                        1,
+                        float(np.linalg.norm(est.pose_world.position - plate.position) * 1e3),
+                        float(np.rad2deg(rotation_angle(est.pose_world.rotation, plate.rotation))),
+                    ]
+                )
             else:
                 out["tool"][size].append([0, float("nan"), float("nan")])
     world.close()
@@ -130,37 +160,71 @@ def session(seed: int, embodiment: str, camera: str, task: str, every: int, flow
 
 
 def summarise(sessions: list[dict], choice: dict[str, tuple[int, int]]) -> dict:
-    flow = {name: [np.nanmean([r[name][0] for s in sessions for r in s["flow"]]),
-                   np.nanmean([r[name][1] for s in sessions for r in s["flow"]])] for name in FLOWS}
+    flow = {
+        name: [
+            np.nanmean([r[name][0] for s in sessions for r in s["flow"]]),
+            np.nanmean([r[name][1] for s in sessions for r in s["flow"]]),
+        ]
+        for name in FLOWS
+    }
     seg = [x for s in sessions for x in s["segmentation"]]
     tool = {}
     for size in ("640", "320"):
         rows = np.array([r for s in sessions for r in s["tool"][size]]).reshape(-1, 3)
         det = rows[rows[:, 0] == 1]
-        tool[size] = {"frames_with_a_visible_marker": int(len(rows)), "detection_rate": float(rows[:, 0].mean()) if len(rows) else float("nan"),
-                      "median_position_mm": float(np.median(det[:, 1])) if len(det) else float("nan"),
-                      "median_angle_deg": float(np.median(det[:, 2])) if len(det) else float("nan"),
-                      "p90_position_mm": float(np.percentile(det[:, 1], 90)) if len(det) else float("nan")}
+        tool[size] = {
+            "frames_with_a_visible_marker": int(len(rows)),
+            "detection_rate": float(rows[:, 0].mean()) if len(rows) else float("nan"),
+            "median_position_mm": float(np.median(det[:, 1])) if len(det) else float("nan"),
+            "median_angle_deg": float(np.median(det[:, 2])) if len(det) else float("nan"),
+            "p90_position_mm": float(np.percentile(det[:, 1], 90)) if len(det) else float("nan"),
+        }
     before = np.concatenate([s["board_before_mm"] for s in sessions])
     during = np.concatenate([s["board_during_mm"] for s in sessions])
     hidden = int(sum(s.get("hidden_upper_middle", 0) for s in sessions))
     garment = {k: np.concatenate([s["garment_iou"][k] for s in sessions]) for k in ("colour", "colour_depth")}
     return {
-        "flow_epe_px": {k: {"all_pixels": round(float(v[0]), 3), "moving_pixels": round(float(v[1]), 3)} for k, v in flow.items()},
-        "segmentation_iou": {name: {
-            "frames": len(seg),
-            "refined": {"lam": LAMBDAS[li], "mean_iou": float(np.mean([x[name]["refined"][li] for x in seg]))},
-            "raw_threshold": {"threshold_px": RAW_THRESHOLDS[ri], "mean_iou": float(np.mean([x[name]["raw"][ri] for x in seg]))},
-            "refined_over_raw": float(np.mean([x[name]["refined"][li] for x in seg])
-                                      / max(np.mean([x[name]["raw"][ri] for x in seg]), 1e-9)),
-        } for name, (li, ri) in choice.items()},
+        "flow_epe_px": {
+            k: {"all_pixels": round(float(v[0]), 3), "moving_pixels": round(float(v[1]), 3)}
+            for k, v in flow.items()
+        },
+        "segmentation_iou": {
+            name: {
+                "frames": len(seg),
+                "refined": {
+                    "lam": LAMBDAS[li],
+                    "mean_iou": float(np.mean([x[name]["refined"][li] for x in seg])),
+                },
+                "raw_threshold": {
+                    "threshold_px": RAW_THRESHOLDS[ri],
+                    "mean_iou": float(np.mean([x[name]["raw"][ri] for x in seg])),
+                },
+                "refined_over_raw": float(
+                    np.mean([x[name]["refined"][li] for x in seg])
+                    / max(np.mean([x[name]["raw"][ri] for x in seg]), 1e-9)
+                ),
+            }
+            for name, (li, ri) in choice.items()
+        },
         "tool_pose": tool,
-        "board_vertices_mm": {"before_median": float(np.median(before)), "before_max": float(before.max()),
-                              "during_median": float(np.median(during)), "during_p90": float(np.percentile(during, 90)),
-                              "during_max": float(during.max()), "frames_with_hidden_upper_middle": hidden},
-        "garment_mask_iou": {k: {"frames": len(v), "median": float(np.median(v)), "p10": float(np.percentile(v, 10)),
-                                 "min": float(v.min()), "share_below_0.9": float(np.mean(v < 0.9))}
-                             for k, v in garment.items()},
+        "board_vertices_mm": {
+            "before_median": float(np.median(before)),
+            "before_max": float(before.max()),
+            "during_median": float(np.median(during)),
+            "during_p90": float(np.percentile(during, 90)),
+            "during_max": float(during.max()),
+            "frames_with_hidden_upper_middle": hidden,
+        },
+        "garment_mask_iou": {
+            k: {
+                "frames": len(v),
+                "median": float(np.median(v)),
+                "p10": float(np.percentile(v, 10)),
+                "min": float(v.min()),
+                "share_below_0.9": float(np.mean(v < 0.9)),
+            }
+            for k, v in garment.items()
+        },
     }
 
 
@@ -171,9 +235,12 @@ def run(seeds: list[int], every: int, flows: bool = True) -> list[dict]:
             t = time.perf_counter()
             sessions.append(session(seed, embodiment, camera, task, every, flows))
             g = {k: np.array(v) for k, v in sessions[-1]["garment_iou"].items()}
-            print(f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t:.0f} s; garment mask IoU < 0.9 in"
-                  f" {(g['colour'] < 0.9).sum()} (colour) / {(g['colour_depth'] < 0.9).sum()} (colour + depth)"
-                  f" of {len(g['colour'])} frames", flush=True)
+            print(
+                f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t:.0f} s; garment mask IoU < 0.9 in"
+                f" {(g['colour'] < 0.9).sum()} (colour) / {(g['colour_depth'] < 0.9).sum()} (colour + depth)"
+                f" of {len(g['colour'])} frames",
+                flush=True,
+            )
     return sessions
 
 

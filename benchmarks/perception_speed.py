@@ -82,9 +82,13 @@ def main() -> None:
     flow = compute_flow(prev, rgb, flow_cfg)
     r = args.repeats
 
-    alternatives = {f"flow: DIS {p}": median_ms(lambda p=p: compute_flow(prev, rgb, FlowConfig(dis_preset=p)), r)
-                    for p in ("ultrafast", "fast", "medium")}
-    alternatives["flow: Farneback"] = median_ms(lambda: compute_flow(prev, rgb, FlowConfig(method="farneback")), r)
+    alternatives = {
+        f"flow: DIS {p}": median_ms(lambda p=p: compute_flow(prev, rgb, FlowConfig(dis_preset=p)), r)
+        for p in ("ultrafast", "fast", "medium")
+    }
+    alternatives["flow: Farneback"] = median_ms(
+        lambda: compute_flow(prev, rgb, FlowConfig(method="farneback")), r
+    )
     alternatives["garment mask, colour only"] = median_ms(lambda: garment_mask(rgb), r)
     saliency_ms = median_ms(lambda: spectral_residual_saliency(rgb), r)
     refined_total = median_ms(lambda: refined_flow(prev, rgb, RefinedFlowConfig(), flow=flow), r)
@@ -94,19 +98,31 @@ def main() -> None:
         "refined flow (contours + painting)": max(refined_total - saliency_ms, 0.0),
         "tool pose (ArUco, RGB-D)": median_ms(lambda: tool.update(rgb, depth), r),
         "board tracking": median_ms(lambda: board.update(rgb, depth), r),
-        "garment mask (colour + depth)": median_ms(lambda: garment_mask(rgb, depth=depth, board=board.board_space()), r),
+        "garment mask (colour + depth)": median_ms(
+            lambda: garment_mask(rgb, depth=depth, board=board.board_space()), r
+        ),
         "garment contour + normal": median_ms(lambda: garment_geometry(mask, depth, K, T), r),
     }
     total = sum(pipeline.values())
     fps = 1e3 / total
-    once = {"board initialisation (first frame)": median_ms(lambda: BoardVertexTracker(K, T, world.board).initialize(rgb0, depth0), 10),
-            "clothing state features (after each fold)": median_ms(
-                lambda: state_features(mask_in_board_frame(flat_mask, BoardView.of_camera(K, T, board.state.board_pose))), 10)}
+    once = {
+        "board initialisation (first frame)": median_ms(
+            lambda: BoardVertexTracker(K, T, world.board).initialize(rgb0, depth0), 10
+        ),
+        "clothing state features (after each fold)": median_ms(
+            lambda: state_features(
+                mask_in_board_frame(flat_mask, BoardView.of_camera(K, T, board.state.board_pose))
+            ),
+            10,
+        ),
+    }
     print(f"per-frame perception at 320x240 on one core ({args.repeats} repeats, median ms):")
     for name, ms in pipeline.items():
         print(f"  {name:38s} {ms:7.2f} ms")
     print(f"  {'total':38s} {total:7.2f} ms  -> {fps:.0f} fps")
-    print(f"  vs real time ({REAL_TIME_FPS:.0f} fps): {fps / REAL_TIME_FPS:.1f}x   vs the {GOAL_FPS:.0f} fps goal: {fps / GOAL_FPS:.2f}x")
+    print(
+        f"  vs real time ({REAL_TIME_FPS:.0f} fps): {fps / REAL_TIME_FPS:.1f}x   vs the {GOAL_FPS:.0f} fps goal: {fps / GOAL_FPS:.2f}x"
+    )
     print("alternatives:")
     for name, ms in alternatives.items():
         print(f"  {name:38s} {ms:7.2f} ms")
@@ -118,8 +134,17 @@ def main() -> None:
     descriptor = DenseDescriptor.from_pretrained()
     once["dense descriptor (shipped, D = 8)"] = median_ms(lambda: descriptor.compute(rgb), 10)
     print(f"  {'dense descriptor (shipped, D = 8)':38s} {once['dense descriptor (shipped, D = 8)']:7.2f} ms")
-    result = {"resolution": [320, 240], "preset": args.preset, "pipeline_ms": pipeline, "total_ms": total, "fps": fps,
-              "ratio_vs_real_time": fps / REAL_TIME_FPS, "ratio_vs_goal": fps / GOAL_FPS, "alternatives_ms": alternatives, "once_ms": once}
+    result = {
+        "resolution": [320, 240],
+        "preset": args.preset,
+        "pipeline_ms": pipeline,
+        "total_ms": total,
+        "fps": fps,
+        "ratio_vs_real_time": fps / REAL_TIME_FPS,
+        "ratio_vs_goal": fps / GOAL_FPS,
+        "alternatives_ms": alternatives,
+        "once_ms": once,
+    }
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(json.dumps(result, indent=2) + "\n")
     world.close()

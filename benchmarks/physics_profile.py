@@ -44,8 +44,16 @@ def _apply(env: FoldEnv, setting: str | None) -> None:
 def fold(task: str, seed: int, setting: str | None) -> dict:
     """The expert's fold of ``seed`` with ``setting``: success, fold error, physics seconds and MuJoCo's
     timers."""
-    env = FoldEnv(task=task, garment="tshirt", embodiment="robot", seed=seed, depth=False, image_width=160,
-                  image_height=120, success_classifier=False)
+    env = FoldEnv(
+        task=task,
+        garment="tshirt",
+        embodiment="robot",
+        seed=seed,
+        depth=False,
+        image_width=160,
+        image_height=120,
+        success_classifier=False,
+    )
     env.reset(seed=seed)
     _apply(env, setting)
     world, step = env.world, env.world.step
@@ -58,12 +66,20 @@ def fold(task: str, seed: int, setting: str | None) -> dict:
 
     world.step = timed_step
     summary = run_expert_episode(env, seed)  # its reset zeroes MuJoCo's timers
-    timers = {name: float(world.data.timer[getattr(mujoco.mjtTimer, name)].duration)
-              for names in TIMERS.values() for name in names}
+    timers = {
+        name: float(world.data.timer[getattr(mujoco.mjtTimer, name)].duration)
+        for names in TIMERS.values()
+        for name in names
+    }
     timers["mjTIMER_STEP"] = float(world.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
     env.close()
-    return {"seed": seed, "success": summary.success, "fold_error_m": summary.fold_error_m,
-            "physics_s": physics[0], "timers": timers}
+    return {
+        "seed": seed,
+        "success": summary.success,
+        "fold_error_m": summary.fold_error_m,
+        "physics_s": physics[0],
+        "timers": timers,
+    }
 
 
 def main() -> None:
@@ -77,8 +93,10 @@ def main() -> None:
     seeds = seed_range(args.seeds)
     base = [fold(args.task, s, None) for s in seeds]
     step = sum(r["timers"]["mjTIMER_STEP"] for r in base)
-    print(f"{args.task}, seeds {args.seeds}: {sum(r['success'] for r in base)}/{len(base)} folded, "
-          f"{sum(r['physics_s'] for r in base):.1f} s of physics")
+    print(
+        f"{args.task}, seeds {args.seeds}: {sum(r['success'] for r in base)}/{len(base)} folded, "
+        f"{sum(r['physics_s'] for r in base):.1f} s of physics"
+    )
     for label, names in TIMERS.items():
         share = sum(r["timers"][n] for r in base for n in names) / step
         print(f"  {label:58s} {share:6.1%}")
@@ -88,10 +106,16 @@ def main() -> None:
         speed = sum(r["physics_s"] for r in base) / sum(r["physics_s"] for r in runs)
         diff = max(abs(a["fold_error_m"] - b["fold_error_m"]) for a, b in zip(base, runs, strict=True))
         flipped = [a["seed"] for a, b in zip(base, runs, strict=True) if a["success"] != b["success"]]
-        print(f"{setting:24s} {speed:5.2f}x the defaults' physics speed, fold error changed by up to "
-              f"{1e3 * diff:.1f} mm, success changed on seeds {flipped}")
-        results["settings"][setting] = {"runs": runs, "speed": speed, "max_fold_error_change_m": diff,
-                                        "success_changed": flipped}
+        print(
+            f"{setting:24s} {speed:5.2f}x the defaults' physics speed, fold error changed by up to "
+            f"{1e3 * diff:.1f} mm, success changed on seeds {flipped}"
+        )
+        results["settings"][setting] = {
+            "runs": runs,
+            "speed": speed,
+            "max_fold_error_change_m": diff,
+            "success_changed": flipped,
+        }
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(results, indent=1))
     print(f"wrote {args.output}")

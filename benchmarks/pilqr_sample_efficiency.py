@@ -37,14 +37,27 @@ EVAL_ROLLOUTS = 10
 
 
 def task() -> TrainingTask:
-    return TrainingTask("point_contact", lambda: PointContactEnv(PARAMS), ("position", "velocity"), PARAMS.horizon,
-                        PointContactCost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0))
+    return TrainingTask(
+        "point_contact",
+        lambda: PointContactEnv(PARAMS),
+        ("position", "velocity"),
+        PARAMS.horizon,
+        PointContactCost(PARAMS),
+        lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0),
+    )
 
 
 def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) -> list[tuple[int, float]]:
-    cfg = TrainerConfig(iterations=iterations, rollouts_per_iteration=rollouts, num_envs=rollouts, seed=seed,
-                        output_dir=out / mode, logger="none", eval_rollouts=0,
-                        pilqr=PILQRConfig(mode=mode, damping=10.0, pi2_kl_step=1.0))
+    cfg = TrainerConfig(
+        iterations=iterations,
+        rollouts_per_iteration=rollouts,
+        num_envs=rollouts,
+        seed=seed,
+        output_dir=out / mode,
+        logger="none",
+        eval_rollouts=0,
+        pilqr=PILQRConfig(mode=mode, damping=10.0, pi2_kl_step=1.0),
+    )
     trainer = PILQRTrainer(task(), cfg)
     from lerobot_fold.pilqr.trainer import LocalRollouts
 
@@ -60,9 +73,16 @@ def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) ->
 
 def make_env(n: int) -> SerialEnv:
     def make():
-        return TransformedEnv(GymWrapper(PointContactEnv(PARAMS)), Compose(
-            StepCounter(max_steps=PARAMS.horizon),
-            CatTensors(in_keys=["position", "velocity"], out_key="observation", del_keys=False, sort=False)))
+        return TransformedEnv(
+            GymWrapper(PointContactEnv(PARAMS)),
+            Compose(
+                StepCounter(max_steps=PARAMS.horizon),
+                CatTensors(
+                    in_keys=["position", "velocity"], out_key="observation", del_keys=False, sort=False
+                ),
+            ),
+        )
+
     return SerialEnv(n, make)
 
 
@@ -72,13 +92,22 @@ def run_ppo(total_rollouts: int, rollouts_per_batch: int, seed: int) -> list[tup
     env = make_env(rollouts_per_batch)
     env.set_seed(seed)
     n = 2 * PARAMS.n_points
-    actor_net = nn.Sequential(MLP(in_features=2 * n, out_features=2 * n, num_cells=[64, 64], activation_class=nn.Tanh),
-                              NormalParamExtractor())
-    actor = ProbabilisticActor(TensorDictModule(actor_net, in_keys=["observation"], out_keys=["loc", "scale"]),
-                               spec=env.action_spec_unbatched, in_keys=["loc", "scale"], distribution_class=TanhNormal,
-                               distribution_kwargs={"low": -10.0, "high": 10.0}, return_log_prob=True)
-    critic = ValueOperator(MLP(in_features=2 * n, out_features=1, num_cells=[64, 64], activation_class=nn.Tanh),
-                           in_keys=["observation"])
+    actor_net = nn.Sequential(
+        MLP(in_features=2 * n, out_features=2 * n, num_cells=[64, 64], activation_class=nn.Tanh),
+        NormalParamExtractor(),
+    )
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=["observation"], out_keys=["loc", "scale"]),
+        spec=env.action_spec_unbatched,
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -10.0, "high": 10.0},
+        return_log_prob=True,
+    )
+    critic = ValueOperator(
+        MLP(in_features=2 * n, out_features=1, num_cells=[64, 64], activation_class=nn.Tanh),
+        in_keys=["observation"],
+    )
     loss = ClipPPOLoss(actor, critic, clip_epsilon=0.2, entropy_coeff=1e-3, normalize_advantage=True)
     gae = GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)
     optim = torch.optim.Adam(loss.parameters(), lr=3e-4)
@@ -142,15 +171,22 @@ def main() -> None:
     seconds["ppo"] = time.perf_counter() - t0
     target = min(c for _, c in curves["lqr_flm"])
     print(f"target cost (best noise-free cost of LQR-FLM): {target:.3f}")
-    print(f"{'method':8s} {'rollouts to target':>19s} {'best cost':>10s} {'final cost':>11s} {'rollouts':>9s} {'wall s':>7s}")
+    print(
+        f"{'method':8s} {'rollouts to target':>19s} {'best cost':>10s} {'final cost':>11s} {'rollouts':>9s} {'wall s':>7s}"
+    )
     result = {"target": target, "methods": {}}
     for m, curve in curves.items():
         n = rollouts_to(curve, target)
         best, final = min(c for _, c in curve), curve[-1][1]
-        print(f"{m:8s} {str(n) if n is not None else '> ' + str(curve[-1][0]):>19s} {best:10.3f} {final:11.3f} "
-              f"{curve[-1][0]:9d} {seconds[m]:7.1f}")
+        print(
+            f"{m:8s} {str(n) if n is not None else '> ' + str(curve[-1][0]):>19s} {best:10.3f} {final:11.3f} "
+            f"{curve[-1][0]:9d} {seconds[m]:7.1f}"
+        )
         result["methods"][m] = {"rollouts_to_target": n, "best": best, "final": final, "curve": curve}
-    n_pilqr, n_ppo = result["methods"]["pilqr"]["rollouts_to_target"], result["methods"]["ppo"]["rollouts_to_target"]
+    n_pilqr, n_ppo = (
+        result["methods"]["pilqr"]["rollouts_to_target"],
+        result["methods"]["ppo"]["rollouts_to_target"],
+    )
     if n_pilqr:
         ratio = (n_ppo or curves["ppo"][-1][0]) / n_pilqr
         print(f"PPO / PILQR rollouts to target: {'' if n_ppo else '> '}{ratio:.1f}x")

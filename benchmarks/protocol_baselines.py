@@ -39,15 +39,29 @@ def main() -> None:
     for task in args.folds.split(","):
         results[task] = {}
         for name in REFERENCES:
-            runs = score_episodes(task, held_out, reference_policy(name, task, train), desc=f"{name}/{task}",
-                                  variation=args.variation)
+            runs = score_episodes(
+                task,
+                held_out,
+                reference_policy(name, task, train),
+                desc=f"{name}/{task}",
+                variation=args.variation,
+            )
             results[task][name] = runs
             counts = " ".join(f"{k}/{n}" for k, n in conditional_counts(runs))
             print(f"{task:10s} {name:7s} approach, lift, rotate, push, success: {counts}", flush=True)
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps({"train_seeds": train, "eval_seeds": held_out, "variation": args.variation,
-                                       "results": results,
-                                       "wall_time_s": round(time.perf_counter() - t0, 1)}, indent=1))
+    args.output.write_text(
+        json.dumps(
+            {
+                "train_seeds": train,
+                "eval_seeds": held_out,
+                "variation": args.variation,
+                "results": results,
+                "wall_time_s": round(time.perf_counter() - t0, 1),
+            },
+            indent=1,
+        )
+    )
     print(f"wrote {args.output} ({time.perf_counter() - t0:.0f} s)")
 
 

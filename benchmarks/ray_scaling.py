@@ -53,11 +53,14 @@ def main() -> None:
         local.close()
     finally:
         ray.shutdown()
-    result = {"rollouts": args.rollouts, "horizon": task.horizon,
-              "seconds_per_iteration": {k: round(v, 2) for k, v in seconds.items()},
-              "speedup_2_over_1_workers": round(seconds["ray_1"] / seconds["ray_2"], 2),
-              "speedup_2_workers_over_local": round(seconds["local_serial"] / seconds["ray_2"], 2),
-              "same_rollouts_as_local": bool(np.array_equal(costs, same.costs.sum(axis=1)))}
+    result = {
+        "rollouts": args.rollouts,
+        "horizon": task.horizon,
+        "seconds_per_iteration": {k: round(v, 2) for k, v in seconds.items()},
+        "speedup_2_over_1_workers": round(seconds["ray_1"] / seconds["ray_2"], 2),
+        "speedup_2_workers_over_local": round(seconds["local_serial"] / seconds["ray_2"], 2),
+        "same_rollouts_as_local": bool(np.array_equal(costs, same.costs.sum(axis=1))),
+    }
     print(json.dumps(result, indent=1))
 
 

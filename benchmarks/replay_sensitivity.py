@@ -58,8 +58,10 @@ PROBE_SEED0 = 9000  # the probes' worlds are asked for by these seeds (none of t
 
 def probe_worlds(sample):
     """``sample_randomization`` with each probe's seed giving the nominal world changed in that probe's respect."""
-    probes = {PROBE_SEED0 + i: dataclasses.replace(Randomization(), **change)
-              for i, change in enumerate(PROBES.values())}
+    probes = {
+        PROBE_SEED0 + i: dataclasses.replace(Randomization(), **change)
+        for i, change in enumerate(PROBES.values())
+    }
 
     def sample_randomization(seed: int, enabled: bool = True, embodiment: str = "robot") -> Randomization:
         return probes[seed] if embodiment == "robot" and seed in probes else sample(seed, enabled, embodiment)
@@ -71,12 +73,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--folds", default="left_fold,mid_fold")
     parser.add_argument("--train_seeds", default="0-7")
-    parser.add_argument("--only", default="", help="run only the probes whose name this regular expression matches (default: all)")
+    parser.add_argument(
+        "--only",
+        default="",
+        help="run only the probes whose name this regular expression matches (default: all)",
+    )
     parser.add_argument("--output", type=Path, default=Path("outputs/benchmarks/replay_sensitivity.json"))
     args = parser.parse_args()
     train = seed_range(args.train_seeds)
     results, t0 = {}, time.perf_counter()
-    with mock.patch.object(world_module, "sample_randomization", probe_worlds(world_module.sample_randomization)):
+    with mock.patch.object(
+        world_module, "sample_randomization", probe_worlds(world_module.sample_randomization)
+    ):
         for task in args.folds.split(","):
             policies = {name: reference_policy(name, task, train) for name in ("replay", "expert")}
             results[task] = {}
@@ -84,16 +92,30 @@ def main() -> None:
                 if not re.search(args.only, probe):
                     continue
                 limits = variation_limits(ActionLimits(), "table" if "table_height" in change else "none")
-                row = {name: score_episodes(task, [PROBE_SEED0 + i], act, desc=f"{name}/{task}/{probe}",
-                                            limits=limits)[0]
-                       for name, act in policies.items()}
+                row = {
+                    name: score_episodes(
+                        task, [PROBE_SEED0 + i], act, desc=f"{name}/{task}/{probe}", limits=limits
+                    )[0]
+                    for name, act in policies.items()
+                }
                 results[task][probe] = row
-                print(f"{task:10s} {probe:28s} replay success {row['replay']['success']!s:5s} "
-                      f"(approaching {row['replay']['approaching']!s:5s})  expert success {row['expert']['success']}",
-                      flush=True)
+                print(
+                    f"{task:10s} {probe:28s} replay success {row['replay']['success']!s:5s} "
+                    f"(approaching {row['replay']['approaching']!s:5s})  expert success {row['expert']['success']}",
+                    flush=True,
+                )
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(json.dumps({"train_seeds": train, "probes": PROBES, "results": results,
-                                       "wall_time_s": round(time.perf_counter() - t0, 1)}, indent=1))
+    args.output.write_text(
+        json.dumps(
+            {
+                "train_seeds": train,
+                "probes": PROBES,
+                "results": results,
+                "wall_time_s": round(time.perf_counter() - t0, 1),
+            },
+            indent=1,
+        )
+    )
     print(f"wrote {args.output} ({time.perf_counter() - t0:.0f} s)")
 
 

@@ -41,16 +41,22 @@ def main() -> None:
     world = FoldWorld(WorldConfig(seed=0))
     nv = world.model.flex_vertnum[world.garment_flex]
     cloth = physics_speed(world)
-    print(f"physics, T-shirt ({nv} cloth vertices), expert left fold: {cloth:.2f} sim s / wall s "
-          f"= {cloth:.2f}x real time")
+    print(
+        f"physics, T-shirt ({nv} cloth vertices), expert left fold: {cloth:.2f} sim s / wall s "
+        f"= {cloth:.2f}x real time"
+    )
     human = physics_speed(FoldWorld(WorldConfig(seed=0, embodiment="human")))
-    print(f"physics, T-shirt, demonstrator's hand-held tool:            {human:.2f} sim s / wall s "
-          f"= {human:.2f}x real time")
+    print(
+        f"physics, T-shirt, demonstrator's hand-held tool:            {human:.2f} sim s / wall s "
+        f"= {human:.2f}x real time"
+    )
     for w, h in ((320, 240), (640, 480)):
         rgb = render_ms(world, w, h, depth=False)
         both = render_ms(world, w, h, depth=True)
-        print(f"render {w}x{h}: RGB {rgb:.1f} ms, RGB+depth {both:.1f} ms per frame "
-              f"({33.3 / both:.1f}x the 33 ms budget of a 30 fps camera)")
+        print(
+            f"render {w}x{h}: RGB {rgb:.1f} ms, RGB+depth {both:.1f} ms per frame "
+            f"({33.3 / both:.1f}x the 33 ms budget of a 30 fps camera)"
+        )
     world.close()
 
 

@@ -41,11 +41,13 @@ from lerobot_fold.sim.env import FoldEnv
 def board_frame_act(k: np.ndarray, board):
     """``act`` for `score_episodes`: the board-frame deltas ``k`` [T, 7] sent through ``board`` (T_base_board)
     at the plate's current quaternion, as the board-frame policy sends them."""
+
     def act(env: FoldEnv, t: int, memory: dict) -> np.ndarray:
         if t >= len(k):
             return np.zeros(ACTION_DIM, np.float32)
         plate = env.world.in_base(env.world.plate_pose()).quat  # the agent_pos entry the policy reads
         return (frame_to_base(board, plate) @ k[t]).astype(np.float32)
+
     return act
 
 
@@ -55,7 +57,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="the training run's first world (base frame)")
     parser.add_argument("--eval_seed", type=int, default=1000)
     parser.add_argument("--episodes", type=int, default=8)
-    parser.add_argument("--work", type=Path, default=None, help="default: outputs/benchmarks/video_init_<task>")
+    parser.add_argument(
+        "--work", type=Path, default=None, help="default: outputs/benchmarks/video_init_<task>"
+    )
     parser.add_argument("--output", type=Path, default=None)
     args = parser.parse_args()
     from lerobot_policy_stg_pilqr.train import FoldTrainConfig, encoded_demonstration
@@ -66,29 +70,44 @@ def main() -> None:
     demo = DemoGraph.from_dataset(repo_id, root, 0, task=args.task)
     std = np.full(ACTION_DIM, 0.003)
     imitation = dict(init="video", quat_reference=demo.quat_reference(), approach_anchors=True)
-    first = fold_imitation(demo, std, seed=args.seed, action_frame="board", **imitation)  # one reset, both frames
+    first = fold_imitation(
+        demo, std, seed=args.seed, action_frame="board", **imitation
+    )  # one reset, both frames
     k_base, k_board = replace(first, action_frame="base").initial().k, first.initial().k
     rows = []
     for seed in range(args.eval_seed, args.eval_seed + args.episodes):
         own = fold_imitation(demo, std, seed=seed, action_frame="board", **imitation)
-        acts = {"base": lambda env, t, memory: (k_base[t] if t < len(k_base) else np.zeros(ACTION_DIM)).astype(
-                    np.float32),
-                "board": board_frame_act(k_board, own.board_pose),
-                "replanned": board_frame_act(own.initial().k, own.board_pose)}
+        acts = {
+            "base": lambda env, t, memory: (k_base[t] if t < len(k_base) else np.zeros(ACTION_DIM)).astype(
+                np.float32
+            ),
+            "board": board_frame_act(k_board, own.board_pose),
+            "replanned": board_frame_act(own.initial().k, own.board_pose),
+        }
         for frame, act in acts.items():
             (episode,) = score_episodes(args.task, [seed], act, desc=f"{frame}/{seed}")
             rows.append({"action_frame": frame, **episode})
     summary = {}
     for frame in ("base", "board", "replanned"):
         mine = [r for r in rows if r["action_frame"] == frame]
-        summary[frame] = {"success": sum(r["success"] for r in mine),
-                          "approaching": sum(r["approaching"] for r in mine), "episodes": len(mine)}
-    report = {"task": args.task, "seeds": [args.eval_seed, args.eval_seed + args.episodes - 1],
-              "summary": summary, "episodes": rows, "wall_time_s": round(time.perf_counter() - t0, 1)}
+        summary[frame] = {
+            "success": sum(r["success"] for r in mine),
+            "approaching": sum(r["approaching"] for r in mine),
+            "episodes": len(mine),
+        }
+    report = {
+        "task": args.task,
+        "seeds": [args.eval_seed, args.eval_seed + args.episodes - 1],
+        "summary": summary,
+        "episodes": rows,
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+    }
     print(json.dumps(summary))
-    print(f"board frame folds {summary['board']['success']}/{args.episodes}, base frame "
-          f"{summary['base']['success']}/{args.episodes}, replanned {summary['replanned']['success']}/"
-          f"{args.episodes} ({report['wall_time_s']} s)")
+    print(
+        f"board frame folds {summary['board']['success']}/{args.episodes}, base frame "
+        f"{summary['base']['success']}/{args.episodes}, replanned {summary['replanned']['success']}/"
+        f"{args.episodes} ({report['wall_time_s']} s)"
+    )
     output = args.output or work / "video_init_frames.json"
     output.parent.mkdir(parents=True, exist_ok=True)
     output.write_text(json.dumps(report, indent=1))

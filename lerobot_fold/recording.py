@@ -39,16 +39,28 @@ def dataset_features(cameras: tuple[str, ...], width: int, height: int, depth: b
     }
     for cam in cameras:
         features[f"observation.images.{cam}"] = {
-            "dtype": "video", "shape": (height, width, 3), "names": ["height", "width", "channels"]}
+            "dtype": "video",
+            "shape": (height, width, 3),
+            "names": ["height", "width", "channels"],
+        }
         if depth:
             features[f"observation.depth.{cam}"] = {
-                "dtype": "video", "shape": (height, width, 1), "names": ["height", "width", "channels"],
-                "info": {"is_depth_map": True}}
+                "dtype": "video",
+                "shape": (height, width, 1),
+                "names": ["height", "width", "channels"],
+                "info": {"is_depth_map": True},
+            }
         # named as lerobot-record names a robot's (`lerobot_fold.sim.record_hook.split_calibration`)
-        features[f"observation.intrinsics.{cam}"] = {"dtype": "float32", "shape": (len(INTRINSICS_NAMES),),
-                                                     "names": [f"{cam}.{n}" for n in INTRINSICS_NAMES]}
-        features[f"observation.extrinsics.{cam}"] = {"dtype": "float32", "shape": (len(POSE_NAMES),),
-                                                     "names": [f"{cam}.{n}" for n in POSE_NAMES]}
+        features[f"observation.intrinsics.{cam}"] = {
+            "dtype": "float32",
+            "shape": (len(INTRINSICS_NAMES),),
+            "names": [f"{cam}.{n}" for n in INTRINSICS_NAMES],
+        }
+        features[f"observation.extrinsics.{cam}"] = {
+            "dtype": "float32",
+            "shape": (len(POSE_NAMES),),
+            "names": [f"{cam}.{n}" for n in POSE_NAMES],
+        }
     return features
 
 
@@ -81,8 +93,11 @@ class RecordingSpec:
 def _frame(env: FoldEnv, obs: dict, action: np.ndarray, depth: bool) -> dict:
     w = env.world
     K = w.intrinsics()
-    frame = {"observation.state": obs["agent_pos"].astype(np.float32), "action": action.astype(np.float32),
-             "task": env.task_description}
+    frame = {
+        "observation.state": obs["agent_pos"].astype(np.float32),
+        "action": action.astype(np.float32),
+        "task": env.task_description,
+    }
     for cam in env.cameras:
         frame[f"observation.images.{cam}"] = obs["pixels"][cam]
         if depth:
@@ -98,13 +113,24 @@ def record_expert_dataset(spec: RecordingSpec):
     """Record ``spec.episodes`` expert folds into a new dataset at ``spec.root`` (which must not exist)."""
     from lerobot.datasets import LeRobotDataset
 
-    env = FoldEnv(task=spec.task, garment=spec.garment, embodiment=spec.embodiment, seed=spec.seed0,
-                  cameras=spec.cameras, image_width=spec.image_width, image_height=spec.image_height,
-                  depth=spec.depth)
-    ds = LeRobotDataset.create(spec.repo_id, fps=env.metadata["render_fps"],
-                               features=dataset_features(env.cameras, spec.image_width, spec.image_height, spec.depth),
-                               root=spec.root, robot_type="ur5_sim" if spec.embodiment == "robot" else "fold_demonstrator",
-                               use_videos=True)
+    env = FoldEnv(
+        task=spec.task,
+        garment=spec.garment,
+        embodiment=spec.embodiment,
+        seed=spec.seed0,
+        cameras=spec.cameras,
+        image_width=spec.image_width,
+        image_height=spec.image_height,
+        depth=spec.depth,
+    )
+    ds = LeRobotDataset.create(
+        spec.repo_id,
+        fps=env.metadata["render_fps"],
+        features=dataset_features(env.cameras, spec.image_width, spec.image_height, spec.depth),
+        root=spec.root,
+        robot_type="ur5_sim" if spec.embodiment == "robot" else "fold_demonstrator",
+        use_videos=True,
+    )
     try:
         for k in range(spec.episodes):
             seed = spec.seed0 + k
@@ -118,8 +144,13 @@ def record_expert_dataset(spec: RecordingSpec):
                     break
             with kept_scheduling():  # SVT-AV1 leaves root on SCHED_FIFO
                 ds.save_episode()
-            logging.info("episode %d (seed %d): success=%s, %d frames", k, seed, info["is_success"],
-                         ds.meta.total_frames)
+            logging.info(
+                "episode %d (seed %d): success=%s, %d frames",
+                k,
+                seed,
+                info["is_success"],
+                ds.meta.total_frames,
+            )
     finally:
         ds.finalize()
         env.close()

@@ -47,6 +47,7 @@ def _cli_call(module: str, argv: list[str]):
             raise SystemExit(f"{exc.code}: {err.getvalue().strip()}") from None
         finally:
             sys.argv = old
+
     return call
 
 
@@ -67,8 +68,14 @@ def rows() -> list[tuple[str, str, str, str]]:
             except SystemExit as exc:
                 status, _, message = str(exc.code).partition(": ")
                 kind = f"exit {status}"
-            out.append(("CLI", f"{module.split('.')[-1]} {' '.join(argv).replace(str(tmp), '<tmp>')}", kind,
-                        message.replace(str(tmp), "<tmp>")))
+            out.append(
+                (
+                    "CLI",
+                    f"{module.split('.')[-1]} {' '.join(argv).replace(str(tmp), '<tmp>')}",
+                    kind,
+                    message.replace(str(tmp), "<tmp>"),
+                )
+            )
         pristine = test_dataset_errors.make_pristine(tmp / "pristine")
         for name, damage, _, _ in test_dataset_errors.DAMAGE:
             root = tmp / "dataset"

@@ -65,8 +65,9 @@ def ordinary_scheduling(request):
     if found:
         import warnings
 
-        warnings.warn(f"{request.node.nodeid} left the test process on {found}; reset to SCHED_OTHER",
-                      stacklevel=1)
+        warnings.warn(
+            f"{request.node.nodeid} left the test process on {found}; reset to SCHED_OTHER", stacklevel=1
+        )
 
 
 @pytest.fixture(scope="module")
@@ -105,8 +106,18 @@ def synthetic_graph():
         for k, age in enumerate(ages):
             ee = np.array([[0.01 * k, 0.1, 0.3 - 0.01 * k]])
             flags = rng.random((1, 16)) > 0.5
-            frames.append(GraphFrame(0.1 * k, ee, [[1.0, 0, 0, 0]], board + 0.001 * k, BOARD_IDS, np.zeros((4, 3)),
-                                     flags=flags, ee_age=[age]))
+            frames.append(
+                GraphFrame(
+                    0.1 * k,
+                    ee,
+                    [[1.0, 0, 0, 0]],
+                    board + 0.001 * k,
+                    BOARD_IDS,
+                    np.zeros((4, 3)),
+                    flags=flags,
+                    ee_age=[age],
+                )
+            )
         return SpatioTemporalGraph(tuple(frames))
 
     return _synthetic_graph

@@ -36,8 +36,21 @@ ALLOWED = {
     "recording": {"sim", "geometry", "utils"},
     "evaluation": {"sim", "stg", "learn", "baselines", "recording", "geometry", "utils"},
     "baselines": {"perception", "geometry", "utils"},
-    "cli": {"sim", "stg", "evaluation", "learn", "baselines", "perception", "classify", "descriptor", "renders", "recording", "geometry", "utils",
-            "lerobot_fold"},
+    "cli": {
+        "sim",
+        "stg",
+        "evaluation",
+        "learn",
+        "baselines",
+        "perception",
+        "classify",
+        "descriptor",
+        "renders",
+        "recording",
+        "geometry",
+        "utils",
+        "lerobot_fold",
+    },
     "lerobot_fold": {"utils"},  # the package root: gym registration, and LeRobot's log filter (utils.logs)
 }
 # Never the simulator (the design card's rule for the graph, perception and the real robot).
@@ -57,8 +70,9 @@ def _imports(path: Path) -> set[str]:
             found |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                package = (_module_name(path) if path.name == "__init__.py"
-                           else _module_name(path).rsplit(".", 1)[0])
+                package = (
+                    _module_name(path) if path.name == "__init__.py" else _module_name(path).rsplit(".", 1)[0]
+                )
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 module = ".".join(base + ([node.module] if node.module else []))
             else:
@@ -95,7 +109,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state and (cycle := visit(nxt, path)):
                 return cycle
         path.pop()
@@ -137,7 +151,9 @@ def layer_tables(markdown: str) -> list[dict[str, set[str]]]:
     parenthesised remark ignored). A row may name several subpackages in its first column."""
     tables, table = [], None
     for line in markdown.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.lstrip().startswith("|") else None
+        cells = (
+            [c.strip() for c in line.strip().strip("|").split("|")] if line.lstrip().startswith("|") else None
+        )
         if cells is None:
             table = None
         elif cells[0] == "subpackage" and cells[-1].startswith("imports (within"):
@@ -147,7 +163,9 @@ def layer_tables(markdown: str) -> list[dict[str, set[str]]]:
             names = re.findall(r"`([^`]+)`", cells[0])
             column = re.sub(r"\([^)]*\)", "", cells[-1])
             imports = set(re.findall(r"`([^`]+)`", column))
-            assert names and (imports or column.strip() == "nothing"), f"a layer row that says no subpackage: {line}"
+            assert names and (imports or column.strip() == "nothing"), (
+                f"a layer row that says no subpackage: {line}"
+            )
             for name in names:
                 assert name not in table, f"{name} has two rows"
                 table[name] = imports
@@ -155,8 +173,10 @@ def layer_tables(markdown: str) -> list[dict[str, set[str]]]:
 
 
 def test_layer_tables_read_rows_and_ignore_remarks():
-    text = ("| subpackage | holds | imports (within `lerobot_fold`) |\n| --- | --- | --- |\n"
-            "| `a` | the `x` | nothing |\n| `b`, `c` | y | `a` (its `z`), `d` |\n\n| other | table |\n")
+    text = (
+        "| subpackage | holds | imports (within `lerobot_fold`) |\n| --- | --- | --- |\n"
+        "| `a` | the `x` | nothing |\n| `b`, `c` | y | `a` (its `z`), `d` |\n\n| other | table |\n"
+    )
     assert layer_tables(text) == [{"a": set(), "b": {"a", "d"}, "c": {"a", "d"}}]
     with pytest.raises(AssertionError):
         layer_tables("| subpackage | imports (within `lerobot_fold`) |\n| --- | --- |\n| `a` | any |\n")
@@ -170,9 +190,13 @@ def test_the_architecture_docs_table_is_the_layer_rule():
     documented = tables[0]
     assert set(documented) == set(ALLOWED) - {"lerobot_fold"}, (
         f"rows missing: {sorted(set(ALLOWED) - {'lerobot_fold'} - set(documented))}, "
-        f"rows not in ALLOWED: {sorted(set(documented) - set(ALLOWED))}")
-    wrong = {name: {"docs": sorted(documented[name]), "ALLOWED": sorted(ALLOWED[name])}
-             for name in documented if documented[name] != ALLOWED[name]}
+        f"rows not in ALLOWED: {sorted(set(documented) - set(ALLOWED))}"
+    )
+    wrong = {
+        name: {"docs": sorted(documented[name]), "ALLOWED": sorted(ALLOWED[name])}
+        for name in documented
+        if documented[name] != ALLOWED[name]
+    }
     assert not wrong, f"docs/architecture.md disagrees with ALLOWED: {wrong}"
     for readme_table in layer_tables((ROOT / "README.md").read_text()):
         assert readme_table == documented, "README.md's layer table differs from docs/architecture.md's"
@@ -186,8 +210,9 @@ def test_the_core_imports_no_plugin_and_only_the_simulator_imports_mujoco():
             offenders["plugin"].append(module)
         if any(i == "mujoco" or i.startswith("mujoco.") for i in imported) and _layer(module) != "sim":
             offenders["mujoco"].append(module)
-        if _layer(module) in SIMULATOR_FREE and any(_layer(i) == "sim" for i in imported
-                                                    if i.startswith("lerobot_fold.")):
+        if _layer(module) in SIMULATOR_FREE and any(
+            _layer(i) == "sim" for i in imported if i.startswith("lerobot_fold.")
+        ):
             offenders["sim"].append(module)
     assert offenders == {"plugin": [], "mujoco": [], "sim": []}
 
@@ -214,33 +239,41 @@ _NO_GL = textwrap.dedent("""
 
 def _run(code: str) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-    return subprocess.run([sys.executable, "-c", _NO_GL + textwrap.dedent(code)], capture_output=True,
-                          text=True, timeout=300, env=env)
+    return subprocess.run(
+        [sys.executable, "-c", _NO_GL + textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
 
 
-@pytest.mark.parametrize("code", [
-    # the gym id and nothing else: no simulator, no GL choice
-    """
+@pytest.mark.parametrize(
+    "code",
+    [
+        # the gym id and nothing else: no simulator, no GL choice
+        """
     import os, sys, gymnasium, lerobot_fold
     assert "lerobot_fold/Fold-v0" in gymnasium.registry
     assert "MUJOCO_GL" not in os.environ, os.environ.get("MUJOCO_GL")
     assert not [m for m in sys.modules if m.startswith(("lerobot_fold.sim", "mujoco", "torch"))]
     """,
-    # the real arm's driver on a machine without any GL library
-    """
+        # the real arm's driver on a machine without any GL library
+        """
     import os, sys, lerobot_robot_ur5
     from lerobot_robot_ur5 import UR5, UR5Config
     assert not [m for m in sys.modules if m.startswith(("lerobot_fold.sim", "mujoco"))]
     assert "MUJOCO_GL" not in os.environ
     """,
-    # the simulator-free floor, perception, the classifier and the graph
-    """
+        # the simulator-free floor, perception, the classifier and the graph
+        """
     import sys
     import lerobot_fold.geometry.kinematics, lerobot_fold.perception.tool_pose
     import lerobot_fold.classify.classifier, lerobot_fold.stg
     assert not [m for m in sys.modules if m.startswith(("lerobot_fold.sim", "mujoco"))]
     """,
-])
+    ],
+)
 def test_imports_need_no_gl_and_have_no_side_effects(code):
     result = _run(code)
     assert result.returncode == 0, result.stderr[-2000:]

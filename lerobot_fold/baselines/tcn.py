@@ -60,11 +60,18 @@ class TCNConfig:
     image_width: int = 128
 
     def __post_init__(self):
-        require_at_least("TCNConfig", 1, embedding_dim=self.embedding_dim, image_height=self.image_height,
-                         image_width=self.image_width)
+        require_at_least(
+            "TCNConfig",
+            1,
+            embedding_dim=self.embedding_dim,
+            image_height=self.image_height,
+            image_width=self.image_width,
+        )
         if not self.trunk_channels or len(self.head_channels) != 2:
-            raise ValueError(f"TCNConfig: trunk_channels={self.trunk_channels} must not be empty and "
-                             f"head_channels={self.head_channels} must hold two widths")
+            raise ValueError(
+                f"TCNConfig: trunk_channels={self.trunk_channels} must not be empty and "
+                f"head_channels={self.head_channels} must hold two widths"
+            )
 
 
 class TCN(nn.Module):
@@ -75,12 +82,17 @@ class TCN(nn.Module):
         self.config = config = config or TCNConfig()
         layers, width = [], 3
         for out in config.trunk_channels:
-            layers += [nn.Conv2d(width, out, 3, stride=2, padding=1), nn.GroupNorm(8 if out % 8 == 0 else 1, out),
-                       nn.ReLU(inplace=True)]
+            layers += [
+                nn.Conv2d(width, out, 3, stride=2, padding=1),
+                nn.GroupNorm(8 if out % 8 == 0 else 1, out),
+                nn.ReLU(inplace=True),
+            ]
             width = out
         self.trunk = nn.Sequential(*layers)
         c1, c2 = config.head_channels
-        self.head = nn.Sequential(nn.Conv2d(width, c1, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(c1, c2, 3, padding=1))
+        self.head = nn.Sequential(
+            nn.Conv2d(width, c1, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(c1, c2, 3, padding=1)
+        )
         self.fc = nn.Linear(2 * c2, config.embedding_dim)
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
@@ -91,8 +103,13 @@ class TCN(nn.Module):
         return self.fc(spatial_softmax(self.head(self.trunk(x))))
 
 
-def tcn_reward(z_demo: np.ndarray | torch.Tensor, z_robot: np.ndarray | torch.Tensor,
-               alpha: float = ALPHA, beta: float = BETA, gamma: float = GAMMA):
+def tcn_reward(
+    z_demo: np.ndarray | torch.Tensor,
+    z_robot: np.ndarray | torch.Tensor,
+    alpha: float = ALPHA,
+    beta: float = BETA,
+    gamma: float = GAMMA,
+):
     """R_t = -alpha ||z_E - z_R||^2 - beta sqrt(gamma + ||z_E - z_R||^2) over the last axis (the TCN
     imitation reward as the paper sets it); the cost is -R."""
     lib = torch if isinstance(z_demo, torch.Tensor) else np
@@ -100,15 +117,18 @@ def tcn_reward(z_demo: np.ndarray | torch.Tensor, z_robot: np.ndarray | torch.Te
     return -alpha * d2 - beta * lib.sqrt(gamma + d2)
 
 
-def sample_triplets(videos: list[np.ndarray], batch: int, min_gap: int, rng: np.random.Generator
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sample_triplets(
+    videos: list[np.ndarray], batch: int, min_gap: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(anchors, positives, negatives) [batch, 3, H, W] uint8 from multi-view episodes ``videos``
     (each [T, V, 3, H, W], V >= 2 synchronised views): the anchor and positive share an instant in two
     different views, the negative is the anchor's view ``min_gap`` or more frames away."""
     usable = [v for v in videos if v.shape[0] > min_gap and v.shape[1] >= 2]
     if not usable:
-        raise ValueError(f"no episode has two views and more than min_gap={min_gap} frames: record each with "
-                         "two cameras (time-contrastive training needs synchronised viewpoints)")
+        raise ValueError(
+            f"no episode has two views and more than min_gap={min_gap} frames: record each with "
+            "two cameras (time-contrastive training needs synchronised viewpoints)"
+        )
     out = [], [], []
     for _ in range(batch):
         video = usable[rng.integers(len(usable))]
@@ -138,8 +158,13 @@ class TCNTrainConfig:
         require_at_least("TCNTrainConfig", 1, steps=self.steps, batch=self.batch, min_gap=self.min_gap)
 
 
-def train_tcn(videos: list[np.ndarray], config: TCNTrainConfig, model: TCN | None = None, progress: bool = True,
-              device: str = "cpu") -> tuple[TCN, list[float]]:
+def train_tcn(
+    videos: list[np.ndarray],
+    config: TCNTrainConfig,
+    model: TCN | None = None,
+    progress: bool = True,
+    device: str = "cpu",
+) -> tuple[TCN, list[float]]:
     """Fit ``model`` (a new `TCN` by default) to the multi-view episodes ``videos`` with the
     time-contrastive triplet loss; returns it and the loss per step. A non-finite loss stops with an
     error naming the step."""
@@ -149,10 +174,15 @@ def train_tcn(videos: list[np.ndarray], config: TCNTrainConfig, model: TCN | Non
     loss_fn = nn.TripletMarginLoss(margin=config.margin)
     rng, losses = np.random.default_rng(config.seed), []
     for step in tqdm(range(config.steps), desc="TCN", disable=not progress):
-        a, p, n = (torch.as_tensor(x, device=device) for x in sample_triplets(videos, config.batch, config.min_gap, rng))
+        a, p, n = (
+            torch.as_tensor(x, device=device)
+            for x in sample_triplets(videos, config.batch, config.min_gap, rng)
+        )
         loss = loss_fn(model(a), model(p), model(n))
         if not torch.isfinite(loss):
-            raise FloatingPointError(f"TCN training: the triplet loss is {loss.item()} at step {step}; lower --lr")
+            raise FloatingPointError(
+                f"TCN training: the triplet loss is {loss.item()} at step {step}; lower --lr"
+            )
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -164,7 +194,10 @@ def train_tcn(videos: list[np.ndarray], config: TCNTrainConfig, model: TCN | Non
 def embed(model: TCN, frames: np.ndarray, batch: int = 64, device: str = "cpu") -> np.ndarray:
     """Embeddings [T, D] of frames [T, 3, H, W] (uint8)."""
     model = model.to(device).eval()
-    out = [model(torch.as_tensor(frames[i:i + batch], device=device)).cpu().numpy() for i in range(0, len(frames), batch)]
+    out = [
+        model(torch.as_tensor(frames[i : i + batch], device=device)).cpu().numpy()
+        for i in range(0, len(frames), batch)
+    ]
     return np.concatenate(out) if out else np.zeros((0, model.config.embedding_dim), np.float32)
 
 
@@ -174,7 +207,9 @@ def phase_error(distance: np.ndarray) -> float:
     (0: aligned; about 1/3 for a representation that carries no time)."""
     n, m = distance.shape
     if n < 2 or m < 2:
-        raise ValueError(f"alignment needs two frames or more on each side (demonstration {n}, execution {m})")
+        raise ValueError(
+            f"alignment needs two frames or more on each side (demonstration {n}, execution {m})"
+        )
     nearest = np.argmin(distance, axis=0)
     return float(np.abs(nearest / (n - 1) - np.arange(m) / (m - 1)).mean())
 
@@ -190,7 +225,10 @@ def save_tcn(model: TCN, folder: Path) -> Path:
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    save_file({k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}, folder / "model.safetensors")
+    save_file(
+        {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
+        folder / "model.safetensors",
+    )
     (folder / "tcn_config.json").write_text(json.dumps(asdict(model.config), indent=1))
     return folder
 
@@ -201,8 +239,10 @@ def load_tcn(folder: Path) -> TCN:
 
     path = Path(folder)
     if not (path / "model.safetensors").exists() or not (path / "tcn_config.json").exists():
-        raise FileNotFoundError(f"{path} holds no TCN (model.safetensors and tcn_config.json): run "
-                                "lerobot-fold-tcn train --output_dir=... first")
+        raise FileNotFoundError(
+            f"{path} holds no TCN (model.safetensors and tcn_config.json): run "
+            "lerobot-fold-tcn train --output_dir=... first"
+        )
     config = json.loads((path / "tcn_config.json").read_text())
     model = TCN(TCNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}))
     model.load_state_dict(load_file(path / "model.safetensors"))
@@ -213,9 +253,15 @@ def shipped_tcn(task: str) -> Path:
     """The TCN weights shipped for the fold ``task``; FileNotFoundError naming how to make them."""
     folder = SHIPPED_WEIGHTS / task
     if not (folder / "model.safetensors").exists():
-        have = sorted(p.name for p in SHIPPED_WEIGHTS.iterdir() if p.is_dir()) if SHIPPED_WEIGHTS.exists() else []
-        raise FileNotFoundError(f"no TCN weights ship for {task} (shipped: {have}): record and train them with "
-                                f"lerobot-fold-tcn record --task={task} --root=data/tcn_{task} and lerobot-fold-tcn "
-                                f"train --root=data/tcn_{task} --output_dir=<folder>, then pass "
-                                "--tcn_model=<folder> to lerobot-fold-train")
+        have = (
+            sorted(p.name for p in SHIPPED_WEIGHTS.iterdir() if p.is_dir())
+            if SHIPPED_WEIGHTS.exists()
+            else []
+        )
+        raise FileNotFoundError(
+            f"no TCN weights ship for {task} (shipped: {have}): record and train them with "
+            f"lerobot-fold-tcn record --task={task} --root=data/tcn_{task} and lerobot-fold-tcn "
+            f"train --root=data/tcn_{task} --output_dir=<folder>, then pass "
+            "--tcn_model=<folder> to lerobot-fold-train"
+        )
     return folder

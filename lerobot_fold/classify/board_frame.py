@@ -40,13 +40,17 @@ class BoardFrameGrid:
     @property
     def shape(self) -> tuple[int, int]:
         """(rows, columns) of the top-down mask."""
-        return (int(round((self.y_range[1] - self.y_range[0]) / self.resolution_m)),
-                int(round((self.x_range[1] - self.x_range[0]) / self.resolution_m)))
+        return (
+            int(round((self.y_range[1] - self.y_range[0]) / self.resolution_m)),
+            int(round((self.x_range[1] - self.x_range[0]) / self.resolution_m)),
+        )
 
     def board_from_pixel(self) -> np.ndarray:
         """3x3 map from homogeneous grid pixels (u, v, 1) to board-plane points (x, y, 1), metres."""
         r = self.resolution_m
-        return np.array([[r, 0.0, self.x_range[0] + r / 2], [0.0, -r, self.y_range[1] - r / 2], [0.0, 0.0, 1.0]])
+        return np.array(
+            [[r, 0.0, self.x_range[0] + r / 2], [0.0, -r, self.y_range[1] - r / 2], [0.0, 0.0, 1.0]]
+        )
 
     def pixel_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """Board-frame x and y (metres) of every grid pixel, each of ``shape``."""
@@ -75,12 +79,16 @@ def board_plane_homography(view: BoardView) -> np.ndarray:
     T = view.T_cam_board.matrix()
     H = view.intrinsics.matrix @ np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]])
     if not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-12:
-        raise ValueError(f"the board plane is degenerate in this camera (T_cam_board={view.T_cam_board}): the camera"
-                         " must see the board's top from above; check the board pose from board tracking")
+        raise ValueError(
+            f"the board plane is degenerate in this camera (T_cam_board={view.T_cam_board}): the camera"
+            " must see the board's top from above; check the board pose from board tracking"
+        )
     return H
 
 
-def mask_in_board_frame(mask: np.ndarray, view: BoardView, grid: BoardFrameGrid = BoardFrameGrid()) -> np.ndarray:
+def mask_in_board_frame(
+    mask: np.ndarray, view: BoardView, grid: BoardFrameGrid = BoardFrameGrid()
+) -> np.ndarray:
     """The garment ``mask`` (H x W bool, the camera's image) warped onto the board plane: bool ``grid.shape``.
 
     Each grid pixel takes the mask value where its board-plane point projects (nearest pixel); points
@@ -89,21 +97,28 @@ def mask_in_board_frame(mask: np.ndarray, view: BoardView, grid: BoardFrameGrid 
     m = np.asarray(mask)
     K = view.intrinsics
     if m.ndim != 2 or m.shape != (K.height, K.width):
-        raise ValueError(f"mask has shape {m.shape}, the camera's intrinsics are for {K.height} x {K.width} images;"
-                         " pass the mask of the image these intrinsics describe (or CameraIntrinsics.scaled)")
+        raise ValueError(
+            f"mask has shape {m.shape}, the camera's intrinsics are for {K.height} x {K.width} images;"
+            " pass the mask of the image these intrinsics describe (or CameraIntrinsics.scaled)"
+        )
     H = board_plane_homography(view) @ grid.board_from_pixel()
     rows, cols = grid.shape
-    top = cv2.warpPerspective(m.astype(np.uint8), H, (cols, rows), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP)
+    top = cv2.warpPerspective(
+        m.astype(np.uint8), H, (cols, rows), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP
+    )
     x, y = grid.pixel_centres()
-    depth = (view.T_cam_board.matrix()[2, :] @ np.stack([x.ravel(), y.ravel(), 0 * x.ravel(), 1 + 0 * x.ravel()]))
+    depth = view.T_cam_board.matrix()[2, :] @ np.stack(
+        [x.ravel(), y.ravel(), 0 * x.ravel(), 1 + 0 * x.ravel()]
+    )
     return (top > 0) & (depth.reshape(rows, cols) > 0)
 
 
 BOARD_FEATURES = ("share_left", "share_right", "share_bottom", "area", "x_low", "x_high", "y_low", "y_high")
 
 
-def board_region_features(board_mask: np.ndarray, grid: BoardFrameGrid = BoardFrameGrid(),
-                          board: BoardGeometry = BoardGeometry()) -> np.ndarray:
+def board_region_features(
+    board_mask: np.ndarray, grid: BoardFrameGrid = BoardFrameGrid(), board: BoardGeometry = BoardGeometry()
+) -> np.ndarray:
     """Where the garment lies on the board, from its top-down mask (``grid.shape`` bool); 8 floats.
 
     The shares of its area over the left, right and bottom (front) hinged panels, its area in units of
@@ -112,8 +127,10 @@ def board_region_features(board_mask: np.ndarray, grid: BoardFrameGrid = BoardFr
     """
     m = np.asarray(board_mask, bool)
     if m.shape != grid.shape:
-        raise ValueError(f"board mask has shape {m.shape}, the board-frame grid is {grid.shape}: warp the camera's "
-                         "mask with mask_in_board_frame first")
+        raise ValueError(
+            f"board mask has shape {m.shape}, the board-frame grid is {grid.shape}: warp the camera's "
+            "mask with mask_in_board_frame first"
+        )
     x_all, y_all = grid.pixel_centres()
     x, y = x_all[m], y_all[m]
     if len(x) == 0:
@@ -122,7 +139,9 @@ def board_region_features(board_mask: np.ndarray, grid: BoardFrameGrid = BoardFr
     area = len(x) * grid.resolution_m**2 / (board.middle_width * board.middle_depth)
     x_low, x_high = np.percentile(x, [2, 98])
     y_low, y_high = np.percentile(y, [2, 98])
-    return np.array([np.mean(x < -side), np.mean(x > side), np.mean(y < 0.0), area, x_low, x_high, y_low, y_high])
+    return np.array(
+        [np.mean(x < -side), np.mean(x > side), np.mean(y < 0.0), area, x_low, x_high, y_low, y_high]
+    )
 
 
 N_STATE_FEATURES = 67 + len(BOARD_FEATURES)

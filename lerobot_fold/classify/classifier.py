@@ -74,19 +74,22 @@ class SVCConfig:
         require_positive(owner, C=self.C)
         if isinstance(self.gamma, str):
             if self.gamma not in GAMMAS:
-                raise ValueError(f"{owner}.gamma={self.gamma!r} is not one of {', '.join(GAMMAS)} "
-                                 "or a number > 0")
+                raise ValueError(
+                    f"{owner}.gamma={self.gamma!r} is not one of {', '.join(GAMMAS)} or a number > 0"
+                )
         else:
             require_positive(owner, gamma=self.gamma)
         require_choice(f"{owner}.kernel", self.kernel, KERNELS)
         require_choice(f"{owner}.class_weight", self.class_weight, ("balanced", None))
         require_non_negative(owner, board_weight=self.board_weight)
-        require_nonempty(owner, C_grid=self.C_grid, gamma_grid=self.gamma_grid,
-                         board_weight_grid=self.board_weight_grid)
+        require_nonempty(
+            owner, C_grid=self.C_grid, gamma_grid=self.gamma_grid, board_weight_grid=self.board_weight_grid
+        )
         require_positive(owner, **{f"C_grid[{k}]": c for k, c in enumerate(self.C_grid)})
         require_positive(owner, **{f"gamma_grid[{k}]": g for k, g in enumerate(self.gamma_grid)})
-        require_non_negative(owner,
-                             **{f"board_weight_grid[{k}]": w for k, w in enumerate(self.board_weight_grid)})
+        require_non_negative(
+            owner, **{f"board_weight_grid[{k}]": w for k, w in enumerate(self.board_weight_grid)}
+        )
         require_at_least(owner, 2, cv_folds=self.cv_folds)  # GroupKFold splits in two at least
 
 
@@ -97,27 +100,42 @@ def weigh_columns(X: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 def feature_weights(board_weight: float) -> np.ndarray:
     w = np.ones(N_STATE_FEATURES)
-    w[N_STATE_FEATURES - len(BOARD_FEATURES):] = board_weight
+    w[N_STATE_FEATURES - len(BOARD_FEATURES) :] = board_weight
     return w
 
 
 def make_model(config: "SVCConfig") -> Pipeline:
     """One fold's ``StandardScaler -> board-feature weighting -> SVC`` pipeline."""
     weigh = FunctionTransformer(weigh_columns, kw_args={"weights": feature_weights(config.board_weight)})
-    return make_pipeline(StandardScaler(), weigh, SVC(C=config.C, gamma=config.gamma, kernel=config.kernel,
-                                                      class_weight=config.class_weight))
+    return make_pipeline(
+        StandardScaler(),
+        weigh,
+        SVC(C=config.C, gamma=config.gamma, kernel=config.kernel, class_weight=config.class_weight),
+    )
 
 
 class ClothingStateClassifier:
     """Per-fold binary SVCs on the 75 state features of a garment's top-down mask (on ``grid``)."""
 
-    def __init__(self, models: dict[str, Pipeline], config: SVCConfig = SVCConfig(), meta: dict | None = None,
-                 grid: BoardFrameGrid = BoardFrameGrid()):
+    def __init__(
+        self,
+        models: dict[str, Pipeline],
+        config: SVCConfig = SVCConfig(),
+        meta: dict | None = None,
+        grid: BoardFrameGrid = BoardFrameGrid(),
+    ):
         self.models, self.config, self.meta, self.grid = models, config, meta or {}, grid
 
     @classmethod
-    def fit(cls, features: np.ndarray, folds: np.ndarray, labels: np.ndarray, config: SVCConfig = SVCConfig(),
-            meta: dict | None = None, groups: np.ndarray | None = None) -> "ClothingStateClassifier":
+    def fit(
+        cls,
+        features: np.ndarray,
+        folds: np.ndarray,
+        labels: np.ndarray,
+        config: SVCConfig = SVCConfig(),
+        meta: dict | None = None,
+        groups: np.ndarray | None = None,
+    ) -> "ClothingStateClassifier":
         """Train one SVC per fold from `state_features` (N x 75), the fold each sample follows, and correct/wrong labels.
 
         ``groups`` (e.g. the session seed per sample) enables the grouped hyper-parameter search.
@@ -125,7 +143,9 @@ class ClothingStateClassifier:
         X = _require_features(features)
         folds, labels = np.asarray(folds), np.asarray(labels, bool)
         if not (len(folds) == len(labels) == len(X)):
-            raise ValueError(f"features ({len(X)}), folds ({len(folds)}) and labels ({len(labels)}) differ in length")
+            raise ValueError(
+                f"features ({len(X)}), folds ({len(folds)}) and labels ({len(labels)}) differ in length"
+            )
         models, chosen = {}, {}
         for fold in TASKS:
             sel = folds == fold
@@ -133,20 +153,33 @@ class ClothingStateClassifier:
                 continue
             y = labels[sel]
             if y.all() or not y.any():
-                raise ValueError(f"{fold}: the training data holds only {'correct' if y.all() else 'wrong'} states; "
-                                 "an SVC needs both (render wrong folds too)")
+                raise ValueError(
+                    f"{fold}: the training data holds only {'correct' if y.all() else 'wrong'} states; "
+                    "an SVC needs both (render wrong folds too)"
+                )
             pipe = make_model(config)
-            if config.search and groups is not None and len(np.unique(np.asarray(groups)[sel])) >= config.cv_folds:
-                grid = {"svc__C": list(config.C_grid), "svc__gamma": list(config.gamma_grid),
-                        "functiontransformer__kw_args": [{"weights": feature_weights(w)}
-                                                         for w in config.board_weight_grid]}
+            if (
+                config.search
+                and groups is not None
+                and len(np.unique(np.asarray(groups)[sel])) >= config.cv_folds
+            ):
+                grid = {
+                    "svc__C": list(config.C_grid),
+                    "svc__gamma": list(config.gamma_grid),
+                    "functiontransformer__kw_args": [
+                        {"weights": feature_weights(w)} for w in config.board_weight_grid
+                    ],
+                }
                 search = GridSearchCV(pipe, grid, cv=GroupKFold(config.cv_folds), scoring="balanced_accuracy")
                 search.fit(X[sel], y, groups=np.asarray(groups)[sel])
                 pipe = search.best_estimator_
                 best = search.best_params_
-                chosen[fold] = {"C": best["svc__C"], "gamma": best["svc__gamma"],
-                                "board_weight": float(best["functiontransformer__kw_args"]["weights"][-1]),
-                                "cv_balanced_accuracy": float(search.best_score_)}
+                chosen[fold] = {
+                    "C": best["svc__C"],
+                    "gamma": best["svc__gamma"],
+                    "board_weight": float(best["functiontransformer__kw_args"]["weights"][-1]),
+                    "cv_balanced_accuracy": float(search.best_score_),
+                }
             else:
                 pipe.fit(X[sel], y)
             models[fold] = pipe
@@ -172,8 +205,10 @@ class ClothingStateClassifier:
         """
         top = mask_in_board_frame(mask, view, self.grid) if view is not None else np.asarray(mask, bool)
         if top.shape != self.grid.shape:
-            raise ValueError(f"mask has shape {top.shape} but no view was given: pass view=BoardView(intrinsics, "
-                             f"T_cam_board) for a camera's mask, or a board-frame mask of shape {self.grid.shape}")
+            raise ValueError(
+                f"mask has shape {top.shape} but no view was given: pass view=BoardView(intrinsics, "
+                f"T_cam_board) for a camera's mask, or a board-frame mask of shape {self.grid.shape}"
+            )
         return bool(self._model(fold).predict(state_features(top, self.grid)[None])[0])
 
     def _model(self, fold: str) -> Pipeline:
@@ -185,11 +220,21 @@ class ClothingStateClassifier:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = path.with_name(f".{path.name}.partial")  # a run stopped mid-write leaves no model
-        joblib.dump({"models": self.models, "config": asdict(self.config), "meta": self.meta,
-                     "n_features": N_STATE_FEATURES, "grid": asdict(self.grid)}, partial)
+        joblib.dump(
+            {
+                "models": self.models,
+                "config": asdict(self.config),
+                "meta": self.meta,
+                "n_features": N_STATE_FEATURES,
+                "grid": asdict(self.grid),
+            },
+            partial,
+        )
         partial.replace(path)
-        path.with_suffix(".json").write_text(json.dumps({"config": asdict(self.config), "grid": asdict(self.grid),
-                                                         **self.meta}, indent=2) + "\n")
+        path.with_suffix(".json").write_text(
+            json.dumps({"config": asdict(self.config), "grid": asdict(self.grid), **self.meta}, indent=2)
+            + "\n"
+        )
         return path
 
     @classmethod
@@ -197,19 +242,27 @@ class ClothingStateClassifier:
         """Load a saved classifier; ``None`` loads the shipped one."""
         path = Path(path) if path is not None else DEFAULT_MODEL
         if not path.is_file():
-            raise FileNotFoundError(f"no clothing-state classifier at {path}; train one with "
-                                    "`lerobot-fold-classifier train --output=PATH`")
+            raise FileNotFoundError(
+                f"no clothing-state classifier at {path}; train one with "
+                "`lerobot-fold-classifier train --output=PATH`"
+            )
         try:
             blob = joblib.load(path)
         except Exception as exc:  # unpickling garbage raises whatever the bytes happen to trigger
-            raise ValueError(f"{path} is not a saved clothing-state classifier ({type(exc).__name__}: {exc}); "
-                             "train one with `lerobot-fold-classifier train --output=PATH`") from None
+            raise ValueError(
+                f"{path} is not a saved clothing-state classifier ({type(exc).__name__}: {exc}); "
+                "train one with `lerobot-fold-classifier train --output=PATH`"
+            ) from None
         if not isinstance(blob, dict) or not {"models", "config", "grid"} <= set(blob):
-            raise ValueError(f"{path} holds a {type(blob).__name__}, not a saved clothing-state classifier; "
-                             "train one with `lerobot-fold-classifier train --output=PATH`")
+            raise ValueError(
+                f"{path} holds a {type(blob).__name__}, not a saved clothing-state classifier; "
+                "train one with `lerobot-fold-classifier train --output=PATH`"
+            )
         if blob.get("n_features") != N_STATE_FEATURES:
-            raise ValueError(f"{path} was trained on {blob.get('n_features')} features, this version computes "
-                             f"{N_STATE_FEATURES}; retrain it with `lerobot-fold-classifier train`")
+            raise ValueError(
+                f"{path} was trained on {blob.get('n_features')} features, this version computes "
+                f"{N_STATE_FEATURES}; retrain it with `lerobot-fold-classifier train`"
+            )
         grid = BoardFrameGrid(**{k: tuple(v) if isinstance(v, list) else v for k, v in blob["grid"].items()})
         return cls(blob["models"], SVCConfig(**blob["config"]), blob.get("meta", {}), grid)
 
@@ -217,7 +270,9 @@ class ClothingStateClassifier:
 def _require_features(features: np.ndarray) -> np.ndarray:
     X = np.asarray(features, dtype=np.float64)
     if X.ndim != 2 or X.shape[1] != N_STATE_FEATURES:
-        raise ValueError(f"features must be N x {N_STATE_FEATURES} (board_frame.state_features per mask), got shape {X.shape}")
+        raise ValueError(
+            f"features must be N x {N_STATE_FEATURES} (board_frame.state_features per mask), got shape {X.shape}"
+        )
     if not np.all(np.isfinite(X)):
         raise ValueError("features contain NaN or inf: an empty or broken mask reached the classifier")
     return X

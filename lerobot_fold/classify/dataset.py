@@ -56,8 +56,12 @@ def session_path(data_dir: Path, garment: str, seed: int, n_views: int) -> Path:
 WIDTH, HEIGHT = 320, 240
 
 
-def session_features(z, grid: BoardFrameGrid = BoardFrameGrid(), board_pose_noise: tuple[float, float] = (0.0, 0.0),
-                     seed: int = 0) -> np.ndarray:
+def session_features(
+    z,
+    grid: BoardFrameGrid = BoardFrameGrid(),
+    board_pose_noise: tuple[float, float] = (0.0, 0.0),
+    seed: int = 0,
+) -> np.ndarray:
     """`state_features` of every stored mask of one session file (an open ``np.load``), in the board's frame.
 
     ``board_pose_noise`` (metres, degrees): each view's board pose is moved by a random in-plane shift
@@ -80,9 +84,15 @@ def session_features(z, grid: BoardFrameGrid = BoardFrameGrid(), board_pose_nois
 LABELS = ("attempt", "simulator")
 
 
-def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path, *,
-                      labels: str = "simulator",
-                      board_pose_noise: tuple[float, float] = (0.0, 0.0)) -> FeatureSet:
+def load_feature_sets(
+    garments: list[str],
+    seeds: list[int],
+    n_views: int,
+    data_dir: str | Path,
+    *,
+    labels: str = "simulator",
+    board_pose_noise: tuple[float, float] = (0.0, 0.0),
+) -> FeatureSet:
     """Features of every (garment, seed) session stored in ``data_dir``.
 
     Sessions are rendered by `lerobot_fold.renders.clothing_sessions.render_sessions` (as
@@ -98,16 +108,21 @@ def load_feature_sets(garments: list[str], seeds: list[int], n_views: int, data_
         for s in seeds:
             path = session_path(Path(data_dir), g, int(s), n_views)
             if not path.exists():
-                raise FileNotFoundError(f"{path} does not exist: render the session first "
-                                        "(`lerobot-fold-classifier train|eval` renders missing sessions)")
+                raise FileNotFoundError(
+                    f"{path} does not exist: render the session first "
+                    "(`lerobot-fold-classifier train|eval` renders missing sessions)"
+                )
             with np.load(path) as z:
                 missing = sorted({"masks", "mask_shape", "T_cam_board", "intrinsics", *META} - set(z.files))
                 if missing:
-                    raise ValueError(f"{path} lacks {missing}: it is not a fold-state session "
-                                     "of this version; delete it and it is rendered again")
-                part = FeatureSet(features=session_features(z, board_pose_noise=board_pose_noise,
-                                                            seed=int(s)),
-                                  **{k: z[k] for k in META})
+                    raise ValueError(
+                        f"{path} lacks {missing}: it is not a fold-state session "
+                        "of this version; delete it and it is rendered again"
+                    )
+                part = FeatureSet(
+                    features=session_features(z, board_pose_noise=board_pose_noise, seed=int(s)),
+                    **{k: z[k] for k in META},
+                )
             if labels == "attempt":
                 part.correct = part.outcome == "correct"
             parts.append(part)

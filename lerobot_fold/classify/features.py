@@ -77,7 +77,7 @@ def clothing_features(mask: np.ndarray, bin_origin: str = "image") -> np.ndarray
     origin = principal_direction(m) if bin_origin == "principal" else 0.0
     v, u = np.nonzero(m)
     cu, cv_ = u.mean(), v.mean()
-    vv, uu = np.mgrid[0:m.shape[0], 0:m.shape[1]]
+    vv, uu = np.mgrid[0 : m.shape[0], 0 : m.shape[1]]
     angle = np.mod(np.arctan2(-(vv - cv_), uu - cu) - origin, 2 * np.pi)
     sector = np.minimum((angle / (2 * np.pi / N_BINS)).astype(int), N_BINS - 1)
     feats: list[float] = []

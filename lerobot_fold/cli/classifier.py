@@ -11,7 +11,6 @@ model plus a JSON summary; ``eval`` reports accuracy on other seeds per fold, ou
 view. ``eval`` without ``--model`` evaluates the shipped model.
 """
 
-
 import json
 import logging
 import sys
@@ -86,8 +85,10 @@ class ClassifierEvalConfig:
     def __post_init__(self):
         _check_sessions(self)
         require_vector("ClassifierEvalConfig", "board_pose_noise", self.board_pose_noise, 2)
-        require_non_negative("ClassifierEvalConfig", **{f"board_pose_noise[{k}]": v
-                                                       for k, v in enumerate(self.board_pose_noise)})
+        require_non_negative(
+            "ClassifierEvalConfig",
+            **{f"board_pose_noise[{k}]": v for k, v in enumerate(self.board_pose_noise)},
+        )
 
 
 def _check_sessions(cfg: ClassifierTrainConfig | ClassifierEvalConfig) -> None:
@@ -96,8 +97,9 @@ def _check_sessions(cfg: ClassifierTrainConfig | ClassifierEvalConfig) -> None:
     require_nonempty(owner, garments=cfg.garments, seeds=cfg.seeds)
     for g in cfg.garments:
         require_choice(f"{owner}.garments", g, GARMENTS)
-    require_non_negative(owner, random_views=cfg.random_views,
-                         **{f"seeds[{k}]": s for k, s in enumerate(cfg.seeds)})
+    require_non_negative(
+        owner, random_views=cfg.random_views, **{f"seeds[{k}]": s for k, s in enumerate(cfg.seeds)}
+    )
     require_at_least(owner, 0, num_workers=cfg.num_workers)
     require_choice(f"{owner}.labels", cfg.labels, LABELS)
 
@@ -106,27 +108,51 @@ def accuracy_report(clf: ClothingStateClassifier, data: FeatureSet) -> dict:
     """Accuracy overall and per fold, outcome, garment, colour and view; false accept/reject counts."""
     pred = clf.predict(data.features, data.fold)
     hit = pred == data.correct
-    report = {"n": int(len(data)), "accuracy": float(hit.mean()),
-              "false_accepts": int((pred & ~data.correct).sum()), "false_rejects": int((~pred & data.correct).sum())}
+    report = {
+        "n": int(len(data)),
+        "accuracy": float(hit.mean()),
+        "false_accepts": int((pred & ~data.correct).sum()),
+        "false_rejects": int((~pred & data.correct).sum()),
+    }
     for key in ("fold", "outcome", "garment", "colour", "view"):
         values = getattr(data, key)
-        groups = sorted(set(values)) if key != "view" else sorted({v if not v.startswith("random") else "random" for v in values})
-        names = values if key != "view" else np.array([v if not v.startswith("random") else "random" for v in values])
-        report[f"by_{key}"] = {str(g): {"n": int((names == g).sum()), "accuracy": float(hit[names == g].mean())}
-                               for g in groups}
+        groups = (
+            sorted(set(values))
+            if key != "view"
+            else sorted({v if not v.startswith("random") else "random" for v in values})
+        )
+        names = (
+            values
+            if key != "view"
+            else np.array([v if not v.startswith("random") else "random" for v in values])
+        )
+        report[f"by_{key}"] = {
+            str(g): {"n": int((names == g).sum()), "accuracy": float(hit[names == g].mean())} for g in groups
+        }
     return report
 
 
 def train(cfg: ClassifierTrainConfig) -> dict:
     render_sessions(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
     data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, labels=cfg.labels)
-    meta = {"labels": cfg.labels, "garments": cfg.garments, "seeds": cfg.seeds, "random_views": cfg.random_views, "n_samples": len(data),
-            "colours": sorted(set(data.colour.tolist()))}
+    meta = {
+        "labels": cfg.labels,
+        "garments": cfg.garments,
+        "seeds": cfg.seeds,
+        "random_views": cfg.random_views,
+        "n_samples": len(data),
+        "colours": sorted(set(data.colour.tolist())),
+    }
     clf = ClothingStateClassifier.fit(data.features, data.fold, data.correct, cfg.svc, meta, groups=data.seed)
     path = clf.save(cfg.output)
     report = {"model": str(path), **meta, "training": accuracy_report(clf, data)}
-    logging.info("trained on %d masks (%s): training accuracy %.3f -> %s", len(data), ", ".join(cfg.garments),
-                 report["training"]["accuracy"], path)
+    logging.info(
+        "trained on %d masks (%s): training accuracy %.3f -> %s",
+        len(data),
+        ", ".join(cfg.garments),
+        report["training"]["accuracy"],
+        path,
+    )
     return report
 
 
@@ -137,11 +163,21 @@ def evaluate(cfg: ClassifierEvalConfig) -> dict:
     if overlap:
         logging.warning("seeds %s were used in training: this is not a held-out evaluation", overlap)
     render_sessions(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, cfg.num_workers)
-    data = load_feature_sets(cfg.garments, cfg.seeds, cfg.random_views, cfg.data_dir, labels=cfg.labels,
-                             board_pose_noise=tuple(cfg.board_pose_noise))
-    report = {"model": cfg.model or str(DEFAULT_MODEL), "seeds": cfg.seeds, "held_out": not overlap,
-              "board_pose_noise": list(cfg.board_pose_noise),
-              **accuracy_report(clf, data)}
+    data = load_feature_sets(
+        cfg.garments,
+        cfg.seeds,
+        cfg.random_views,
+        cfg.data_dir,
+        labels=cfg.labels,
+        board_pose_noise=tuple(cfg.board_pose_noise),
+    )
+    report = {
+        "model": cfg.model or str(DEFAULT_MODEL),
+        "seeds": cfg.seeds,
+        "held_out": not overlap,
+        "board_pose_noise": list(cfg.board_pose_noise),
+        **accuracy_report(clf, data),
+    }
     out = Path(cfg.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n")
@@ -155,8 +191,13 @@ COMMANDS = {"train": (ClassifierTrainConfig, train), "eval": (ClassifierEvalConf
 def run_command(argv: list[str]) -> dict:
     """Run ``train`` or ``eval`` with draccus flags; returns the report."""
     report = run_subcommand("lerobot-fold-classifier", COMMANDS, argv)
-    print(json.dumps({k: v for k, v in report.items() if not k.startswith("by_") and k != "training"} | {
-        "by_fold": report.get("by_fold", report.get("training", {}).get("by_fold"))}, indent=2))
+    print(
+        json.dumps(
+            {k: v for k, v in report.items() if not k.startswith("by_") and k != "training"}
+            | {"by_fold": report.get("by_fold", report.get("training", {}).get("by_fold"))},
+            indent=2,
+        )
+    )
     return report
 
 

@@ -26,8 +26,14 @@ def _main(cfg: CostCurvesConfig) -> None:
     report = run_cost_curves(cfg)
     write_cost_curve_report(report, cfg.report)
     plot_cost_curves(report, cfg.output)
-    print(json.dumps({task: {"auc": entry["auc"], "separation": entry["separation"]}
-                      for task, entry in report["tasks"].items()}))
+    print(
+        json.dumps(
+            {
+                task: {"auc": entry["auc"], "separation": entry["separation"]}
+                for task, entry in report["tasks"].items()
+            }
+        )
+    )
 
 
 def main() -> None:

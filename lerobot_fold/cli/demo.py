@@ -113,10 +113,17 @@ def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np
     lay_open(env.world)  # the episode ends with the plate on the panel: clear it, show the garment
     after = env.render()
     strip = np.concatenate([frames[0], flip if flip is not None else frames[len(frames) // 2], after], axis=1)
-    summary = {"task": env.task, "garment": env.garment, "seed": seed, "embodiment": env.embodiment,
-               "phases": info["phases"], "success": bool(info["is_success"]),
-               "fold_error_m": float(info["fold_error_m"]), "fold_fraction": float(info["fold_fraction"]),
-               "sim_seconds": round((len(frames) - 1) * env.control_dt, 3)}
+    summary = {
+        "task": env.task,
+        "garment": env.garment,
+        "seed": seed,
+        "embodiment": env.embodiment,
+        "phases": info["phases"],
+        "success": bool(info["is_success"]),
+        "fold_error_m": float(info["fold_error_m"]),
+        "fold_fraction": float(info["fold_fraction"]),
+        "sim_seconds": round((len(frames) - 1) * env.control_dt, 3),
+    }
     return summary, frames, strip
 
 
@@ -129,7 +136,9 @@ def run(cfg: DemoConfig) -> list[dict]:
     results = []
     for embodiment in cfg.embodiments:
         for task in cfg.tasks:
-            env = FoldEnv(task=task, garment=cfg.garment, embodiment=embodiment, seed=cfg.demo_seed, depth=False)
+            env = FoldEnv(
+                task=task, garment=cfg.garment, embodiment=embodiment, seed=cfg.demo_seed, depth=False
+            )
             try:
                 summary, frames, strip = fold_with_strip(env, cfg.demo_seed)
             finally:
@@ -138,8 +147,10 @@ def run(cfg: DemoConfig) -> list[dict]:
             write_mp4(out / f"{stem}.mp4", frames, fps=env.metadata["render_fps"])
             iio.imwrite(out / f"{stem}_strip.png", strip)
             results.append(summary)
-            print(f"{stem}: success={summary['success']} phases={summary['phases']} "
-                  f"fold_error={summary['fold_error_m']:.3f} m")
+            print(
+                f"{stem}: success={summary['success']} phases={summary['phases']} "
+                f"fold_error={summary['fold_error_m']:.3f} m"
+            )
     (out / "summary.json").write_text(json.dumps(results, indent=2))
     return results
 
@@ -164,55 +175,124 @@ def pipeline(cfg: DemoConfig) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     bin_dir, logs = Path(sys.executable).parent, out / "logs"
     logs.mkdir(exist_ok=True)
-    demo, encoded, train_dir, eval_dir = (out / "demonstration", out / "demonstration_stg", out / "train",
-                                          out / "eval")
+    demo, encoded, train_dir, eval_dir = (
+        out / "demonstration",
+        out / "demonstration_stg",
+        out / "train",
+        out / "eval",
+    )
     # A rerun in the same folder continues it (the stages done are kept): only for the same demonstration.
-    source, record = {"task": cfg.task, "garment": cfg.garment, "demo_seed": cfg.demo_seed}, out / "pipeline.json"
+    source, record = (
+        {"task": cfg.task, "garment": cfg.garment, "demo_seed": cfg.demo_seed},
+        out / "pipeline.json",
+    )
     if record.exists() and json.loads(record.read_text()) != source:
-        raise SystemExit(f"error: --output_dir={out} holds a run of {record.read_text().strip()}, not {source}: "
-                         "use another --output_dir")
+        raise SystemExit(
+            f"error: --output_dir={out} holds a run of {record.read_text().strip()}, not {source}: "
+            "use another --output_dir"
+        )
     record.write_text(json.dumps(source))
     times, t0 = {}, time.perf_counter()
     if demo.exists() and not _has_episodes(demo):
-        raise SystemExit(f"error: {demo} holds an unfinished recording (no saved episode): delete it to "
-                         "record again, or use another --output_dir")
+        raise SystemExit(
+            f"error: {demo} holds an unfinished recording (no saved episode): delete it to "
+            "record again, or use another --output_dir"
+        )
     if not _has_episodes(demo):
-        _run([str(bin_dir / "lerobot-record"), "--robot.type=fold_demonstrator", f"--robot.task={cfg.task}",
-              f"--robot.garment={cfg.garment}", f"--robot.seed={cfg.demo_seed}", "--teleop.type=fold_expert",
-              "--dataset.repo_id=local/fold_demo", f"--dataset.root={demo}",
-              f"--dataset.single_task={TASK_DESCRIPTIONS[cfg.task]}", "--dataset.num_episodes=1",
-              "--dataset.episode_time_s=40", "--dataset.reset_time_s=0", "--dataset.push_to_hub=false",
-              "--dataset.fps=10", "--display_data=false", "--play_sounds=false"], logs / "record.log")
+        _run(
+            [
+                str(bin_dir / "lerobot-record"),
+                "--robot.type=fold_demonstrator",
+                f"--robot.task={cfg.task}",
+                f"--robot.garment={cfg.garment}",
+                f"--robot.seed={cfg.demo_seed}",
+                "--teleop.type=fold_expert",
+                "--dataset.repo_id=local/fold_demo",
+                f"--dataset.root={demo}",
+                f"--dataset.single_task={TASK_DESCRIPTIONS[cfg.task]}",
+                "--dataset.num_episodes=1",
+                "--dataset.episode_time_s=40",
+                "--dataset.reset_time_s=0",
+                "--dataset.push_to_hub=false",
+                "--dataset.fps=10",
+                "--display_data=false",
+                "--play_sounds=false",
+            ],
+            logs / "record.log",
+        )
     times["record_s"] = time.perf_counter() - t0
     if not _has_episodes(encoded):
-        _run([str(bin_dir / "lerobot-fold-encode"), "--dataset.repo_id=local/fold_demo", f"--dataset.root={demo}",
-              f"--output_root={encoded}", f"--task={cfg.task}", "--progress=false"], logs / "encode.log")
+        _run(
+            [
+                str(bin_dir / "lerobot-fold-encode"),
+                "--dataset.repo_id=local/fold_demo",
+                f"--dataset.root={demo}",
+                f"--output_root={encoded}",
+                f"--task={cfg.task}",
+                "--progress=false",
+            ],
+            logs / "encode.log",
+        )
     times["encode_s"] = time.perf_counter() - t0 - sum(times.values())
-    _run([str(bin_dir / "lerobot-fold-train"), f"--task={cfg.task}", f"--garment={cfg.garment}", "--cost=graph",
-          f"--init={cfg.init}", f"--init_std_position={INIT_STD[cfg.init]}",
-          f"--init_std_orientation={INIT_STD[cfg.init]}",
-          "--graph_weights.rotation=20", "--demo.repo_id=local/fold_demo_stg", f"--demo.root={encoded}",
-          f"--iterations={cfg.iterations}", f"--rollouts_per_iteration={cfg.rollouts}",
-          f"--output_dir={train_dir}", *(["--resume=true"] if any(train_dir.glob("checkpoints/iteration_*")) else [])],
-         logs / "train.log")
+    _run(
+        [
+            str(bin_dir / "lerobot-fold-train"),
+            f"--task={cfg.task}",
+            f"--garment={cfg.garment}",
+            "--cost=graph",
+            f"--init={cfg.init}",
+            f"--init_std_position={INIT_STD[cfg.init]}",
+            f"--init_std_orientation={INIT_STD[cfg.init]}",
+            "--graph_weights.rotation=20",
+            "--demo.repo_id=local/fold_demo_stg",
+            f"--demo.root={encoded}",
+            f"--iterations={cfg.iterations}",
+            f"--rollouts_per_iteration={cfg.rollouts}",
+            f"--output_dir={train_dir}",
+            *(["--resume=true"] if any(train_dir.glob("checkpoints/iteration_*")) else []),
+        ],
+        logs / "train.log",
+    )
     times["train_s"] = time.perf_counter() - t0 - sum(times.values())
     train = json.loads((train_dir / "train_summary.json").read_text())
-    _run([str(bin_dir / "lerobot-eval"), f"--policy.path={train['policy_path']}", "--env.type=fold",
-          f"--env.task={cfg.task}", f"--env.garment={cfg.garment}", f"--eval.n_episodes={cfg.eval_episodes}",
-          # two envs in two processes: the same episodes per seed as one at a time (measured 2026-12-24)
-          f"--eval.batch_size={min(2, cfg.eval_episodes)}", f"--seed={EVAL_SEED}", "--policy.device=cpu",
-          f"--output_dir={eval_dir}"],
-         logs / "eval.log")
+    _run(
+        [
+            str(bin_dir / "lerobot-eval"),
+            f"--policy.path={train['policy_path']}",
+            "--env.type=fold",
+            f"--env.task={cfg.task}",
+            f"--env.garment={cfg.garment}",
+            f"--eval.n_episodes={cfg.eval_episodes}",
+            # two envs in two processes: the same episodes per seed as one at a time (measured 2026-12-24)
+            f"--eval.batch_size={min(2, cfg.eval_episodes)}",
+            f"--seed={EVAL_SEED}",
+            "--policy.device=cpu",
+            f"--output_dir={eval_dir}",
+        ],
+        logs / "eval.log",
+    )
     times["eval_s"] = time.perf_counter() - t0 - sum(times.values())
     demo_video = sorted((demo / "videos").rglob("*.mp4"))[0]
     counts = table_counts(json.loads((eval_dir / "eval_info.json").read_text()), EVAL_SEED)
-    report = write_main_job_report(out, demo_video, train, eval_dir, counts,
-                                   f"{cfg.task} from one demonstration video: PILQR from the home pose "
-                                   f"({cfg.init} start), refined Eq. (1), {train['rollouts_used']} rollouts")
-    result = {"task": cfg.task, "rollouts_used": train["rollouts_used"], "table": counts,
-              "policy_path": train["policy_path"], "eval_dir": str(eval_dir), "report": str(report),
-              "times_s": {k: round(v, 1) for k, v in times.items()},
-              "wall_time_s": round(time.perf_counter() - t0, 1)}
+    report = write_main_job_report(
+        out,
+        demo_video,
+        train,
+        eval_dir,
+        counts,
+        f"{cfg.task} from one demonstration video: PILQR from the home pose "
+        f"({cfg.init} start), refined Eq. (1), {train['rollouts_used']} rollouts",
+    )
+    result = {
+        "task": cfg.task,
+        "rollouts_used": train["rollouts_used"],
+        "table": counts,
+        "policy_path": train["policy_path"],
+        "eval_dir": str(eval_dir),
+        "report": str(report),
+        "times_s": {k: round(v, 1) for k, v in times.items()},
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+    }
     (out / "result.json").write_text(json.dumps(result, indent=2))
     return result
 
@@ -224,10 +304,12 @@ def _main(cfg: DemoConfig) -> None:
         print(f"{sum(r['success'] for r in results)}/{len(results)} expert folds succeeded")
     result = pipeline(cfg)
     t = result["table"]
-    print(f"{cfg.task}: PILQR from home ({cfg.init} start), {result['rollouts_used']} rollouts -> lerobot-eval on "
-          f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
-          f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "
-          f"report {result['report']}, {result['wall_time_s']:.0f} s")
+    print(
+        f"{cfg.task}: PILQR from home ({cfg.init} start), {result['rollouts_used']} rollouts -> lerobot-eval on "
+        f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
+        f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "
+        f"report {result['report']}, {result['wall_time_s']:.0f} s"
+    )
 
 
 def main() -> None:

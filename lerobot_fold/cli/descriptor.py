@@ -14,7 +14,6 @@ generates the default training scenes first when ``--root`` does not exist; ``ev
 seeds; the shipped weights without ``--weights``) writes ``eval.json`` and ``match_error_cdf.png``.
 """
 
-
 import json
 import logging
 import shutil
@@ -59,8 +58,9 @@ class ScenesConfig:
     def __post_init__(self):
         owner = "ScenesConfig"
         require_nonempty(owner, seeds=self.seeds, states=self.states, garments=self.garments)
-        require_non_negative(owner, free_frames=self.free_frames,
-                             **{f"seeds[{k}]": s for k, s in enumerate(self.seeds)})
+        require_non_negative(
+            owner, free_frames=self.free_frames, **{f"seeds[{k}]": s for k, s in enumerate(self.seeds)}
+        )
         for state in self.states:
             require_choice(f"{owner}.states", state, SCENE_STATES)
         for garment in self.garments:
@@ -68,8 +68,11 @@ class ScenesConfig:
         require_at_least(owner, 1, frames=self.frames, num_workers=self.num_workers)
 
     def specs(self) -> list[SceneSpec]:
-        return [SceneSpec(seed, state, self.garments[k % len(self.garments)])
-                for k, seed in enumerate(self.seeds) for state in self.states]
+        return [
+            SceneSpec(seed, state, self.garments[k % len(self.garments)])
+            for k, seed in enumerate(self.seeds)
+            for state in self.states
+        ]
 
 
 @dataclass
@@ -106,15 +109,18 @@ class EvalConfig:
     root: str = "data/descriptor_eval"
     repo_id: str = "local/fold_descriptor_eval"
     output_dir: str = "outputs/descriptor_eval"
-    scenes: ScenesConfig = field(default_factory=lambda: ScenesConfig(seeds=[50, 51, 52], states=["bare", "flat", "after_left"]))
+    scenes: ScenesConfig = field(
+        default_factory=lambda: ScenesConfig(seeds=[50, 51, 52], states=["bare", "flat", "after_left"])
+    )
     pairs_per_scene: int = 4
     queries: int = 100
     transfer_seeds: list[int] = field(default_factory=lambda: [60, 61, 62, 63])
 
     def __post_init__(self):
         require_at_least("EvalConfig", 1, pairs_per_scene=self.pairs_per_scene, queries=self.queries)
-        require_non_negative("EvalConfig",
-                             **{f"transfer_seeds[{k}]": s for k, s in enumerate(self.transfer_seeds)})
+        require_non_negative(
+            "EvalConfig", **{f"transfer_seeds[{k}]": s for k, s in enumerate(self.transfer_seeds)}
+        )
 
 
 def generate(cfg: GenerateConfig) -> dict:
@@ -123,13 +129,19 @@ def generate(cfg: GenerateConfig) -> dict:
     root = Path(cfg.root)
     if root.exists():
         if not cfg.overwrite:
-            raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
+            raise FileExistsError(
+                f"{root} exists; pass --overwrite=true to replace it or choose another --root"
+            )
         shutil.rmtree(root)
     t = time.perf_counter()
     with partial_folder(root) as partial:  # an interrupted run leaves no dataset that loads as whole
-        ds = write_dataset(cfg.scenes.specs(), partial, cfg.repo_id,
-                           TrajectoryConfig(frames=cfg.scenes.frames, free_frames=cfg.scenes.free_frames),
-                           num_workers=cfg.scenes.num_workers)
+        ds = write_dataset(
+            cfg.scenes.specs(),
+            partial,
+            cfg.repo_id,
+            TrajectoryConfig(frames=cfg.scenes.frames, free_frames=cfg.scenes.free_frames),
+            num_workers=cfg.scenes.num_workers,
+        )
         episodes, frames = ds.meta.total_episodes, ds.meta.total_frames
     return {"root": str(root), "episodes": episodes, "frames": frames, "seconds": time.perf_counter() - t}
 
@@ -146,7 +158,9 @@ def merge(cfg: MergeConfig) -> dict:
     root = Path(cfg.root)
     if root.exists():
         if not cfg.overwrite:
-            raise FileExistsError(f"{root} exists; pass --overwrite=true to replace it or choose another --root")
+            raise FileExistsError(
+                f"{root} exists; pass --overwrite=true to replace it or choose another --root"
+            )
         shutil.rmtree(root)
     ids, shapes = [f"local/merge_source_{k}" for k in range(len(cfg.sources))], []
     for repo_id, source in zip(ids, cfg.sources, strict=True):
@@ -155,11 +169,18 @@ def merge(cfg: MergeConfig) -> dict:
         require_descriptor_features(meta.features, source)
         shapes.append(tuple(meta.features[f"observation.images.{CAMERA}"]["shape"]))
         if shapes[-1] != shapes[0]:
-            raise ValueError(f"{source} has {shapes[-1][1]} x {shapes[-1][0]} views, {cfg.sources[0]} "
-                             f"{shapes[0][1]} x {shapes[0][0]}: merge views of one size")
+            raise ValueError(
+                f"{source} has {shapes[-1][1]} x {shapes[-1][0]} views, {cfg.sources[0]} "
+                f"{shapes[0][1]} x {shapes[0][0]}: merge views of one size"
+            )
     aggregate_datasets(ids, cfg.repo_id, roots=[Path(s) for s in cfg.sources], aggr_root=root)
     merged = LeRobotDatasetMetadata(cfg.repo_id, root=root)
-    return {"root": str(root), "sources": cfg.sources, "episodes": merged.total_episodes, "frames": merged.total_frames}
+    return {
+        "root": str(root),
+        "sources": cfg.sources,
+        "episodes": merged.total_episodes,
+        "frames": merged.total_frames,
+    }
 
 
 def _ensure_dataset(root: str, repo_id: str, scenes: ScenesConfig) -> None:
@@ -181,8 +202,12 @@ def train(cfg: TrainConfig) -> dict:
         raise FileExistsError(f"{out} holds checkpoints; pass --resume=true or choose another --output_dir")
     result = trainer.train()
     save_descriptor(trainer.net, out / "model.safetensors")
-    extra = {"dataset": cfg.root, "scenes": len(scenes), "frames": int(sum(len(s.rgb) for s in scenes)),
-             "weights": str(out / "model.safetensors")}
+    extra = {
+        "dataset": cfg.root,
+        "scenes": len(scenes),
+        "frames": int(sum(len(s.rgb) for s in scenes)),
+        "weights": str(out / "model.safetensors"),
+    }
     write_summary(out, cfg.train, result, extra)
     return {**extra, **{k: v for k, v in result.items() if k != "history"}}
 
@@ -215,24 +240,33 @@ def evaluate(cfg: EvalConfig) -> dict:
         errors = [t[key] for t in transfers if key in t]
         return float(np.percentile(np.concatenate(errors), q) * 1e3) if errors else None
 
-    report = {"weights": cfg.weights or "shipped", "match": errors.summary(),
-              "corner_transfer": {"pairs_of_worlds": len(transfers),
-                                  "key_points": int(sum(t["key_points"] for t in transfers)),
-                                  "descriptor_only_median_mm": mm("descriptor_only_m"),
-                                  "with_harris_median_mm": mm("with_harris_m"),
-                                  "voted_frame_median_mm": mm("pose_m"),
-                                  "transferred_median_mm": mm("transferred_m"),
-                                  "transferred_p90_mm": mm("transferred_m", 90),
-                                  "transfers_decided": sum("transferred_m" in t for t in transfers),
-                                  "votes": [t.get("votes") for t in transfers],
-                                  "failures": [t["transfer_error"] for t in transfers if "transfer_error" in t]},
-              "cdf_png": str(out / "match_error_cdf.png")}
+    report = {
+        "weights": cfg.weights or "shipped",
+        "match": errors.summary(),
+        "corner_transfer": {
+            "pairs_of_worlds": len(transfers),
+            "key_points": int(sum(t["key_points"] for t in transfers)),
+            "descriptor_only_median_mm": mm("descriptor_only_m"),
+            "with_harris_median_mm": mm("with_harris_m"),
+            "voted_frame_median_mm": mm("pose_m"),
+            "transferred_median_mm": mm("transferred_m"),
+            "transferred_p90_mm": mm("transferred_m", 90),
+            "transfers_decided": sum("transferred_m" in t for t in transfers),
+            "votes": [t.get("votes") for t in transfers],
+            "failures": [t["transfer_error"] for t in transfers if "transfer_error" in t],
+        },
+        "cdf_png": str(out / "match_error_cdf.png"),
+    }
     (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
 
 
-COMMANDS = {"generate": (GenerateConfig, generate), "merge": (MergeConfig, merge), "train": (TrainConfig, train),
-            "eval": (EvalConfig, evaluate)}
+COMMANDS = {
+    "generate": (GenerateConfig, generate),
+    "merge": (MergeConfig, merge),
+    "train": (TrainConfig, train),
+    "eval": (EvalConfig, evaluate),
+}
 
 
 def run_command(argv: list[str]) -> dict:

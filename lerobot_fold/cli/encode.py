@@ -55,17 +55,25 @@ class EncodeConfig:
     def __post_init__(self):
         require_choice("--ee_source", self.ee_source, EE_SOURCE_CHOICES)
         if Path(self.output_root).exists():
-            raise ValueError(f"--output_root={self.output_root} exists: the encoded copy goes to a new "
-                             "folder")
+            raise ValueError(
+                f"--output_root={self.output_root} exists: the encoded copy goes to a new folder"
+            )
 
 
 @draccus.wrap()
 def _main(cfg: EncodeConfig) -> None:
     options = EncodeOptions(camera=cfg.camera, ee_source=cfg.ee_source, task=cfg.task, graph=cfg.graph)
-    ds = encode_dataset(cfg.dataset.repo_id, cfg.dataset.root, cfg.output_root, cfg.output_repo_id, options,
-                        progress=cfg.progress)
-    print(f"{ds.meta.total_episodes} episodes, {ds.meta.total_frames} frames STG-encoded in "
-          f"{cfg.output_root}")
+    ds = encode_dataset(
+        cfg.dataset.repo_id,
+        cfg.dataset.root,
+        cfg.output_root,
+        cfg.output_repo_id,
+        options,
+        progress=cfg.progress,
+    )
+    print(
+        f"{ds.meta.total_episodes} episodes, {ds.meta.total_frames} frames STG-encoded in {cfg.output_root}"
+    )
 
 
 def main() -> None:

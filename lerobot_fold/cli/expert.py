@@ -54,9 +54,16 @@ class ExpertConfig:
 
 
 def run(cfg: ExpertConfig) -> dict:
-    env = FoldEnv(task=cfg.task, garment=cfg.garment, embodiment=cfg.embodiment, seed=cfg.seed,
-                  randomize=cfg.randomize, image_width=cfg.image_width, image_height=cfg.image_height,
-                  depth=False)
+    env = FoldEnv(
+        task=cfg.task,
+        garment=cfg.garment,
+        embodiment=cfg.embodiment,
+        seed=cfg.seed,
+        randomize=cfg.randomize,
+        image_width=cfg.image_width,
+        image_height=cfg.image_height,
+        depth=False,
+    )
     try:
         summary = run_expert_episode(env, cfg.seed, record=cfg.video)
     finally:
@@ -65,8 +72,11 @@ def run(cfg: ExpertConfig) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     data = summary.to_json()
     if cfg.video:
-        video = write_mp4(out / f"{cfg.task}_{cfg.embodiment}_seed{cfg.seed}.mp4", summary.frames,
-                          fps=env.metadata["render_fps"])
+        video = write_mp4(
+            out / f"{cfg.task}_{cfg.embodiment}_seed{cfg.seed}.mp4",
+            summary.frames,
+            fps=env.metadata["render_fps"],
+        )
         data["video"] = str(video)
     (out / "summary.json").write_text(json.dumps(data, indent=2))
     return data

@@ -46,10 +46,20 @@ class RecordExpertConfig:
 
 @draccus.wrap()
 def _main(cfg: RecordExpertConfig) -> None:
-    ds = record_expert_dataset(RecordingSpec(
-        repo_id=cfg.repo_id, root=cfg.root, task=cfg.task, garment=cfg.garment, embodiment=cfg.embodiment,
-        episodes=cfg.episodes, seed0=cfg.seed0, image_width=cfg.image_width, image_height=cfg.image_height,
-        depth=cfg.depth))
+    ds = record_expert_dataset(
+        RecordingSpec(
+            repo_id=cfg.repo_id,
+            root=cfg.root,
+            task=cfg.task,
+            garment=cfg.garment,
+            embodiment=cfg.embodiment,
+            episodes=cfg.episodes,
+            seed0=cfg.seed0,
+            image_width=cfg.image_width,
+            image_height=cfg.image_height,
+            depth=cfg.depth,
+        )
+    )
     print(f"{ds.meta.total_episodes} episodes, {ds.meta.total_frames} frames in {cfg.root}")
 
 

@@ -54,30 +54,51 @@ def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
     if cfg.reuse_results:
         reuse_recorded(cfg, [*specs, *reference_specs])
     if cfg.report_only:
-        found = (finished_cell(Path(spec.folder), cell_settings(spec), report_only=True) for spec in [*specs, *reference_specs])
+        found = (
+            finished_cell(Path(spec.folder), cell_settings(spec), report_only=True)
+            for spec in [*specs, *reference_specs]
+        )
         done = [cell for cell in found if cell is not None]
     else:
         done = run_cells([*specs, *reference_specs], cfg.backend, cfg.ray_address)
     cells = [c for c in done if c["method"] in METHOD_COST]
     rows = {(r["reference"], r["fold"]): r for r in run_references(cfg, run=not cfg.report_only)}
-    rows |= {(c["method"], c["fold"]): {**c, "reference": c["method"]} for c in done if c["method"] in REFERENCE_COST}
-    references = [rows[k] for k in ((name, fold) for fold in cfg.folds for name in cfg.references) if k in rows]
+    rows |= {
+        (c["method"], c["fold"]): {**c, "reference": c["method"]}
+        for c in done
+        if c["method"] in REFERENCE_COST
+    }
+    references = [
+        rows[k] for k in ((name, fold) for fold in cfg.folds for name in cfg.references) if k in rows
+    ]
     wall = time.perf_counter() - t0
-    results = write_results(cells, cfg.results_path, {"references": references, "wall_time_s": round(wall, 1),
-                                                      "config": asdict(cfg), "command": command})
+    results = write_results(
+        cells,
+        cfg.results_path,
+        {"references": references, "wall_time_s": round(wall, 1), "config": asdict(cfg), "command": command},
+    )
     report = write_table_report(cfg, cells, wall, command, references)
-    return {"cells": cells, "references": references, "results": str(results), "report": str(report),
-            "wall_time_s": wall}
+    return {
+        "cells": cells,
+        "references": references,
+        "results": str(results),
+        "report": str(report),
+        "wall_time_s": wall,
+    }
 
 
 @draccus.wrap()
 def _main(cfg: TableConfig) -> None:
     out = make_table(cfg, "lerobot-fold-table " + " ".join(sys.argv[1:]))
     for c in out["cells"]:
-        print(f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/{len(c['episodes'])} folded")
+        print(
+            f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/{len(c['episodes'])} folded"
+        )
     for r in out["references"]:
-        print(f"reference {r['reference']}/{r['fold']}: {sum(e['success'] for e in r['episodes'])}/"
-              f"{len(r['episodes'])} folded")
+        print(
+            f"reference {r['reference']}/{r['fold']}: {sum(e['success'] for e in r['episodes'])}/"
+            f"{len(r['episodes'])} folded"
+        )
     print(f"results {out['results']}, report {out['report']}, {out['wall_time_s']:.0f} s")
 
 

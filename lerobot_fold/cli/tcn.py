@@ -82,12 +82,26 @@ def record(cfg: RecordConfig) -> dict:
     from lerobot_fold.recording import RecordingSpec, record_expert_dataset
 
     out = {}
-    for name, embodiment, seed0 in (("demonstrations", "human", DEMO_SEED0), ("executions", "robot", EXEC_SEED0)):
+    for name, embodiment, seed0 in (
+        ("demonstrations", "human", DEMO_SEED0),
+        ("executions", "robot", EXEC_SEED0),
+    ):
         root = Path(cfg.root) / name
-        record_expert_dataset(RecordingSpec(repo_id=f"local/tcn_{name}", root=root, task=cfg.task,
-                                            embodiment=embodiment, episodes=cfg.episodes, seed0=seed0,
-                                            cameras=VIEWS, image_width=cfg.image_width,
-                                            image_height=cfg.image_height, depth=False, garment=cfg.garment))
+        record_expert_dataset(
+            RecordingSpec(
+                repo_id=f"local/tcn_{name}",
+                root=root,
+                task=cfg.task,
+                embodiment=embodiment,
+                episodes=cfg.episodes,
+                seed0=seed0,
+                cameras=VIEWS,
+                image_width=cfg.image_width,
+                image_height=cfg.image_height,
+                depth=False,
+                garment=cfg.garment,
+            )
+        )
         out[name] = str(root)
     (Path(cfg.root) / RECORDED).write_text(json.dumps(out, indent=2))  # both datasets are complete
     return out
@@ -96,8 +110,10 @@ def record(cfg: RecordConfig) -> dict:
 def _episodes(root: Path, height: int, width: int, cameras=VIEWS) -> dict[str, list[np.ndarray]]:
     from lerobot_fold.baselines.tcn_data import multiview_episodes
 
-    return {name: multiview_episodes(f"local/tcn_{name}", Path(root) / name, cameras, height, width)
-            for name in ("demonstrations", "executions")}
+    return {
+        name: multiview_episodes(f"local/tcn_{name}", Path(root) / name, cameras, height, width)
+        for name in ("demonstrations", "executions")
+    }
 
 
 def train(cfg: TrainConfig) -> dict:
@@ -110,16 +126,23 @@ def train(cfg: TrainConfig) -> dict:
 
     data = _episodes(cfg.root, cfg.image_height, cfg.image_width)
     net = TCNConfig(image_height=cfg.image_height, image_width=cfg.image_width)
-    model, losses = train_tcn(data["demonstrations"] + data["executions"],
-                              TCNTrainConfig(cfg.steps, cfg.batch, cfg.lr, cfg.margin, cfg.min_gap, cfg.seed),
-                              TCN(net), device=cfg.device)
+    model, losses = train_tcn(
+        data["demonstrations"] + data["executions"],
+        TCNTrainConfig(cfg.steps, cfg.batch, cfg.lr, cfg.margin, cfg.min_gap, cfg.seed),
+        TCN(net),
+        device=cfg.device,
+    )
     out = save_tcn(model, cfg.output_dir)
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.plot(losses), ax.set_xlabel("step"), ax.set_ylabel("triplet loss")
     fig.tight_layout(), fig.savefig(out / "loss.png", dpi=100), plt.close(fig)
-    report = {"weights": str(out / "model.safetensors"), "steps": cfg.steps,
-              "loss_first_100": float(np.mean(losses[:100])), "loss_last_100": float(np.mean(losses[-100:])),
-              "episodes": {k: len(v) for k, v in data.items()}}
+    report = {
+        "weights": str(out / "model.safetensors"),
+        "steps": cfg.steps,
+        "loss_first_100": float(np.mean(losses[:100])),
+        "loss_last_100": float(np.mean(losses[-100:])),
+        "episodes": {k: len(v) for k, v in data.items()},
+    }
     (out / "train.json").write_text(json.dumps(report, indent=2))
     return report
 
@@ -136,13 +159,22 @@ def evaluate(cfg: EvalConfig) -> dict:
     data = _episodes(cfg.root, h, w)
     demo = data["demonstrations"][0][:, VIEWS.index("demonstrator")]
     execs = [e[:, VIEWS.index("workspace")] for e in data["executions"]]
-    z = {name: (embed(net, demo), [embed(net, e) for e in execs])  # each video embedded once per network
-         for name, net in (("trained", model), ("untrained", untrained))}
-    errors = {name: [alignment_error(z_demo, z_exec) for z_exec in z_execs] for name, (z_demo, z_execs) in z.items()}
-    report = {"alignment_error_trained": float(np.mean(errors["trained"])),
-              "alignment_error_untrained": float(np.mean(errors["untrained"])),
-              "per_execution": errors, "executions": len(execs)}
-    report["ratio_untrained_over_trained"] = report["alignment_error_untrained"] / max(report["alignment_error_trained"], 1e-9)
+    z = {
+        name: (embed(net, demo), [embed(net, e) for e in execs])  # each video embedded once per network
+        for name, net in (("trained", model), ("untrained", untrained))
+    }
+    errors = {
+        name: [alignment_error(z_demo, z_exec) for z_exec in z_execs] for name, (z_demo, z_execs) in z.items()
+    }
+    report = {
+        "alignment_error_trained": float(np.mean(errors["trained"])),
+        "alignment_error_untrained": float(np.mean(errors["untrained"])),
+        "per_execution": errors,
+        "executions": len(execs),
+    }
+    report["ratio_untrained_over_trained"] = report["alignment_error_untrained"] / max(
+        report["alignment_error_trained"], 1e-9
+    )
     report |= _views_and_cost(model, data, *z["trained"])
     out = cfg.output or Path(cfg.weights) / "eval.json"
     Path(out).write_text(json.dumps(report, indent=2))
@@ -163,12 +195,20 @@ def _views_and_cost(model, data: dict, z_demo: np.ndarray, z_execs: list[np.ndar
     for z in z_execs:
         aligned = z[resample_index(len(z), len(z_demo))]
         sums["execution"].append(float(-tcn_reward(z_demo, aligned).sum()))
-        sums["hold_first_frame"].append(float(-tcn_reward(z_demo, np.repeat(aligned[:1], len(z_demo), 0)).sum()))
-    return {"alignment_error_other_embodiment_same_camera": float(np.mean(
-                [alignment_error(human_robot_camera, z) for z in z_execs])),
-            "alignment_error_same_embodiment_other_camera": float(np.mean(
-                [alignment_error(robot_other_view, z) for z in z_execs[1:]])) if len(z_execs) > 1 else None,
-            "episode_loss_mean": {k: float(np.mean(v)) for k, v in sums.items()}}
+        sums["hold_first_frame"].append(
+            float(-tcn_reward(z_demo, np.repeat(aligned[:1], len(z_demo), 0)).sum())
+        )
+    return {
+        "alignment_error_other_embodiment_same_camera": float(
+            np.mean([alignment_error(human_robot_camera, z) for z in z_execs])
+        ),
+        "alignment_error_same_embodiment_other_camera": float(
+            np.mean([alignment_error(robot_other_view, z) for z in z_execs[1:]])
+        )
+        if len(z_execs) > 1
+        else None,
+        "episode_loss_mean": {k: float(np.mean(v)) for k, v in sums.items()},
+    }
 
 
 COMMANDS = {"record": (RecordConfig, record), "train": (TrainConfig, train), "eval": (EvalConfig, evaluate)}

@@ -19,9 +19,17 @@ from lerobot_fold.geometry.camera import CameraIntrinsics, backproject_pixels, c
 from lerobot_fold.geometry.transforms import Pose
 
 
-def correspondences(uv_a: np.ndarray, depth_a: np.ndarray, T_a: Pose, depth_b: np.ndarray, T_b: Pose,
-                    K: CameraIntrinsics, depth_tolerance_m: float = 0.01,
-                    board_a: Pose | None = None, board_b: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
+def correspondences(
+    uv_a: np.ndarray,
+    depth_a: np.ndarray,
+    T_a: Pose,
+    depth_b: np.ndarray,
+    T_b: Pose,
+    K: CameraIntrinsics,
+    depth_tolerance_m: float = 0.01,
+    board_a: Pose | None = None,
+    board_b: Pose | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """The pixels of ``uv_a`` (N x 2, integer u v) visible in B, and where (M x 2 each; float u_b)."""
     uv_a = np.asarray(uv_a).reshape(-1, 2)
     z_a = depth_a[uv_a[:, 1].astype(int), uv_a[:, 0].astype(int)]
@@ -40,9 +48,11 @@ def correspondences(uv_a: np.ndarray, depth_a: np.ndarray, T_a: Pose, depth_b: n
     return uv_a[seen], uv_b[seen]
 
 
-def board_frame_points(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose) -> np.ndarray:
+def board_frame_points(
+    depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose
+) -> np.ndarray:
     """Every pixel's point in the board frame (H x W x 3; NaN without depth)."""
-    v, u = np.mgrid[0:K.height, 0:K.width]
+    v, u = np.mgrid[0 : K.height, 0 : K.width]
     d = np.where(np.isfinite(depth) & (depth > 0), depth, np.nan)
     p = backproject_pixels(np.stack([u.ravel(), v.ravel()], -1), d.ravel(), K, T_world_cam)
     return board_pose.inverse().transform(p).reshape(K.height, K.width, 3)
@@ -50,23 +60,37 @@ def board_frame_points(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose
 
 def _inside_outline(p: np.ndarray, geometry: BoardGeometry, grow_m: float) -> np.ndarray:
     """Board-frame points (H x W x 3) within the flat board's outline grown by ``grow_m`` (negative: shrunk)."""
-    corners = np.concatenate([panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")])
+    corners = np.concatenate(
+        [panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")]
+    )
     lo, hi = corners[:, :2].min(0) - grow_m, corners[:, :2].max(0) + grow_m
     with np.errstate(invalid="ignore"):
         return (p[..., 0] > lo[0]) & (p[..., 0] < hi[0]) & (p[..., 1] > lo[1]) & (p[..., 1] < hi[1])
 
 
-def board_surface_mask(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose,
-                       geometry: BoardGeometry = BoardGeometry(), height_tolerance_m: float = 0.002,
-                       margin_m: float = 0.004) -> np.ndarray:
+def board_surface_mask(
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_cam: Pose,
+    board_pose: Pose,
+    geometry: BoardGeometry = BoardGeometry(),
+    height_tolerance_m: float = 0.002,
+    margin_m: float = 0.004,
+) -> np.ndarray:
     """Pixels showing the flat board's bare top surface (inside its outline, at its height: no cloth)."""
     p = board_frame_points(depth, K, T_world_cam, board_pose)
     with np.errstate(invalid="ignore"):
         return _inside_outline(p, geometry, -margin_m) & (np.abs(p[..., 2]) < height_tolerance_m)
 
 
-def workspace_mask(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, board_pose: Pose,
-                   geometry: BoardGeometry = BoardGeometry(), margin_m: float = 0.03) -> np.ndarray:
+def workspace_mask(
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_cam: Pose,
+    board_pose: Pose,
+    geometry: BoardGeometry = BoardGeometry(),
+    margin_m: float = 0.03,
+) -> np.ndarray:
     """Pixels on the board or on what lies on it (the garment): the descriptor's training region."""
     p = board_frame_points(depth, K, T_world_cam, board_pose)
     with np.errstate(invalid="ignore"):

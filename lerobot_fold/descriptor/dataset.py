@@ -24,15 +24,28 @@ CAMERA = "wrist"
 def features(width: int, height: int) -> dict:
     pose7 = list(POSE_NAMES)
     return {
-        f"observation.images.{CAMERA}": {"dtype": "video", "shape": (height, width, 3),
-                                         "names": ["height", "width", "channels"]},
-        f"observation.depth.{CAMERA}": {"dtype": "video", "shape": (height, width, 1),
-                                        "names": ["height", "width", "channels"], "info": {"is_depth_map": True}},
-        "observation.state": {"dtype": "float32", "shape": (6,), "names": ["shoulder_pan", "shoulder_lift", "elbow",
-                                                                          "wrist_1", "wrist_2", "wrist_3"]},
+        f"observation.images.{CAMERA}": {
+            "dtype": "video",
+            "shape": (height, width, 3),
+            "names": ["height", "width", "channels"],
+        },
+        f"observation.depth.{CAMERA}": {
+            "dtype": "video",
+            "shape": (height, width, 1),
+            "names": ["height", "width", "channels"],
+            "info": {"is_depth_map": True},
+        },
+        "observation.state": {
+            "dtype": "float32",
+            "shape": (6,),
+            "names": ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"],
+        },
         f"observation.extrinsics.{CAMERA}": {"dtype": "float32", "shape": (7,), "names": pose7},
-        f"observation.intrinsics.{CAMERA}": {"dtype": "float32", "shape": (4,),
-                                              "names": list(INTRINSICS_NAMES)},
+        f"observation.intrinsics.{CAMERA}": {
+            "dtype": "float32",
+            "shape": (4,),
+            "names": list(INTRINSICS_NAMES),
+        },
         "observation.board_pose": {"dtype": "float32", "shape": (7,), "names": pose7},
     }
 
@@ -53,8 +66,10 @@ def require_descriptor_features(dataset_features: dict, root: str | Path) -> Non
     """A ValueError naming what is missing where ``dataset_features`` lack a descriptor dataset's."""
     missing = [k for k in features(1, 1) if k not in dataset_features]
     if missing:
-        raise ValueError(f"{root} is not a descriptor dataset: it lacks {missing}; write one with "
-                         "`lerobot-fold-descriptor generate`")
+        raise ValueError(
+            f"{root} is not a descriptor dataset: it lacks {missing}; write one with "
+            "`lerobot-fold-descriptor generate`"
+        )
 
 
 def load_scenes(root: str | Path, repo_id: str = "local/fold_descriptor_views") -> list[SceneViews]:
@@ -71,12 +86,22 @@ def load_scenes(root: str | Path, repo_id: str = "local/fold_descriptor_views") 
         rgb, depth, poses = [], [], []
         for i in range(start, stop):
             item = ds[i]
-            rgb.append((item[f"observation.images.{CAMERA}"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8))
+            rgb.append(
+                (item[f"observation.images.{CAMERA}"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+            )
             depth.append(item[f"observation.depth.{CAMERA}"].numpy().reshape(h, w) / 1000.0)
             e = item[f"observation.extrinsics.{CAMERA}"].numpy().astype(float)
             poses.append(Pose(e[:3], e[3:]))
         k = item[f"observation.intrinsics.{CAMERA}"].numpy().astype(float)
         b = item["observation.board_pose"].numpy().astype(float)
-        scenes.append(SceneViews(item["task"], np.stack(rgb), np.stack(depth).astype(np.float32), poses,
-                                 Pose(b[:3], b[3:]), CameraIntrinsics(w, h, *k)))
+        scenes.append(
+            SceneViews(
+                item["task"],
+                np.stack(rgb),
+                np.stack(depth).astype(np.float32),
+                poses,
+                Pose(b[:3], b[3:]),
+                CameraIntrinsics(w, h, *k),
+            )
+        )
     return scenes

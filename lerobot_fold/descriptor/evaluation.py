@@ -34,8 +34,13 @@ class MatchErrors:
 
     def summary(self) -> dict:
         def stats(e: np.ndarray) -> dict:
-            return {"median_px": float(np.median(e)), "mean_px": float(np.mean(e)),
-                    "under_5px": float(np.mean(e < 5)), "under_10px": float(np.mean(e < 10)), "n": int(len(e))}
+            return {
+                "median_px": float(np.median(e)),
+                "mean_px": float(np.mean(e)),
+                "under_5px": float(np.mean(e < 5)),
+                "under_10px": float(np.mean(e < 10)),
+                "n": int(len(e)),
+            }
 
         return {"pairs": self.pairs, "descriptor": stats(self.descriptor_px), "sift": stats(self.sift_px)}
 
@@ -45,12 +50,19 @@ def dense_sift(grey: np.ndarray, uv: np.ndarray, size: float = 12.0) -> np.ndarr
     kps = [cv2.KeyPoint(float(u), float(v), size) for u, v in uv]
     kept, desc = cv2.SIFT_create().compute(grey, kps)
     if len(kept) != len(kps):
-        raise RuntimeError(f"SIFT dropped {len(kps) - len(kept)} of {len(kps)} keypoints; keep queries off the border")
+        raise RuntimeError(
+            f"SIFT dropped {len(kps) - len(kept)} of {len(kps)} keypoints; keep queries off the border"
+        )
     return desc
 
 
-def match_errors(descriptor: DenseDescriptor, scenes: list[SceneViews], pairs_per_scene: int = 4,
-                 queries: int = 100, seed: int = 0) -> MatchErrors:
+def match_errors(
+    descriptor: DenseDescriptor,
+    scenes: list[SceneViews],
+    pairs_per_scene: int = 4,
+    queries: int = 100,
+    seed: int = 0,
+) -> MatchErrors:
     rng = np.random.default_rng(seed)
     d_err, s_err, n_pairs = [], [], 0
     for scene in scenes:
@@ -61,7 +73,9 @@ def match_errors(descriptor: DenseDescriptor, scenes: list[SceneViews], pairs_pe
             if len(pool) < queries:
                 continue
             uv = pool[rng.choice(len(pool), size=queries * 3, replace=len(pool) < queries * 3)]
-            ua, ub = correspondences(uv, scene.depth[i], scene.T_world_cam[i], scene.depth[j], scene.T_world_cam[j], scene.K)
+            ua, ub = correspondences(
+                uv, scene.depth[i], scene.T_world_cam[i], scene.depth[j], scene.T_world_cam[j], scene.K
+            )
             ua, ub = ua[:queries], ub[:queries]
             if len(ua) < 10:
                 continue
@@ -71,7 +85,7 @@ def match_errors(descriptor: DenseDescriptor, scenes: list[SceneViews], pairs_pe
             pred = DenseDescriptor.match(da, ua, db, region_b)
             d_err.append(np.linalg.norm(pred - ub, axis=1))
             ga, gb = (cv2.cvtColor(scene.rgb[k], cv2.COLOR_RGB2GRAY) for k in (i, j))
-            v, u = np.mgrid[0:scene.K.height:2, 0:scene.K.width:2]
+            v, u = np.mgrid[0 : scene.K.height : 2, 0 : scene.K.width : 2]
             grid = np.stack([u.ravel(), v.ravel()], -1)
             grid = grid[region_b[grid[:, 1], grid[:, 0]]]
             sa, sb = dense_sift(ga, ua), dense_sift(gb, grid)
@@ -83,7 +97,9 @@ def match_errors(descriptor: DenseDescriptor, scenes: list[SceneViews], pairs_pe
     return MatchErrors(np.concatenate(d_err), np.concatenate(s_err), n_pairs)
 
 
-def plot_cdf(errors: MatchErrors, path, title: str = "pixel match error on held-out views (320 x 240)") -> None:
+def plot_cdf(
+    errors: MatchErrors, path, title: str = "pixel match error on held-out views (320 x 240)"
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,7 +136,9 @@ def visible_key_points(world, camera: str, tracker_state, tolerance_m: float = 0
     return np.flatnonzero(keep)
 
 
-def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world, snap_px: float = 4.0) -> dict:
+def transfer_board_corners(
+    descriptor: DenseDescriptor, demo_world, robot_world, snap_px: float = 4.0
+) -> dict:
     """3-D errors (m) of the demonstrator view's board key points transferred to the robot's view.
 
     Each key point matched on its own (``descriptor_only_m``; ``with_harris_m`` snaps it to the
@@ -129,11 +147,17 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     what perception uses; ``transfer_error`` instead where the votes do not decide).
     """
     demo_rgb, demo_depth = demo_world.render("demonstrator")
-    demo = BoardVertexTracker(demo_world.intrinsics(), demo_world.extrinsics("demonstrator"), demo_world.board)
+    demo = BoardVertexTracker(
+        demo_world.intrinsics(), demo_world.extrinsics("demonstrator"), demo_world.board
+    )
     demo_state = demo.initialize(demo_rgb, demo_depth)
     idx = visible_key_points(demo_world, "demonstrator", demo_state)
     key_board = outline_key_points(demo_world.board)[idx]
-    uv_demo = project(demo_state.board_pose.transform(key_board), demo_world.intrinsics(), demo_world.extrinsics("demonstrator"))
+    uv_demo = project(
+        demo_state.board_pose.transform(key_board),
+        demo_world.intrinsics(),
+        demo_world.extrinsics("demonstrator"),
+    )
 
     rgb, depth = robot_world.render("workspace")
     K, T = robot_world.intrinsics(), robot_world.extrinsics("workspace")
@@ -151,15 +175,28 @@ def transfer_board_corners(descriptor: DenseDescriptor, demo_world, robot_world,
     raw = intersect_plane(uv, K, T, plane.position, normal)
     final = intersect_plane(snapped, K, T, plane.position, normal)
 
-    out = {"key_points": int(len(idx)),
-           "descriptor_only_m": np.linalg.norm(raw - truth, axis=1).tolist(),
-           "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist()}
+    out = {
+        "key_points": int(len(idx)),
+        "descriptor_only_m": np.linalg.norm(raw - truth, axis=1).tolist(),
+        "with_harris_m": np.linalg.norm(final - truth, axis=1).tolist(),
+    }
     reference = View(demo_rgb, demo_world.intrinsics(), demo_world.extrinsics("demonstrator"))
     try:
-        moved = transfer_board_pose(descriptor, reference, demo_state.board_pose, View(rgb, K, T, depth),
-                                    BoardVertexTracker(K, T, robot_world.board))
+        moved = transfer_board_pose(
+            descriptor,
+            reference,
+            demo_state.board_pose,
+            View(rgb, K, T, depth),
+            BoardVertexTracker(K, T, robot_world.board),
+        )
     except ValueError as e:  # the votes did not decide: a failed transfer, counted as such
         return {**out, "transfer_error": str(e)}
-    return {**out, "pose_m": np.linalg.norm(moved.descriptor_pose.transform(key_board) - truth, axis=1).tolist(),
-            "transferred_m": np.linalg.norm(moved.vertices.board_pose.transform(key_board) - truth, axis=1).tolist(),
-            "votes": list(moved.votes), "matches": moved.matches}
+    return {
+        **out,
+        "pose_m": np.linalg.norm(moved.descriptor_pose.transform(key_board) - truth, axis=1).tolist(),
+        "transferred_m": np.linalg.norm(
+            moved.vertices.board_pose.transform(key_board) - truth, axis=1
+        ).tolist(),
+        "votes": list(moved.votes),
+        "matches": moved.matches,
+    }

@@ -48,9 +48,15 @@ def gather(descriptors: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
     return descriptors[:, v, u].T
 
 
-def pixelwise_contrastive_loss(d_a: torch.Tensor, d_b: torch.Tensor, matches_a: torch.Tensor, matches_b: torch.Tensor,
-                               non_matches_a: torch.Tensor, non_matches_b: torch.Tensor,
-                               config: ContrastiveLossConfig = ContrastiveLossConfig()) -> tuple[torch.Tensor, dict]:
+def pixelwise_contrastive_loss(
+    d_a: torch.Tensor,
+    d_b: torch.Tensor,
+    matches_a: torch.Tensor,
+    matches_b: torch.Tensor,
+    non_matches_a: torch.Tensor,
+    non_matches_b: torch.Tensor,
+    config: ContrastiveLossConfig = ContrastiveLossConfig(),
+) -> tuple[torch.Tensor, dict]:
     """Loss of one image pair (D x H x W descriptor images; pixel lists N x 2 as (u, v)) and its parts.
 
     Eq. (2) of the paper: matches by its first case, non-matches by its second (``variant``).
@@ -68,5 +74,9 @@ def pixelwise_contrastive_loss(d_a: torch.Tensor, d_b: torch.Tensor, matches_a: 
     else:
         non_match_loss = hinge.mean() if len(hinge) else d_a.sum() * 0.0
     loss = match_loss + config.non_match_weight * non_match_loss
-    return loss, {"match": float(match_loss.detach()), "non_match": float(non_match_loss.detach()),
-                  "hard_negatives": int(hard), "non_matches": int(len(hinge))}
+    return loss, {
+        "match": float(match_loss.detach()),
+        "non_match": float(non_match_loss.detach()),
+        "hard_negatives": int(hard),
+        "non_matches": int(len(hinge)),
+    }

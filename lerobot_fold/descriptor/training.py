@@ -93,17 +93,32 @@ class DescriptorTrainConfig:
 
     def __post_init__(self):
         owner = "DescriptorTrainConfig"
-        require_at_least(owner, 1, steps=self.steps, pairs_per_step=self.pairs_per_step, matches=self.matches,
-                         non_matches_per_match=self.non_matches_per_match, lr_decay_every=self.lr_decay_every,
-                         checkpoint_every=self.checkpoint_every, log_every=self.log_every)
-        require_non_negative(owner, min_non_match_px=self.min_non_match_px,
-                             local_radius_px=self.local_radius_px,
-                             weight_decay=self.weight_decay, seed=self.seed, threads=self.threads)
+        require_at_least(
+            owner,
+            1,
+            steps=self.steps,
+            pairs_per_step=self.pairs_per_step,
+            matches=self.matches,
+            non_matches_per_match=self.non_matches_per_match,
+            lr_decay_every=self.lr_decay_every,
+            checkpoint_every=self.checkpoint_every,
+            log_every=self.log_every,
+        )
+        require_non_negative(
+            owner,
+            min_non_match_px=self.min_non_match_px,
+            local_radius_px=self.local_radius_px,
+            weight_decay=self.weight_decay,
+            seed=self.seed,
+            threads=self.threads,
+        )
         shares = (self.masked_non_match_share, self.local_non_match_share)
         require_non_negative(owner, masked_non_match_share=shares[0], local_non_match_share=shares[1])
         if sum(shares) > 1:
-            raise ValueError(f"{owner}: masked_non_match_share and local_non_match_share must be >= 0 "
-                             f"and sum to <= 1, got {shares}")
+            raise ValueError(
+                f"{owner}: masked_non_match_share and local_non_match_share must be >= 0 "
+                f"and sum to <= 1, got {shares}"
+            )
         require_in_range(owner, "cross_scene", self.cross_scene, 0.0, 1.0)
         require_positive(owner, lr=self.lr)
         require_in_range(owner, "lr_decay", self.lr_decay, 0.0, 1.0)
@@ -123,12 +138,20 @@ class PairSampler:
         def pixels(mask: np.ndarray) -> np.ndarray:  # int16: thousands of views' pixel lists stay in memory
             return np.argwhere(mask)[:, ::-1].astype(np.int16)
 
-        self.work = [[pixels(workspace_mask(d, s.K, T, s.board_pose))
-                      for d, T in zip(s.depth, s.T_world_cam, strict=True)]
-                     for s in scenes]
-        self.board = [[pixels(board_surface_mask(d, s.K, T, s.board_pose))
-                       for d, T in zip(s.depth, s.T_world_cam, strict=True)]
-                      for s in scenes]
+        self.work = [
+            [
+                pixels(workspace_mask(d, s.K, T, s.board_pose))
+                for d, T in zip(s.depth, s.T_world_cam, strict=True)
+            ]
+            for s in scenes
+        ]
+        self.board = [
+            [
+                pixels(board_surface_mask(d, s.K, T, s.board_pose))
+                for d, T in zip(s.depth, s.T_world_cam, strict=True)
+            ]
+            for s in scenes
+        ]
 
     def sample(self):
         """(rgb_a, rgb_b, matches_a, matches_b, non_matches_a, non_matches_b) with pixels as (u, v) int arrays."""
@@ -146,11 +169,19 @@ class PairSampler:
             if len(pool) < 50:
                 continue
             uv = pool[rng.integers(len(pool), size=min(cfg.matches * 3, len(pool)))].astype(np.int64)
-            ua, ub = correspondences(uv, A.depth[i], A.T_world_cam[i], B.depth[j], B.T_world_cam[j], A.K,
-                                     board_a=A.board_pose if cross else None, board_b=B.board_pose if cross else None)
+            ua, ub = correspondences(
+                uv,
+                A.depth[i],
+                A.T_world_cam[i],
+                B.depth[j],
+                B.T_world_cam[j],
+                A.K,
+                board_a=A.board_pose if cross else None,
+                board_b=B.board_pose if cross else None,
+            )
             if len(ua) < 20:
                 continue
-            ua, ub = ua[:cfg.matches], np.round(ub[:cfg.matches]).astype(int)
+            ua, ub = ua[: cfg.matches], np.round(ub[: cfg.matches]).astype(int)
             ub[:, 0] = np.clip(ub[:, 0], 0, B.K.width - 1)
             ub[:, 1] = np.clip(ub[:, 1], 0, B.K.height - 1)
             n = cfg.non_matches_per_match
@@ -163,11 +194,19 @@ class PairSampler:
                 if len(pair[2]) < 20:
                     continue
             return pair
-        raise RuntimeError("no view pair with enough correspondences in 50 draws: are the depth and poses right?")
+        raise RuntimeError(
+            "no view pair with enough correspondences in 50 draws: are the depth and poses right?"
+        )
 
 
-def sample_non_matches(true_b: np.ndarray, board_b: np.ndarray, width: int, height: int,
-                       cfg: DescriptorTrainConfig, rng: np.random.Generator) -> np.ndarray:
+def sample_non_matches(
+    true_b: np.ndarray,
+    board_b: np.ndarray,
+    width: int,
+    height: int,
+    cfg: DescriptorTrainConfig,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """One non-match pixel (u, v) in view B per row of ``true_b`` (the true matches, repeated).
 
     A share (``cfg.masked_non_match_share``) from B's board region ``board_b`` (N x 2 pixels), a share
@@ -181,7 +220,9 @@ def sample_non_matches(true_b: np.ndarray, board_b: np.ndarray, width: int, heig
     local = (kind >= shares[0]) & (kind < sum(shares))
     nb = np.stack([rng.integers(width, size=n), rng.integers(height, size=n)], -1)
     nb[masked] = board_b[rng.integers(max(len(board_b), 1), size=int(masked.sum()))]
-    r = rng.uniform(cfg.min_non_match_px, max(cfg.local_radius_px, cfg.min_non_match_px), size=int(local.sum()))
+    r = rng.uniform(
+        cfg.min_non_match_px, max(cfg.local_radius_px, cfg.min_non_match_px), size=int(local.sum())
+    )
     a = rng.uniform(0, 2 * np.pi, size=len(r))
     nb[local] = np.round(true_b[local] + np.column_stack([r * np.cos(a), r * np.sin(a)])).astype(int)
     nb[:, 0] = np.clip(nb[:, 0], 0, width - 1)
@@ -205,14 +246,20 @@ class DescriptorTrainer:
         if cfg.init_weights:
             from lerobot_fold.perception.descriptor import DenseDescriptor
 
-            start = DenseDescriptor.from_pretrained(None if cfg.init_weights == "shipped" else cfg.init_weights).net
+            start = DenseDescriptor.from_pretrained(
+                None if cfg.init_weights == "shipped" else cfg.init_weights
+            ).net
             if start.config.descriptor_dim != cfg.net.descriptor_dim:
-                raise ValueError(f"init_weights={cfg.init_weights!r} has D = {start.config.descriptor_dim}, the"
-                                 f" network is configured with D = {cfg.net.descriptor_dim}: set --train.net.descriptor_dim")
+                raise ValueError(
+                    f"init_weights={cfg.init_weights!r} has D = {start.config.descriptor_dim}, the"
+                    f" network is configured with D = {cfg.net.descriptor_dim}: set --train.net.descriptor_dim"
+                )
             missing, unexpected = self.net.load_state_dict(start.state_dict(), strict=False)
             if unexpected or any(not k.startswith(("layer4.", "lateral.2.")) for k in missing):
-                raise ValueError(f"init_weights={cfg.init_weights!r} does not fit this network (missing {missing}, "
-                                 f"unexpected {unexpected}); --train.net.top_layer may only grow from 3 to 4")
+                raise ValueError(
+                    f"init_weights={cfg.init_weights!r} does not fit this network (missing {missing}, "
+                    f"unexpected {unexpected}); --train.net.top_layer may only grow from 3 to 4"
+                )
         self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         self.sched = torch.optim.lr_scheduler.StepLR(self.opt, cfg.lr_decay_every, cfg.lr_decay)
         self.step = 0
@@ -232,8 +279,16 @@ class DescriptorTrainer:
         d = self.out / "checkpoints" / f"step_{self.step:06d}"
         d.mkdir(parents=True, exist_ok=True)
         save_descriptor(self.net, d / "model.safetensors")
-        torch.save({"step": self.step, "opt": self.opt.state_dict(), "sched": self.sched.state_dict(),
-                    "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state()}, d / "training_state.pt")
+        torch.save(
+            {
+                "step": self.step,
+                "opt": self.opt.state_dict(),
+                "sched": self.sched.state_dict(),
+                "rng": self.rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state(),
+            },
+            d / "training_state.pt",
+        )
         return d
 
     def resume(self) -> int:
@@ -259,17 +314,23 @@ class DescriptorTrainer:
         while self.step < end:
             batch = [self.sampler.sample() for _ in range(cfg.pairs_per_step)]
             imgs = torch.stack([to_tensor(x, cfg.device) for a, b, *_ in batch for x in (a, b)])
-            with torch.autocast(torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.precision == "bf16"):
+            with torch.autocast(
+                torch.device(cfg.device).type, dtype=torch.bfloat16, enabled=cfg.precision == "bf16"
+            ):
                 desc = self.net(imgs)
             losses, parts = [], []
             for k, (_, _, ma, mb, na, nb) in enumerate(batch):
                 t = lambda a: torch.from_numpy(a).to(cfg.device)  # noqa: E731
-                loss, info = pixelwise_contrastive_loss(desc[2 * k], desc[2 * k + 1], t(ma), t(mb), t(na), t(nb), cfg.loss)
+                loss, info = pixelwise_contrastive_loss(
+                    desc[2 * k], desc[2 * k + 1], t(ma), t(mb), t(na), t(nb), cfg.loss
+                )
                 losses.append(loss)
                 parts.append(info)
             loss = torch.stack(losses).mean()
             if not torch.isfinite(loss):
-                raise FloatingPointError(f"descriptor loss is {loss.item()} at step {self.step}; lower --lr or check the data")
+                raise FloatingPointError(
+                    f"descriptor loss is {loss.item()} at step {self.step}; lower --lr or check the data"
+                )
             self.opt.zero_grad()
             loss.backward()
             self.opt.step()
@@ -277,10 +338,15 @@ class DescriptorTrainer:
             self.step += 1
             bar.update(1)
             if self.step % cfg.log_every == 0 or self.step == end:
-                rec = {"loss": float(loss.detach()), "match": float(np.mean([p["match"] for p in parts])),
-                       "non_match": float(np.mean([p["non_match"] for p in parts])),
-                       "hard_negative_share": float(np.mean([p["hard_negatives"] / max(p["non_matches"], 1) for p in parts])),
-                       "lr": self.sched.get_last_lr()[0]}
+                rec = {
+                    "loss": float(loss.detach()),
+                    "match": float(np.mean([p["match"] for p in parts])),
+                    "non_match": float(np.mean([p["non_match"] for p in parts])),
+                    "hard_negative_share": float(
+                        np.mean([p["hard_negatives"] / max(p["non_matches"], 1) for p in parts])
+                    ),
+                    "lr": self.sched.get_last_lr()[0],
+                }
                 for k, v in rec.items():
                     self.logger.log_scalar(k, v, step=self.step)
                 history.append({"step": self.step, **rec})
@@ -288,20 +354,35 @@ class DescriptorTrainer:
             if self.step % cfg.checkpoint_every == 0 or self.step == end:
                 self.save()
         bar.close()
-        return {"steps": self.step, "steps_this_run": self.step - start,
-                "seconds": time.perf_counter() - t0, "history": history}
+        return {
+            "steps": self.step,
+            "steps_this_run": self.step - start,
+            "seconds": time.perf_counter() - t0,
+            "history": history,
+        }
 
 
 def save_descriptor(net: DescriptorNet, path: str | Path) -> None:
     """Weights as safetensors, with the descriptor dimension in the metadata."""
-    save_file({k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}, str(path),
-              metadata={"descriptor_dim": str(net.config.descriptor_dim), "top_layer": str(net.config.top_layer),
-                        "format": "lerobot_fold.DescriptorNet"})
+    save_file(
+        {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()},
+        str(path),
+        metadata={
+            "descriptor_dim": str(net.config.descriptor_dim),
+            "top_layer": str(net.config.top_layer),
+            "format": "lerobot_fold.DescriptorNet",
+        },
+    )
 
 
 def write_summary(out: Path, cfg: DescriptorTrainConfig, result: dict, extra: dict) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / "train_summary.json").write_text(json.dumps({"config": asdict(cfg), **extra,
-                                                        **{k: v for k, v in result.items() if k != "history"}},
-                                                       indent=2, default=str) + "\n")
+    (out / "train_summary.json").write_text(
+        json.dumps(
+            {"config": asdict(cfg), **extra, **{k: v for k, v in result.items() if k != "history"}},
+            indent=2,
+            default=str,
+        )
+        + "\n"
+    )
     logging.info("descriptor: %d steps in %.0f s -> %s", result["steps"], result["seconds"], out)

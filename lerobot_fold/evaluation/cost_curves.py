@@ -76,14 +76,28 @@ class CostCurvesConfig:
             raise ValueError("at least one correct and one wrong execution are needed for an ROC AUC")
 
 
-def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mistake: str | None = None,
-         frame_size: tuple[int, int] | None = None) -> tuple[SpatioTemporalGraph, np.ndarray | None]:
+def film(
+    task: str,
+    seed: int,
+    garment: str,
+    embodiment: str,
+    camera: str,
+    mistake: str | None = None,
+    frame_size: tuple[int, int] | None = None,
+) -> tuple[SpatioTemporalGraph, np.ndarray | None]:
     """The graph of one scripted execution seen by ``camera``: the demonstrator's (plate from the marker)
     or the robot's (plate from its kinematics), with ``mistake`` or correct; with ``frame_size`` (height,
     width), also its frames as the TCN takes them [T, 3, height, width] uint8 (`tcn_frame`)."""
     planner = plan_fold if mistake is None else partial(mistaken_plan, mistake)
-    env = FoldEnv(task=task, garment=garment, embodiment=embodiment, seed=seed, cameras=(camera,),
-                  flat_keys=True, max_episode_steps=10_000)
+    env = FoldEnv(
+        task=task,
+        garment=garment,
+        embodiment=embodiment,
+        seed=seed,
+        cameras=(camera,),
+        flat_keys=True,
+        max_episode_steps=10_000,
+    )
     ee_source = "marker" if embodiment == "human" else "kinematics"
     frames: list[GraphFrame] = []
     images: list[np.ndarray] = []
@@ -92,8 +106,9 @@ def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mista
         expert = FoldExpert(env, planner)
         h, w = obs["pixels"][camera].shape[:2]
         config = StgEncoderConfig(graph=GraphSourceConfig(task=task), ee_source=ee_source)
-        encoder = StgEncoder.from_calibration(obs[f"intrinsics.{camera}"], obs[f"extrinsics.{camera}"], w, h,
-                                              config, fps=1 / env.control_dt)
+        encoder = StgEncoder.from_calibration(
+            obs[f"intrinsics.{camera}"], obs[f"extrinsics.{camera}"], w, h, config, fps=1 / env.control_dt
+        )
         while True:
             for f in encoder.update(obs["pixels"][camera], obs[f"depth.{camera}"][..., 0], obs["agent_pos"]):
                 frames.append(decode_frame(len(frames) * env.control_dt, f))
@@ -108,14 +123,21 @@ def film(task: str, seed: int, garment: str, embodiment: str, camera: str, mista
     return SpatioTemporalGraph(tuple(frames)), np.stack(images) if images else None
 
 
-def step_costs(demo: DemoGraph, execution: SpatioTemporalGraph, z_demo: np.ndarray | None = None,
-               z_execution: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def step_costs(
+    demo: DemoGraph,
+    execution: SpatioTemporalGraph,
+    z_demo: np.ndarray | None = None,
+    z_execution: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
     """Eq. (1) per demonstration step of ``execution`` (resampled to it), refined and pure [T] each;
     with the TCN embeddings of the demonstration's frames (one per graph frame) and the execution's
     (resampled on their own), the TCN loss -R too."""
     index = resample_index(len(execution), len(demo))
-    ee, quat, board = (execution.stack("ee")[index, 0], execution.stack("ee_quat")[index, 0],
-                       execution.stack("board")[index])
+    ee, quat, board = (
+        execution.stack("ee")[index, 0],
+        execution.stack("ee_quat")[index, 0],
+        execution.stack("board")[index],
+    )
     weights = GraphCostWeights(graph=1.0, action=0.0)
     zero = np.zeros(7)
     out = {}
@@ -151,31 +173,64 @@ def run_cost_curves(cfg: CostCurvesConfig) -> dict:
         common = (cfg.garment, "robot")
         jobs += [(task, s, *common, "workspace", None, size.get(task)) for s in cfg.correct_seeds]
         jobs += [(task, s, *common, "demonstrator", None, size.get(task)) for s in cfg.viewpoint_seeds]
-        jobs += [(task, s, *common, "workspace", m, size.get(task)) for m in MISTAKES for s in cfg.wrong_seeds]
-    demo_jobs = [(task, cfg.demo_seed, cfg.garment, "human", "demonstrator", None, size.get(task))
-                 for task in cfg.tasks]
+        jobs += [
+            (task, s, *common, "workspace", m, size.get(task)) for m in MISTAKES for s in cfg.wrong_seeds
+        ]
+    demo_jobs = [
+        (task, cfg.demo_seed, cfg.garment, "human", "demonstrator", None, size.get(task))
+        for task in cfg.tasks
+    ]
     with ProcessPoolExecutor(cfg.workers, mp_context=get_context("spawn")) as pool:
         demos = list(pool.map(_film, demo_jobs))
-        executions = [{"task": job[0], "seed": job[1], "camera": job[4], "mistake": job[5], "graph": graph,
-                       "frames": frames} for job, (graph, frames) in zip(jobs, pool.map(_film, jobs), strict=True)]
-    report = {"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
-              "tasks": {}}
+        executions = [
+            {
+                "task": job[0],
+                "seed": job[1],
+                "camera": job[4],
+                "mistake": job[5],
+                "graph": graph,
+                "frames": frames,
+            }
+            for job, (graph, frames) in zip(jobs, pool.map(_film, jobs), strict=True)
+        ]
+    report = {
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()},
+        "tasks": {},
+    }
     for task, (graph, demo_frames) in zip(cfg.tasks, demos, strict=True):
         demo = DemoGraph.from_graph(graph, task)
-        z_demo = (embed(tcns[task], demo_frames[resample_index(len(demo_frames), len(demo))])
-                  if task in tcns else None)
+        z_demo = (
+            embed(tcns[task], demo_frames[resample_index(len(demo_frames), len(demo))])
+            if task in tcns
+            else None
+        )
         runs = []
         for ex in (e for e in executions if e["task"] == task):
             z = embed(tcns[task], ex["frames"]) if task in tcns else None
             costs = step_costs(demo, ex["graph"], z_demo, z)
-            runs.append({"seed": ex["seed"], "camera": ex["camera"], "mistake": ex["mistake"],
-                         "correct": ex["mistake"] is None, **{m: c.tolist() for m, c in costs.items()}})
-        report["tasks"][task] = {"dt": float(demo_graph_dt(graph)), "demo_frames": len(demo),
-                                 "demo_measured": int(demo.measured.sum()), "runs": runs,
-                                 **discrimination(runs)}
+            runs.append(
+                {
+                    "seed": ex["seed"],
+                    "camera": ex["camera"],
+                    "mistake": ex["mistake"],
+                    "correct": ex["mistake"] is None,
+                    **{m: c.tolist() for m, c in costs.items()},
+                }
+            )
+        report["tasks"][task] = {
+            "dt": float(demo_graph_dt(graph)),
+            "demo_frames": len(demo),
+            "demo_measured": int(demo.measured.sum()),
+            "runs": runs,
+            **discrimination(runs),
+        }
         entry = report["tasks"][task]
-        log.info("%s: ROC AUC %s (%d runs)", task,
-                 ", ".join(f"{m} {a:.3f}" for m, a in entry["auc"].items()), len(runs))
+        log.info(
+            "%s: ROC AUC %s (%d runs)",
+            task,
+            ", ".join(f"{m} {a:.3f}" for m, a in entry["auc"].items()),
+            len(runs),
+        )
     return report
 
 
@@ -193,9 +248,12 @@ def discrimination(runs: list[dict]) -> dict:
     labels = np.array([r["correct"] for r in runs])
     methods = [m for m in METHODS if all(m in r for r in runs)]
     totals = {m: np.array([np.sum(r[m]) for r in runs]) for m in methods}
-    return {"auc": {m: float(roc_auc_score(labels, -totals[m])) for m in methods},
-            "separation": {m: float(totals[m][~labels].min() / max(totals[m][labels].max(), 1e-12))
-                           for m in methods}}
+    return {
+        "auc": {m: float(roc_auc_score(labels, -totals[m])) for m in methods},
+        "separation": {
+            m: float(totals[m][~labels].min() / max(totals[m][labels].max(), 1e-12)) for m in methods
+        },
+    }
 
 
 def plot_cost_curves(report: dict, path: Path) -> Path:
@@ -208,8 +266,9 @@ def plot_cost_curves(report: dict, path: Path) -> Path:
 
     tasks = list(report["tasks"])
     methods = [m for m in METHODS if any(m in report["tasks"][t]["auc"] for t in tasks)]
-    fig, axes = plt.subplots(len(methods), len(tasks), figsize=(4.2 * len(tasks), 3.2 * len(methods)),
-                             squeeze=False, sharex="col")
+    fig, axes = plt.subplots(
+        len(methods), len(tasks), figsize=(4.2 * len(tasks), 3.2 * len(methods)), squeeze=False, sharex="col"
+    )
     styles = dict(zip(MISTAKES, ("-", "--", ":", "-."), strict=True))
     for col, task in enumerate(tasks):
         entry = report["tasks"][task]
@@ -221,18 +280,27 @@ def plot_cost_curves(report: dict, path: Path) -> Path:
             for run in entry["runs"]:
                 t = np.arange(len(run[method])) * entry["dt"]
                 if run["correct"]:
-                    ax.plot(t, run[method], color="tab:green", lw=1.0, alpha=0.8,
-                            ls="-" if run["camera"] == "workspace" else (0, (4, 1)))
+                    ax.plot(
+                        t,
+                        run[method],
+                        color="tab:green",
+                        lw=1.0,
+                        alpha=0.8,
+                        ls="-" if run["camera"] == "workspace" else (0, (4, 1)),
+                    )
                 else:
                     ax.plot(t, run[method], color="tab:red", lw=1.0, alpha=0.8, ls=styles[run["mistake"]])
             ax.set_title(f"{task}, {METHOD_LABELS[method]} (AUC {entry['auc'][method]:.2f})", fontsize=10)
             ax.set_ylabel(("-R per step" if method == "tcn" else "Eq. (1) per step (m)") if col == 0 else "")
             if row == len(methods) - 1:
                 ax.set_xlabel("time (s)")
-    handles = [plt.Line2D([], [], color="tab:green", label="correct (robot camera)"),
-               plt.Line2D([], [], color="tab:green", ls=(0, (4, 1)), label="correct (other viewpoint)")]
-    handles += [plt.Line2D([], [], color="tab:red", ls=styles[m], label=m.replace("_", " "))
-                for m in MISTAKES]
+    handles = [
+        plt.Line2D([], [], color="tab:green", label="correct (robot camera)"),
+        plt.Line2D([], [], color="tab:green", ls=(0, (4, 1)), label="correct (other viewpoint)"),
+    ]
+    handles += [
+        plt.Line2D([], [], color="tab:red", ls=styles[m], label=m.replace("_", " ")) for m in MISTAKES
+    ]
     ncol = min(len(handles), 3 * len(tasks))
     rows = -(-len(handles) // ncol)
     fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8, frameon=False)

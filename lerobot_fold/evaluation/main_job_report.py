@@ -43,11 +43,23 @@ def table_counts(eval_info: dict, first_seed: int | None = None) -> dict:
     solved = [int(round(4 * float(r))) for r in rewards]
     counts = {phase: sum(s > k for s in solved) for k, phase in enumerate(PHASES)}
     seeds = None if first_seed is None else [first_seed + i for i in range(len(solved))]
-    return {"episodes": len(solved), **counts, "success": sum(successes), "sub_processes": solved, "seeds": seeds}
+    return {
+        "episodes": len(solved),
+        **counts,
+        "success": sum(successes),
+        "sub_processes": solved,
+        "seeds": seeds,
+    }
 
 
-def write_main_job_report(out_dir: str | Path, demo_video: str | Path, train_summary: dict,
-                          eval_dir: str | Path, counts: dict, title: str) -> Path:
+def write_main_job_report(
+    out_dir: str | Path,
+    demo_video: str | Path,
+    train_summary: dict,
+    eval_dir: str | Path,
+    counts: dict,
+    title: str,
+) -> Path:
     """``out_dir``/report.png (and report.json): demonstration strip, the first and last frame of up to
     four episodes of the evaluation in ``eval_dir``, the learning curve, and ``counts`` (`table_counts`)."""
     out_dir, eval_dir = Path(out_dir), Path(eval_dir)
@@ -77,16 +89,31 @@ def write_main_job_report(out_dir: str | Path, demo_video: str | Path, train_sum
     names = [*PHASES, "success"]
     ax.bar(names, [counts[n] for n in names], color=["tab:gray"] * 4 + ["tab:green"])
     ax.set_ylim(0, counts["episodes"] + 0.5)
-    ax.set_title(f"lerobot-eval, {counts['episodes']} held-out seeds: sub-processes reached in order",
-                 fontsize=10)
+    ax.set_title(
+        f"lerobot-eval, {counts['episodes']} held-out seeds: sub-processes reached in order", fontsize=10
+    )
     fig.suptitle(title, fontsize=12)
     fig.tight_layout()
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "report.png"
     fig.savefig(path, dpi=90)
     plt.close(fig)
-    (out_dir / "report.json").write_text(json.dumps({"title": title, "table": counts,
-                                                     "train": {k: train_summary[k] for k in (
-                                                         "rollouts_used", "wall_time_s", "mean_cost_per_iteration",
-                                                         "rollout_success_per_iteration")}}, indent=1))
+    (out_dir / "report.json").write_text(
+        json.dumps(
+            {
+                "title": title,
+                "table": counts,
+                "train": {
+                    k: train_summary[k]
+                    for k in (
+                        "rollouts_used",
+                        "wall_time_s",
+                        "mean_cost_per_iteration",
+                        "rollout_success_per_iteration",
+                    )
+                },
+            },
+            indent=1,
+        )
+    )
     return path

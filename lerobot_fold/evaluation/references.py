@@ -35,9 +35,20 @@ def replay_actions(task: str, train_seeds: list[int], root: Path, garment: str =
     """The replay policy's actions [T, 7]: the UR5 expert's executions on ``train_seeds`` (training worlds,
     no variation), recorded as a LeRobot dataset at ``root``, averaged per step."""
     repo_id = f"local/{task}_exec"
-    record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=task, embodiment="robot", garment=garment,
-                                        episodes=len(train_seeds), seed0=train_seeds[0], image_width=64,
-                                        image_height=48, depth=False))
+    record_expert_dataset(
+        RecordingSpec(
+            repo_id=repo_id,
+            root=root,
+            task=task,
+            embodiment="robot",
+            garment=garment,
+            episodes=len(train_seeds),
+            seed0=train_seeds[0],
+            image_width=64,
+            image_height=48,
+            depth=False,
+        )
+    )
     return dataset_mean_actions(repo_id, root)[0].astype(np.float32)
 
 
@@ -54,6 +65,7 @@ def reference_policy(name: str, task: str, train_seeds: list[int], garment: str 
         return lambda env, t, memory: actions[t] if t < len(actions) else still
 
     if name == "expert":
+
         def expert(env: FoldEnv, t: int, memory: dict) -> np.ndarray:
             if "expert" not in memory:
                 memory["expert"] = FoldExpert(env)
@@ -63,14 +75,27 @@ def reference_policy(name: str, task: str, train_seeds: list[int], garment: str 
     raise ValueError(f"unknown reference {name!r}: choose from {', '.join(REFERENCES)}")
 
 
-def score_episodes(task: str, seeds: list[int], act: Act, episode_length: int | None = None,
-                   desc: str | None = None, garment: str = "tshirt", variation: str = "none",
-                   limits: ActionLimits | None = None) -> list[dict]:
+def score_episodes(
+    task: str,
+    seeds: list[int],
+    act: Act,
+    episode_length: int | None = None,
+    desc: str | None = None,
+    garment: str = "tshirt",
+    variation: str = "none",
+    limits: ActionLimits | None = None,
+) -> list[dict]:
     """Roll ``act`` out from each seed's reset (worlds of ``garment`` under ``variation``, the robot's safety
     ``limits``: None, the env's); per episode its seed, the sub-process flags (solved in order) and success,
     as `lerobot_fold.evaluation.table.episodes_from_eval` gives them."""
-    env = FoldEnv(task=task, pixels=False, garment=garment, variation=variation, limits=limits,
-                  max_episode_steps=episode_length or FoldEnvOptions.max_episode_steps)
+    env = FoldEnv(
+        task=task,
+        pixels=False,
+        garment=garment,
+        variation=variation,
+        limits=limits,
+        max_episode_steps=episode_length or FoldEnvOptions.max_episode_steps,
+    )
     out = []
     try:
         for seed in tqdm(seeds, desc=desc or task, leave=False):
@@ -81,8 +106,13 @@ def score_episodes(task: str, seeds: list[int], act: Act, episode_length: int | 
                 if terminated or truncated:
                     break
             solved = int(info["sub_processes"])
-            out.append({"seed": seed, **{phase: solved > k for k, phase in enumerate(PHASES)},
-                        "success": bool(info["is_success"])})
+            out.append(
+                {
+                    "seed": seed,
+                    **{phase: solved > k for k, phase in enumerate(PHASES)},
+                    "success": bool(info["is_success"]),
+                }
+            )
     finally:
         env.close()
     return out

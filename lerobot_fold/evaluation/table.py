@@ -21,21 +21,36 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 ROWS = (*PHASES, "summary")
 METHOD_TITLES = {"refined_stg": "Ref. STG", "stg": "STG", "tcn": "TCN"}
-REFERENCES = ("hold", "replay", "expert")  # the reference rows without learning (`lerobot_fold.evaluation.references`)
+REFERENCES = (
+    "hold",
+    "replay",
+    "expert",
+)  # the reference rows without learning (`lerobot_fold.evaluation.references`)
 # The reference rows learned like a method's cell: PILQR on the same protocol, its cost from simulator state.
 TRAINED_REFERENCES = ("oracle",)
-REFERENCE_TITLES = {"hold": "Hold", "replay": "Replay", "expert": "Expert (sim. board)", "oracle": "Oracle cost"}
+REFERENCE_TITLES = {
+    "hold": "Hold",
+    "replay": "Replay",
+    "expert": "Expert (sim. board)",
+    "oracle": "Oracle cost",
+}
 # The paper's Table I (T-shirt), as printed: (k, n) per sub-process.
 PAPER_TABLE = {
-    "left_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (7, 8), (7, 8)),
-                  "stg": ((8, 8), (7, 8), (6, 7), (5, 6), (5, 8)),
-                  "tcn": ((3, 8), (2, 3), (2, 2), (1, 2), (1, 8))},
-    "right_fold": {"refined_stg": ((8, 8), (8, 8), (8, 8), (8, 8), (8, 8)),
-                   "stg": ((8, 8), (8, 8), (7, 8), (5, 7), (5, 8)),
-                   "tcn": ((4, 8), (3, 4), (3, 3), (1, 3), (1, 8))},
-    "mid_fold": {"refined_stg": ((8, 8), (7, 8), (7, 7), (6, 7), (6, 8)),
-                 "stg": ((8, 8), (7, 8), (6, 7), (4, 6), (4, 8)),
-                 "tcn": ((3, 8), (2, 3), (1, 2), (0, 1), (0, 8))},
+    "left_fold": {
+        "refined_stg": ((8, 8), (8, 8), (8, 8), (7, 8), (7, 8)),
+        "stg": ((8, 8), (7, 8), (6, 7), (5, 6), (5, 8)),
+        "tcn": ((3, 8), (2, 3), (2, 2), (1, 2), (1, 8)),
+    },
+    "right_fold": {
+        "refined_stg": ((8, 8), (8, 8), (8, 8), (8, 8), (8, 8)),
+        "stg": ((8, 8), (8, 8), (7, 8), (5, 7), (5, 8)),
+        "tcn": ((4, 8), (3, 4), (3, 3), (1, 3), (1, 8)),
+    },
+    "mid_fold": {
+        "refined_stg": ((8, 8), (7, 8), (7, 7), (6, 7), (6, 8)),
+        "stg": ((8, 8), (7, 8), (6, 7), (4, 6), (4, 8)),
+        "tcn": ((3, 8), (2, 3), (1, 2), (0, 1), (0, 8)),
+    },
 }
 
 
@@ -58,7 +73,7 @@ def conditional_counts(episodes: list[dict]) -> tuple[tuple[int, int], ...]:
     before it (Approaching over all runs), Summary the successes over all runs."""
     reached, out = len(episodes), []
     for phase in PHASES:
-        k = sum(e[phase] and all(e[p] for p in PHASES[:PHASES.index(phase)]) for e in episodes)
+        k = sum(e[phase] and all(e[p] for p in PHASES[: PHASES.index(phase)]) for e in episodes)
         out.append((k, reached))
         reached = k
     out.append((sum(e["success"] for e in episodes), len(episodes)))
@@ -71,7 +86,10 @@ def write_results(cells: list[dict], path: str | Path, extra: dict | None = None
     keys = ("fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = {"cells": [{k: c[k] for k in keys} | {"extra": c.get("extra", {})} for c in cells], **(extra or {})}
+    body = {
+        "cells": [{k: c[k] for k in keys} | {"extra": c.get("extra", {})} for c in cells],
+        **(extra or {}),
+    }
     path.write_text(json.dumps(body, indent=1, default=str))
     return path
 
@@ -85,8 +103,11 @@ def markdown_table(cells: list[dict], fold: str, methods: list[str], references:
     rows' counts (``references``: ``{"fold", "reference", "episodes"}``, no paper column)."""
     by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
     refs = [(r["reference"], conditional_counts(r["episodes"])) for r in references if r["fold"] == fold]
-    titles = ["Process", *(f"{METHOD_TITLES[m]} ({whose})" for m in methods for whose in ("ours", "paper")),
-              *(REFERENCE_TITLES[name] for name, _ in refs)]
+    titles = [
+        "Process",
+        *(f"{METHOD_TITLES[m]} ({whose})" for m in methods for whose in ("ours", "paper")),
+        *(REFERENCE_TITLES[name] for name, _ in refs),
+    ]
     lines = ["| " + " | ".join(titles) + " |", "|" + " --- |" * len(titles)]
     for i, row in enumerate(ROWS):
         cols = []
@@ -109,20 +130,30 @@ def training_curve(train_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1]
 
 
-def plot_success_bars(cells: list[dict], folds: list[str], methods: list[str], path: str | Path,
-                      references: list[dict] = ()) -> Path:
+def plot_success_bars(
+    cells: list[dict], folds: list[str], methods: list[str], path: str | Path, references: list[dict] = ()
+) -> Path:
     """Grouped bars: successes of 8 per fold and method, ours beside the paper's; then the reference rows
     in grey."""
-    fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds) + 1.5 * bool(references), 3.2), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(folds), figsize=(4 * len(folds) + 1.5 * bool(references), 3.2), squeeze=False
+    )
     for ax, fold in zip(axes[0], folds, strict=True):
         by_method = {c["method"]: conditional_counts(c["episodes"]) for c in cells if c["fold"] == fold}
         for j, m in enumerate(methods):
-            for s, (label, counts) in enumerate((("ours", by_method.get(m)), ("paper", PAPER_TABLE[fold][m]))):
+            for s, (label, counts) in enumerate(
+                (("ours", by_method.get(m)), ("paper", PAPER_TABLE[fold][m]))
+            ):
                 if counts is None:
                     continue
                 k, n = counts[-1]
-                ax.bar(2 * j + s, k / max(n, 1), color=f"C{j}", alpha=1.0 if s == 0 else 0.4,
-                       label=f"{METHOD_TITLES[m]} ({label})")
+                ax.bar(
+                    2 * j + s,
+                    k / max(n, 1),
+                    color=f"C{j}",
+                    alpha=1.0 if s == 0 else 0.4,
+                    label=f"{METHOD_TITLES[m]} ({label})",
+                )
         ticks = [(2 * j + 0.5, METHOD_TITLES[m]) for j, m in enumerate(methods)]
         for i, r in enumerate(r for r in references if r["fold"] == fold):
             x = 2 * len(methods) + i
@@ -153,8 +184,14 @@ def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> P
                 y = np.asarray(costs, float)
                 x = np.arange(1, len(y) + 1) * c["rollouts_used"] / len(y)
             if len(x):
-                ax.plot(x, y / y[0], marker="o", ms=3, label={**METHOD_TITLES, **REFERENCE_TITLES}[c["method"]])
-        ax.set_xlabel("rollouts"), ax.set_ylabel("mean cost / first iteration's"), ax.set_title(fold.replace("_", " "))
+                ax.plot(
+                    x, y / y[0], marker="o", ms=3, label={**METHOD_TITLES, **REFERENCE_TITLES}[c["method"]]
+                )
+        (
+            ax.set_xlabel("rollouts"),
+            ax.set_ylabel("mean cost / first iteration's"),
+            ax.set_title(fold.replace("_", " ")),
+        )
         if ax.lines:
             ax.legend(fontsize=7)
     fig.tight_layout()

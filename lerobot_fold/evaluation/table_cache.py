@@ -30,8 +30,15 @@ def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> None:
             (folder / "cell.json").write_text(json.dumps(row, indent=1))
 
     for spec in specs:
-        reuse(Path(spec.folder), cell_settings(spec), lambda r, s=spec: (r["fold"], r.get("method")) == (s.fold, s.method))
+        reuse(
+            Path(spec.folder),
+            cell_settings(spec),
+            lambda r, s=spec: (r["fold"], r.get("method")) == (s.fold, s.method),
+        )
     for fold in cfg.folds:
         for name in (k for k in cfg.references if k in REFERENCES):
-            reuse(reference_folder(cfg, name, fold), reference_settings(cfg, name, fold),
-                  lambda r, f=fold, k=name: (r["fold"], r.get("reference")) == (f, k))
+            reuse(
+                reference_folder(cfg, name, fold),
+                reference_settings(cfg, name, fold),
+                lambda r, f=fold, k=name: (r["fold"], r.get("reference")) == (f, k),
+            )

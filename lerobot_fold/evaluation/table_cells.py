@@ -44,15 +44,26 @@ class CellSpec:
 
 def set_conditions(garment: str = "tshirt", variation: str = "none") -> dict:
     """The world conditions that differ from `DEFAULT_CONDITIONS`."""
-    return {k: v for k, v in {"garment": garment, "variation": variation}.items() if v != DEFAULT_CONDITIONS[k]}
+    return {
+        k: v for k, v in {"garment": garment, "variation": variation}.items() if v != DEFAULT_CONDITIONS[k]
+    }
 
 
-def eval_args(policy_path: str, fold: str, episodes: int, seed: int, garment: str = "tshirt",
-              variation: str = "none") -> list[str]:
+def eval_args(
+    policy_path: str, fold: str, episodes: int, seed: int, garment: str = "tshirt", variation: str = "none"
+) -> list[str]:
     """The `lerobot-eval` arguments that score a cell (without ``--output_dir``)."""
     conditions = [f"--env.{k}={v}" for k, v in set_conditions(garment, variation).items()]
-    return [f"--policy.path={policy_path}", "--env.type=fold", f"--env.task={fold}", *conditions,
-            f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--seed={seed}", "--policy.device=cpu"]
+    return [
+        f"--policy.path={policy_path}",
+        "--env.type=fold",
+        f"--env.task={fold}",
+        *conditions,
+        f"--eval.n_episodes={episodes}",
+        "--eval.batch_size=1",
+        f"--seed={seed}",
+        "--policy.device=cpu",
+    ]
 
 
 def in_repo(path: str) -> Path:
@@ -70,9 +81,15 @@ def finished_cell(folder: Path, settings: dict, report_only: bool = False) -> di
         return None
     cell = json.loads(done.read_text())
     if cell.get("extra", {}).get("settings", settings) != settings:
-        todo = ("pass the flags it was run with (--shipped, --iterations, --garment, --variation, ...) to "
-                "--report_only=true" if report_only else "delete it to run it again, or use another --output_dir")
-        raise ValueError(f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: {todo}")
+        todo = (
+            "pass the flags it was run with (--shipped, --iterations, --garment, --variation, ...) to "
+            "--report_only=true"
+            if report_only
+            else "delete it to run it again, or use another --output_dir"
+        )
+        raise ValueError(
+            f"{folder} holds a cell run with {cell['extra']['settings']}, not {settings}: {todo}"
+        )
     return cell
 
 
@@ -84,8 +101,9 @@ def cell_settings(spec: CellSpec) -> dict:
     return kept | set_conditions(spec.garment, spec.variation)
 
 
-def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = False,
-                       garment: str = "tshirt") -> tuple[Path, list[list[str]]]:
+def tcn_model_commands(
+    fold: str, folder: Path, bin_dir: Path, quick: bool = False, garment: str = "tshirt"
+) -> tuple[Path, list[list[str]]]:
     """The TCN a tcn cell's training costs with, and the commands still to run to have it: the weights
     shipped for ``fold`` (none to run; they are the T-shirt's), else ``lerobot-fold-tcn record`` (the
     paper's 8 + 8 two-view episodes of ``garment``; 1 + 1 with ``quick``) into ``folder/data`` and
@@ -100,23 +118,34 @@ def tcn_model_commands(fold: str, folder: Path, bin_dir: Path, quick: bool = Fal
         return model, []
     steps = []
     if not (data / TCN_RECORDED).exists():
-        steps.append([tcn, "record", f"--task={fold}", f"--root={data}", f"--garment={garment}"]
-                     + (["--episodes=1"] if quick else []))
+        steps.append(
+            [tcn, "record", f"--task={fold}", f"--root={data}", f"--garment={garment}"]
+            + (["--episodes=1"] if quick else [])
+        )
     steps.append([tcn, "train", f"--root={data}", f"--output_dir={model}"] + (["--steps=5"] if quick else []))
     return model, steps
 
 
 def _train_command(spec: CellSpec, train_dir: Path, bin_dir: Path) -> list[str]:
     """The `lerobot-fold-train` command of a trained cell (it resumes a run cut off)."""
-    cmd = [str(bin_dir / "lerobot-fold-train"), f"--config_path={in_repo(spec.recipe)}",
-           f"--cost={TRAINING_COST[spec.method]}", f"--output_dir={train_dir}"]
+    cmd = [
+        str(bin_dir / "lerobot-fold-train"),
+        f"--config_path={in_repo(spec.recipe)}",
+        f"--cost={TRAINING_COST[spec.method]}",
+        f"--output_dir={train_dir}",
+    ]
     if spec.iterations is not None:
         cmd.append(f"--iterations={spec.iterations}")
     if "garment" in set_conditions(spec.garment):
         cmd.append(f"--garment={spec.garment}")
     if spec.quick:
-        cmd += ["--rollouts_per_iteration=3", "--num_envs=1", "--parallel=false", "--world_pool=0",
-                "--rollouts.video=false"]
+        cmd += [
+            "--rollouts_per_iteration=3",
+            "--num_envs=1",
+            "--parallel=false",
+            "--world_pool=0",
+            "--rollouts.video=false",
+        ]
     if any(train_dir.glob("checkpoints/iteration_*")):
         cmd.append("--resume=true")
     return cmd
@@ -152,15 +181,25 @@ def run_cell(spec: CellSpec) -> dict:
     args = eval_args(policy_path, spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
     if eval_dir.exists():  # an evaluation cut off before cell.json: lerobot-eval starts it again
         shutil.rmtree(eval_dir)
-    run_args = eval_args(str(in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed, **conditions)
+    run_args = eval_args(
+        str(in_repo(policy_path)), spec.fold, spec.eval_episodes, spec.eval_seed, **conditions
+    )
     run_logged([str(bin_dir / "lerobot-eval"), *run_args, f"--output_dir={eval_dir}"], folder / "eval.log")
-    cell = {"fold": spec.fold, "method": spec.method, "policy_path": str(policy_path),
-            "rollouts_used": summary.get("rollouts_used"), "eval_args": args,
-            "episodes": episodes_from_eval(json.loads((eval_dir / "eval_info.json").read_text())),
-            "train_dir": None if train_dir is None else str(train_dir),
-            "extra": {"shipped": bool(spec.shipped_policy), "settings": settings,
-                      "seconds": round(time.perf_counter() - t0, 1),
-                      "mean_cost_per_iteration": summary.get("mean_cost_per_iteration")}}
+    cell = {
+        "fold": spec.fold,
+        "method": spec.method,
+        "policy_path": str(policy_path),
+        "rollouts_used": summary.get("rollouts_used"),
+        "eval_args": args,
+        "episodes": episodes_from_eval(json.loads((eval_dir / "eval_info.json").read_text())),
+        "train_dir": None if train_dir is None else str(train_dir),
+        "extra": {
+            "shipped": bool(spec.shipped_policy),
+            "settings": settings,
+            "seconds": round(time.perf_counter() - t0, 1),
+            "mean_cost_per_iteration": summary.get("mean_cost_per_iteration"),
+        },
+    }
     done.write_text(json.dumps(cell, indent=1))
     return cell
 
@@ -169,19 +208,36 @@ def _cell_spec(cfg: TableConfig, fold: str, method: str, folder: Path) -> CellSp
     # policies/pretrained holds learners of the video alone; an oracle row's training read the simulator
     shipped = REPO / "policies" / ("ablations" if method in REFERENCE_COST else "pretrained") / method / fold
     use_shipped = cfg.shipped and method not in cfg.retrain and (shipped / "config.json").exists()
-    return CellSpec(fold, method, str(folder), cfg.recipes[fold], str(shipped.relative_to(REPO)) if use_shipped else None,
-                    None if use_shipped else cfg.iterations,  # a shipped cell is not trained
-                    cfg.eval_episodes, cfg.eval_seed, cfg.quick, cfg.garment, cfg.variation)
+    return CellSpec(
+        fold,
+        method,
+        str(folder),
+        cfg.recipes[fold],
+        str(shipped.relative_to(REPO)) if use_shipped else None,
+        None if use_shipped else cfg.iterations,  # a shipped cell is not trained
+        cfg.eval_episodes,
+        cfg.eval_seed,
+        cfg.quick,
+        cfg.garment,
+        cfg.variation,
+    )
 
 
 def cell_specs(cfg: TableConfig) -> list[CellSpec]:
     """The fold x method cells, in the table's order."""
-    return [_cell_spec(cfg, fold, method, Path(cfg.output_dir) / method / fold)
-            for fold in cfg.folds for method in cfg.methods]
+    return [
+        _cell_spec(cfg, fold, method, Path(cfg.output_dir) / method / fold)
+        for fold in cfg.folds
+        for method in cfg.methods
+    ]
 
 
 def trained_reference_specs(cfg: TableConfig) -> list[CellSpec]:
     """The cells of the reference rows that are trained (`TRAINED_REFERENCES`), in
     ``<output_dir>/reference/<name>/<fold>``."""
-    return [_cell_spec(cfg, fold, name, Path(cfg.output_dir) / "reference" / name / fold)
-            for fold in cfg.folds for name in cfg.references if name in TRAINED_REFERENCES]
+    return [
+        _cell_spec(cfg, fold, name, Path(cfg.output_dir) / "reference" / name / fold)
+        for fold in cfg.folds
+        for name in cfg.references
+        if name in TRAINED_REFERENCES
+    ]

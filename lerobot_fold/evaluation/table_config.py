@@ -15,9 +15,11 @@ METHOD_COST = {"refined_stg": "graph", "stg": "stg", "tcn": "tcn"}
 # The reference rows trained like a method's cell, and their cost: the same protocol, its cost from simulator state.
 REFERENCE_COST = {"oracle": "oracle_video"}
 TRAINING_COST = METHOD_COST | REFERENCE_COST
-DEFAULT_RECIPES = {"left_fold": "configs/train/left_fold_graph_video.json",
-                   "right_fold": "configs/train/right_fold_graph_approach_rotation.json",
-                   "mid_fold": "configs/train/mid_fold_graph_board.json"}
+DEFAULT_RECIPES = {
+    "left_fold": "configs/train/left_fold_graph_video.json",
+    "right_fold": "configs/train/right_fold_graph_approach_rotation.json",
+    "mid_fold": "configs/train/mid_fold_graph_board.json",
+}
 BACKENDS = ("local", "ray")  # cells one after another, or as Ray tasks (`table_backends`)
 
 

@@ -16,8 +16,12 @@ from lerobot_fold.evaluation.table_config import TableConfig
 def reference_settings(cfg: TableConfig, name: str, fold: str) -> dict:
     """What a finished reference row without learning must have been scored with to be reused."""
     seeds = list(range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes))
-    settings = {"fold": fold, "reference": name, "eval_seeds": seeds,
-                "replay_executions": cfg.replay_executions if name == "replay" else None}
+    settings = {
+        "fold": fold,
+        "reference": name,
+        "eval_seeds": seeds,
+        "replay_executions": cfg.replay_executions if name == "replay" else None,
+    }
     return settings | set_conditions(cfg.garment, cfg.variation)
 
 
@@ -42,10 +46,15 @@ def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
         if row is None:
             t0 = time.perf_counter()
             act = reference_policy(name, fold, list(range(cfg.replay_executions)), cfg.garment)
-            episodes = score_episodes(fold, seeds, act, desc=f"{name}/{fold}", garment=cfg.garment,
-                                      variation=cfg.variation)
-            row = {"fold": fold, "reference": name, "episodes": episodes,
-                   "extra": {"settings": settings, "seconds": round(time.perf_counter() - t0, 1)}}
+            episodes = score_episodes(
+                fold, seeds, act, desc=f"{name}/{fold}", garment=cfg.garment, variation=cfg.variation
+            )
+            row = {
+                "fold": fold,
+                "reference": name,
+                "episodes": episodes,
+                "extra": {"settings": settings, "seconds": round(time.perf_counter() - t0, 1)},
+            }
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "cell.json").write_text(json.dumps(row, indent=1))
         rows.append(row)

@@ -43,13 +43,16 @@ class ActionLimits:
     workspace_high: tuple[float, float, float] = (1.10, 0.65, 0.73)
 
     def __post_init__(self):
-        require_positive("ActionLimits", max_linear_step=self.max_linear_step,
-                         max_angular_step=self.max_angular_step)
+        require_positive(
+            "ActionLimits", max_linear_step=self.max_linear_step, max_angular_step=self.max_angular_step
+        )
         require_vector("ActionLimits", "workspace_low", self.workspace_low, 3)
         require_vector("ActionLimits", "workspace_high", self.workspace_high, 3)
         if any(lo >= hi for lo, hi in zip(self.workspace_low, self.workspace_high, strict=True)):
-            raise ValueError(f"ActionLimits.workspace_low={self.workspace_low} must be below "
-                             f"workspace_high={self.workspace_high} in every entry")
+            raise ValueError(
+                f"ActionLimits.workspace_low={self.workspace_low} must be below "
+                f"workspace_high={self.workspace_high} in every entry"
+            )
 
 
 # Far beyond any step (the limits clip at centimetres), small enough that norms cannot overflow.
@@ -60,13 +63,16 @@ def validate_action(action) -> np.ndarray:
     """The action as a float64 (ACTION_DIM,) array; ``ValueError`` for a wrong shape or non-finite values."""
     a = np.asarray(action, dtype=np.float64)
     if a.shape != (ACTION_DIM,):
-        raise ValueError(f"action must have shape ({ACTION_DIM},) (dx, dy, dz, dqw, dqx, dqy, dqz), "
-                         f"got {a.shape}")
+        raise ValueError(
+            f"action must have shape ({ACTION_DIM},) (dx, dy, dz, dqw, dqx, dqy, dqz), got {a.shape}"
+        )
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action contains NaN or inf: {a.tolist()}")
     if np.max(np.abs(a)) > MAX_ACTION_ENTRY:
-        raise ValueError(f"action {a.tolist()} has entries beyond {MAX_ACTION_ENTRY:g}: an action is one control "
-                         "step's delta pose (metres, quaternion delta); check the policy's output scale")
+        raise ValueError(
+            f"action {a.tolist()} has entries beyond {MAX_ACTION_ENTRY:g}: an action is one control "
+            "step's delta pose (metres, quaternion delta); check the policy's output scale"
+        )
     return a
 
 
@@ -98,7 +104,9 @@ def apply_delta_pose(previous: Pose, action: np.ndarray, limits: ActionLimits) -
     position = previous.position + dp
     boxed = np.clip(position, limits.workspace_low, limits.workspace_high)
     if not np.allclose(boxed, position):
-        clipped.append(f"plate position {np.round(position, 3).tolist()} (base frame) outside the workspace box")
+        clipped.append(
+            f"plate position {np.round(position, 3).tolist()} (base frame) outside the workspace box"
+        )
         position = boxed
     return Pose(position, q), clipped
 
@@ -141,4 +149,3 @@ def board_to_base_maps(boards: list[Pose], agent_pos: np.ndarray) -> np.ndarray:
     Training (`BoardFrameAction`) and the ``stg_pilqr`` policy both send board-frame actions through it."""
     plates = np.asarray(agent_pos, dtype=float).reshape(len(boards), -1)[:, AGENT_POS["plate_quat"]]
     return np.stack([frame_to_base(board, plate) for board, plate in zip(boards, plates, strict=True)])
-

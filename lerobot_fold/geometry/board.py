@@ -71,16 +71,28 @@ def hinges(geom: BoardGeometry) -> dict[str, Hinge]:
     mid_y = geom.middle_depth / 2
     return {
         "left": Hinge(
-            "left", np.array([-half, mid_y, 0.0]), np.array([0.0, 1.0, 0.0]),
-            np.array([-1.0, 0.0, 0.0]), geom.side_width, geom.middle_depth,
+            "left",
+            np.array([-half, mid_y, 0.0]),
+            np.array([0.0, 1.0, 0.0]),
+            np.array([-1.0, 0.0, 0.0]),
+            geom.side_width,
+            geom.middle_depth,
         ),
         "right": Hinge(
-            "right", np.array([half, mid_y, 0.0]), np.array([0.0, -1.0, 0.0]),
-            np.array([1.0, 0.0, 0.0]), geom.side_width, geom.middle_depth,
+            "right",
+            np.array([half, mid_y, 0.0]),
+            np.array([0.0, -1.0, 0.0]),
+            np.array([1.0, 0.0, 0.0]),
+            geom.side_width,
+            geom.middle_depth,
         ),
         "bottom": Hinge(
-            "bottom", np.array([0.0, -geom.hinge_gap / 2, 0.0]), np.array([-1.0, 0.0, 0.0]),
-            np.array([0.0, -1.0, 0.0]), geom.bottom_depth, geom.total_width,
+            "bottom",
+            np.array([0.0, -geom.hinge_gap / 2, 0.0]),
+            np.array([-1.0, 0.0, 0.0]),
+            np.array([0.0, -1.0, 0.0]),
+            geom.bottom_depth,
+            geom.total_width,
         ),
     }
 

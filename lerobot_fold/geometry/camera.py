@@ -37,8 +37,10 @@ class CameraIntrinsics:
     def __post_init__(self):
         values = np.array([self.fx, self.fy, self.cx, self.cy], dtype=float)
         if not np.all(np.isfinite(values)):
-            raise ValueError(f"camera intrinsics contain NaN or inf: {self}; recalibrate or pass the "
-                             "values from the camera's metadata (observation.state camera entries)")
+            raise ValueError(
+                f"camera intrinsics contain NaN or inf: {self}; recalibrate or pass the "
+                "values from the camera's metadata (observation.state camera entries)"
+            )
         if self.fx <= 0 or self.fy <= 0 or self.width < 1 or self.height < 1:
             raise ValueError(f"camera intrinsics need positive focal lengths and image size, got {self}")
 
@@ -51,7 +53,9 @@ class CameraIntrinsics:
 
     @classmethod
     def from_dict(cls, d: dict) -> "CameraIntrinsics":
-        return cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]), float(d["cx"]), float(d["cy"]))
+        return cls(
+            int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]), float(d["cx"]), float(d["cy"])
+        )
 
     @property
     def matrix(self) -> np.ndarray:
@@ -60,12 +64,19 @@ class CameraIntrinsics:
     def scaled(self, width: int, height: int) -> "CameraIntrinsics":
         """The same camera at another image size (pixel centres kept aligned)."""
         sx, sy = width / self.width, height / self.height
-        return CameraIntrinsics(width, height, self.fx * sx, self.fy * sy,
-                                (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5)
+        return CameraIntrinsics(
+            width, height, self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5
+        )
 
     def to_dict(self) -> dict:
-        return {"width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy,
-                "cx": self.cx, "cy": self.cy}
+        return {
+            "width": self.width,
+            "height": self.height,
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+        }
 
 
 def require_extrinsics(T_world_cam: Pose) -> Pose:
@@ -78,8 +89,10 @@ def require_extrinsics(T_world_cam: Pose) -> Pose:
 def require_depth(depth: np.ndarray | None, K: CameraIntrinsics, name: str = "depth") -> np.ndarray:
     """``depth`` as float64 H x W metres matching ``K``; ``ValueError`` if missing, misshaped or all invalid."""
     if depth is None:
-        raise ValueError(f"{name} is missing: this step needs the RGB-D camera's depth image "
-                         "(FoldEnv(depth=True), or the dataset's observation.depth.<camera>)")
+        raise ValueError(
+            f"{name} is missing: this step needs the RGB-D camera's depth image "
+            "(FoldEnv(depth=True), or the dataset's observation.depth.<camera>)"
+        )
     d = np.asarray(depth, dtype=np.float64)
     if d.ndim == 3 and d.shape[-1] == 1:
         d = d[..., 0]
@@ -93,13 +106,14 @@ def require_depth(depth: np.ndarray | None, K: CameraIntrinsics, name: str = "de
 def backproject(depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose | None = None) -> np.ndarray:
     """Metric depth (H x W, metres) to 3-D points (H x W x 3), in the camera or world frame."""
     depth = require_depth(depth, K)
-    v, u = np.mgrid[0:K.height, 0:K.width]
+    v, u = np.mgrid[0 : K.height, 0 : K.width]
     pts = np.stack([(u - K.cx) / K.fx * depth, (v - K.cy) / K.fy * depth, depth], axis=-1)
     return pts if T_world_cam is None else T_world_cam.transform(pts)
 
 
-def backproject_pixels(uv: np.ndarray, depth: np.ndarray, K: CameraIntrinsics,
-                       T_world_cam: Pose | None = None) -> np.ndarray:
+def backproject_pixels(
+    uv: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose | None = None
+) -> np.ndarray:
     """Pixels (N x 2, u v) with their depths (N,) to 3-D points (N x 3), camera or world frame."""
     uv, z = np.asarray(uv, float).reshape(-1, 2), np.asarray(depth, float).reshape(-1)
     pts = np.stack([(uv[:, 0] - K.cx) / K.fx * z, (uv[:, 1] - K.cy) / K.fy * z, z], axis=-1)
@@ -110,8 +124,10 @@ def project(points_world: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose) ->
     """World points (..., 3) to pixel coordinates (..., 2) (u right, v down)."""
     points_world = np.asarray(points_world, float)
     if points_world.shape[-1:] != (3,) or not np.all(np.isfinite(points_world)):
-        raise ValueError(f"project needs finite world points [..., 3], got shape {points_world.shape}"
-                         f"{'' if points_world.shape[-1:] != (3,) else ' with NaN or inf'}")
+        raise ValueError(
+            f"project needs finite world points [..., 3], got shape {points_world.shape}"
+            f"{'' if points_world.shape[-1:] != (3,) else ' with NaN or inf'}"
+        )
     p = T_world_cam.inverse().transform(points_world)
     return np.stack([K.fx * p[..., 0] / p[..., 2] + K.cx, K.fy * p[..., 1] / p[..., 2] + K.cy], -1)
 
@@ -129,8 +145,9 @@ def pixel_rays(uv: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose) -> tuple[
     return T_world_cam.position, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def intersect_plane(uv: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, point: np.ndarray,
-                    normal: np.ndarray) -> np.ndarray:
+def intersect_plane(
+    uv: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, point: np.ndarray, normal: np.ndarray
+) -> np.ndarray:
     """World points (N x 3) where pixel rays meet the plane through ``point`` with ``normal`` (NaN if parallel)."""
     origin, d = pixel_rays(uv, K, T_world_cam)
     n = np.asarray(normal, float) / np.linalg.norm(normal)

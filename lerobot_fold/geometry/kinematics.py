@@ -46,7 +46,9 @@ class UR5Kinematics:
         wrist3 = self.model.getJointId("wrist_3_joint")
         placement = T_WRIST3_TOOL0 @ plate_in_tool0
         self.plate_frame = self.model.addFrame(
-            pin.Frame("plate", wrist3, 0, pin.SE3(placement.rotation, placement.position), pin.FrameType.OP_FRAME)
+            pin.Frame(
+                "plate", wrist3, 0, pin.SE3(placement.rotation, placement.position), pin.FrameType.OP_FRAME
+            )
         )
         self.data = self.model.createData()
         names = [self.model.names[i] for i in range(1, self.model.njoints)]
@@ -61,8 +63,15 @@ class UR5Kinematics:
         M = self._base * self.data.oMf[self.plate_frame]
         return Pose(M.translation.copy(), pin.Quaternion(M.rotation).coeffs()[[3, 0, 1, 2]])
 
-    def ik(self, target: Pose, q0: np.ndarray, max_iterations: int = 60, damping: float = 1e-4,
-           tol_position: float = 1e-5, tol_rotation: float = 1e-4) -> IKResult:
+    def ik(
+        self,
+        target: Pose,
+        q0: np.ndarray,
+        max_iterations: int = 60,
+        damping: float = 1e-4,
+        tol_position: float = 1e-5,
+        tol_rotation: float = 1e-4,
+    ) -> IKResult:
         """Damped least-squares IK of the plate frame to ``target`` (world frame), from ``q0``.
 
         Joint angles are wrapped into [-pi, pi] around ``q0`` and clipped to the joint limits.
@@ -86,4 +95,6 @@ class UR5Kinematics:
             q = q + dq
             q = q0 + (q - q0 + np.pi) % (2 * np.pi) - np.pi
             q = np.clip(q, JOINT_LOWER, JOINT_UPPER)
-        return IKResult(q, False, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:])), max_iterations)
+        return IKResult(
+            q, False, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:])), max_iterations
+        )

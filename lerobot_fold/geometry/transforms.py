@@ -40,23 +40,27 @@ def matrix_from_quat(q: np.ndarray) -> np.ndarray:
     w, x, y, z = (float(v) for v in q / np.linalg.norm(q))
     ww, wx, wy, wz = w * w, w * x, w * y, w * z
     xx, xy, xz, yy, yz, zz = x * x, x * y, x * z, y * y, y * z, z * z
-    return np.array([
-        [(ww - yy) + (xx - zz), 2 * (xy - wz), 2 * (xz + wy)],
-        [2 * (xy + wz), (ww + yy) - (xx + zz), 2 * (yz - wx)],
-        [2 * (xz - wy), 2 * (yz + wx), (ww - yy) - (xx - zz)],
-    ])
+    return np.array(
+        [
+            [(ww - yy) + (xx - zz), 2 * (xy - wz), 2 * (xz + wy)],
+            [2 * (xy + wz), (ww + yy) - (xx + zz), 2 * (yz - wx)],
+            [2 * (xz - wy), 2 * (yz + wx), (ww - yy) - (xx - zz)],
+        ]
+    )
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of two quaternions (w, x, y, z): rotate by ``b``, then by ``a``."""
     aw, ax, ay, az = np.asarray(a, dtype=float)
     bw, bx, by, bz = np.asarray(b, dtype=float)
-    return np.array([
-        (aw * bw - ax * bx) - (ay * by + az * bz),
-        (aw * bx + ax * bw) + (ay * bz - az * by),
-        (aw * by - ax * bz) + (ay * bw + az * bx),
-        (aw * bz + ax * by) + (az * bw - ay * bx),
-    ])
+    return np.array(
+        [
+            (aw * bw - ax * bx) - (ay * by + az * bz),
+            (aw * bx + ax * bw) + (ay * bz - az * by),
+            (aw * by - ax * bz) + (ay * bw + az * bx),
+            (aw * bz + ax * by) + (az * bw - ay * bx),
+        ]
+    )
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, s: float, linear_cos: float = 0.9995) -> np.ndarray:
@@ -103,8 +107,9 @@ def kabsch(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     a, b = np.asarray(a, float), np.asarray(b, float)
     if a.ndim != 2 or a.shape != b.shape or a.shape[1] not in (2, 3) or len(a) < a.shape[1]:
-        raise ValueError(f"kabsch needs two matching N x d point sets (d = 2 or 3, N >= d), got {a.shape} and "
-                         f"{b.shape}")
+        raise ValueError(
+            f"kabsch needs two matching N x d point sets (d = 2 or 3, N >= d), got {a.shape} and {b.shape}"
+        )
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("kabsch's point sets contain NaN or inf")
     ca, cb = a.mean(0), b.mean(0)
@@ -126,12 +131,16 @@ class Pose:
         position = np.asarray(self.position, dtype=float)
         q = np.asarray(self.quat, dtype=float)
         if position.size != 3 or q.size != 4:
-            raise ValueError(f"Pose needs a 3-vector position and a (w, x, y, z) quaternion, got shapes "
-                             f"{position.shape} and {q.shape}")
+            raise ValueError(
+                f"Pose needs a 3-vector position and a (w, x, y, z) quaternion, got shapes "
+                f"{position.shape} and {q.shape}"
+            )
         norm = np.linalg.norm(q)
         if not (np.all(np.isfinite(position)) and np.isfinite(norm) and norm > 1e-9):
-            raise ValueError(f"Pose(position={position.ravel()}, quat={q.ravel()}) must be finite with a non-zero "
-                             "quaternion: a NaN or zero pose came from a failed estimate upstream")
+            raise ValueError(
+                f"Pose(position={position.ravel()}, quat={q.ravel()}) must be finite with a non-zero "
+                "quaternion: a NaN or zero pose came from a failed estimate upstream"
+            )
         object.__setattr__(self, "position", position.reshape(3))
         object.__setattr__(self, "quat", q.reshape(4) / norm)
 

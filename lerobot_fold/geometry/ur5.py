@@ -17,8 +17,12 @@ import numpy as np
 from lerobot_fold.geometry.transforms import Pose
 
 JOINT_NAMES = (
-    "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-    "wrist_1_joint", "wrist_2_joint", "wrist_3_joint",
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
 )
 # URDF fixed joint wrist_3_link -> tool0 (xyz 0 0.0823 0, rpy -pi/2 0 0).
 T_WRIST3_TOOL0 = Pose([0.0, 0.0823, 0.0], [np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0])

@@ -53,18 +53,25 @@ class DemoGraph:
         if not len(seen):
             raise ValueError("the demonstration's marker is never seen: its graph has no end-effector vertex")
         measured = np.zeros(len(graph), bool)
-        measured[seen[0]:seen[-1] + 1] = True
+        measured[seen[0] : seen[-1] + 1] = True
         filled = graph.interpolate_lost_ee()
         ee = filled.stack("ee")[:, 0]
         for a, b in zip(seen[:-1], seen[1:], strict=True):
             if b - a > 1 and ee[a, 2] > 0.0 >= ee[b, 2]:
-                ee[a + 1:b] = _descend_then_slide(ee[a], ee[b], np.arange(1, b - a) / (b - a))
-        return cls(task, ee, filled.stack("ee_quat")[:, 0], filled.stack("board"), filled.stack("flags")[:, 0],
-                   measured)
+                ee[a + 1 : b] = _descend_then_slide(ee[a], ee[b], np.arange(1, b - a) / (b - a))
+        return cls(
+            task,
+            ee,
+            filled.stack("ee_quat")[:, 0],
+            filled.stack("board"),
+            filled.stack("flags")[:, 0],
+            measured,
+        )
 
     @classmethod
-    def from_dataset(cls, repo_id: str, root: str | Path, episode: int = 0,
-                     task: str | None = None) -> DemoGraph:
+    def from_dataset(
+        cls, repo_id: str, root: str | Path, episode: int = 0, task: str | None = None
+    ) -> DemoGraph:
         """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`)."""
         from lerobot_fold.stg.dataset_transform import task_of
         from lerobot_fold.utils.datasets import read_local_frames
@@ -74,8 +81,10 @@ class DemoGraph:
         keys = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")]
         missing = [k for k in keys if k not in ds.meta.features]
         if missing:
-            raise ValueError(f"the demonstration at {root} has no {missing}: encode it first with "
-                             f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>")
+            raise ValueError(
+                f"the demonstration at {root} has no {missing}: encode it first with "
+                f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>"
+            )
         stg = {k: ds.columns[k] for k in keys}
         times = ds.columns["timestamp"].astype(np.float64)
         frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))
@@ -89,8 +98,9 @@ class DemoGraph:
 
     def in_hemisphere(self, reference) -> DemoGraph:
         """The same graph with every plate quaternion in ``reference``'s hemisphere."""
-        return DemoGraph(self.task, self.ee, in_hemisphere(self.quat, reference), self.board, self.flags,
-                         self.measured)
+        return DemoGraph(
+            self.task, self.ee, in_hemisphere(self.quat, reference), self.board, self.flags, self.measured
+        )
 
     def resample(self, steps: int) -> DemoGraph:
         """The graph at the controller's ``steps`` (`resample_index`: nearest frame, ends kept)."""
@@ -144,10 +154,14 @@ class DemoGraph:
         ee = (1 - s[:, None]) * self.ee[last] + s[:, None] * home.position
         quat = np.stack([slerp(self.quat[last], home.quat, k) for k in s])
         keep = slice(0, last + 1)
-        return DemoGraph(self.task, np.concatenate([self.ee[keep], ee]), np.concatenate([self.quat[keep], quat]),
-                         np.concatenate([self.board[keep], np.repeat(self.board[last:last + 1], steps, 0)]),
-                         np.concatenate([self.flags[keep], np.ones((steps, N_BOARD), bool)]),
-                         np.concatenate([self.measured[keep], np.ones(steps, bool)]))
+        return DemoGraph(
+            self.task,
+            np.concatenate([self.ee[keep], ee]),
+            np.concatenate([self.quat[keep], quat]),
+            np.concatenate([self.board[keep], np.repeat(self.board[last : last + 1], steps, 0)]),
+            np.concatenate([self.flags[keep], np.ones((steps, N_BOARD), bool)]),
+            np.concatenate([self.measured[keep], np.ones(steps, bool)]),
+        )
 
 
 def _descend_then_slide(start: np.ndarray, end: np.ndarray, s: np.ndarray) -> np.ndarray:

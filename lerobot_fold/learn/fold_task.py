@@ -49,8 +49,13 @@ class OracleCostWeights:
     action: float = 1.0
 
     def __post_init__(self):
-        require_non_negative("OracleCostWeights", relation=self.relation, anchor=self.anchor,
-                             rotation=self.rotation, action=self.action)
+        require_non_negative(
+            "OracleCostWeights",
+            relation=self.relation,
+            anchor=self.anchor,
+            rotation=self.rotation,
+            action=self.action,
+        )
 
 
 @dataclass
@@ -67,11 +72,19 @@ class ExpertReference:
         return len(self.plate)
 
 
-def record_expert_reference(task: str, embodiment: str = "human", garment: str = "tshirt", seed: int = 0,
-                            extra_steps: int = 5) -> ExpertReference:
+def record_expert_reference(
+    task: str, embodiment: str = "human", garment: str = "tshirt", seed: int = 0, extra_steps: int = 5
+) -> ExpertReference:
     """Run the scripted demonstrator once and keep its graph state before each of its actions."""
-    env = FoldEnv(task=task, garment=garment, embodiment=embodiment, seed=seed, randomize=False,
-                  pixels=False, oracle_state=True)
+    env = FoldEnv(
+        task=task,
+        garment=garment,
+        embodiment=embodiment,
+        seed=seed,
+        randomize=False,
+        pixels=False,
+        oracle_state=True,
+    )
     try:
         obs, _ = env.reset()
         expert = FoldExpert(env)
@@ -83,17 +96,24 @@ def record_expert_reference(task: str, embodiment: str = "human", garment: str =
             actions.append(a)
             obs, _, terminated, _, info = env.step(a)
         if not info["is_success"]:
-            raise RuntimeError(f"the expert's {task} demonstration did not succeed ({info['phases']}): "
-                               "the reference would teach a failed fold")
+            raise RuntimeError(
+                f"the expert's {task} demonstration did not succeed ({info['phases']}): "
+                "the reference would teach a failed fold"
+            )
     finally:
         env.close()
     s = np.array(states)
-    return ExpertReference(s[:, GRAPH_STATE["plate_position"]], s[:, GRAPH_STATE["plate_quat"]],
-                           s[:, GRAPH_STATE["anchors"]], np.array(actions, dtype=np.float64))
+    return ExpertReference(
+        s[:, GRAPH_STATE["plate_position"]],
+        s[:, GRAPH_STATE["plate_quat"]],
+        s[:, GRAPH_STATE["anchors"]],
+        np.array(actions, dtype=np.float64),
+    )
 
 
-def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights,
-                      plate_mask: np.ndarray | None = None) -> QuadraticCost:
+def oracle_cost_model(
+    reference: ExpertReference, weights: OracleCostWeights, plate_mask: np.ndarray | None = None
+) -> QuadraticCost:
     """The oracle cost as residuals D_t x − r_t with weights, turned into a QuadraticCost over y = [x; u].
 
     Its relation term is the edge term of the paper's Eq. (1), squared, every edge kept (F = 1, w = w_rel).
@@ -114,12 +134,12 @@ def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights,
         D[:, p] = np.eye(3)
         D[:, aj] -= np.eye(3)
         rows.append(D)
-        targets.append(reference.plate - reference.anchors[:, 3 * j:3 * j + 3])
+        targets.append(reference.plate - reference.anchors[:, 3 * j : 3 * j + 3])
         w.append(np.full(3, weights.relation))
         Da = np.zeros((3, n))
         Da[:, aj] = np.eye(3)
         rows.append(Da)
-        targets.append(reference.anchors[:, 3 * j:3 * j + 3])
+        targets.append(reference.anchors[:, 3 * j : 3 * j + 3])
         w.append(np.full(3, weights.anchor))
     Dq = np.zeros((4, n))
     Dq[:, q] = np.eye(4)
@@ -131,10 +151,14 @@ def oracle_cost_model(reference: ExpertReference, weights: OracleCostWeights,
     rows.append(Du)
     targets.append(np.zeros((T, ACTION_DIM)))
     w.append(np.full(ACTION_DIM, weights.action))
-    on_plate = [True, False] * N_ANCHORS + [True, False]  # the blocks: relation, anchor (per anchor), rotation, action
+    on_plate = [True, False] * N_ANCHORS + [
+        True,
+        False,
+    ]  # the blocks: relation, anchor (per anchor), rotation, action
     D = np.concatenate(rows)
-    W = np.concatenate([np.outer(mask if plate else np.ones(T), wk) for plate, wk in zip(on_plate, w, strict=True)],
-                       axis=1)  # [T, m]
+    W = np.concatenate(
+        [np.outer(mask if plate else np.ones(T), wk) for plate, wk in zip(on_plate, w, strict=True)], axis=1
+    )  # [T, m]
     r = np.concatenate(targets, axis=1)  # [T, m]
     C = np.einsum("im,tm,mj->tij", D.T, W, D)
     c = -(r * W) @ D
@@ -153,8 +177,9 @@ class FoldPILQREnv(gym.Wrapper):
     def __init__(self, env, cost: StepCost):
         super().__init__(TrainingRollout(env))
         self.cost = cost
-        self.observation_space = spaces.Dict({k: spaces.Box(-np.inf, np.inf, (STATE_SIZES[k],), np.float32)
-                                              for k in STATE_KEYS})
+        self.observation_space = spaces.Dict(
+            {k: spaces.Box(-np.inf, np.inf, (STATE_SIZES[k],), np.float32) for k in STATE_KEYS}
+        )
         self._t = 0
         self._obs: dict | None = None
 
@@ -180,8 +205,15 @@ class FoldPILQREnv(gym.Wrapper):
         return self._obs, -c, False, False, info
 
 
-def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWeights, init_std: np.ndarray,
-                   garment: str = "tshirt", init: str = "hold", max_episode_steps: int | None = None) -> TrainingTask:
+def make_fold_task(
+    task: str,
+    reference: ExpertReference,
+    weights: OracleCostWeights,
+    init_std: np.ndarray,
+    garment: str = "tshirt",
+    init: str = "hold",
+    max_episode_steps: int | None = None,
+) -> TrainingTask:
     """A `TrainingTask` for one fold with the oracle cost; ``init`` = hold (k = 0) or oracle (k_t = the
     simulated demonstrator's deltas).
 
@@ -192,13 +224,30 @@ def make_fold_task(task: str, reference: ExpertReference, weights: OracleCostWei
     cost = StateQuadraticCost(oracle_cost_model(reference, weights), STATE_KEYS)
 
     def make_env():
-        return FoldPILQREnv(FoldEnv(task=task, garment=garment, pixels=False, oracle_state=True,
-                                    max_episode_steps=max_episode_steps or T + 10), cost)
+        return FoldPILQREnv(
+            FoldEnv(
+                task=task,
+                garment=garment,
+                pixels=False,
+                oracle_state=True,
+                max_episode_steps=max_episode_steps or T + 10,
+            ),
+            cost,
+        )
 
     def initial():
         k = reference.actions if init == "oracle" else None
         return TVLG.initial(T, FOLD_STATE_DIM, ACTION_DIM, std=init_std, k=k)
 
-    return TrainingTask(f"{task}_oracle", make_env, STATE_KEYS, T, cost, initial,
-                        success_key="is_success", record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt),
-                        state_names=state_names(), action_names=ACTION_NAMES)
+    return TrainingTask(
+        f"{task}_oracle",
+        make_env,
+        STATE_KEYS,
+        T,
+        cost,
+        initial,
+        success_key="is_success",
+        record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt),
+        state_names=state_names(),
+        action_names=ACTION_NAMES,
+    )

@@ -75,19 +75,28 @@ class GraphCost:
 
     def step_cost(self, t: int, observation, u: np.ndarray) -> float:
         """l_t of the robot's graph in ``observation`` (``observation_keys``) and the action u [7]."""
-        return self.graph_loss(t, observation["stg_ee"], np.reshape(observation["stg_board"], (N_BOARD, 3)),
-                               observation["stg_quat"], u)
+        return self.graph_loss(
+            t,
+            observation["stg_ee"],
+            np.reshape(observation["stg_board"], (N_BOARD, 3)),
+            observation["stg_quat"],
+            u,
+        )
 
-    def graph_loss(self, t: int, robot_ee: np.ndarray, robot_board: np.ndarray, quat: np.ndarray,
-                   u: np.ndarray) -> float:
+    def graph_loss(
+        self, t: int, robot_ee: np.ndarray, robot_board: np.ndarray, quat: np.ndarray, u: np.ndarray
+    ) -> float:
         """l_t for the robot's plate [3], board vertices [16, 3], plate quaternion [4] and action u [7]."""
         d = self.demo
         eq1 = graph_cost(d.ee[t][None], d.board[t], robot_ee[None], robot_board, flags=self.flags(t)[None])
         w = self.weights
-        return float(w.graph * eq1 + 0.5 * w.action * u @ u
-                     + 0.5 * w.rotation * np.sum((quat - d.quat[t]) ** 2))
+        return float(
+            w.graph * eq1 + 0.5 * w.action * u @ u + 0.5 * w.rotation * np.sum((quat - d.quat[t]) ** 2)
+        )
 
-    def model(self, X: np.ndarray, U: np.ndarray | None = None, costs: np.ndarray | None = None) -> QuadraticCost:
+    def model(
+        self, X: np.ndarray, U: np.ndarray | None = None, costs: np.ndarray | None = None
+    ) -> QuadraticCost:
         """The LQR step's quadratic model around the mean of the rollouts' states X [N, T, 21]: Eq. (1)'s
         local expansion (`graph_cost_expansion`; the actions and sampled costs are not needed)."""
         sl, w, d = state_slices(), self.weights, self.demo
@@ -95,9 +104,17 @@ class GraphCost:
         flags = np.stack([self.flags(t) for t in range(self.horizon)])
         others = ~self.anchors
         v, g, H = graph_cost_expansion(
-            x0, sl["plate_position"], sl["anchor_points"], d.ee, d.board[:, self.anchors],
-            flags=flags[:, self.anchors], alpha=w.smoothing_m**2, demo_fixed=d.board[:, others],
-            robot_fixed=d.board[:, others], fixed_flags=flags[:, others])
+            x0,
+            sl["plate_position"],
+            sl["anchor_points"],
+            d.ee,
+            d.board[:, self.anchors],
+            flags=flags[:, self.anchors],
+            alpha=w.smoothing_m**2,
+            demo_fixed=d.board[:, others],
+            robot_fixed=d.board[:, others],
+            fixed_flags=flags[:, others],
+        )
         C, c, cc = quadratic_model(x0, w.graph * v, w.graph * g, w.graph * H)
         n = FOLD_STATE_DIM + ACTION_DIM
         CC, c_full = np.zeros((self.horizon, n, n)), np.zeros((self.horizon, n))

@@ -28,8 +28,9 @@ from lerobot_fold.stg.state import STATE_KEYS, state_names
 from lerobot_fold.utils.validation import require_choice
 
 
-def imitation_task(setup: FoldImitation, name: str, cost: StepCost,
-                   observations: Callable[[], list[Transform]] | None = None) -> TrainingTask:
+def imitation_task(
+    setup: FoldImitation, name: str, cost: StepCost, observations: Callable[[], list[Transform]] | None = None
+) -> TrainingTask:
     """A `TrainingTask` on ``setup``'s env with the state from the robot's camera and the reward of
     ``cost`` (`rollout_transforms`); ``observations()``: the further observation transforms the cost
     reads (e.g. the TCN's embedding of the camera frame)."""
@@ -40,21 +41,42 @@ def imitation_task(setup: FoldImitation, name: str, cost: StepCost,
 
     def transforms():  # encoded: no depth in the rollouts (the trainer drops the RGB unless it records it)
         extra = observations() if observations else []
-        return [*rollout_transforms(cost, setup.demo.task, camera, setup.fps, setup.quat_reference,
-                                    setup.action_frame, extra), ExcludeTransform(f"depth.{camera}")]
+        return [
+            *rollout_transforms(
+                cost, setup.demo.task, camera, setup.fps, setup.quat_reference, setup.action_frame, extra
+            ),
+            ExcludeTransform(f"depth.{camera}"),
+        ]
 
     board_names = tuple(f"{b}.{axis}" for b in BOARD_IDS for axis in "xyz")
-    record = fold_rollout_record(setup.demo.task, setup.fps, camera, {
-        "observation.stg.plate_position": ("stg_ee", ("x", "y", "z")),
-        "observation.stg.plate_quat": ("stg_quat", ("qw", "qx", "qy", "qz")),
-        "observation.stg.board": ("stg_board", board_names)})
-    return TrainingTask(name, make_env, STATE_KEYS, setup.horizon, cost, setup.initial,
-                        success_key="is_success", transforms=transforms, record=record,
-                        state_names=state_names(), action_names=ACTION_NAMES)
+    record = fold_rollout_record(
+        setup.demo.task,
+        setup.fps,
+        camera,
+        {
+            "observation.stg.plate_position": ("stg_ee", ("x", "y", "z")),
+            "observation.stg.plate_quat": ("stg_quat", ("qw", "qx", "qy", "qz")),
+            "observation.stg.board": ("stg_board", board_names),
+        },
+    )
+    return TrainingTask(
+        name,
+        make_env,
+        STATE_KEYS,
+        setup.horizon,
+        cost,
+        setup.initial,
+        success_key="is_success",
+        transforms=transforms,
+        record=record,
+        state_names=state_names(),
+        action_names=ACTION_NAMES,
+    )
 
 
-def make_graph_task(demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray,
-                    **imitation) -> TrainingTask:
+def make_graph_task(
+    demo: DemoGraph, cost: str, weights: GraphCostWeights, init_std: np.ndarray, **imitation
+) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the graph cost (``graph``: refined Eq. (1);
     ``stg``: pure STG) on the robot's own camera, on `fold_imitation`'s horizon, env, initial
     controller and action frame (its keyword arguments are ``imitation``)."""

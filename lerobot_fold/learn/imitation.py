@@ -43,18 +43,24 @@ def video_actions(demo: DemoGraph, board_pose: Pose | None) -> np.ndarray:
     return np.array(deltas + [np.zeros(ACTION_DIM)])
 
 
-def robot_start(task: str, garment: str, seed: int, camera: str = "workspace",
-                variation: str = "none") -> tuple[Pose, Pose]:
+def robot_start(
+    task: str, garment: str, seed: int, camera: str = "workspace", variation: str = "none"
+) -> tuple[Pose, Pose]:
     """What the robot knows at the first frame of a reset with ``seed`` (its world under ``variation``): the
     board pose its camera sees (T_base_board) and its plate in that board frame (from its kinematics)."""
-    env = FoldEnv(task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True, variation=variation)
+    env = FoldEnv(
+        task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True, variation=variation
+    )
     try:
         obs, _ = env.reset(seed=seed)
         rgb = obs["pixels"][camera]
-        encoder = StgEncoder.from_calibration(obs[f"intrinsics.{camera}"], obs[f"extrinsics.{camera}"],
-                                              rgb.shape[1], rgb.shape[0],
-                                              StgEncoderConfig(graph=GraphSourceConfig(task=task),
-                                                               ee_source="kinematics"))
+        encoder = StgEncoder.from_calibration(
+            obs[f"intrinsics.{camera}"],
+            obs[f"extrinsics.{camera}"],
+            rgb.shape[1],
+            rgb.shape[0],
+            StgEncoderConfig(graph=GraphSourceConfig(task=task), ee_source="kinematics"),
+        )
         (frame,) = encoder.update(rgb, obs[f"depth.{camera}"][..., 0], obs["agent_pos"])
         ee = frame[f"{STG_PREFIX}.ee"].astype(np.float64)
         return encoder.board_pose, Pose(ee[:3], ee[3:])
@@ -102,10 +108,20 @@ class FoldImitation:
         return TVLG.initial(self.horizon, FOLD_STATE_DIM, ACTION_DIM, std=self.init_std, k=k)
 
 
-def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = None, garment: str = "tshirt",
-                   init: str = "video", camera: str = "workspace", seed: int = 0, lead_out: bool = True,
-                   quat_reference=None, approach_anchors: bool = False,
-                   action_frame: str = "base", variation: str = "none") -> FoldImitation:
+def fold_imitation(
+    demo: DemoGraph,
+    init_std: np.ndarray,
+    horizon: int | None = None,
+    garment: str = "tshirt",
+    init: str = "video",
+    camera: str = "workspace",
+    seed: int = 0,
+    lead_out: bool = True,
+    quat_reference=None,
+    approach_anchors: bool = False,
+    action_frame: str = "base",
+    variation: str = "none",
+) -> FoldImitation:
     """The `FoldImitation` of ``demo``: the frames before the demonstration's first sighting of the
     marker become the lead-in from the robot's start (`DemoGraph.with_lead_in`); with ``lead_out``
     those after its last sighting become the return to that start (`DemoGraph.with_lead_out`, whose
@@ -129,12 +145,28 @@ def fold_imitation(demo: DemoGraph, init_std: np.ndarray, horizon: int | None = 
     frames = imitated_frames(demo.measured, len(led))
     T = horizon or len(led)
     steps = resample_index(len(led), T)
-    options = FoldEnvOptions(task=demo.task, garment=garment, cameras=(camera,), flat_keys=True,
-                             max_episode_steps=T + 10, variation=variation)
+    options = FoldEnvOptions(
+        task=demo.task,
+        garment=garment,
+        cameras=(camera,),
+        flat_keys=True,
+        max_episode_steps=T + 10,
+        variation=variation,
+    )
     last = len(demo) - 1 - int(np.argmax(demo.measured[::-1]))  # the video's last sighting
     returning = steps > last if lead_out else np.zeros(T, bool)
-    return FoldImitation(led.resample(T).in_hemisphere(reference), frames[steps], board_pose, tuple(reference),
-                         options, camera, init, np.asarray(init_std, np.float64), returning, action_frame)
+    return FoldImitation(
+        led.resample(T).in_hemisphere(reference),
+        frames[steps],
+        board_pose,
+        tuple(reference),
+        options,
+        camera,
+        init,
+        np.asarray(init_std, np.float64),
+        returning,
+        action_frame,
+    )
 
 
 def require_board_frame(demo: DemoGraph) -> None:
@@ -143,9 +175,11 @@ def require_board_frame(demo: DemoGraph) -> None:
     `frame_to_base` takes from the plate flips with noise, and each flip reverses a quaternion step."""
     w = np.abs(demo.quat[demo.measured, 0])
     if w.size and w.min() < BOARD_FRAME_MIN_W:
-        raise ValueError(f"--action_frame=board: the demonstration's plate turns to |w| = {w.min():.2f} in the "
-                         f"board frame (below {BOARD_FRAME_MIN_W}), where a board-frame quaternion step changes "
-                         "sign with noise; train this fold with --action_frame=base")
+        raise ValueError(
+            f"--action_frame=board: the demonstration's plate turns to |w| = {w.min():.2f} in the "
+            f"board frame (below {BOARD_FRAME_MIN_W}), where a board-frame quaternion step changes "
+            "sign with noise; train this fold with --action_frame=base"
+        )
 
 
 def imitated_frames(measured: np.ndarray, length: int) -> np.ndarray:
@@ -157,6 +191,8 @@ def imitated_frames(measured: np.ndarray, length: int) -> np.ndarray:
         return np.arange(n)
     last = n - 1 - int(np.argmax(measured[::-1]))
     if length <= last:
-        raise ValueError(f"a lead-out graph of {length} frames ends before the video's last sighting (frame {last})")
+        raise ValueError(
+            f"a lead-out graph of {length} frames ends before the video's last sighting (frame {last})"
+        )
     spread = np.linspace(last, n - 1, length - last)[1:]
     return np.concatenate([np.arange(last + 1), np.round(spread).astype(int)])

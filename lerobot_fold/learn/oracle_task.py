@@ -68,18 +68,23 @@ def require_same_world(replayed: np.ndarray, recorded: np.ndarray, seed: int) ->
     """``ValueError`` unless the replay's ``observation.state`` [N, 13] is the recording's, frame for frame:
     the simulator's state is only the video's if the world and the demonstrator are the same."""
     if replayed.shape != recorded.shape:
-        raise ValueError(f"the demonstrator replayed with seed {seed} makes {len(replayed)} frames, the "
-                         f"demonstration {len(recorded)}: --cost=oracle_video needs a demonstration the scripted "
-                         "demonstrator recorded, and its seed as --demo_seed")
+        raise ValueError(
+            f"the demonstrator replayed with seed {seed} makes {len(replayed)} frames, the "
+            f"demonstration {len(recorded)}: --cost=oracle_video needs a demonstration the scripted "
+            "demonstrator recorded, and its seed as --demo_seed"
+        )
     err = float(np.abs(replayed - recorded).max()) if len(recorded) else 0.0
     if not err <= REPLAY_TOLERANCE:
-        raise ValueError(f"the demonstrator replayed with seed {seed} leaves the demonstration's recorded "
-                         f"observation.state by up to {err:.2g} (tolerance {REPLAY_TOLERANCE}): it is not the "
-                         "world the video was recorded in; pass its seed as --demo_seed")
+        raise ValueError(
+            f"the demonstrator replayed with seed {seed} leaves the demonstration's recorded "
+            f"observation.state by up to {err:.2g} (tolerance {REPLAY_TOLERANCE}): it is not the "
+            "world the video was recorded in; pass its seed as --demo_seed"
+        )
 
 
-def recorded_demonstration_truth(repo_id: str, root, episode: int, task: str, garment: str = "tshirt",
-                                 seed: int = 0) -> np.ndarray:
+def recorded_demonstration_truth(
+    repo_id: str, root, episode: int, task: str, garment: str = "tshirt", seed: int = 0
+) -> np.ndarray:
     """`demonstration_truth` of the world of ``seed``, checked against episode ``episode`` of the
     demonstration dataset at ``root`` (`require_same_world` on its ``observation.state``): the graph
     state [N, 13] of the video's own world, frame for frame."""
@@ -87,8 +92,10 @@ def recorded_demonstration_truth(repo_id: str, root, episode: int, task: str, ga
 
     frames = read_local_frames(repo_id, root, episodes=[episode], arg="--demo.root")
     if "observation.state" not in frames.columns:
-        raise ValueError(f"the demonstration at {root} has no observation.state: the oracle cost checks the "
-                         "replayed world against it")
+        raise ValueError(
+            f"the demonstration at {root} has no observation.state: the oracle cost checks the "
+            "replayed world against it"
+        )
     truth, agent = demonstration_truth(task, garment, seed)
     require_same_world(agent, frames.columns["observation.state"].astype(np.float64), seed)
     return truth
@@ -100,8 +107,9 @@ def oracle_reference(setup: FoldImitation, truth: np.ndarray) -> tuple[ExpertRef
     hemisphere, and the plate mask m [T] (the graph costs' ``measured``)."""
     frames = setup.video_frame
     if frames.max() >= len(truth):
-        raise ValueError(f"the controller imitates video frame {frames.max()}, the replayed demonstration has "
-                         f"{len(truth)}")
+        raise ValueError(
+            f"the controller imitates video frame {frames.max()}, the replayed demonstration has {len(truth)}"
+        )
     plate = truth[frames][:, GRAPH_STATE["plate_position"]]
     quat = truth[frames][:, GRAPH_STATE["plate_quat"]]
     back = setup.lead_out
@@ -115,8 +123,10 @@ def simulator_state(agent_pos: np.ndarray, graph_state: np.ndarray, quat_referen
     """x [21] (`lerobot_fold.stg.state`) from the simulator: ``agent_pos`` [13] and the oracle graph state
     [13], its plate quaternion in ``quat_reference``'s hemisphere (as the perceived state has it)."""
     if agent_pos.shape != (AGENT_POS_DIM,) or graph_state.shape != (GRAPH_STATE_DIM,):
-        raise ValueError(f"the simulator state needs agent_pos ({AGENT_POS_DIM},) and environment_state "
-                         f"({GRAPH_STATE_DIM},), got {agent_pos.shape} and {graph_state.shape}")
+        raise ValueError(
+            f"the simulator state needs agent_pos ({AGENT_POS_DIM},) and environment_state "
+            f"({GRAPH_STATE_DIM},), got {agent_pos.shape} and {graph_state.shape}"
+        )
     g = np.asarray(graph_state, np.float64).copy()
     q = GRAPH_STATE["plate_quat"]
     g[q] = in_hemisphere(g[q][None], quat_reference)[0]
@@ -140,26 +150,33 @@ class OracleVideoCost:
         return self.quadratic.T
 
     def step_cost(self, t: int, observation, u: np.ndarray) -> float:
-        x = simulator_state(np.asarray(observation["agent_pos"], np.float64),
-                            np.asarray(observation["environment_state"], np.float64), self.quat_reference)
+        x = simulator_state(
+            np.asarray(observation["agent_pos"], np.float64),
+            np.asarray(observation["environment_state"], np.float64),
+            self.quat_reference,
+        )
         return self.quadratic.step_cost(t, x, np.asarray(u, np.float64))
 
     def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
         return self.quadratic
 
 
-def make_oracle_video_task(demo: DemoGraph, truth: np.ndarray, weights: OracleCostWeights, init_std: np.ndarray,
-                           **imitation) -> TrainingTask:
+def make_oracle_video_task(
+    demo: DemoGraph, truth: np.ndarray, weights: OracleCostWeights, init_std: np.ndarray, **imitation
+) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the oracle cost on the video protocol: ``demo``
     is the video's graph (timeline, robot start, initial controller: `fold_imitation`, whose keyword
     arguments ``imitation`` are), ``truth`` [N, 13] the same video's world replayed
     (`demonstration_truth`), one row per video frame."""
     if len(truth) != len(demo):
-        raise ValueError(f"the replayed demonstration has {len(truth)} frames and the video's graph {len(demo)}: "
-                         "replay the world the video was recorded in")
+        raise ValueError(
+            f"the replayed demonstration has {len(truth)} frames and the video's graph {len(demo)}: "
+            "replay the world the video was recorded in"
+        )
     setup = fold_imitation(demo, init_std, **imitation)
     setup = replace(setup, options=replace(setup.options, oracle_state=True))
     reference, plate_mask = oracle_reference(setup, truth)
-    loss = OracleVideoCost(oracle_cost_model(reference, weights, plate_mask=plate_mask), demo.task,
-                           setup.quat_reference)
+    loss = OracleVideoCost(
+        oracle_cost_model(reference, weights, plate_mask=plate_mask), demo.task, setup.quat_reference
+    )
     return imitation_task(setup, f"{demo.task}_oracle_video{setup.name_suffix}", loss)

@@ -27,8 +27,12 @@ GRAPH_SIZES = {"stg_ee": 3, "stg_quat": 4, "stg_board": 3 * N_BOARD}
 
 def camera_keys(camera: str) -> dict:
     """Where a `FoldEnv` with ``flat_keys=True`` puts ``camera``'s stream, under TorchRL's `GymWrapper`."""
-    return {"rgb": ("pixels", camera), "depth": f"depth.{camera}", "intrinsics": f"intrinsics.{camera}",
-            "extrinsics": f"extrinsics.{camera}"}
+    return {
+        "rgb": ("pixels", camera),
+        "depth": f"depth.{camera}",
+        "intrinsics": f"intrinsics.{camera}",
+        "extrinsics": f"extrinsics.{camera}",
+    }
 
 
 def crashed(next_tensordict: TensorDictBase) -> bool:
@@ -46,11 +50,18 @@ class RobotGraphObservation(Transform):
     env repeats its last observation. One env, unbatched.
     """
 
-    def __init__(self, task: str, camera: str = "workspace", fps: float = 10.0, n_cloth: int = 16,
-                 quat_reference=(1.0, 0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        task: str,
+        camera: str = "workspace",
+        fps: float = 10.0,
+        n_cloth: int = 16,
+        quat_reference=(1.0, 0.0, 0.0, 0.0),
+    ):
         self.keys = camera_keys(camera)
-        super().__init__(in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"],
-                         out_keys=[*STATE_KEYS, *GRAPH_SIZES])
+        super().__init__(
+            in_keys=[self.keys["rgb"], self.keys["depth"], "agent_pos"], out_keys=[*STATE_KEYS, *GRAPH_SIZES]
+        )
         self.task, self.fps, self.n_cloth = task, fps, n_cloth
         self.quat_reference = tuple(quat_reference)
         self.encoder: StgEncoder | None = None
@@ -65,14 +76,23 @@ class RobotGraphObservation(Transform):
     def _encode(self, td: TensorDictBase) -> TensorDictBase:
         if self.encoder is None:
             rgb = td[self.keys["rgb"]]
-            config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth, edge_flags=False),
-                                      ee_source="kinematics", quat_reference=self.quat_reference)
-            self.encoder = StgEncoder.from_calibration(td[self.keys["intrinsics"]].double().numpy(),
-                                                       td[self.keys["extrinsics"]].double().numpy(),
-                                                       rgb.shape[-2], rgb.shape[-3], config, self.fps)
+            config = StgEncoderConfig(
+                graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth, edge_flags=False),
+                ee_source="kinematics",
+                quat_reference=self.quat_reference,
+            )
+            self.encoder = StgEncoder.from_calibration(
+                td[self.keys["intrinsics"]].double().numpy(),
+                td[self.keys["extrinsics"]].double().numpy(),
+                rgb.shape[-2],
+                rgb.shape[-3],
+                config,
+                self.fps,
+            )
         depth = td[self.keys["depth"]].numpy()
-        (frame,) = self.encoder.update(td[self.keys["rgb"]].numpy(), depth.reshape(depth.shape[:2]),
-                                       td["agent_pos"].double().numpy())
+        (frame,) = self.encoder.update(
+            td[self.keys["rgb"]].numpy(), depth.reshape(depth.shape[:2]), td["agent_pos"].double().numpy()
+        )
         x = frame[f"{STG_PREFIX}.state"]
         for key, part in state_slices().items():
             td.set(key, torch.as_tensor(x[part]))
@@ -94,7 +114,9 @@ class RobotGraphObservation(Transform):
 
     def transform_observation_spec(self, observation_spec):
         for key, size in {**STATE_SIZES, **GRAPH_SIZES}.items():
-            observation_spec[key] = Unbounded(shape=(size,), dtype=torch.float32, device=observation_spec.device)
+            observation_spec[key] = Unbounded(
+                shape=(size,), dtype=torch.float32, device=observation_spec.device
+            )
         return observation_spec
 
 
@@ -136,12 +158,18 @@ class BoardFrameAction(Transform):
         return tensordict.set("action", torch.as_tensor(M @ action.double().numpy(), dtype=action.dtype))
 
 
-def rollout_transforms(cost: StepCost, task: str, camera: str, fps: float, quat_reference,
-                       action_frame: str = "base", observations=()) -> list[Transform]:
+def rollout_transforms(
+    cost: StepCost,
+    task: str,
+    camera: str,
+    fps: float,
+    quat_reference,
+    action_frame: str = "base",
+    observations=(),
+) -> list[Transform]:
     """The transforms of one training env, in order: the robot's graph, ``observations`` (more
     observation transforms a cost reads, e.g. `TcnEmbedding`), the reward of ``cost`` and, with
     ``action_frame="board"``, the board-frame action."""
     graph = RobotGraphObservation(task, camera=camera, fps=fps, quat_reference=quat_reference)
     frame = [BoardFrameAction(graph)] if action_frame == "board" else []
     return [graph, *observations, StepCostReward(cost), *frame]
-

@@ -48,11 +48,19 @@ def training_info(info: dict) -> dict:
     """``info`` with ``is_success`` and one ``phase_<name>`` flag per sub-process as numpy booleans,
     the entries TorchRL's info reader copies into a rollout (a crashed step: all False)."""
     phases = info.get("phases", {})
-    return {**info, "is_success": np.asarray(bool(info.get("is_success", False))),
-            **{key: np.asarray(bool(phases.get(name, False))) for key, name in zip(PHASE_KEYS, PHASES, strict=True)}}
+    return {
+        **info,
+        "is_success": np.asarray(bool(info.get("is_success", False))),
+        **{
+            key: np.asarray(bool(phases.get(name, False)))
+            for key, name in zip(PHASE_KEYS, PHASES, strict=True)
+        },
+    }
 
 
-def fold_rollout_record(task: str, fps: float, camera: str | None = None, extra: dict | None = None) -> RolloutRecord:
+def fold_rollout_record(
+    task: str, fps: float, camera: str | None = None, extra: dict | None = None
+) -> RolloutRecord:
     """What a fold's training rollouts store (`RolloutRecord`): the sub-process flags of each step and,
     with a ``camera``, the robot's proprioception (``observation.state``, as the robot plugins record
     it) and that camera's frames; ``extra``: more observation features (name -> (key, names))."""
@@ -62,5 +70,11 @@ def fold_rollout_record(task: str, fps: float, camera: str | None = None, extra:
     if camera is not None:
         observations = {"observation.state": ("agent_pos", AGENT_POS_NAMES), **observations}
         videos = {f"observation.images.{camera}": ("pixels", camera)}
-    return RolloutRecord(fps=fps, task=TASK_DESCRIPTIONS[task], robot_type="ur5_sim", observations=observations,
-                         outcomes=outcomes, videos=videos)
+    return RolloutRecord(
+        fps=fps,
+        task=TASK_DESCRIPTIONS[task],
+        robot_type="ur5_sim",
+        observations=observations,
+        outcomes=outcomes,
+        videos=videos,
+    )

@@ -63,7 +63,12 @@ class TcnCost:
     observation_keys = ("tcn_embedding",)
 
     def __init__(self, z_demo: np.ndarray, task: str, weights: TcnCostWeights, ridge: float = 1.0):
-        self.z_demo, self.task, self.weights, self.ridge = np.asarray(z_demo, np.float64), task, weights, ridge
+        self.z_demo, self.task, self.weights, self.ridge = (
+            np.asarray(z_demo, np.float64),
+            task,
+            weights,
+            ridge,
+        )
 
     @property
     def horizon(self) -> int:
@@ -76,7 +81,9 @@ class TcnCost:
     def embedding_loss(self, t: int, z_robot: np.ndarray, u: np.ndarray) -> float:
         """l_t of the robot frame's embedding [D] and the action u [7]."""
         w = self.weights
-        return float(-w.tcn * tcn_reward(self.z_demo[t], np.asarray(z_robot, np.float64)) + 0.5 * w.action * u @ u)
+        return float(
+            -w.tcn * tcn_reward(self.z_demo[t], np.asarray(z_robot, np.float64)) + 0.5 * w.action * u @ u
+        )
 
     def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
         """The LQR step's model: the sampled costs less the action term, regressed on the plate's pose
@@ -115,8 +122,9 @@ class TcnEmbedding(Transform):
         return self._embed(next_tensordict)
 
     def transform_observation_spec(self, observation_spec):
-        observation_spec["tcn_embedding"] = Unbounded(shape=(self.model.config.embedding_dim,), dtype=torch.float32,
-                                                      device=observation_spec.device)
+        observation_spec["tcn_embedding"] = Unbounded(
+            shape=(self.model.config.embedding_dim,), dtype=torch.float32, device=observation_spec.device
+        )
         return observation_spec
 
 
@@ -126,30 +134,58 @@ def demonstration_embeddings(model: TCN, repo_id: str, root: str | Path, episode
     from lerobot_fold.utils.datasets import open_local_dataset
 
     ds = open_local_dataset(repo_id, root)
-    cameras = [k for k, f in ds.meta.features.items() if k.startswith("observation.images.")
-               and f.get("dtype") in ("video", "image") and tuple(f["shape"])[-1] == 3]
+    cameras = [
+        k
+        for k, f in ds.meta.features.items()
+        if k.startswith("observation.images.")
+        and f.get("dtype") in ("video", "image")
+        and tuple(f["shape"])[-1] == 3
+    ]
     if len(cameras) != 1:
-        raise ValueError(f"the demonstration at {root} has RGB cameras {cameras}: the TCN cost embeds one video, "
-                         "the demonstrator's (record it with one camera)")
+        raise ValueError(
+            f"the demonstration at {root} has RGB cameras {cameras}: the TCN cost embeds one video, "
+            "the demonstrator's (record it with one camera)"
+        )
     if not 0 <= episode < ds.meta.total_episodes:
-        raise ValueError(f"the demonstration at {root} has {ds.meta.total_episodes} episode(s), not --demo.episode"
-                         f"={episode}")
+        raise ValueError(
+            f"the demonstration at {root} has {ds.meta.total_episodes} episode(s), not --demo.episode"
+            f"={episode}"
+        )
     c = model.config
-    (frames,) = multiview_episodes(repo_id, root, (cameras[0].removeprefix("observation.images."),),
-                                   c.image_height, c.image_width, progress=False, episodes=[episode])
+    (frames,) = multiview_episodes(
+        repo_id,
+        root,
+        (cameras[0].removeprefix("observation.images."),),
+        c.image_height,
+        c.image_width,
+        progress=False,
+        episodes=[episode],
+    )
     return embed(model, frames[:, 0])
 
 
-def make_tcn_task(demo: DemoGraph, z_video: np.ndarray, model: TCN, weights: TcnCostWeights,
-                  init_std: np.ndarray, **imitation) -> TrainingTask:
+def make_tcn_task(
+    demo: DemoGraph,
+    z_video: np.ndarray,
+    model: TCN,
+    weights: TcnCostWeights,
+    init_std: np.ndarray,
+    **imitation,
+) -> TrainingTask:
     """A `TrainingTask` for the demonstration's fold with the TCN cost: ``z_video`` [N, D] embeds the
     demonstration video's N frames (`demonstration_embeddings`), ``demo`` is the same video's graph (for
     the timeline, the robot's start and the initial controller: `fold_imitation`, whose keyword
     arguments ``imitation`` are)."""
     if len(z_video) != len(demo):
-        raise ValueError(f"the demonstration's embeddings cover {len(z_video)} frames and its graph {len(demo)}: "
-                         "embed the same episode that was encoded")
+        raise ValueError(
+            f"the demonstration's embeddings cover {len(z_video)} frames and its graph {len(demo)}: "
+            "embed the same episode that was encoded"
+        )
     setup = fold_imitation(demo, init_std, **imitation)
     loss = TcnCost(np.asarray(z_video)[setup.video_frame], demo.task, weights)
-    return imitation_task(setup, f"{demo.task}_tcn{setup.name_suffix}", loss,
-                          observations=lambda: [TcnEmbedding(model, setup.camera)])
+    return imitation_task(
+        setup,
+        f"{demo.task}_tcn{setup.name_suffix}",
+        loss,
+        observations=lambda: [TcnEmbedding(model, setup.camera)],
+    )

@@ -19,5 +19,16 @@ def __getattr__(name):  # the descriptor pulls in torch: load it only when asked
     raise AttributeError(name)
 
 
-__all__ = ["FLOW_METHODS", "FlowConfig", "compute_flow", "flow_to_hsv_image", "RefinedFlow", "RefinedFlowConfig",
-           "edge_flags", "motion_contours", "refined_flow", "spectral_residual_saliency", "DenseDescriptor"]
+__all__ = [
+    "FLOW_METHODS",
+    "FlowConfig",
+    "compute_flow",
+    "flow_to_hsv_image",
+    "RefinedFlow",
+    "RefinedFlowConfig",
+    "edge_flags",
+    "motion_contours",
+    "refined_flow",
+    "spectral_residual_saliency",
+    "DenseDescriptor",
+]

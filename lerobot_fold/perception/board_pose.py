@@ -38,8 +38,9 @@ MIN_FIT_POINTS = 3
 DEFAULT_CONFIG = BoardTrackerConfig()
 
 
-def harris_corners(rgb: np.ndarray, region: np.ndarray | None = None,
-                   config: BoardTrackerConfig = DEFAULT_CONFIG) -> np.ndarray:
+def harris_corners(
+    rgb: np.ndarray, region: np.ndarray | None = None, config: BoardTrackerConfig = DEFAULT_CONFIG
+) -> np.ndarray:
     """Harris corners (N x 2, sub-pixel u v) of an RGB frame, inside ``region`` (dilated) if given.
 
     The paper's Sec. III-A-2 extracts the board's corners with the Harris detector.
@@ -48,14 +49,25 @@ def harris_corners(rgb: np.ndarray, region: np.ndarray | None = None,
     grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
     kernel = np.ones((HARRIS_REGION_DILATION_PX, HARRIS_REGION_DILATION_PX), np.uint8)
     mask = None if region is None else cv2.dilate(region.astype(np.uint8), kernel)
-    pts = cv2.goodFeaturesToTrack(grey, c.harris_max_corners, c.harris_quality, c.harris_min_distance_px,
-                                  mask=mask, blockSize=c.harris_block_size, useHarrisDetector=True,
-                                  k=c.harris_k)
+    pts = cv2.goodFeaturesToTrack(
+        grey,
+        c.harris_max_corners,
+        c.harris_quality,
+        c.harris_min_distance_px,
+        mask=mask,
+        blockSize=c.harris_block_size,
+        useHarrisDetector=True,
+        k=c.harris_k,
+    )
     if pts is None:
         return np.zeros((0, 2))
-    pts = cv2.cornerSubPix(grey, pts.astype(np.float32), (SUBPIX_HALF_WINDOW_PX, SUBPIX_HALF_WINDOW_PX),
-                           (-1, -1), (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER,
-                                      SUBPIX_MAX_ITERATIONS, SUBPIX_EPS_PX))
+    pts = cv2.cornerSubPix(
+        grey,
+        pts.astype(np.float32),
+        (SUBPIX_HALF_WINDOW_PX, SUBPIX_HALF_WINDOW_PX),
+        (-1, -1),
+        (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, SUBPIX_MAX_ITERATIONS, SUBPIX_EPS_PX),
+    )
     return pts.reshape(-1, 2).astype(np.float64)
 
 
@@ -72,8 +84,14 @@ def outline_extent(geom: BoardGeometry) -> tuple[float, float, float]:
     return float(np.ptp(c[:, 0])), float(np.ptp(c[:, 1])), float((c[:, 1].max() + c[:, 1].min()) / 2)
 
 
-def coarse_board_pose(region: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose,
-                      geom: BoardGeometry, config: BoardTrackerConfig) -> Pose:
+def coarse_board_pose(
+    region: np.ndarray,
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_cam: Pose,
+    geom: BoardGeometry,
+    config: BoardTrackerConfig,
+) -> Pose:
     """A first board frame from the board region's depth: top plane, outline rectangle, ``prior_yaw``."""
     v, u = np.nonzero(region & np.isfinite(depth) & (depth > 0))
     if len(u) < MIN_BOARD_DEPTH_PIXELS:
@@ -90,8 +108,10 @@ def coarse_board_pose(region: np.ndarray, depth: np.ndarray, K: CameraIntrinsics
     if w < h:
         w, h = h, w
     if abs(w - width) > config.size_tolerance * width or abs(h - depth_y) > config.size_tolerance * depth_y:
-        raise ValueError(f"the board region measures {w:.3f} x {h:.3f} m, the board is {width:.3f} x {depth_y:.3f} m:"
-                         " the board is partly out of view or occluded; move the camera or clear the view")
+        raise ValueError(
+            f"the board region measures {w:.3f} x {h:.3f} m, the board is {width:.3f} x {depth_y:.3f} m:"
+            " the board is partly out of view or occluded; move the camera or clear the view"
+        )
     # The rectangle's yaw is known up to π: the structure prior picks the branch nearest prior_yaw,
     # or the one whose +y axis points towards the camera.
     prior = config.prior_yaw
@@ -104,8 +124,14 @@ def coarse_board_pose(region: np.ndarray, depth: np.ndarray, K: CameraIntrinsics
     return Pose.from_matrix(_homogeneous(R, origin))
 
 
-def refine_board_pose(pose: Pose, harris: np.ndarray, key_points: np.ndarray, K: CameraIntrinsics,
-                      T_world_cam: Pose, config: BoardTrackerConfig) -> tuple[Pose, int]:
+def refine_board_pose(
+    pose: Pose,
+    harris: np.ndarray,
+    key_points: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_cam: Pose,
+    config: BoardTrackerConfig,
+) -> tuple[Pose, int]:
     """Snap the predicted ``key_points`` (board frame) to Harris corners, cast them on the board plane, fit
     a planar rigid motion; the refined pose and how many key points the fit used."""
     if len(harris) == 0:
@@ -126,8 +152,9 @@ def refine_board_pose(pose: Pose, harris: np.ndarray, key_points: np.ndarray, K:
     if keep.sum() < MIN_FIT_POINTS:
         return pose, int(keep.sum())
     R2, t2 = kabsch(model_board[keep, :2], measured_board[keep, :2])
-    correction = _homogeneous(np.block([[R2, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]),
-                              np.array([t2[0], t2[1], 0.0]))
+    correction = _homogeneous(
+        np.block([[R2, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]), np.array([t2[0], t2[1], 0.0])
+    )
     return Pose.from_matrix(pose.matrix() @ correction), int(keep.sum())
 
 

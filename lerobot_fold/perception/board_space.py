@@ -46,7 +46,9 @@ class BoardSpaceConfig:
 
     def __post_init__(self):
         if not 0 <= self.min_height_m < self.max_height_m:
-            raise ValueError(f"need 0 <= min_height_m < max_height_m, got {self.min_height_m}, {self.max_height_m}")
+            raise ValueError(
+                f"need 0 <= min_height_m < max_height_m, got {self.min_height_m}, {self.max_height_m}"
+            )
 
 
 @dataclass
@@ -103,10 +105,14 @@ class BoardSpace:
         _, _, lo, hi = self._frames
         with np.errstate(invalid="ignore"):
             on = np.zeros(local.shape[1], bool)
-            behind = local[2] < -c.min_height_m  # below the middle's top: the table, what hangs under the board
+            behind = (
+                local[2] < -c.min_height_m
+            )  # below the middle's top: the table, what hangs under the board
             for k in range(4):
-                along, across, up = local[3 * k:3 * k + 3]
-                inside = (along >= lo[k, 0]) & (along <= hi[k, 0]) & (across >= lo[k, 1]) & (across <= hi[k, 1])
+                along, across, up = local[3 * k : 3 * k + 3]
+                inside = (
+                    (along >= lo[k, 0]) & (along <= hi[k, 0]) & (across >= lo[k, 1]) & (across <= hi[k, 1])
+                )
                 on |= inside & (up >= c.min_height_m) & (up <= c.max_height_m)
                 if k:  # a hinged panel hides what is behind its top surface (or lies on its back)
                     behind |= inside & (up < c.min_height_m) & (up > -c.behind_m)
@@ -132,14 +138,18 @@ class BoardSpace:
             fp = np.full((K.height, K.width), 255, np.uint8)
             if np.all(camera_depth(world, self.T_world_cam) > 0):
                 fp[:] = 0
-                cv2.fillConvexPoly(fp, cv2.convexHull(np.round(project(world, K, self.T_world_cam)).astype(np.int32)), 255)
+                cv2.fillConvexPoly(
+                    fp, cv2.convexHull(np.round(project(world, K, self.T_world_cam)).astype(np.int32)), 255
+                )
             self._footprint = fp
         return self._footprint
 
     def on_board(self, points_world: np.ndarray) -> np.ndarray:
         """Which world points (..., 3) stand on a panel (... bool)."""
         p = np.asarray(points_world, float)
-        return self.on_board_in_board_frame(self.board_pose.inverse().transform(p.reshape(-1, 3))).reshape(p.shape[:-1])
+        return self.on_board_in_board_frame(self.board_pose.inverse().transform(p.reshape(-1, 3))).reshape(
+            p.shape[:-1]
+        )
 
     def pixels_on_board(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """Which pixels (N x 2 int, u v) of a depth image (H x W, metres) show a point standing on a panel."""
@@ -147,17 +157,21 @@ class BoardSpace:
         K, uv = self.intrinsics, np.asarray(uv).reshape(-1, 2)
         z = depth[uv[:, 1], uv[:, 0]].astype(np.float32)
         z[~(np.isfinite(z) & (z > 0))] = np.nan
-        if self._camera_map is None:  # panel coordinates of a camera ray r = ((u - cx)/fx, (v - cy)/fy, 1) at depth z:
+        if (
+            self._camera_map is None
+        ):  # panel coordinates of a camera ray r = ((u - cx)/fx, (v - cy)/fy, 1) at depth z:
             A, b, _, _ = self._frames  # z (M r) + c
             R, t = self._T_board_cam.rotation, self._T_board_cam.position
             M = A @ R @ np.diag([1 / K.fx, 1 / K.fy, 1.0])
-            self._camera_map = tuple(np.asarray(x, np.float32) for x in (M[:, :2], (M @ [-K.cx, -K.cy, 1.0])[:, None],
-                                                                        (A @ t + b)[:, None]))
+            self._camera_map = tuple(
+                np.asarray(x, np.float32)
+                for x in (M[:, :2], (M @ [-K.cx, -K.cy, 1.0])[:, None], (A @ t + b)[:, None])
+            )
         Muv, m0, c = self._camera_map
         return self._on_board_local(z * (Muv @ uv.T.astype(np.float32) + m0) + c)
 
     def region(self, depth: np.ndarray) -> np.ndarray:
         """H x W bool: the pixels of a depth image whose point stands on a panel."""
         depth = require_depth(depth, self.intrinsics)
-        v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
+        v, u = np.mgrid[0 : depth.shape[0], 0 : depth.shape[1]]
         return self.pixels_on_board(np.stack([u.ravel(), v.ravel()], -1), depth).reshape(depth.shape)

@@ -61,14 +61,25 @@ class BoardTrackerConfig:
         owner = "BoardTrackerConfig"
         if self.prior_yaw is not None:
             require_finite(owner, prior_yaw=self.prior_yaw)
-        require_non_negative(owner, harris_max_corners=self.harris_max_corners,
-                             harris_min_distance_px=self.harris_min_distance_px,
-                             refine_iterations=self.refine_iterations, angle_track_deg=self.angle_track_deg,
-                             angle_window_deg=self.angle_window_deg, size_tolerance=self.size_tolerance)
-        require_positive(owner, harris_quality=self.harris_quality, harris_k=self.harris_k,
-                         snap_radius_px=self.snap_radius_px,
-                         snap_plane_tolerance_m=self.snap_plane_tolerance_m,
-                         plane_band_m=self.plane_band_m, angle_coarse_deg=self.angle_coarse_deg,
-                         angle_fine_deg=self.angle_fine_deg, depth_tolerance_m=self.depth_tolerance_m)
+        require_non_negative(
+            owner,
+            harris_max_corners=self.harris_max_corners,
+            harris_min_distance_px=self.harris_min_distance_px,
+            refine_iterations=self.refine_iterations,
+            angle_track_deg=self.angle_track_deg,
+            angle_window_deg=self.angle_window_deg,
+            size_tolerance=self.size_tolerance,
+        )
+        require_positive(
+            owner,
+            harris_quality=self.harris_quality,
+            harris_k=self.harris_k,
+            snap_radius_px=self.snap_radius_px,
+            snap_plane_tolerance_m=self.snap_plane_tolerance_m,
+            plane_band_m=self.plane_band_m,
+            angle_coarse_deg=self.angle_coarse_deg,
+            angle_fine_deg=self.angle_fine_deg,
+            depth_tolerance_m=self.depth_tolerance_m,
+        )
         require_in_range(owner, "harris_quality", self.harris_quality, 0.0, 1.0)
         require_at_least(owner, 1, harris_block_size=self.harris_block_size, min_samples=self.min_samples)

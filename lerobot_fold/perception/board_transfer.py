@@ -51,8 +51,9 @@ class BoardTransferConfig:
 
     def __post_init__(self):
         owner = "BoardTransferConfig"
-        require_at_least(owner, 1, grid_px=self.grid_px, max_queries=self.max_queries,
-                         min_ratio=self.min_ratio)
+        require_at_least(
+            owner, 1, grid_px=self.grid_px, max_queries=self.max_queries, min_ratio=self.min_ratio
+        )
         require_positive(owner, vote_m=self.vote_m)
         require_non_negative(owner, min_margin=self.min_margin, seed=self.seed)
 
@@ -78,8 +79,14 @@ class View:
     depth: np.ndarray | None = None
 
 
-def transfer_board_pose(descriptor: DenseDescriptor, reference: View, reference_board: Pose, view: View,
-                        tracker: BoardVertexTracker, config: BoardTransferConfig = BoardTransferConfig()) -> BoardTransfer:
+def transfer_board_pose(
+    descriptor: DenseDescriptor,
+    reference: View,
+    reference_board: Pose,
+    view: View,
+    tracker: BoardVertexTracker,
+    config: BoardTransferConfig = BoardTransferConfig(),
+) -> BoardTransfer:
     """Board vertices in ``view`` from ``reference`` (whose board pose is ``reference_board``).
 
     ``tracker`` is the new view's `BoardVertexTracker`; it is initialised from the transferred pose.
@@ -87,7 +94,7 @@ def transfer_board_pose(descriptor: DenseDescriptor, reference: View, reference_
     """
     depth = require_depth(view.depth, view.intrinsics)
     ref_board_px = board_region(reference.rgb) & ~garment_mask(reference.rgb)
-    v, u = np.nonzero(ref_board_px[::config.grid_px, ::config.grid_px])
+    v, u = np.nonzero(ref_board_px[:: config.grid_px, :: config.grid_px])
     uv_ref = np.stack([u, v], -1) * config.grid_px
     rng = np.random.default_rng(config.seed)
     if len(uv_ref) > config.max_queries:
@@ -98,17 +105,23 @@ def transfer_board_pose(descriptor: DenseDescriptor, reference: View, reference_
 
     region = board_region(view.rgb)
     coarse = tracker.coarse_pose(region, depth)
-    uv = DenseDescriptor.match(descriptor.compute(reference.rgb), uv_ref, descriptor.compute(view.rgb), region)
+    uv = DenseDescriptor.match(
+        descriptor.compute(reference.rgb), uv_ref, descriptor.compute(view.rgb), region
+    )
     found = _on_plane(uv, view.intrinsics, view.T_world_cam, coarse)
     centre = np.array([0.0, outline_extent(tracker.geom)[2]])
     turned = Pose.from_matrix(coarse.matrix() @ _half_turn_about(centre))
-    votes = [int((np.linalg.norm(found - ref_board, axis=1) < config.vote_m).sum()),
-             int((np.linalg.norm(2 * centre - found - ref_board, axis=1) < config.vote_m).sum())]
+    votes = [
+        int((np.linalg.norm(found - ref_board, axis=1) < config.vote_m).sum()),
+        int((np.linalg.norm(2 * centre - found - ref_board, axis=1) < config.vote_m).sum()),
+    ]
     best = int(np.argmax(votes))
     if votes[best] - votes[1 - best] < config.min_margin or votes[best] < config.min_ratio * votes[1 - best]:
-        raise ValueError(f"the descriptor matches do not tell the board's two ends apart ({votes[0]} vs {votes[1]}"
-                         f" of {len(uv)} votes): the views may not share the board, or the descriptor does not fit"
-                         " this scene (retrain it: lerobot-fold-descriptor train)")
+        raise ValueError(
+            f"the descriptor matches do not tell the board's two ends apart ({votes[0]} vs {votes[1]}"
+            f" of {len(uv)} votes): the views may not share the board, or the descriptor does not fit"
+            " this scene (retrain it: lerobot-fold-descriptor train)"
+        )
     pose = (coarse, turned)[best]
     vertices = tracker.initialize(view.rgb, depth, coarse_pose=pose)
     return BoardTransfer(vertices, pose, (votes[best], votes[1 - best]), len(uv))

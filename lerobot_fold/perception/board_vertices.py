@@ -43,8 +43,15 @@ from lerobot_fold.perception.images import require_rgb, require_size
 from lerobot_fold.perception.panel_angles import PanelAngleSearch, board_coloured
 
 # The tracker's public names, its configuration and the first frame's Harris corners and outline among them.
-__all__ = ["PANELS", "BoardTrackerConfig", "BoardVertexTracker", "BoardVertices", "harris_corners",
-           "outline_extent", "outline_key_points"]
+__all__ = [
+    "PANELS",
+    "BoardTrackerConfig",
+    "BoardVertexTracker",
+    "BoardVertices",
+    "harris_corners",
+    "outline_extent",
+    "outline_key_points",
+]
 
 
 @dataclass
@@ -77,8 +84,13 @@ class BoardVertices:
 class BoardVertexTracker:
     """Board vertices per RGB-D frame from one calibrated camera; `initialize` first, then `update`."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, geometry: BoardGeometry | None = None,
-                 config: BoardTrackerConfig | None = None):
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Pose,
+        geometry: BoardGeometry | None = None,
+        config: BoardTrackerConfig | None = None,
+    ):
         self.K, self.T_world_cam = intrinsics, require_extrinsics(T_world_cam)
         self.geom = geometry or BoardGeometry()
         self.config = config or BoardTrackerConfig()
@@ -89,7 +101,9 @@ class BoardVertexTracker:
         self._initial_normal: np.ndarray | None = None
 
     # ------------------------------------------------------------------ initial frame
-    def initialize(self, rgb: np.ndarray, depth: np.ndarray, coarse_pose: Pose | None = None) -> BoardVertices:
+    def initialize(
+        self, rgb: np.ndarray, depth: np.ndarray, coarse_pose: Pose | None = None
+    ) -> BoardVertices:
         """Board frame and all corners from the first frame (panels flat); ``ValueError`` if no board is in view.
 
         ``coarse_pose``: a first board frame found otherwise (`board_transfer.transfer_board_pose`, by
@@ -102,12 +116,16 @@ class BoardVertexTracker:
         corners = harris_corners(rgb, region, self.config)
         matches = 0
         for _ in range(self.config.refine_iterations):
-            pose, matches = refine_board_pose(pose, corners, self.key_points, self.K, self.T_world_cam, self.config)
+            pose, matches = refine_board_pose(
+                pose, corners, self.key_points, self.K, self.T_world_cam, self.config
+            )
         angles = dict.fromkeys(HINGED, 0.0)
         state = self._vertices(pose, angles, dict.fromkeys(PANELS, True), matches)
         up = pose.rotation[:, 2]
         front = state.corners["middle"][:2]
-        self._upper_offsets = state.corners["middle"][[3, 2]] - front  # back-left - front-left, back-right - front-right
+        self._upper_offsets = (
+            state.corners["middle"][[3, 2]] - front
+        )  # back-left - front-left, back-right - front-right
         self._initial_normal = up
         self.state = state
         return state
@@ -117,7 +135,9 @@ class BoardVertexTracker:
         return coarse_board_pose(region, depth, self.K, self.T_world_cam, self.geom, self.config)
 
     # ------------------------------------------------------------------ later frames
-    def update(self, rgb: np.ndarray, depth: np.ndarray, garment_normal: np.ndarray | None = None) -> BoardVertices:
+    def update(
+        self, rgb: np.ndarray, depth: np.ndarray, garment_normal: np.ndarray | None = None
+    ) -> BoardVertices:
         """Track the hinged panels' angles through a fold; the middle keeps the initial transform.
 
         ``garment_normal``: the garment's average surface normal (world, unit) from
@@ -135,7 +155,9 @@ class BoardVertexTracker:
             angles[panel] = self.state.angles[panel] if angle is None else angle
         state = self._vertices(self.state.board_pose, angles, observed, 0)
         if garment_normal is not None and self._upper_hidden(state, depth):
-            state.corners["middle"][[3, 2]] = self.infer_upper_middle(state.corners["middle"][:2], garment_normal)
+            state.corners["middle"][[3, 2]] = self.infer_upper_middle(
+                state.corners["middle"][:2], garment_normal
+            )
             state.hidden_upper_middle = True
         self.state = state
         return state
@@ -144,7 +166,9 @@ class BoardVertexTracker:
         """The board as last tracked, for this camera: which pixels stand on a panel (`garment_mask`'s depth test)."""
         if self.state is None:
             raise RuntimeError("call initialize() on a frame with the board flat before board_space()")
-        return BoardSpace(self.K, self.T_world_cam, self.state.board_pose, self.state.angles, self.geom, config)
+        return BoardSpace(
+            self.K, self.T_world_cam, self.state.board_pose, self.state.angles, self.geom, config
+        )
 
     def infer_upper_middle(self, front_corners: np.ndarray, garment_normal: np.ndarray) -> np.ndarray:
         """The middle's hidden upper corners (2 x 3: back-left, back-right): the front (hinge-line) corners
@@ -167,7 +191,9 @@ class BoardVertexTracker:
         return bool(np.any(measured < camera_depth(upper, self.T_world_cam) - self.config.depth_tolerance_m))
 
     # ------------------------------------------------------------------ helpers
-    def _vertices(self, pose: Pose, angles: dict[str, float], observed: dict[str, bool], matches: int) -> BoardVertices:
+    def _vertices(
+        self, pose: Pose, angles: dict[str, float], observed: dict[str, bool], matches: int
+    ) -> BoardVertices:
         corners = {"middle": pose.transform(panel_corners(self.geom, "middle"))}
         corners.update({p: pose.transform(panel_corners(self.geom, p, angles[p])) for p in HINGED})
         return BoardVertices(pose, dict(angles), corners, dict(observed), matches)
@@ -178,5 +204,11 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     axis = np.cross(a, b)
     s, c = np.linalg.norm(axis), float(np.clip(a @ b, -1.0, 1.0))
     if s < 1e-12:
-        return np.eye(3) if c > 0 else axis_angle_matrix(np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0]), np.pi)
+        return (
+            np.eye(3)
+            if c > 0
+            else axis_angle_matrix(
+                np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0]), np.pi
+            )
+        )
     return axis_angle_matrix(axis / s, np.arctan2(s, c))

@@ -42,22 +42,31 @@ class DenseDescriptor:
         if p.is_dir():
             p = p / "model.safetensors"
         if not p.is_file():
-            raise FileNotFoundError(f"no descriptor weights at {p}; train them with `lerobot-fold-descriptor train`")
+            raise FileNotFoundError(
+                f"no descriptor weights at {p}; train them with `lerobot-fold-descriptor train`"
+            )
         try:
             with safe_open(str(p), framework="pt") as f:
                 meta = f.metadata() or {}
         except Exception as exc:  # safetensors raises its own SafetensorError for a file that is not one
-            raise ValueError(f"{p} is not a safetensors file ({exc}); give descriptor weights written by "
-                             "`lerobot-fold-descriptor train`, or None for the shipped ones") from None
+            raise ValueError(
+                f"{p} is not a safetensors file ({exc}); give descriptor weights written by "
+                "`lerobot-fold-descriptor train`, or None for the shipped ones"
+            ) from None
         if meta.get("format") != "lerobot_fold.DescriptorNet":
             raise ValueError(f"{p} does not hold lerobot_fold descriptor weights (metadata {meta})")
-        net = DescriptorNet(DescriptorNetConfig(descriptor_dim=int(meta["descriptor_dim"]),
-                                                top_layer=int(meta.get("top_layer", 3))))
+        net = DescriptorNet(
+            DescriptorNetConfig(
+                descriptor_dim=int(meta["descriptor_dim"]), top_layer=int(meta.get("top_layer", 3))
+            )
+        )
         try:
             net.load_state_dict(load_file(str(p)))
         except RuntimeError as exc:
-            raise ValueError(f"{p}'s tensors do not fit the descriptor network its metadata describes "
-                             f"({str(exc).splitlines()[0]}); retrain with `lerobot-fold-descriptor train`") from None
+            raise ValueError(
+                f"{p}'s tensors do not fit the descriptor network its metadata describes "
+                f"({str(exc).splitlines()[0]}); retrain with `lerobot-fold-descriptor train`"
+            ) from None
         return cls(net, device)
 
     @torch.no_grad()
@@ -69,7 +78,9 @@ class DenseDescriptor:
         return self.net(x)[0].permute(1, 2, 0).cpu().numpy().astype(np.float32)
 
     @staticmethod
-    def match(desc_a: np.ndarray, uv_a: np.ndarray, desc_b: np.ndarray, mask_b: np.ndarray | None = None) -> np.ndarray:
+    def match(
+        desc_a: np.ndarray, uv_a: np.ndarray, desc_b: np.ndarray, mask_b: np.ndarray | None = None
+    ) -> np.ndarray:
         """For pixels ``uv_a`` (N x 2, u v) of image A, the pixel of B (N x 2) with the nearest descriptor
         (L2, Dense Object Nets' best match), searched over ``mask_b`` (H x W bool) or the whole image."""
         uv_a = np.asarray(uv_a).reshape(-1, 2).round().astype(int)

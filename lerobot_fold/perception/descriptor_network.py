@@ -46,15 +46,22 @@ class DescriptorNet(nn.Module):
         super().__init__()
         self.config = config
         trunk = resnet18(weights=None)
-        self.stem = nn.Sequential(trunk.conv1, trunk.bn1, trunk.relu, trunk.maxpool, trunk.layer1, trunk.layer2)
+        self.stem = nn.Sequential(
+            trunk.conv1, trunk.bn1, trunk.relu, trunk.maxpool, trunk.layer1, trunk.layer2
+        )
         self.layer3 = trunk.layer3
-        self.lateral = nn.ModuleList([nn.Conv2d(c, 64, kernel_size=1) for c in (128, 256, 512)[:config.top_layer - 1]])
+        self.lateral = nn.ModuleList(
+            [nn.Conv2d(c, 64, kernel_size=1) for c in (128, 256, 512)[: config.top_layer - 1]]
+        )
         if config.top_layer == 4:
             self.layer4 = trunk.layer4
             nn.init.zeros_(self.lateral[2].weight)
             nn.init.zeros_(self.lateral[2].bias)
-        self.head = nn.Sequential(nn.Conv2d(64, 64, kernel_size=3, padding=1), nn.ReLU(inplace=True),
-                                  nn.Conv2d(64, config.descriptor_dim, kernel_size=1))
+        self.head = nn.Sequential(
+            nn.Conv2d(64, 64, kernel_size=3, padding=1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(64, config.descriptor_dim, kernel_size=1),
+        )
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
@@ -65,7 +72,9 @@ class DescriptorNet(nn.Module):
         x = self.lateral[0](c2) + self._up(self.lateral[1](c3), c2)
         if self.config.top_layer == 4:
             x = x + self._up(self.lateral[2](self.layer4(c3)), c2)
-        with torch.autocast(rgb.device.type, enabled=False):  # the descriptor itself in float32, under autocast too
+        with torch.autocast(
+            rgb.device.type, enabled=False
+        ):  # the descriptor itself in float32, under autocast too
             desc = self.head(x.float())
             return nn.functional.interpolate(desc, size=(h, w), mode="bilinear", align_corners=False)
 

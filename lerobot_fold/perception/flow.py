@@ -19,8 +19,11 @@ from lerobot_fold.perception.images import require_gray_or_rgb, require_rgb
 from lerobot_fold.utils.validation import require_choice
 
 FLOW_METHODS = ("dis", "farneback", "torchscript")
-DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
-               "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
+DIS_PRESETS = {
+    "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
+    "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+    "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
+}
 
 
 @dataclass(frozen=True)
@@ -39,8 +42,10 @@ class FlowConfig:
         require_choice("method", self.method, FLOW_METHODS)
         require_choice("dis_preset", self.dis_preset, DIS_PRESETS)
         if self.method == "torchscript" and not (self.weights and Path(self.weights).is_file()):
-            raise ValueError(f"method=torchscript needs weights= the path of a TorchScript flow network, got "
-                             f"{self.weights!r} (FlowNet 2.0 weights cannot be downloaded here; export your own)")
+            raise ValueError(
+                f"method=torchscript needs weights= the path of a TorchScript flow network, got "
+                f"{self.weights!r} (FlowNet 2.0 weights cannot be downloaded here; export your own)"
+            )
 
 
 @lru_cache(maxsize=8)
@@ -65,7 +70,10 @@ def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowCo
     if config.method == "torchscript":
         import torch
 
-        a, b = (torch.from_numpy(require_rgb(x).astype(np.float32) / 255).permute(2, 0, 1)[None] for x in (prev, curr))
+        a, b = (
+            torch.from_numpy(require_rgb(x).astype(np.float32) / 255).permute(2, 0, 1)[None]
+            for x in (prev, curr)
+        )
         with torch.no_grad():
             out = _torchscript(config.weights)(a, b)
         return out[0].permute(1, 2, 0).numpy().astype(np.float32)
@@ -73,8 +81,9 @@ def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowCo
     g1 = require_gray_or_rgb(curr, "curr").astype(np.uint8)
     if config.method == "dis":
         return _dis(config.dis_preset).calc(g0, g1, None)
-    return cv2.calcOpticalFlowFarneback(g0, g1, None, pyr_scale=0.5, levels=3, winsize=15, iterations=3,
-                                        poly_n=5, poly_sigma=1.2, flags=0)
+    return cv2.calcOpticalFlowFarneback(
+        g0, g1, None, pyr_scale=0.5, levels=3, winsize=15, iterations=3, poly_n=5, poly_sigma=1.2, flags=0
+    )
 
 
 def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> np.ndarray:
@@ -85,10 +94,14 @@ def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> n
 
 def flow_polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖F‖ (px) and direction (degrees) per pixel of an H x W x 2 flow."""
-    return cv2.cartToPolar(np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True)
+    return cv2.cartToPolar(
+        np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True
+    )
 
 
-def hsv_coded(magnitude: np.ndarray, degrees: np.ndarray, max_magnitude: float, min_magnitude: float = 0.0) -> np.ndarray:
+def hsv_coded(
+    magnitude: np.ndarray, degrees: np.ndarray, max_magnitude: float, min_magnitude: float = 0.0
+) -> np.ndarray:
     """`flow_to_hsv_image` from polar flow: ``max_magnitude`` is full brightness, below ``min_magnitude`` dark."""
     # beta = -0.5 turns the saturating cast's rounding into truncation
     value = cv2.convertScaleAbs(magnitude, alpha=255.0 / max_magnitude, beta=-0.5)

@@ -39,11 +39,15 @@ class GarmentGeometryConfig:
     min_pixels: int = 50
 
     def __post_init__(self):
-        require_non_negative("GarmentGeometryConfig", epsilon_fraction=self.epsilon_fraction,
-                             depth_window_px=self.depth_window_px)
+        require_non_negative(
+            "GarmentGeometryConfig",
+            epsilon_fraction=self.epsilon_fraction,
+            depth_window_px=self.depth_window_px,
+        )
         # a plane needs three points
-        require_at_least("GarmentGeometryConfig", 3, max_plane_points=self.max_plane_points,
-                         min_pixels=self.min_pixels)
+        require_at_least(
+            "GarmentGeometryConfig", 3, max_plane_points=self.max_plane_points, min_pixels=self.min_pixels
+        )
 
 
 @dataclass
@@ -65,8 +69,13 @@ def _not_detected() -> GarmentGeometry:
     return GarmentGeometry(False, np.zeros((0, 2)), np.zeros((0, 3)), nan3, nan3, float("nan"))
 
 
-def garment_geometry(mask: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose,
-                     config: GarmentGeometryConfig = GarmentGeometryConfig()) -> GarmentGeometry:
+def garment_geometry(
+    mask: np.ndarray,
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_cam: Pose,
+    config: GarmentGeometryConfig = GarmentGeometryConfig(),
+) -> GarmentGeometry:
     """Contour polygon and average normal of the garment in ``mask`` (H x W bool) with metric ``depth``."""
     m = np.asarray(mask)
     if m.shape != (K.height, K.width):
@@ -92,8 +101,9 @@ def garment_geometry(mask: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, T
     normal = Vt[2]
     if normal @ (T_world_cam.position - centroid) < 0:
         normal = -normal
-    return GarmentGeometry(True, poly.astype(np.float64), vertices_world, centroid, normal,
-                           float(sing[2] / np.sqrt(len(pts))))
+    return GarmentGeometry(
+        True, poly.astype(np.float64), vertices_world, centroid, normal, float(sing[2] / np.sqrt(len(pts)))
+    )
 
 
 def _window_depth(depth: np.ndarray, valid: np.ndarray, u: int, v: int, r: int) -> float:

@@ -39,8 +39,12 @@ class GarmentMaskConfig:
     min_area_fraction: float = 0.02
 
     def __post_init__(self):
-        for name in ("board_max_saturation", "board_min_value", "garment_min_saturation",
-                     "garment_max_value"):
+        for name in (
+            "board_max_saturation",
+            "board_min_value",
+            "garment_min_saturation",
+            "garment_max_value",
+        ):
             require_in_range("GarmentMaskConfig", name, getattr(self, name), 0, 255)
         require_non_negative("GarmentMaskConfig", open_px=self.open_px)
         require_in_range("GarmentMaskConfig", "min_area_fraction", self.min_area_fraction, 0.0, 1.0)
@@ -59,8 +63,10 @@ def _board_region(hsv: np.ndarray, config: GarmentMaskConfig) -> np.ndarray:
         raise ValueError("no board-coloured region in the frame (black, empty or overexposed image?)")
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     if stats[biggest, cv2.CC_STAT_AREA] < config.min_area_fraction * board.size:
-        raise ValueError(f"the largest board-coloured region covers {stats[biggest, cv2.CC_STAT_AREA] / board.size:.1%}"
-                         f" of the frame (< {config.min_area_fraction:.0%}): the board is not in view")
+        raise ValueError(
+            f"the largest board-coloured region covers {stats[biggest, cv2.CC_STAT_AREA] / board.size:.1%}"
+            f" of the frame (< {config.min_area_fraction:.0%}): the board is not in view"
+        )
     box = tuple(int(v) for v in stats[biggest, :4])  # left, top, width, height
     # The region's outer outline holds its extreme points and shares its bounding box.
     outlines, _ = cv2.findContours(board, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -69,14 +75,20 @@ def _board_region(hsv: np.ndarray, config: GarmentMaskConfig) -> np.ndarray:
         pts = same_box[0]
     else:  # two regions with one bounding box: take the region's pixels themselves
         x, y, w, h = box
-        pts = cv2.findNonZero((labels[y:y + h, x:x + w] == biggest).astype(np.uint8)) + np.array([x, y], np.int32)
+        pts = cv2.findNonZero((labels[y : y + h, x : x + w] == biggest).astype(np.uint8)) + np.array(
+            [x, y], np.int32
+        )
     hull = np.zeros(board.shape, np.uint8)
     cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
     return hull
 
 
-def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig(),
-                 depth: np.ndarray | None = None, board: BoardSpace | None = None) -> np.ndarray:
+def garment_mask(
+    rgb: np.ndarray,
+    config: GarmentMaskConfig = GarmentMaskConfig(),
+    depth: np.ndarray | None = None,
+    board: BoardSpace | None = None,
+) -> np.ndarray:
     """H x W bool: the garment's pixels, saturated or dark, inside the board's image region (colour
     only) or, given the frame's ``depth`` (metres) and the tracked ``board``, standing on a panel."""
     hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
@@ -85,7 +97,9 @@ def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig(
     coloured = cv2.bitwise_or(saturated, dark)
     if board is None:
         if depth is not None:
-            raise ValueError("depth without the tracked board: pass board=BoardVertexTracker.board_space() as well")
+            raise ValueError(
+                "depth without the tracked board: pass board=BoardVertexTracker.board_space() as well"
+            )
         m = cv2.bitwise_and(coloured, _board_region(hsv, config))
     else:
         v, u = np.nonzero(cv2.bitwise_and(coloured, board.footprint()).view(bool))
@@ -93,7 +107,9 @@ def garment_mask(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig(
         m = np.zeros(coloured.shape, np.uint8)
         m[v[on], u[on]] = 1
     if config.open_px > 0:
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.open_px + 1,) * 2))
+        m = cv2.morphologyEx(
+            m, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * config.open_px + 1,) * 2)
+        )
     if board is not None:  # every part: the arm or a folded panel may split the visible garment
         return m.view(bool)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)

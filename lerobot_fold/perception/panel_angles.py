@@ -37,15 +37,21 @@ def board_coloured(rgb: np.ndarray) -> np.ndarray:
 class PanelAngleSearch:
     """The hinged panels' angles seen by one calibrated camera, each against its rigid panel model."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, geometry: BoardGeometry,
-                 config: BoardTrackerConfig):
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Pose,
+        geometry: BoardGeometry,
+        config: BoardTrackerConfig,
+    ):
         self.K, self.T_world_cam, self.geom, self.config = intrinsics, T_world_cam, geometry, config
         self.hinges = hinges(geometry)
         self.samples = {p: self._panel_samples(p) for p in HINGED}
         self._camera_board_of: Pose | None = None  # the board pose `_camera_board` was computed for
 
-    def angle(self, panel: str, board_pose: Pose, depth: np.ndarray, board_px: np.ndarray,
-              previous: float) -> float | None:
+    def angle(
+        self, panel: str, board_pose: Pose, depth: np.ndarray, board_px: np.ndarray, previous: float
+    ) -> float | None:
         """``panel``'s angle in this frame (None: too few samples agree with any angle), searched near
         ``previous``; ``board_px``: the pixels that may show the board (`board_coloured`)."""
         c = self.config
@@ -96,11 +102,15 @@ class PanelAngleSearch:
         """T_cam_board and the camera's position in the board frame (kept while the board pose is)."""
         if self._camera_board_of is not board_pose:
             T_cam_board = self.T_world_cam.inverse() @ board_pose
-            self._camera_board, self._camera_board_of = (T_cam_board, T_cam_board.inverse().position), board_pose
+            self._camera_board, self._camera_board_of = (
+                (T_cam_board, T_cam_board.inverse().position),
+                board_pose,
+            )
         return self._camera_board
 
-    def _agreement(self, panel: str, board_pose: Pose, angles: np.ndarray, depth: np.ndarray,
-                   board_px: np.ndarray):
+    def _agreement(
+        self, panel: str, board_pose: Pose, angles: np.ndarray, depth: np.ndarray, board_px: np.ndarray
+    ):
         """Per angle: score (agreeing - see-through samples), per-sample depth residual, agreeing mask."""
         p = self._panel_points(panel, board_pose, angles)
         K = self.K

@@ -88,8 +88,12 @@ def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: Refined
     return filled.view(bool)
 
 
-def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfig = RefinedFlowConfig(),
-                 flow: np.ndarray | None = None) -> RefinedFlow:
+def refined_flow(
+    prev_rgb: np.ndarray,
+    rgb: np.ndarray,
+    config: RefinedFlowConfig = RefinedFlowConfig(),
+    flow: np.ndarray | None = None,
+) -> RefinedFlow:
     """Refined flow of the frame pair (uint8 RGB, same size); ``flow`` reuses a flow already computed.
 
     Sec. III-B of the paper: the score ℜ by Eq. (6), the moving-pixel mask by Eq. (7).
@@ -106,7 +110,9 @@ def refined_flow(prev_rgb: np.ndarray, rgb: np.ndarray, config: RefinedFlowConfi
     norm = magnitude * weight  # ‖R_t‖ = S_t ‖F_t‖ inside C_t
     score = np.zeros(norm.shape, np.float32)
     score[C] = -np.expm1(-config.lam * norm[C])  # 1 − exp(−λ‖R_t‖); 0 outside C_t
-    return RefinedFlow(F, S, C, (F * weight[..., None]).astype(np.float32), score, C & (norm >= config.threshold))
+    return RefinedFlow(
+        F, S, C, (F * weight[..., None]).astype(np.float32), score, C & (norm >= config.threshold)
+    )
 
 
 def points_on_mask(mask: np.ndarray, points_px: np.ndarray, radius_px: int = 3) -> np.ndarray:
@@ -116,8 +122,10 @@ def points_on_mask(mask: np.ndarray, points_px: np.ndarray, radius_px: int = 3) 
     m = require_mask(mask).astype(np.uint8)
     points_px = np.asarray(points_px, dtype=float)
     if points_px.ndim != 2 or points_px.shape[1] != 2 or not np.all(np.isfinite(points_px)):
-        raise ValueError(f"points_px must be finite pixel coordinates [N, 2] (u, v), got shape {points_px.shape}"
-                         f"{' with NaN or inf' if points_px.ndim == 2 and points_px.shape[1] == 2 else ''}")
+        raise ValueError(
+            f"points_px must be finite pixel coordinates [N, 2] (u, v), got shape {points_px.shape}"
+            f"{' with NaN or inf' if points_px.ndim == 2 and points_px.shape[1] == 2 else ''}"
+        )
     if radius_px > 0:
         m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius_px + 1,) * 2))
     h, w = m.shape
@@ -128,11 +136,15 @@ def points_on_mask(mask: np.ndarray, points_px: np.ndarray, radius_px: int = 3) 
     return on
 
 
-def edge_flags(mask: np.ndarray, vertices_px: np.ndarray, edges: list[tuple[int, int]], radius_px: int = 3) -> np.ndarray:
+def edge_flags(
+    mask: np.ndarray, vertices_px: np.ndarray, edges: list[tuple[int, int]], radius_px: int = 3
+) -> np.ndarray:
     """F(e) of Eq. (1) of the paper per graph edge: True when either vertex (pixel (u, v)) lies in the mask
     dilated by ``radius_px``."""
     moving = points_on_mask(mask, vertices_px, radius_px)
     bad = [e for e in edges if not all(0 <= int(i) < len(moving) for i in e)]
     if bad:
-        raise ValueError(f"edges {bad[:3]} name vertices outside 0..{len(moving) - 1} (vertices_px has {len(moving)})")
+        raise ValueError(
+            f"edges {bad[:3]} name vertices outside 0..{len(moving) - 1} (vertices_px has {len(moving)})"
+        )
     return np.array([moving[i] or moving[j] for i, j in edges], dtype=bool)

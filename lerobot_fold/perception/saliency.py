@@ -25,8 +25,10 @@ def spectral_residual_saliency(image: np.ndarray, working_size: int = WORKING_SI
     A constant image (no spectral residual anywhere) gives all zeros.
     """
     if isinstance(working_size, bool) or not isinstance(working_size, (int, np.integer)) or working_size < 8:
-        raise ValueError(f"working_size={working_size!r} must be an integer >= 8 (pixels of the square the "
-                         "spectrum is taken on; the paper's 64 is the default)")
+        raise ValueError(
+            f"working_size={working_size!r} must be an integer >= 8 (pixels of the square the "
+            "spectrum is taken on; the paper's 64 is the default)"
+        )
     grey = require_gray_or_rgb(image)
     h, w = grey.shape
     small = cv2.resize(grey, (working_size, working_size), interpolation=cv2.INTER_LINEAR).astype(np.float64)

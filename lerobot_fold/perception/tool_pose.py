@@ -53,7 +53,9 @@ MARKER_DEPTH_INSET_PX = 1
 
 
 @functools.cache
-def _aruco_detector(refinement: int, image_side_px: int, small_markers: bool = False) -> cv2.aruco.ArucoDetector:
+def _aruco_detector(
+    refinement: int, image_side_px: int, small_markers: bool = False
+) -> cv2.aruco.ArucoDetector:
     """A detector for images whose larger side is ``image_side_px``.
 
     ``small_markers``: markers of about 2 px a cell (the cube at 320 x 240): each cell's bit is read
@@ -63,7 +65,9 @@ def _aruco_detector(refinement: int, image_side_px: int, small_markers: bool = F
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = refinement
     params.cornerRefinementWinSize = CORNER_REFINEMENT_WIN_PX
-    params.minMarkerPerimeterRate = max(MIN_MARKER_PERIMETER_PX / image_side_px, params.minMarkerPerimeterRate)
+    params.minMarkerPerimeterRate = max(
+        MIN_MARKER_PERIMETER_PX / image_side_px, params.minMarkerPerimeterRate
+    )
     if small_markers:
         params.perspectiveRemovePixelPerCell = SMALL_MARKER_PIXELS_PER_CELL
         params.perspectiveRemoveIgnoredMarginPerCell = SMALL_MARKER_IGNORED_MARGIN
@@ -78,9 +82,18 @@ class ToolPoseTracker:
     (RMS, metres) to count, and the rigid fit of all corners must be within ``max_fit_rms_m``.
     """
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, tool: ToolGeometry | None = None,
-                 ambiguity_px: float = 0.5, window_fraction: float = 0.2, upsample_below_px: int = 480,
-                 min_depth_pixels: int = 12, max_plane_rms_m: float = 0.003, max_fit_rms_m: float = 0.005):
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Pose,
+        tool: ToolGeometry | None = None,
+        ambiguity_px: float = 0.5,
+        window_fraction: float = 0.2,
+        upsample_below_px: int = 480,
+        min_depth_pixels: int = 12,
+        max_plane_rms_m: float = 0.003,
+        max_fit_rms_m: float = 0.005,
+    ):
         self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
@@ -95,8 +108,11 @@ class ToolPoseTracker:
         # are read with finer bit sampling, and where none is found the search is repeated on the
         # image upsampled 2x.
         self.small_markers = intrinsics.width < upsample_below_px
-        self.min_depth_pixels, self.max_plane_rms_m, self.max_fit_rms_m = (min_depth_pixels, max_plane_rms_m,
-                                                                           max_fit_rms_m)
+        self.min_depth_pixels, self.max_plane_rms_m, self.max_fit_rms_m = (
+            min_depth_pixels,
+            max_plane_rms_m,
+            max_fit_rms_m,
+        )
         self.last: Pose | None = None
         self.age = 0
 
@@ -149,7 +165,10 @@ class ToolPoseTracker:
         centre = T_cam_plate.transform(self.tool.cube_pose().position)
         if centre[2] <= 0:
             return None
-        u, v = self.K[0, 0] * centre[0] / centre[2] + self.K[0, 2], self.K[1, 1] * centre[1] / centre[2] + self.K[1, 2]
+        u, v = (
+            self.K[0, 0] * centre[0] / centre[2] + self.K[0, 2],
+            self.K[1, 1] * centre[1] / centre[2] + self.K[1, 2],
+        )
         half = self.window_fraction * self.intrinsics.width
         u0, v0 = int(max(u - half, 0)), int(max(v - half, 0))
         u1, v1 = int(min(u + half, self.intrinsics.width)), int(min(v + half, self.intrinsics.height))
@@ -174,18 +193,24 @@ class ToolPoseTracker:
     def _detect(self, refinement: int, grey: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """Tool markers (id, 4 x 2 corners in ``grey``'s pixels)."""
         try:
-            found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(grey)
+            found, ids, _ = _aruco_detector(refinement, max(grey.shape), self.small_markers).detectMarkers(
+                grey
+            )
         except cv2.error:
             # OpenCV's contour refinement asserts on a marker whose border yields too few contour
             # points (a sliver of a marker at a grazing angle): sub-pixel corners then.
             if refinement == cv2.aruco.CORNER_REFINE_SUBPIX:
                 raise
-            found, ids, _ = _aruco_detector(cv2.aruco.CORNER_REFINE_SUBPIX, max(grey.shape),
-                                            self.small_markers).detectMarkers(grey)
+            found, ids, _ = _aruco_detector(
+                cv2.aruco.CORNER_REFINE_SUBPIX, max(grey.shape), self.small_markers
+            ).detectMarkers(grey)
         if ids is None:
             return []
-        return [(int(i), c.reshape(4, 2).astype(np.float64)) for i, c in zip(ids.ravel(), found, strict=True)
-                if int(i) in self.corners]
+        return [
+            (int(i), c.reshape(4, 2).astype(np.float64))
+            for i, c in zip(ids.ravel(), found, strict=True)
+            if int(i) in self.corners
+        ]
 
     def _pnp_pose(self, obj: np.ndarray, img: np.ndarray, used) -> tuple[np.ndarray, np.ndarray] | None:
         """RGB-only T_cam_plate: each IPPE solution refined over every corner; ties go to the last pose."""
@@ -209,10 +234,14 @@ class ToolPoseTracker:
         square = np.array([[-s, s, 0.0], [s, s, 0.0], [s, -s, 0.0], [-s, -s, 0.0]])
         out = []
         for mid, corners in used:
-            n, rvecs, tvecs, _ = cv2.solvePnPGeneric(square, corners, self.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            n, rvecs, tvecs, _ = cv2.solvePnPGeneric(
+                square, corners, self.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
+            )
             for rv, tv in zip(rvecs[:n], tvecs[:n], strict=True):
                 R_cam_marker, _ = cv2.Rodrigues(rv)
-                T_cam_plate = Pose(tv.ravel(), quat_from_matrix(R_cam_marker)) @ self.tool.marker_poses()[mid].inverse()
+                T_cam_plate = (
+                    Pose(tv.ravel(), quat_from_matrix(R_cam_marker)) @ self.tool.marker_poses()[mid].inverse()
+                )
                 r, _ = cv2.Rodrigues(T_cam_plate.rotation)
                 out.append((r, T_cam_plate.position.reshape(3, 1).astype(np.float64)))
         return out

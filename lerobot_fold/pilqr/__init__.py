@@ -10,7 +10,23 @@ from lerobot_fold.pilqr.step_size import ResidualStepRule, residual_costs
 from lerobot_fold.pilqr.tvlg import TVLG
 
 __all__ = [
-    "MODES", "PILQR", "PILQRConfig", "QuadraticCost", "fit_quadratic_cost", "GMMDynamicsPrior",
-    "LinearGaussianDynamics", "fit_dynamics", "backward_pass", "expected_cost", "forward_pass", "kl_per_step",
-    "lqr_flm_step", "pi2_step", "pi2_temperature", "pi2_weights", "ResidualStepRule", "residual_costs", "TVLG",
+    "MODES",
+    "PILQR",
+    "PILQRConfig",
+    "QuadraticCost",
+    "fit_quadratic_cost",
+    "GMMDynamicsPrior",
+    "LinearGaussianDynamics",
+    "fit_dynamics",
+    "backward_pass",
+    "expected_cost",
+    "forward_pass",
+    "kl_per_step",
+    "lqr_flm_step",
+    "pi2_step",
+    "pi2_temperature",
+    "pi2_weights",
+    "ResidualStepRule",
+    "residual_costs",
+    "TVLG",
 ]

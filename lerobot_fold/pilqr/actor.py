@@ -18,16 +18,18 @@ class TVLGActor(nn.Module):
     rollout's, `round_noise`); ``deterministic=True`` sends the mean action (ε = 0), as in evaluation.
     """
 
-    def __init__(self, policy: TVLG, seed: int = 0, deterministic: bool = False,
-                 noise: np.ndarray | None = None):
+    def __init__(
+        self, policy: TVLG, seed: int = 0, deterministic: bool = False, noise: np.ndarray | None = None
+    ):
         super().__init__()
         self.register_buffer("K", torch.empty(0))
         self.register_buffer("k", torch.empty(0))
         self.register_buffer("chol", torch.empty(0))
         self.load_policy(policy)
         if noise is not None and tuple(np.shape(noise)) != (policy.T, policy.dU):
-            raise ValueError(f"noise of shape {np.shape(noise)}: one rollout's ε is [T, dU] = "
-                             f"[{policy.T}, {policy.dU}]")
+            raise ValueError(
+                f"noise of shape {np.shape(noise)}: one rollout's ε is [T, dU] = [{policy.T}, {policy.dU}]"
+            )
         self.noise = None if noise is None else torch.as_tensor(noise, dtype=torch.float64)
         self.deterministic = deterministic
         self.generator = torch.Generator().manual_seed(seed)
@@ -40,7 +42,9 @@ class TVLGActor(nn.Module):
     def reseed(self, seed: int) -> None:
         self.generator.manual_seed(seed)
 
-    def forward(self, observation: torch.Tensor, step_count: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, observation: torch.Tensor, step_count: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         x = observation.to(torch.float64)
         t = step_count.reshape(x.shape[:-1]).long().clamp(0, self.K.shape[0] - 1)
         u = torch.einsum("...ij,...j->...i", self.K[t], x) + self.k[t]
@@ -59,8 +63,9 @@ def round_noise(seed: int, width: int, horizon: int, action_dim: int) -> np.ndar
     """The exploration noise ε [width, horizon, dU] of a round of ``width`` rollouts seeded ``seed``: the
     draws an actor seeded ``seed`` makes stepping the ``width`` envs together, one [width, dU] per step."""
     generator = torch.Generator().manual_seed(seed)
-    steps = [torch.randn((width, action_dim), generator=generator, dtype=torch.float64)
-             for _ in range(horizon)]
+    steps = [
+        torch.randn((width, action_dim), generator=generator, dtype=torch.float64) for _ in range(horizon)
+    ]
     return torch.stack(steps, 1).numpy()
 
 

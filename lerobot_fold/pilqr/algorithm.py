@@ -52,18 +52,30 @@ class PILQR:
         self.config = config or PILQRConfig()
         self.policy = policy
         self.step_mult = self.config.step_rule.initial(policy.T)
-        self.prior = GMMDynamicsPrior(self.config.gmm_max_clusters, self.config.gmm_min_samples_per_cluster,
-                                      self.config.gmm_max_rollouts, self.config.gmm_strength, seed)
+        self.prior = GMMDynamicsPrior(
+            self.config.gmm_max_clusters,
+            self.config.gmm_min_samples_per_cluster,
+            self.config.gmm_max_rollouts,
+            self.config.gmm_strength,
+            seed,
+        )
         self.iteration = 0
 
-    def update(self, X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.ndarray,
-               cost_model: QuadraticCost) -> dict:
+    def update(
+        self, X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.ndarray, cost_model: QuadraticCost
+    ) -> dict:
         """Improve ``self.policy`` from rollouts sampled with it: X [N, T, dX], U, noise [N, T, dU], costs [N, T]."""
         N = len(X)
         if not (X.shape[:2] == U.shape[:2] == noise.shape[:2] == costs.shape):
-            raise ValueError(f"rollout arrays disagree: X {X.shape}, U {U.shape}, noise {noise.shape}, costs {costs.shape}")
+            raise ValueError(
+                f"rollout arrays disagree: X {X.shape}, U {U.shape}, noise {noise.shape}, costs {costs.shape}"
+            )
         cfg = self.config
-        info: dict = {"iteration": self.iteration, "rollouts": N, "mean_cost": float(costs.sum(axis=1).mean())}
+        info: dict = {
+            "iteration": self.iteration,
+            "rollouts": N,
+            "mean_cost": float(costs.sum(axis=1).mean()),
+        }
         old = self.policy
         if cfg.mode == "pi2":
             new, pi2_info = pi2_step(old, noise, costs, cfg.pi2_kl_step, damping=cfg.damping)
@@ -77,13 +89,18 @@ class PILQR:
                 info["residual_ratio_mean"] = float(gamma.mean())
             kl_step = cfg.step_rule.kl_step(self.step_mult)
             new, lqr_info = lqr_flm_step(old, dynamics, cost_model, kl_step)
-            info.update(kl_mean=float(lqr_info["kl"].mean()), kl_target_mean=float(kl_step.mean()),
-                        lqr_converged=bool(lqr_info["converged"]), lqr_failed=bool(lqr_info["failed"]),
-                        model_cost_before=expected_cost(old, dynamics, cost_model),
-                        model_cost_after=expected_cost(new, dynamics, cost_model))
+            info.update(
+                kl_mean=float(lqr_info["kl"].mean()),
+                kl_target_mean=float(kl_step.mean()),
+                lqr_converged=bool(lqr_info["converged"]),
+                lqr_failed=bool(lqr_info["failed"]),
+                model_cost_before=expected_cost(old, dynamics, cost_model),
+                model_cost_after=expected_cost(new, dynamics, cost_model),
+            )
             if cfg.mode == "pilqr":
-                new, pi2_info = pi2_step(new, noise, costs, cfg.pi2_kl_step, residual_costs=residual,
-                                         damping=cfg.damping)
+                new, pi2_info = pi2_step(
+                    new, noise, costs, cfg.pi2_kl_step, residual_costs=residual, damping=cfg.damping
+                )
                 info["pi2_eta_mean"] = float(pi2_info["eta"].mean())
         self.policy = new
         self.iteration += 1

@@ -30,8 +30,10 @@ class QuadraticCost:
         T, n, _ = self.C.shape
         self.cc = np.zeros(T) if self.cc is None else np.asarray(self.cc, dtype=np.float64)
         if self.c.shape != (T, n) or self.cc.shape != (T,):
-            raise ValueError(f"QuadraticCost shapes disagree: C {self.C.shape} needs c ({T}, {n}) and cc ({T},), "
-                             f"got {self.c.shape} and {self.cc.shape}")
+            raise ValueError(
+                f"QuadraticCost shapes disagree: C {self.C.shape} needs c ({T}, {n}) and cc ({T},), "
+                f"got {self.c.shape} and {self.cc.shape}"
+            )
         check_finite("QuadraticCost", self.C, self.c, self.cc)
 
     @property
@@ -49,8 +51,9 @@ class QuadraticCost:
         return cc + 0.5 * np.einsum("nti,tij,ntj->nt", y, C, y) + np.einsum("nti,ti->nt", y, c)
 
     @classmethod
-    def tracking(cls, x_ref: np.ndarray, wx: np.ndarray, wu: np.ndarray,
-                 u_ref: np.ndarray | None = None) -> "QuadraticCost":
+    def tracking(
+        cls, x_ref: np.ndarray, wx: np.ndarray, wu: np.ndarray, u_ref: np.ndarray | None = None
+    ) -> "QuadraticCost":
         """½(x − x_ref)ᵀ diag(wx)(x − x_ref) + ½(u − u_ref)ᵀ diag(wu)(u − u_ref), weights per step or shared."""
         T, dX = x_ref.shape
         dU = np.shape(wu)[-1]
@@ -61,8 +64,14 @@ class QuadraticCost:
         return cls(C, -w * y_ref, 0.5 * np.sum(w * y_ref**2, axis=1))
 
 
-def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: int = 2,
-                       ridge: float = 1e-6, min_curvature: float = 1e-6) -> QuadraticCost:
+def fit_quadratic_cost(
+    X: np.ndarray,
+    U: np.ndarray,
+    costs: np.ndarray,
+    pool: int = 2,
+    ridge: float = 1e-6,
+    min_curvature: float = 1e-6,
+) -> QuadraticCost:
     """Structured regression of a black-box cost: diagonal C_t, c_t and cc_t by least squares.
 
     Samples of steps t-pool..t+pool are pooled (the cost changes slowly in t); ``ridge`` penalises the
@@ -86,7 +95,7 @@ def fit_quadratic_cost(X: np.ndarray, U: np.ndarray, costs: np.ndarray, pool: in
         penalty = ridge * np.eye(A.shape[1])
         penalty[0, 0] = 0.0  # the level is not shrunk: a constant cost is fitted as one
         sol = np.linalg.solve(A.T @ A + penalty, A.T @ cs)
-        a0, a1, a2 = sol[0], sol[1:n + 1], np.maximum(sol[n + 1:], min_curvature * scale**2)
+        a0, a1, a2 = sol[0], sol[1 : n + 1], np.maximum(sol[n + 1 :], min_curvature * scale**2)
         # Back to raw coordinates: l = a0 + a1·z + ½ a2·z², z = (y − mean)/scale.
         d = a2 / scale**2
         C[t] = np.diag(d)

@@ -34,18 +34,28 @@ class LinearGaussianDynamics:
 
     def __post_init__(self):
         self.F, self.f, self.cov, self.x0_mean, self.x0_cov = (
-            np.asarray(a, dtype=np.float64) for a in (self.F, self.f, self.cov, self.x0_mean, self.x0_cov))
+            np.asarray(a, dtype=np.float64) for a in (self.F, self.f, self.cov, self.x0_mean, self.x0_cov)
+        )
         T, dX, n = self.F.shape
-        if (self.f.shape != (T, dX) or self.cov.shape != (T, dX, dX) or self.x0_mean.shape != (dX,)
-                or self.x0_cov.shape != (dX, dX) or n <= dX):
-            raise ValueError(f"LinearGaussianDynamics shapes disagree: F {self.F.shape}, f {self.f.shape}, "
-                             f"cov {self.cov.shape}, x0_mean {self.x0_mean.shape}, x0_cov {self.x0_cov.shape}")
+        if (
+            self.f.shape != (T, dX)
+            or self.cov.shape != (T, dX, dX)
+            or self.x0_mean.shape != (dX,)
+            or self.x0_cov.shape != (dX, dX)
+            or n <= dX
+        ):
+            raise ValueError(
+                f"LinearGaussianDynamics shapes disagree: F {self.F.shape}, f {self.f.shape}, "
+                f"cov {self.cov.shape}, x0_mean {self.x0_mean.shape}, x0_cov {self.x0_cov.shape}"
+            )
         check_finite("LinearGaussianDynamics", self.F, self.f, self.cov, self.x0_mean, self.x0_cov)
         for name, c in (("cov", self.cov), ("x0_cov", self.x0_cov[None])):
             sym = np.allclose(c, np.swapaxes(c, -1, -2), atol=1e-9 * (1 + np.abs(c).max()))
             if not sym or np.linalg.eigvalsh(c).min() < -1e-9 * (1 + np.abs(c).max()):
-                raise ValueError(f"LinearGaussianDynamics.{name} must be symmetric positive semi-definite "
-                                 "(a covariance); it is not")
+                raise ValueError(
+                    f"LinearGaussianDynamics.{name} must be symmetric positive semi-definite "
+                    "(a covariance); it is not"
+                )
 
     @property
     def T(self) -> int:
@@ -60,8 +70,15 @@ class LinearGaussianDynamics:
         return self.F.shape[2] - self.F.shape[1]
 
     @classmethod
-    def linear(cls, A: np.ndarray, B: np.ndarray, T: int, x0_mean: np.ndarray,
-               x0_cov: np.ndarray | None = None, noise_cov: np.ndarray | None = None) -> "LinearGaussianDynamics":
+    def linear(
+        cls,
+        A: np.ndarray,
+        B: np.ndarray,
+        T: int,
+        x0_mean: np.ndarray,
+        x0_cov: np.ndarray | None = None,
+        noise_cov: np.ndarray | None = None,
+    ) -> "LinearGaussianDynamics":
         """Time-invariant x' = A x + B u (+ noise), repeated over T steps."""
         dX = A.shape[0]
         F = np.tile(np.concatenate([A, B], axis=1), (T, 1, 1))
@@ -90,8 +107,14 @@ class GMMDynamicsPrior:
         seed: seed of the GMM's initialisation.
     """
 
-    def __init__(self, max_clusters: int = 20, min_samples_per_cluster: int = 40, max_rollouts: int = 40,
-                 strength: float = 1.0, seed: int = 0):
+    def __init__(
+        self,
+        max_clusters: int = 20,
+        min_samples_per_cluster: int = 40,
+        max_rollouts: int = 40,
+        strength: float = 1.0,
+        seed: int = 0,
+    ):
         self.max_clusters, self.min_samples_per_cluster = max_clusters, min_samples_per_cluster
         self.max_rollouts, self.strength, self.seed = max_rollouts, strength, seed
         self.X: np.ndarray | None = None
@@ -101,13 +124,19 @@ class GMMDynamicsPrior:
     def update(self, X: np.ndarray, U: np.ndarray) -> None:
         """Add rollouts X [N, T, dX], U [N, T, dU] and refit the mixture."""
         check_finite("dynamics prior samples", X, U)
-        self.X = X if self.X is None else np.concatenate([self.X, X])[-self.max_rollouts:]
-        self.U = U if self.U is None else np.concatenate([self.U, U])[-self.max_rollouts:]
+        self.X = X if self.X is None else np.concatenate([self.X, X])[-self.max_rollouts :]
+        self.U = U if self.U is None else np.concatenate([self.U, U])[-self.max_rollouts :]
         pts = _transitions(self.X, self.U)
         K = int(max(2, min(self.max_clusters, len(pts) // self.min_samples_per_cluster)))
         if self.gmm is None or self.gmm.n_components != K:
-            self.gmm = GaussianMixture(K, covariance_type="full", reg_covar=1e-6, warm_start=True,
-                                       max_iter=100, random_state=self.seed)
+            self.gmm = GaussianMixture(
+                K,
+                covariance_type="full",
+                reg_covar=1e-6,
+                warm_start=True,
+                max_iter=100,
+                random_state=self.seed,
+            )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             self.gmm.fit(pts)
@@ -129,8 +158,9 @@ def _transitions(X: np.ndarray, U: np.ndarray) -> np.ndarray:
     return np.concatenate([X[:, :-1], U[:, :-1], X[:, 1:]], axis=-1).reshape(-1, 2 * dX + dU)
 
 
-def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: GMMDynamicsPrior | None = None,
-                 regularization: float = 1e-6) -> LinearGaussianDynamics:
+def fit_dynamics(
+    X: np.ndarray, U: np.ndarray, prior: GMMDynamicsPrior | None = None, regularization: float = 1e-6
+) -> LinearGaussianDynamics:
     """Per-step linear-Gaussian fit to rollouts X [N, T, dX], U [N, T, dU].
 
     Without a prior each step needs N > dX + dU samples for a well-posed fit; the GMM prior (one
@@ -138,14 +168,18 @@ def fit_dynamics(X: np.ndarray, U: np.ndarray, prior: GMMDynamicsPrior | None = 
     """
     X, U = np.asarray(X, dtype=np.float64), np.asarray(U, dtype=np.float64)
     if X.ndim != 3 or U.ndim != 3 or X.shape[:2] != U.shape[:2]:
-        raise ValueError(f"fit_dynamics needs X [N, T, dX] and U [N, T, dU] of equal N and T, got {X.shape}, {U.shape}")
+        raise ValueError(
+            f"fit_dynamics needs X [N, T, dX] and U [N, T, dU] of equal N and T, got {X.shape}, {U.shape}"
+        )
     check_finite("rollouts given to fit_dynamics", X, U)
     N, T, dX = X.shape
     dU = U.shape[2]
     if N < 2:
         raise ValueError(f"fit_dynamics needs at least 2 rollouts, got {N}")
     if prior is None and dX + dU >= N:
-        log.warning("fit_dynamics without prior: %d rollouts <= dX + dU = %d, the fit is regularised only", N, dX + dU)
+        log.warning(
+            "fit_dynamics without prior: %d rollouts <= dX + dU = %d, the fit is regularised only", N, dX + dU
+        )
     ixu, ix1 = slice(0, dX + dU), slice(dX + dU, 2 * dX + dU)
     F = np.zeros((T, dX, dX + dU))
     f = np.zeros((T, dX))

@@ -15,10 +15,15 @@ ETA_MIN, ETA_MAX = 1e-8, 1e16
 
 
 def _check_shapes(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost) -> None:
-    if (policy.T, policy.dX, policy.dU) != (dynamics.T, dynamics.dX, dynamics.dU) or cost.T != policy.T \
-            or cost.C.shape[1] != policy.dX + policy.dU:
-        raise ValueError(f"mismatched shapes: policy T={policy.T} dX={policy.dX} dU={policy.dU}, dynamics "
-                         f"T={dynamics.T} dX={dynamics.dX} dU={dynamics.dU}, cost C {cost.C.shape}")
+    if (
+        (policy.T, policy.dX, policy.dU) != (dynamics.T, dynamics.dX, dynamics.dU)
+        or cost.T != policy.T
+        or cost.C.shape[1] != policy.dX + policy.dU
+    ):
+        raise ValueError(
+            f"mismatched shapes: policy T={policy.T} dX={policy.dX} dU={policy.dU}, dynamics "
+            f"T={dynamics.T} dX={dynamics.dX} dU={dynamics.dU}, cost C {cost.C.shape}"
+        )
 
 
 def forward_pass(policy: TVLG, dynamics: LinearGaussianDynamics) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +50,12 @@ def expected_cost(policy: TVLG, dynamics: LinearGaussianDynamics, cost: Quadrati
     """E[Σ_t l_t] under the Gaussian trajectory distribution (cost units): J of Eq. (8) of the paper."""
     _check_shapes(policy, dynamics, cost)
     mu, sigma = forward_pass(policy, dynamics)
-    per_step = cost.cc + 0.5 * np.einsum("ti,tij,tj->t", mu, cost.C, mu) + np.einsum("ti,ti->t", mu, cost.c) \
+    per_step = (
+        cost.cc
+        + 0.5 * np.einsum("ti,tij,tj->t", mu, cost.C, mu)
+        + np.einsum("ti,ti->t", mu, cost.c)
         + 0.5 * np.einsum("tij,tji->t", cost.C, sigma)
+    )
     return float(per_step.sum())
 
 
@@ -63,8 +72,16 @@ def kl_per_step(new: TVLG, old: TVLG, mu: np.ndarray, sigma: np.ndarray) -> np.n
         _, logdet_old = np.linalg.slogdet(old.cov[t])
         _, logdet_new = np.linalg.slogdet(new.cov[t])
         M = dK.T @ P @ dK
-        kl[t] = 0.5 * (logdet_old - logdet_new - dU + np.trace(P @ new.cov[t]) + dk @ P @ dk
-                       + mx @ M @ mx + np.trace(M @ Sx) + 2 * dk @ P @ dK @ mx)
+        kl[t] = 0.5 * (
+            logdet_old
+            - logdet_new
+            - dU
+            + np.trace(P @ new.cov[t])
+            + dk @ P @ dk
+            + mx @ M @ mx
+            + np.trace(M @ Sx)
+            + 2 * dk @ P @ dK @ mx
+        )
     return np.maximum(kl, 0.0)
 
 
@@ -76,8 +93,9 @@ class BackwardResult:
     failed_step: int | None = None
 
 
-def backward_pass(old: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost,
-                  eta: np.ndarray) -> BackwardResult:
+def backward_pass(
+    old: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost, eta: np.ndarray
+) -> BackwardResult:
     """New TVLG minimising the cost's Q-function at each step plus η_t·KL to ``old``.
 
     Q_t = C_t + F_tᵀ V_{t+1} F_t (V of the original cost under the new controller); P_t = Q_uu/η_t + Σ̄⁻¹.
@@ -125,9 +143,15 @@ def backward_pass(old: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCo
     return BackwardResult(TVLG(K, k, cov), eta, False)
 
 
-def lqr_flm_step(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost,
-                 kl_step: float | np.ndarray, max_iterations: int = 100, tolerance: float = 0.1,
-                 eta_init: float = 1.0) -> tuple[TVLG, dict]:
+def lqr_flm_step(
+    policy: TVLG,
+    dynamics: LinearGaussianDynamics,
+    cost: QuadraticCost,
+    kl_step: float | np.ndarray,
+    max_iterations: int = 100,
+    tolerance: float = 0.1,
+    eta_init: float = 1.0,
+) -> tuple[TVLG, dict]:
     """One LQR-FLM update: the TVLG minimising the model cost with KL_t ≤ ε_t at every step t.
 
     LQR-FLM of PILQR (Chebotar et al., arXiv 1703.03078), one KL bound per step.
@@ -150,8 +174,14 @@ def lqr_flm_step(policy: TVLG, dynamics: LinearGaussianDynamics, cost: Quadratic
     for it in range(1, max_iterations + 1):
         res = backward_pass(policy, dynamics, cost, np.exp(log_eta))
         if res.failed:
-            return policy.copy(), {"kl": np.zeros(T), "eta": res.eta, "converged": False, "failed": True,
-                                   "failed_step": res.failed_step, "iterations": it}
+            return policy.copy(), {
+                "kl": np.zeros(T),
+                "eta": res.eta,
+                "converged": False,
+                "failed": True,
+                "failed_step": res.failed_step,
+                "iterations": it,
+            }
         log_eta = np.log(res.eta)
         mu, sigma = forward_pass(res.policy, dynamics)
         kl = kl_per_step(res.policy, policy, mu, sigma)
@@ -159,8 +189,13 @@ def lqr_flm_step(policy: TVLG, dynamics: LinearGaussianDynamics, cost: Quadratic
         ok = (np.abs(kl - eps) < tolerance * eps) | ((kl < eps) & at_floor)
         best = (res.policy, kl, np.exp(log_eta))
         if np.all(ok):
-            return res.policy, {"kl": kl, "eta": np.exp(log_eta), "converged": True, "failed": False,
-                                "iterations": it}
+            return res.policy, {
+                "kl": kl,
+                "eta": np.exp(log_eta),
+                "converged": True,
+                "failed": False,
+                "iterations": it,
+            }
         too_small = kl > eps
         lo = np.where(too_small, np.maximum(lo, log_eta), lo)
         hi = np.where(~too_small, np.minimum(hi, log_eta), hi)

@@ -24,8 +24,10 @@ def pi2_temperature(S: np.ndarray, kl_step: float) -> float:
     """η minimising the dual g(η) = η ε + η log mean_i exp(−S_i/η), η ≥ 1e-3 (L-BFGS-B on log η)."""
     S = np.asarray(S, dtype=np.float64)
     if S.ndim != 1 or len(S) < 2 or not np.all(np.isfinite(S)):
-        raise ValueError(f"pi2_temperature needs finite costs-to-go of N >= 2 rollouts [N], got shape {S.shape}"
-                         f"{' with NaN or inf' if S.size and not np.all(np.isfinite(S)) else ''}")
+        raise ValueError(
+            f"pi2_temperature needs finite costs-to-go of N >= 2 rollouts [N], got shape {S.shape}"
+            f"{' with NaN or inf' if S.size and not np.all(np.isfinite(S)) else ''}"
+        )
     if not (np.isfinite(kl_step) and kl_step > 0):
         raise ValueError(f"pi2_temperature kl_step={kl_step} must be finite and > 0")
     N = len(S)
@@ -40,8 +42,13 @@ def pi2_temperature(S: np.ndarray, kl_step: float) -> float:
         return g, np.array([dg * eta])
 
     scale = max(float(np.std(shifted)), 1e-12)
-    res = minimize(dual, np.array([np.log(scale)]), jac=True, method="L-BFGS-B",
-                   bounds=[(np.log(ETA_FLOOR), np.log(1e16))])
+    res = minimize(
+        dual,
+        np.array([np.log(scale)]),
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(np.log(ETA_FLOOR), np.log(1e16))],
+    )
     return float(np.exp(res.x[0]))
 
 
@@ -51,8 +58,14 @@ def pi2_weights(S: np.ndarray, eta: float) -> np.ndarray:
     return np.exp(z - logsumexp(z))
 
 
-def pi2_step(policy: TVLG, noise: np.ndarray, costs: np.ndarray, kl_step: float = 0.5,
-             residual_costs: np.ndarray | None = None, damping: float = 2.0) -> tuple[TVLG, dict]:
+def pi2_step(
+    policy: TVLG,
+    noise: np.ndarray,
+    costs: np.ndarray,
+    kl_step: float = 0.5,
+    residual_costs: np.ndarray | None = None,
+    damping: float = 2.0,
+) -> tuple[TVLG, dict]:
     """One PI2 update of the feedforward terms and covariances of ``policy`` (gains K kept).
 
     PILQR's PI2 step on the residual cost (Chebotar et al., arXiv 1703.03078).
@@ -70,19 +83,25 @@ def pi2_step(policy: TVLG, noise: np.ndarray, costs: np.ndarray, kl_step: float 
     noise, costs = np.asarray(noise, dtype=np.float64), np.asarray(costs, dtype=np.float64)
     N, T, dU = noise.shape
     if (T, dU) != (policy.T, policy.dU) or costs.shape != (N, T):
-        raise ValueError(f"pi2_step: noise {noise.shape} and costs {costs.shape} must be [N, {policy.T}, "
-                         f"{policy.dU}] and [N, {policy.T}]")
+        raise ValueError(
+            f"pi2_step: noise {noise.shape} and costs {costs.shape} must be [N, {policy.T}, "
+            f"{policy.dU}] and [N, {policy.T}]"
+        )
     if not 0 < kl_step < np.log(N):
-        raise ValueError(f"PI2 kl_step={kl_step} must lie in (0, log N = {np.log(N):.3f}) for N={N} rollouts: "
-                         "at log N all weight collapses onto one sample")
+        raise ValueError(
+            f"PI2 kl_step={kl_step} must lie in (0, log N = {np.log(N):.3f}) for N={N} rollouts: "
+            "at log N all weight collapses onto one sample"
+        )
     check_finite("PI2 costs (drop rollouts with NaN costs first)", costs, noise)
     residual = costs if residual_costs is None else np.asarray(residual_costs, dtype=np.float64)
     check_finite("PI2 residual costs", residual)
     S = cost_to_go(costs)
     S_res = cost_to_go(residual)
     if not (np.all(np.isfinite(S)) and np.all(np.isfinite(S_res))):
-        raise ValueError("PI2 costs overflow when summed to their cost-to-go: the per-step costs are too large "
-                         "(rescale the cost's weights)")
+        raise ValueError(
+            "PI2 costs overflow when summed to their cost-to-go: the per-step costs are too large "
+            "(rescale the cost's weights)"
+        )
     chol = policy.chol
     k = policy.k.copy()
     cov = policy.cov.copy()

@@ -25,6 +25,8 @@ from lerobot_fold.utils.ray_cluster import connect
 
 log = logging.getLogger(__name__)
 BACKENDS = ("local", "ray")
+
+
 class _RoundWorker:
     """One Ray actor: the task's env (``width`` envs in one process) and the rounds it samples."""
 
@@ -32,8 +34,13 @@ class _RoundWorker:
         self.env = make_torchrl_env(task, width, parallel=False, videos=videos)
         self.horizon = task.horizon
 
-    def round(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int, deterministic: bool = False,
-              world_seed: int | None = None):
+    def round(
+        self,
+        policy: tuple[np.ndarray, np.ndarray, np.ndarray],
+        seed: int,
+        deterministic: bool = False,
+        world_seed: int | None = None,
+    ):
         """The round seeded ``seed`` (its resets ``world_seed``) with the TVLG (K, k, cov) ``policy``."""
         return collect_rounds(self.env, TVLG(*policy), self.horizon, [(seed, world_seed)], deterministic)[0]
 
@@ -54,16 +61,30 @@ class RayRollouts:
         self.workers = [worker.remote(task, width, videos) for _ in range(workers)]
         log.info("ray: %d workers on %s", workers, ray.get_runtime_context().gcs_address)
 
-    def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None, record=None,
-                deterministic: bool = False, world_seeds: list[int] | None = None):
+    def collect(
+        self,
+        policy: TVLG,
+        n: int,
+        seed: int,
+        success_key: str | None = None,
+        record=None,
+        deterministic: bool = False,
+        world_seeds: list[int] | None = None,
+    ):
         """n rollouts of ``policy``, as `lerobot_fold.pilqr.sampling.collect` samples them locally."""
         import ray
 
         rounds = int(np.ceil(n / self.width))
         arrays = ray.put((policy.K, policy.k, policy.cov))  # shipped once, read by every worker
-        futures = [self.workers[r % len(self.workers)].round.remote(
-                       arrays, round_seed(seed, r, self.width), deterministic, world_seeds[r] if world_seeds else None)
-                   for r in range(rounds)]
+        futures = [
+            self.workers[r % len(self.workers)].round.remote(
+                arrays,
+                round_seed(seed, r, self.width),
+                deterministic,
+                world_seeds[r] if world_seeds else None,
+            )
+            for r in range(rounds)
+        ]
         return rollouts_from(ray.get(futures), n, self.task.horizon, success_key, record)
 
     def close(self) -> None:

@@ -71,7 +71,9 @@ class RolloutsConfig:
         try:
             return RGBEncoderConfig(vcodec=self.vcodec, preset=preset, g=self.g)
         except ValueError as exc:
-            raise ValueError(f"--rollouts.vcodec={self.vcodec} --rollouts.preset={self.preset}: {exc}") from exc
+            raise ValueError(
+                f"--rollouts.vcodec={self.vcodec} --rollouts.preset={self.preset}: {exc}"
+            ) from exc
 
 
 @dataclass(frozen=True)
@@ -101,10 +103,16 @@ def _vector(name: str, array: np.ndarray, names: list[str] | None) -> dict:
     return {"dtype": str(array.dtype), "shape": shape, "names": names}
 
 
-def rollout_features(record: RolloutRecord, columns: dict[str, np.ndarray], state_names, action_names) -> dict:
+def rollout_features(
+    record: RolloutRecord, columns: dict[str, np.ndarray], state_names, action_names
+) -> dict:
     """The dataset's features for the per-step ``columns`` [N, T, ...] of one iteration."""
-    names = {STATE_FEATURE: state_names, ACTION_FEATURE: action_names, NOISE_FEATURE: action_names,
-             **{k: v[1] for k, v in {**record.observations, **record.outcomes}.items()}}
+    names = {
+        STATE_FEATURE: state_names,
+        ACTION_FEATURE: action_names,
+        NOISE_FEATURE: action_names,
+        **{k: v[1] for k, v in {**record.observations, **record.outcomes}.items()},
+    }
     features = {}
     for key, array in columns.items():
         if key in record.videos:
@@ -118,8 +126,15 @@ def rollout_features(record: RolloutRecord, columns: dict[str, np.ndarray], stat
 class RolloutDatasetWriter:
     """Appends each iteration's rollouts to the dataset at ``root`` (created with the first batch)."""
 
-    def __init__(self, root: Path, record: RolloutRecord, config: RolloutsConfig, state_names=None,
-                 action_names=None, episodes_expected: int = 0):
+    def __init__(
+        self,
+        root: Path,
+        record: RolloutRecord,
+        config: RolloutsConfig,
+        state_names=None,
+        action_names=None,
+        episodes_expected: int = 0,
+    ):
         self.root, self.record, self.config = Path(root), record, config
         self.state_names, self.action_names = state_names, action_names
         self.episodes = self._reconcile(episodes_expected)
@@ -128,15 +143,19 @@ class RolloutDatasetWriter:
         """The episode count after cutting the dataset back to the ``expected`` rollouts of a resumed run."""
         if not self.root.exists():
             if expected:
-                raise ValueError(f"the rollouts dataset {self.root} is missing, but the checkpoint has used "
-                                 f"{expected} rollouts: restore it, or resume with --rollouts.enabled=false")
+                raise ValueError(
+                    f"the rollouts dataset {self.root} is missing, but the checkpoint has used "
+                    f"{expected} rollouts: restore it, or resume with --rollouts.enabled=false"
+                )
             return 0
         info = check_local_dataset(self.root, arg="the rollouts dataset")
         found = int(info["total_episodes"])
         if found < expected:
-            raise ValueError(f"the rollouts dataset {self.root} holds {found} episodes, the checkpoint used "
-                             f"{expected} rollouts: some are missing; restore the dataset, or resume with "
-                             "--rollouts.enabled=false")
+            raise ValueError(
+                f"the rollouts dataset {self.root} holds {found} episodes, the checkpoint used "
+                f"{expected} rollouts: some are missing; restore the dataset, or resume with "
+                "--rollouts.enabled=false"
+            )
         if found > expected:
             self._cut(found, expected)
         return expected
@@ -146,14 +165,20 @@ class RolloutDatasetWriter:
         from lerobot.datasets import LeRobotDataset
         from lerobot.datasets.dataset_tools import delete_episodes
 
-        log.info("rollouts: %d episodes in %s, the checkpoint used %d: dropping the rest", found, self.root, keep)
+        log.info(
+            "rollouts: %d episodes in %s, the checkpoint used %d: dropping the rest", found, self.root, keep
+        )
         if keep == 0:
             shutil.rmtree(self.root)
             return
         cut = self.root.with_name(self.root.name + ".cut")
         shutil.rmtree(cut, ignore_errors=True)
-        delete_episodes(LeRobotDataset(self.config.repo_id, root=self.root), list(range(keep, found)),
-                        output_dir=cut, repo_id=self.config.repo_id)
+        delete_episodes(
+            LeRobotDataset(self.config.repo_id, root=self.root),
+            list(range(keep, found)),
+            output_dir=cut,
+            repo_id=self.config.repo_id,
+        )
         shutil.rmtree(self.root)
         cut.rename(self.root)
 
@@ -163,21 +188,33 @@ class RolloutDatasetWriter:
         that none is dropped."""
         from lerobot.datasets import LeRobotDataset
 
-        streaming = {"streaming_encoding": True, "encoder_queue_maxsize": columns[ACTION_FEATURE].shape[1] + 1,
-                     "rgb_encoder": self.config.encoder()}
+        streaming = {
+            "streaming_encoding": True,
+            "encoder_queue_maxsize": columns[ACTION_FEATURE].shape[1] + 1,
+            "rgb_encoder": self.config.encoder(),
+        }
         if self.root.exists():
             return LeRobotDataset.resume(self.config.repo_id, root=self.root, **streaming)
         features = rollout_features(self.record, columns, self.state_names, self.action_names)
-        return LeRobotDataset.create(self.config.repo_id, fps=int(round(self.record.fps)), features=features,
-                                     root=self.root, robot_type=self.record.robot_type,
-                                     use_videos=bool(self.record.videos), **streaming)
+        return LeRobotDataset.create(
+            self.config.repo_id,
+            fps=int(round(self.record.fps)),
+            features=features,
+            root=self.root,
+            robot_type=self.record.robot_type,
+            use_videos=bool(self.record.videos),
+            **streaming,
+        )
 
     def write(self, iteration: int, columns: dict[str, np.ndarray]) -> None:
         """Append one iteration's rollouts: ``columns`` feature name -> [N, T, ...] (`rollout_columns`)."""
         n, T = columns[ACTION_FEATURE].shape[:2]
-        columns = {**columns, ITERATION_FEATURE: np.full((n, T, 1), iteration, np.int64),
-                   ROLLOUT_FEATURE: np.repeat(np.arange(n, dtype=np.int64)[:, None, None], T, axis=1),
-                   DONE_FEATURE: np.broadcast_to(np.arange(T) == T - 1, (n, T))[..., None].copy()}
+        columns = {
+            **columns,
+            ITERATION_FEATURE: np.full((n, T, 1), iteration, np.int64),
+            ROLLOUT_FEATURE: np.repeat(np.arange(n, dtype=np.int64)[:, None, None], T, axis=1),
+            DONE_FEATURE: np.broadcast_to(np.arange(T) == T - 1, (n, T))[..., None].copy(),
+        }
         import datasets
 
         bars = datasets.is_progress_bar_enabled()
@@ -202,8 +239,14 @@ def _entry(value: np.ndarray) -> np.ndarray:
     return value.reshape(1) if value.ndim == 0 else value
 
 
-def rollout_columns(X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.ndarray, success: np.ndarray | None,
-                    extras: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def rollout_columns(
+    X: np.ndarray,
+    U: np.ndarray,
+    noise: np.ndarray,
+    costs: np.ndarray,
+    success: np.ndarray | None,
+    extras: dict[str, np.ndarray],
+) -> dict[str, np.ndarray]:
     """The per-step columns [N, T, ...] of one iteration's rollouts (``success``: per step, [N, T])."""
     out = {STATE_FEATURE: X, ACTION_FEATURE: U, NOISE_FEATURE: noise, COST_FEATURE: costs[..., None]}
     if success is not None:
@@ -227,8 +270,11 @@ class Rollouts:
 
     def finite(self) -> tuple["Rollouts", int]:
         """The rollouts whose states, actions and costs are all finite, and how many were dropped."""
-        ok = np.all(np.isfinite(self.costs), axis=1) & np.all(np.isfinite(self.X), axis=(1, 2)) \
+        ok = (
+            np.all(np.isfinite(self.costs), axis=1)
+            & np.all(np.isfinite(self.X), axis=(1, 2))
             & np.all(np.isfinite(self.U), axis=(1, 2))
+        )
         success = None if self.success is None else self.success[ok]
         return Rollouts(self.X[ok], self.U[ok], self.noise[ok], self.costs[ok], success), int((~ok).sum())
 
@@ -242,8 +288,10 @@ def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollou
     c = frames.columns
     rows = np.flatnonzero(c[ITERATION_FEATURE].reshape(-1) == iteration)
     if not len(rows):
-        raise ValueError(f"the rollouts dataset {root} holds no rollout of iteration {iteration} "
-                         f"(iterations {sorted(set(c[ITERATION_FEATURE].reshape(-1).tolist()))})")
+        raise ValueError(
+            f"the rollouts dataset {root} holds no rollout of iteration {iteration} "
+            f"(iterations {sorted(set(c[ITERATION_FEATURE].reshape(-1).tolist()))})"
+        )
     order = np.lexsort((c["frame_index"][rows], c[ROLLOUT_FEATURE].reshape(-1)[rows]))
     rows = rows[order]
     n = len(set(c[ROLLOUT_FEATURE].reshape(-1)[rows].tolist()))
@@ -252,6 +300,9 @@ def read_rollouts(root: str | Path, iteration: int, repo_id: str = "local/rollou
     def take(key):  # float64, as the trainer hands them to PILQR
         return c[key][rows].reshape(n, T, -1).astype(np.float64)
 
-    success = c[SUCCESS_FEATURE][rows].reshape(n, T).astype(bool).any(axis=1) if SUCCESS_FEATURE in c else None
-    return Rollouts(take(STATE_FEATURE), take(ACTION_FEATURE), take(NOISE_FEATURE),
-                          take(COST_FEATURE)[..., 0], success)
+    success = (
+        c[SUCCESS_FEATURE][rows].reshape(n, T).astype(bool).any(axis=1) if SUCCESS_FEATURE in c else None
+    )
+    return Rollouts(
+        take(STATE_FEATURE), take(ACTION_FEATURE), take(NOISE_FEATURE), take(COST_FEATURE)[..., 0], success
+    )

@@ -93,8 +93,12 @@ class RolloutEnv(TransformedEnv):
         super().__init__(env, transform)
         self.__dict__["rollout_index"] = index
 
-    def sample_rollouts(self, policy: tuple[np.ndarray, np.ndarray, np.ndarray],
-                        rounds: list[tuple[list[int], np.ndarray | None]], horizon: int) -> list:
+    def sample_rollouts(
+        self,
+        policy: tuple[np.ndarray, np.ndarray, np.ndarray],
+        rounds: list[tuple[list[int], np.ndarray | None]],
+        horizon: int,
+    ) -> list:
         """This env's rollout [horizon] of each round, with the TVLG (K, k, cov) ``policy``: a round is the
         batch's seeds (`batch_seeds`) and its noise [width, horizon, dU] (`round_noise`; None: the mean
         action, ε = 0); the env takes its own entry of each."""
@@ -128,10 +132,16 @@ def make_torchrl_env(task: TrainingTask, num_envs: int, parallel: bool, videos: 
         if task.info_keys():
             base.set_info_dict_reader(default_info_dict_reader(task.info_keys()))
         drop = [ExcludeTransform(*frames), RemoveEmptySpecs()] if frames else []
-        return RolloutEnv(base, Compose(
-            StepCounter(max_steps=task.horizon), *(task.transforms() if task.transforms else []), *drop,
-            CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False)),
-            index)
+        return RolloutEnv(
+            base,
+            Compose(
+                StepCounter(max_steps=task.horizon),
+                *(task.transforms() if task.transforms else []),
+                *drop,
+                CatTensors(in_keys=list(task.state_keys), out_key="observation", del_keys=False, sort=False),
+            ),
+            index,
+        )
 
     indices = [{"index": i} for i in range(num_envs)]
     if parallel and num_envs > 1:
@@ -157,8 +167,13 @@ def world_rounds(first_seed: int, pool: int, width: int, iteration: int, rounds:
     return [seeds[(iteration * rounds + r) % len(seeds)] for r in range(rounds)]
 
 
-def collect_rounds(env: EnvBase, policy: TVLG, horizon: int, rounds: list[tuple[int, int | None]],
-                   deterministic: bool = False) -> list:
+def collect_rounds(
+    env: EnvBase,
+    policy: TVLG,
+    horizon: int,
+    rounds: list[tuple[int, int | None]],
+    deterministic: bool = False,
+) -> list:
     """Rounds of rollouts of ``policy``, each a TensorDict [width, horizon] of a rollout in each of the
     batched ``env``'s `RolloutEnv`s: round (seed, world_seed) seeds the exploration noise with
     ``seed`` and the env resets with ``world_seed`` (None: ``seed``); ``deterministic``: the mean
@@ -166,40 +181,70 @@ def collect_rounds(env: EnvBase, policy: TVLG, horizon: int, rounds: list[tuple[
     width = env.batch_size[0]
     if env.is_closed:
         env.start()
-    jobs = [(batch_seeds(seed if world_seed is None else world_seed, width),
-             None if deterministic else round_noise(seed, width, horizon, policy.dU))
-            for seed, world_seed in rounds]
+    jobs = [
+        (
+            batch_seeds(seed if world_seed is None else world_seed, width),
+            None if deterministic else round_noise(seed, width, horizon, policy.dU),
+        )
+        for seed, world_seed in rounds
+    ]
     per_env = env.sample_rollouts((policy.K, policy.k, policy.cov), jobs, horizon)
     return [torch.stack([rollouts[r] for rollouts in per_env], 0) for r in range(len(jobs))]
 
 
-def collect(env: EnvBase, policy: TVLG, n: int, horizon: int, seed: int,
-            success_key: str | None = None, record: RolloutRecord | None = None,
-            world_seeds: list[int] | None = None, deterministic: bool = False) -> Rollouts:
+def collect(
+    env: EnvBase,
+    policy: TVLG,
+    n: int,
+    horizon: int,
+    seed: int,
+    success_key: str | None = None,
+    record: RolloutRecord | None = None,
+    world_seeds: list[int] | None = None,
+    deterministic: bool = False,
+) -> Rollouts:
     """n rollouts of ``policy`` in the batched ``env``, reproducible from ``seed``; with ``record``, their
     columns for the rollouts dataset too (`rollout_columns`); ``world_seeds``: round r resets its
     envs with ``world_seeds[r]`` (`world_rounds`); ``deterministic``: the mean action."""
     width = env.batch_size[0]
-    rounds = [(round_seed(seed, r, width), world_seeds[r] if world_seeds else None)
-              for r in range(int(np.ceil(n / width)))]
+    rounds = [
+        (round_seed(seed, r, width), world_seeds[r] if world_seeds else None)
+        for r in range(int(np.ceil(n / width)))
+    ]
     parts = collect_rounds(env, policy, horizon, rounds, deterministic)
     return rollouts_from(parts, n, horizon, success_key, record)
 
 
-def rollouts_from(parts: list, n: int, horizon: int, success_key: str | None = None,
-                  record: RolloutRecord | None = None) -> Rollouts:
+def rollouts_from(
+    parts: list, n: int, horizon: int, success_key: str | None = None, record: RolloutRecord | None = None
+) -> Rollouts:
     """The first n rollouts of the rounds ``parts`` (TensorDicts [width, horizon], in round order)."""
     td = torch.cat(parts, 0)[:n]
-    step_success = None if success_key is None else td["next", success_key].reshape(n, horizon, -1).any(dim=2).numpy()
-    batch = Rollouts(td["observation"].double().numpy(), td["action"].double().numpy(),
-                     td["noise"].double().numpy(), -td["next", "reward"].double().numpy()[..., 0],
-                     None if step_success is None else step_success.any(axis=1))
+    step_success = (
+        None if success_key is None else td["next", success_key].reshape(n, horizon, -1).any(dim=2).numpy()
+    )
+    batch = Rollouts(
+        td["observation"].double().numpy(),
+        td["action"].double().numpy(),
+        td["noise"].double().numpy(),
+        -td["next", "reward"].double().numpy()[..., 0],
+        None if step_success is None else step_success.any(axis=1),
+    )
     if record is not None:
         extras = {name: td[key].numpy() for name, (key, _) in record.observations.items()}
-        extras |= {name: td["next", key].reshape(n, horizon, -1).numpy() for name, (key, _) in record.outcomes.items()}
+        extras |= {
+            name: td["next", key].reshape(n, horizon, -1).numpy()
+            for name, (key, _) in record.outcomes.items()
+        }
         extras |= {name: td[key].numpy() for name, key in record.videos.items() if key in td.keys(True)}
-        batch.columns = rollout_columns(td["observation"].numpy(), td["action"].numpy(), td["noise"].numpy(),
-                                        -td["next", "reward"].numpy()[..., 0], step_success, extras)
+        batch.columns = rollout_columns(
+            td["observation"].numpy(),
+            td["action"].numpy(),
+            td["noise"].numpy(),
+            -td["next", "reward"].numpy()[..., 0],
+            step_success,
+            extras,
+        )
     return batch
 
 
@@ -210,11 +255,19 @@ class LocalRollouts:
     def __init__(self, task: TrainingTask, width: int, parallel: bool, videos: bool):
         self.task, self.env = task, make_torchrl_env(task, width, parallel, videos=videos)
 
-    def collect(self, policy: TVLG, n: int, seed: int, success_key: str | None = None,
-                record: RolloutRecord | None = None, deterministic: bool = False,
-                world_seeds: list[int] | None = None) -> Rollouts:
-        return collect(self.env, policy, n, self.task.horizon, seed, success_key, record, world_seeds,
-                       deterministic)
+    def collect(
+        self,
+        policy: TVLG,
+        n: int,
+        seed: int,
+        success_key: str | None = None,
+        record: RolloutRecord | None = None,
+        deterministic: bool = False,
+        world_seeds: list[int] | None = None,
+    ) -> Rollouts:
+        return collect(
+            self.env, policy, n, self.task.horizon, seed, success_key, record, world_seeds, deterministic
+        )
 
     def close(self) -> None:
         self.env.close(raise_if_closed=False)  # never started when a resumed run had nothing left to do

@@ -16,7 +16,9 @@ from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.validation import require_non_negative, require_positive, require_vector
 
 
-def replay_noise(policy: TVLG, dynamics: LinearGaussianDynamics, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def replay_noise(
+    policy: TVLG, dynamics: LinearGaussianDynamics, noise: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """States and actions [N, T, ·] of the stored noise ε [N, T, dU] run on the mean fitted dynamics from x0_mean."""
     N, T, dU = noise.shape
     X = np.zeros((N, T, policy.dX))
@@ -29,8 +31,9 @@ def replay_noise(policy: TVLG, dynamics: LinearGaussianDynamics, noise: np.ndarr
     return X, U
 
 
-def residual_costs(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost,
-                   noise: np.ndarray, costs: np.ndarray) -> np.ndarray:
+def residual_costs(
+    policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost, noise: np.ndarray, costs: np.ndarray
+) -> np.ndarray:
     """r = true costs − the model's costs of the same noise replayed on the fitted dynamics, [N, T]."""
     Xh, Uh = replay_noise(policy, dynamics, noise)
     return costs - cost.evaluate(Xh, Uh)
@@ -56,16 +59,19 @@ class ResidualStepRule:
             value = getattr(self, name)
             require_vector(owner, name, value, 2)
             if min(value) <= 0:
-                raise ValueError(f"{owner}.{name}={value!r} must be > 0 "
-                                 "(its values at the first and last step)")
+                raise ValueError(
+                    f"{owner}.{name}={value!r} must be > 0 (its values at the first and last step)"
+                )
         if any(lo > hi for lo, hi in zip(self.min_mult, self.max_mult, strict=True)):
-            raise ValueError(f"{owner}.min_mult={self.min_mult!r} must be <= max_mult={self.max_mult!r} "
-                             "entry by entry")
+            raise ValueError(
+                f"{owner}.min_mult={self.min_mult!r} must be <= max_mult={self.max_mult!r} entry by entry"
+            )
         require_non_negative(owner, low=self.low)
         require_positive(owner, high=self.high)
         if self.low >= self.high:
-            raise ValueError(f"{owner}.low={self.low} must be below high={self.high} "
-                             "(γ thresholds of the step rule)")
+            raise ValueError(
+                f"{owner}.low={self.low} must be below high={self.high} (γ thresholds of the step rule)"
+            )
 
     def initial(self, T: int) -> np.ndarray:
         return np.ones(T)
@@ -73,12 +79,16 @@ class ResidualStepRule:
     def kl_step(self, step_mult: np.ndarray) -> np.ndarray:
         return np.linspace(*self.base_kl_step, len(step_mult)) * step_mult
 
-    def update(self, step_mult: np.ndarray, residual: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def update(
+        self, step_mult: np.ndarray, residual: np.ndarray, costs: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """New step_mult [T] and γ [T] from residuals and true costs [N, T]."""
         T = len(step_mult)
         num = cost_to_go(np.abs(residual)).mean(axis=0)
         den = cost_to_go(np.abs(costs)).mean(axis=0)
         gamma = num / np.maximum(den, 1e-12)
-        mult = np.where(gamma > self.high, step_mult / 2, np.where(gamma < self.low, step_mult * 2, step_mult))
+        mult = np.where(
+            gamma > self.high, step_mult / 2, np.where(gamma < self.low, step_mult * 2, step_mult)
+        )
         mult = np.clip(mult, np.linspace(*self.min_mult, T), np.linspace(*self.max_mult, T))
         return mult, gamma

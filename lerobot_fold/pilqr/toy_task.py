@@ -43,8 +43,15 @@ class PointContactParams:
     def __post_init__(self):
         owner = "PointContactParams"
         require_positive(owner, dt=self.dt)
-        require_non_negative(owner, drag=self.drag, start_noise=self.start_noise, w_pos=self.w_pos,
-                             w_u=self.w_u, bonus=self.bonus, radius=self.radius)
+        require_non_negative(
+            owner,
+            drag=self.drag,
+            start_noise=self.start_noise,
+            w_pos=self.w_pos,
+            w_u=self.w_u,
+            bonus=self.bonus,
+            radius=self.radius,
+        )
         require_vector(owner, "start", self.start, 2)
         require_vector(owner, "goal", self.goal, 2)
         require_at_least(owner, 1, horizon=self.horizon, n_points=self.n_points)
@@ -57,9 +64,12 @@ class PointContactEnv(gym.Env):
     def __init__(self, params: PointContactParams | None = None):
         self.params = params or PointContactParams()
         n = 2 * self.params.n_points
-        self.observation_space = spaces.Dict({
-            "position": spaces.Box(-np.inf, np.inf, (n,), np.float32),
-            "velocity": spaces.Box(-np.inf, np.inf, (n,), np.float32)})
+        self.observation_space = spaces.Dict(
+            {
+                "position": spaces.Box(-np.inf, np.inf, (n,), np.float32),
+                "velocity": spaces.Box(-np.inf, np.inf, (n,), np.float32),
+            }
+        )
         self.action_space = spaces.Box(-10.0, 10.0, (n,), np.float32)
         self.p = np.zeros(n)
         self.v = np.zeros(n)
@@ -95,15 +105,18 @@ def _layout(point: tuple[float, float], params: PointContactParams) -> np.ndarra
 def point_cost(p: np.ndarray, u: np.ndarray, params: PointContactParams) -> float:
     """The per-step cost of the points' positions p (2n,) and forces u (2n,) (the env's −reward)."""
     d = np.linalg.norm((p - _layout(params.goal, params)).reshape(-1, 2), axis=1)
-    return float(np.sum(0.5 * params.w_pos * d**2 - params.bonus * (d < params.radius)) + 0.5 * params.w_u * u @ u)
+    return float(
+        np.sum(0.5 * params.w_pos * d**2 - params.bonus * (d < params.radius)) + 0.5 * params.w_u * u @ u
+    )
 
 
 def surrogate_cost(params: PointContactParams) -> QuadraticCost:
     """The quadratic part of the cost over y = [p, v, u] (no contact, no bonus): the analytic cost model."""
     T, n = params.horizon, 2 * params.n_points
     x_ref = np.tile(np.concatenate([_layout(params.goal, params), np.zeros(n)]), (T, 1))
-    return QuadraticCost.tracking(x_ref, wx=np.concatenate([np.full(n, params.w_pos), np.zeros(n)]),
-                                  wu=np.full(n, params.w_u))
+    return QuadraticCost.tracking(
+        x_ref, wx=np.concatenate([np.full(n, params.w_pos), np.zeros(n)]), wu=np.full(n, params.w_u)
+    )
 
 
 @dataclass(frozen=True)
@@ -119,8 +132,11 @@ class PointContactCost:
         return self.params.horizon
 
     def step_cost(self, t: int, observation, u: np.ndarray) -> float:
-        return point_cost(np.asarray(observation["position"], np.float64),
-                          np.clip(np.asarray(u, np.float64), -10, 10), self.params)
+        return point_cost(
+            np.asarray(observation["position"], np.float64),
+            np.clip(np.asarray(u, np.float64), -10, 10),
+            self.params,
+        )
 
     def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
         return surrogate_cost(self.params)

@@ -79,18 +79,24 @@ class TrainerConfig:
         require_choice("logger", self.logger, LOGGERS)
         width = min(self.num_envs, self.rollouts_per_iteration)
         if self.world_pool < 0 or self.world_pool % width:
-            raise ValueError(f"world_pool={self.world_pool} must be 0 or a positive multiple of the {width} "
-                             "envs of a round")
+            raise ValueError(
+                f"world_pool={self.world_pool} must be 0 or a positive multiple of the {width} "
+                "envs of a round"
+            )
         require_choice("backend", self.backend, BACKENDS)
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"ray_workers={self.ray_workers} must be >= 1")
         if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
-            raise ValueError(f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
-                             f" >= 2 and num_envs={self.num_envs} >= 1 are required")
+            raise ValueError(
+                f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
+                f" >= 2 and num_envs={self.num_envs} >= 1 are required"
+            )
         if self.pilqr.mode != "lqr_flm" and self.pilqr.pi2_kl_step >= np.log(self.rollouts_per_iteration):
-            raise ValueError(f"pi2_kl_step={self.pilqr.pi2_kl_step} must be < log(rollouts_per_iteration) = "
-                             f"{np.log(self.rollouts_per_iteration):.3f}: raise rollouts_per_iteration or lower "
-                             "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)")
+            raise ValueError(
+                f"pi2_kl_step={self.pilqr.pi2_kl_step} must be < log(rollouts_per_iteration) = "
+                f"{np.log(self.rollouts_per_iteration):.3f}: raise rollouts_per_iteration or lower "
+                "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)"
+            )
 
 
 def _timed(fn, *args) -> float:
@@ -120,11 +126,18 @@ class PILQRTrainer:
         d = self._checkpoint_dir(self.learner.iteration)
         d.mkdir(parents=True, exist_ok=True)
         p = self.learner.policy
-        save_file({"K": p.K, "k": p.k, "cov": p.cov, "step_mult": self.learner.step_mult}, str(d / "tvlg.safetensors"))
+        save_file(
+            {"K": p.K, "k": p.k, "cov": p.cov, "step_mult": self.learner.step_mult},
+            str(d / "tvlg.safetensors"),
+        )
         with open(d / "learner_state.pkl", "wb") as fh:
             pickle.dump({"prior": self.learner.prior, "iteration": self.learner.iteration}, fh)
-        (d / "progress.json").write_text(json.dumps({"history": self.history, "rollouts_used": self.rollouts_used,
-                                                     "task": self.task.name}, indent=1))
+        (d / "progress.json").write_text(
+            json.dumps(
+                {"history": self.history, "rollouts_used": self.rollouts_used, "task": self.task.name},
+                indent=1,
+            )
+        )
         return d
 
     def _load_latest(self) -> None:
@@ -148,14 +161,18 @@ class PILQRTrainer:
             raise FileNotFoundError(f"no checkpoint of iteration {iteration}: {d} is missing or incomplete")
         progress = json.loads((d / "progress.json").read_text())
         if progress.get("task", self.task.name) != self.task.name:
-            raise ValueError(f"checkpoint {d} was written by task {progress['task']!r}, this run is "
-                             f"{self.task.name!r} (another cost, action frame or variation): use another output_dir")
+            raise ValueError(
+                f"checkpoint {d} was written by task {progress['task']!r}, this run is "
+                f"{self.task.name!r} (another cost, action frame or variation): use another output_dir"
+            )
         arrays = load_file(str(d / "tvlg.safetensors"))
         policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
         init = self.learner.policy
         if (policy.T, policy.dX, policy.dU) != (init.T, init.dX, init.dU):
-            raise ValueError(f"checkpoint {d} holds a TVLG of T={policy.T} dX={policy.dX} dU={policy.dU}, the task "
-                             f"needs T={init.T} dX={init.dX} dU={init.dU}: use another output_dir")
+            raise ValueError(
+                f"checkpoint {d} holds a TVLG of T={policy.T} dX={policy.dX} dU={policy.dU}, the task "
+                f"needs T={init.T} dX={init.dX} dU={init.dU}: use another output_dir"
+            )
         with open(d / "learner_state.pkl", "rb") as fh:
             state = pickle.load(fh)
         self.learner.policy, self.learner.step_mult = policy, arrays["step_mult"]
@@ -182,7 +199,9 @@ class PILQRTrainer:
 
     def evaluate(self, sampler: LocalRollouts | RayRollouts, n: int, seed: int) -> float:
         """Mean total cost of n noise-free rollouts of the current controller."""
-        return float(sampler.collect(self.learner.policy, n, seed, deterministic=True).costs.sum(axis=1).mean())
+        return float(
+            sampler.collect(self.learner.policy, n, seed, deterministic=True).costs.sum(axis=1).mean()
+        )
 
     def _checkpoint_written(self, written: Future | None, info: dict, loggers: list) -> None:
         """Wait for an iteration's rollouts to be written (its ``info`` then gets the seconds it took),
@@ -203,17 +222,31 @@ class PILQRTrainer:
         writer, record = None, None
         if cfg.rollouts.enabled:
             record = self.task.record or RolloutRecord(task=self.task.name)
-            writer = RolloutDatasetWriter(self.output_dir / "rollouts", record, cfg.rollouts, self.task.state_names,
-                                          self.task.action_names, episodes_expected=self.rollouts_used)
-        width, videos = min(cfg.num_envs, cfg.rollouts_per_iteration), cfg.rollouts.enabled and cfg.rollouts.video
+            writer = RolloutDatasetWriter(
+                self.output_dir / "rollouts",
+                record,
+                cfg.rollouts,
+                self.task.state_names,
+                self.task.action_names,
+                episodes_expected=self.rollouts_used,
+            )
+        width, videos = (
+            min(cfg.num_envs, cfg.rollouts_per_iteration),
+            cfg.rollouts.enabled and cfg.rollouts.video,
+        )
         if cfg.backend == "ray":
             rounds = int(np.ceil(cfg.rollouts_per_iteration / width))
             sampler = RayRollouts(self.task, width, videos, cfg.ray_workers or rounds, cfg.ray_address)
         else:
             sampler = LocalRollouts(self.task, width, cfg.parallel, videos)
         start = self.learner.iteration
-        bar = tqdm(range(start, cfg.iterations), initial=start, total=cfg.iterations, disable=not progress,
-                   desc=f"PILQR {self.task.name}")
+        bar = tqdm(
+            range(start, cfg.iterations),
+            initial=start,
+            total=cfg.iterations,
+            disable=not progress,
+            desc=f"PILQR {self.task.name}",
+        )
         # Iteration i's rollouts are written to the dataset by a thread while the next iteration samples
         # (after the update, which the writer would slow 4x by holding the GIL); iteration i is
         # checkpointed once they are written (before anything of i + 1 is applied), so a checkpoint's
@@ -223,10 +256,21 @@ class PILQRTrainer:
         try:
             for it in bar:
                 t0 = time.perf_counter()
-                worlds = world_rounds(self.iteration_seed(0), cfg.world_pool, width, it,
-                                      int(np.ceil(cfg.rollouts_per_iteration / width)))
-                batch = sampler.collect(self.learner.policy, cfg.rollouts_per_iteration, self.iteration_seed(it),
-                                        self.task.success_key, record, world_seeds=worlds)
+                worlds = world_rounds(
+                    self.iteration_seed(0),
+                    cfg.world_pool,
+                    width,
+                    it,
+                    int(np.ceil(cfg.rollouts_per_iteration / width)),
+                )
+                batch = sampler.collect(
+                    self.learner.policy,
+                    cfg.rollouts_per_iteration,
+                    self.iteration_seed(it),
+                    self.task.success_key,
+                    record,
+                    world_seeds=worlds,
+                )
                 if pending:
                     done, pending = pending, None
                     self._checkpoint_written(*done, loggers)
@@ -235,11 +279,17 @@ class PILQRTrainer:
                 success_rate = None if batch.success is None else float(batch.success.mean())
                 batch, dropped = batch.finite()
                 if dropped:
-                    log.warning("iteration %d: skipped %d rollout(s) with NaN/inf states or costs "
-                                "(a crashed simulation or a failing cost)", it, dropped)
+                    log.warning(
+                        "iteration %d: skipped %d rollout(s) with NaN/inf states or costs "
+                        "(a crashed simulation or a failing cost)",
+                        it,
+                        dropped,
+                    )
                 if len(batch) < 2:
-                    raise RuntimeError(f"iteration {it}: only {len(batch)} usable rollout(s) of "
-                                       f"{cfg.rollouts_per_iteration}; every rollout crashed or gave NaN costs")
+                    raise RuntimeError(
+                        f"iteration {it}: only {len(batch)} usable rollout(s) of "
+                        f"{cfg.rollouts_per_iteration}; every rollout crashed or gave NaN costs"
+                    )
                 # one BLAS thread: the update's matrices are small, and threads only cost (a GMM fit of
                 # 600 x 49 samples: 8x slower with OpenBLAS's default threads, 20x with two such
                 # processes on two cores, measured 2026-12-18)
@@ -247,8 +297,11 @@ class PILQRTrainer:
                     cost_model = self.task.cost.model(batch.X, batch.U, batch.costs)
                     info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
                 written = pool.submit(_timed, writer.write, it, columns) if writer else None
-                info.update(skipped_rollouts=dropped, rollouts_used=self.rollouts_used,
-                            seconds=time.perf_counter() - t0)
+                info.update(
+                    skipped_rollouts=dropped,
+                    rollouts_used=self.rollouts_used,
+                    seconds=time.perf_counter() - t0,
+                )
                 if success_rate is not None:
                     info["success_rate"] = success_rate
                 if cfg.eval_rollouts:

@@ -42,16 +42,22 @@ class TVLG:
             raise ValueError(f"K must be [T, dU, dX], got shape {self.K.shape}")
         T, dU, _ = self.K.shape
         if self.k.shape != (T, dU) or self.cov.shape != (T, dU, dU):
-            raise ValueError(f"TVLG shapes disagree: K {self.K.shape} needs k ({T}, {dU}) and cov ({T}, {dU}, {dU}), "
-                             f"got k {self.k.shape}, cov {self.cov.shape}")
+            raise ValueError(
+                f"TVLG shapes disagree: K {self.K.shape} needs k ({T}, {dU}) and cov ({T}, {dU}, {dU}), "
+                f"got k {self.k.shape}, cov {self.cov.shape}"
+            )
         if T < 1 or dU < 1:
-            raise ValueError(f"a TVLG needs a horizon T >= 1 and an action size dU >= 1, got K {self.K.shape}")
+            raise ValueError(
+                f"a TVLG needs a horizon T >= 1 and an action size dU >= 1, got K {self.K.shape}"
+            )
         check_finite("TVLG", self.K, self.k, self.cov)
         try:
             np.linalg.cholesky(self.cov)
         except np.linalg.LinAlgError:
-            raise ValueError("TVLG cov must be symmetric positive definite at every step; it is not "
-                             "(a negative or zero exploration variance)") from None
+            raise ValueError(
+                "TVLG cov must be symmetric positive definite at every step; it is not "
+                "(a negative or zero exploration variance)"
+            ) from None
 
     @property
     def T(self) -> int:
@@ -90,8 +96,9 @@ class TVLG:
         return TVLG(self.K.copy(), self.k.copy(), self.cov.copy())
 
     @classmethod
-    def initial(cls, T: int, dX: int, dU: int, std: float | np.ndarray,
-                k: np.ndarray | None = None) -> "TVLG":
+    def initial(
+        cls, T: int, dX: int, dU: int, std: float | np.ndarray, k: np.ndarray | None = None
+    ) -> "TVLG":
         """K = 0, k = 0 (or a reference ``k`` [T, dU]), Σ = diag(std²) in action units."""
         std = np.broadcast_to(np.asarray(std, dtype=np.float64), (dU,))
         if np.any(std <= 0):

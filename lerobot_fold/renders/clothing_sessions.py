@@ -31,16 +31,21 @@ def render_session(args: tuple[str, int, int, str]) -> str:
     meta = {k: np.array([getattr(s, k) for s in samples]) for k in META}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-    np.savez_compressed(tmp, masks=np.packbits(masks, axis=-1), mask_shape=np.array(masks.shape[1:]),
-                        T_cam_board=np.stack([s.T_cam_board for s in samples]),
-                        intrinsics=np.array(
-                            list(CameraIntrinsics.from_fovy(WIDTH, HEIGHT).to_dict().values())), **meta)
+    np.savez_compressed(
+        tmp,
+        masks=np.packbits(masks, axis=-1),
+        mask_shape=np.array(masks.shape[1:]),
+        T_cam_board=np.stack([s.T_cam_board for s in samples]),
+        intrinsics=np.array(list(CameraIntrinsics.from_fovy(WIDTH, HEIGHT).to_dict().values())),
+        **meta,
+    )
     os.replace(tmp, path)
     return str(path)
 
 
-def render_sessions(garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path,
-                    num_workers: int = 2) -> list[Path]:
+def render_sessions(
+    garments: list[str], seeds: list[int], n_views: int, data_dir: str | Path, num_workers: int = 2
+) -> list[Path]:
     """Render the (garment, seed) sessions missing from ``data_dir`` with ``num_workers`` processes; all
     paths."""
     jobs = [(g, int(s), n_views, str(data_dir)) for g in garments for s in seeds]
@@ -48,8 +53,9 @@ def render_sessions(garments: list[str], seeds: list[int], n_views: int, data_di
     if missing:
         if num_workers > 1:
             with ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-                list(tqdm(pool.map(render_session, missing), total=len(missing),
-                          desc="rendering fold states"))
+                list(
+                    tqdm(pool.map(render_session, missing), total=len(missing), desc="rendering fold states")
+                )
         else:
             for j in tqdm(missing, desc="rendering fold states"):
                 render_session(j)

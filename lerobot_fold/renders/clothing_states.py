@@ -58,7 +58,9 @@ class StateSample:
 
 def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
     """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls back."""
-    plan = plan_fold(task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment))
+    plan = plan_fold(
+        task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment)
+    )
     steps = np.arange(1, int(np.ceil(plan.duration / control_dt)) + 1)
     rotating = [k for k in steps if plan.phase_at(k * control_dt) == "rotating"]
     last = rotating[int(fraction * (len(rotating) - 1))] if rotating else steps[len(steps) // 2]
@@ -92,13 +94,17 @@ class StatePhotographer:
         w, m = self.world, self.world.model
         out = [(name, self._mask(name), self._camera_from_board(name)) for name in self.named]
         pos, quat = m.cam_pos[self.cam].copy(), m.cam_quat[self.cam].copy()
-        body_pose = w.board_pose  # cameras hang on the world body: board-frame views map through the board pose
+        body_pose = (
+            w.board_pose
+        )  # cameras hang on the world body: board-frame views map through the board pose
         try:
             for k, (eye, target) in enumerate(self.views):
                 e, t = body_pose.transform(eye), body_pose.transform(target)
                 m.cam_pos[self.cam], m.cam_quat[self.cam] = e, look_at_quat(e, t)
                 w.forward()
-                out.append((f"random{k}", self._mask("demonstrator"), self._camera_from_board("demonstrator")))
+                out.append(
+                    (f"random{k}", self._mask("demonstrator"), self._camera_from_board("demonstrator"))
+                )
         finally:
             m.cam_pos[self.cam], m.cam_quat[self.cam] = pos, quat
             w.forward()
@@ -115,11 +121,18 @@ class StatePhotographer:
             return np.zeros(rgb.shape[:2], bool)
 
 
-def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_views: tuple[str, ...] = NAMED_VIEWS,
-                       width: int = 320, height: int = 240) -> list[StateSample]:
+def render_fold_states(
+    garment: str,
+    seed: int,
+    n_random_views: int = 4,
+    named_views: tuple[str, ...] = NAMED_VIEWS,
+    width: int = 320,
+    height: int = 240,
+) -> list[StateSample]:
     """Every correct and wrong state of one folding session (see the module docstring), photographed."""
-    world = FoldWorld(WorldConfig(garment=garment, seed=seed, embodiment="human", image_width=width,
-                                  image_height=height))
+    world = FoldWorld(
+        WorldConfig(garment=garment, seed=seed, embodiment="human", image_width=width, image_height=height)
+    )
     colour = world.randomization.colour
     rng = np.random.default_rng(seed + 7919)
     photo = StatePhotographer(world, random_views(rng, n_random_views), named_views)
@@ -128,13 +141,16 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
     thresholds = PhaseThresholds()
 
     def folded(fold: str, before_board: np.ndarray) -> bool:
-        return garment_folded(before_board, world.garment_vertices_board(), world.board, TASK_PANEL[fold],
-                              thresholds)[0]
+        return garment_folded(
+            before_board, world.garment_vertices_board(), world.board, TASK_PANEL[fold], thresholds
+        )[0]
 
     def shoot(fold: str, correct: bool, outcome: str) -> None:
         for view, mask, T_cam_board in photo.masks():
             if mask.sum() >= 50:
-                samples.append(StateSample(mask, fold, correct, outcome, garment, colour, seed, view, T_cam_board))
+                samples.append(
+                    StateSample(mask, fold, correct, outcome, garment, colour, seed, view, T_cam_board)
+                )
 
     try:
         world.step(100)  # the cloth settles on the board
@@ -142,9 +158,11 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
             before = world.get_state()
             before_board = world.garment_vertices_board()
             shoot(fold, False, "not_folded")
-            for outcome, run, task in (("dropped", dropped_fold, fold),
-                                       ("wrong_panel", run_expert_fold, WRONG_PANEL[fold]),
-                                       ("correct", run_expert_fold, fold)):
+            for outcome, run, task in (
+                ("dropped", dropped_fold, fold),
+                ("wrong_panel", run_expert_fold, WRONG_PANEL[fold]),
+                ("correct", run_expert_fold, fold),
+            ):
                 run(world, task)
                 send_tool_home(world)
                 with panels_drawn_flat(world):
@@ -152,8 +170,13 @@ def render_fold_states(garment: str, seed: int, n_random_views: int = 4, named_v
                 if outcome != "correct":
                     world.set_state(before)
             if fold != TASKS[-1] and not lay_open(world):  # for the next fold
-                logging.warning("%s seed %d: the garment left the board when the panels were laid open after %s;"
-                                " the session stops there", garment, seed, fold)
+                logging.warning(
+                    "%s seed %d: the garment left the board when the panels were laid open after %s;"
+                    " the session stops there",
+                    garment,
+                    seed,
+                    fold,
+                )
                 break
     finally:
         world.close()

@@ -92,8 +92,9 @@ class TrajectoryConfig:
         require_range(owner, "distance_m", self.distance_m, low=0.0)
         require_positive(owner, **{"distance_m[0]": self.distance_m[0]})  # the camera is off its target
         require_range(owner, "elevation_deg", self.elevation_deg, 0.0, 90.0)
-        require_non_negative(owner, target_jitter_m=self.target_jitter_m, roll_deg=self.roll_deg,
-                             free_frames=self.free_frames)
+        require_non_negative(
+            owner, target_jitter_m=self.target_jitter_m, roll_deg=self.roll_deg, free_frames=self.free_frames
+        )
         require_in_range(owner, "light_jitter", self.light_jitter, 0.0, 1.0)
 
 
@@ -118,8 +119,9 @@ def look_at(eye: np.ndarray, target: np.ndarray, roll: float) -> Pose:
     return Pose(eye, quat_from_matrix(np.column_stack([r, d, f])))
 
 
-def random_keyframes(rng: np.random.Generator, cfg: TrajectoryConfig,
-                     azimuth_deg: tuple[float, float] = (-160.0, -20.0)) -> list[tuple[np.ndarray, np.ndarray, float]]:
+def random_keyframes(
+    rng: np.random.Generator, cfg: TrajectoryConfig, azimuth_deg: tuple[float, float] = (-160.0, -20.0)
+) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """(eye, target, roll) in the board frame; by default azimuths on the robot's side of the board (it
     stands at -y)."""
     keys = []
@@ -160,7 +162,7 @@ def hide_garment(world: FoldWorld) -> None:
     """Move the cloth's vertices half a metre down, under the table (a bare board)."""
     m, d = world.model, world.data
     start, n = m.flex_vertadr[world.garment_flex], m.flex_vertnum[world.garment_flex]
-    for body in m.flex_vertbodyid[start:start + n]:
+    for body in m.flex_vertbodyid[start : start + n]:
         adr = m.jnt_qposadr[m.body_jntadr[body] + 2]  # the vertex's z slide joint
         d.qpos[adr] -= 0.5
     world.forward()
@@ -171,7 +173,9 @@ def prepare_scene(world: FoldWorld, spec: SceneSpec) -> None:
     world.step(100)
     if spec.state == "bare":
         hide_garment(world)
-    folds = {"after_left": ("left_fold",), "after_left_right": ("left_fold", "right_fold")}.get(spec.state, ())
+    folds = {"after_left": ("left_fold",), "after_left_right": ("left_fold", "right_fold")}.get(
+        spec.state, ()
+    )
     for task in folds:
         run_expert_fold(world, task)
         lay_open(world)
@@ -180,16 +184,29 @@ def prepare_scene(world: FoldWorld, spec: SceneSpec) -> None:
 def vary_lights(world: FoldWorld, rng: np.random.Generator, amount: float) -> None:
     m = world.model
     m.light_diffuse[:] = np.clip(m.light_diffuse * rng.uniform(1 - amount, 1 + amount), 0, 1)
-    m.vis.headlight.diffuse[:] = np.clip(np.asarray(m.vis.headlight.diffuse) * rng.uniform(1 - amount, 1 + amount), 0, 1)
-    m.vis.headlight.ambient[:] = np.clip(np.asarray(m.vis.headlight.ambient) * rng.uniform(1 - amount, 1 + amount), 0, 1)
+    m.vis.headlight.diffuse[:] = np.clip(
+        np.asarray(m.vis.headlight.diffuse) * rng.uniform(1 - amount, 1 + amount), 0, 1
+    )
+    m.vis.headlight.ambient[:] = np.clip(
+        np.asarray(m.vis.headlight.ambient) * rng.uniform(1 - amount, 1 + amount), 0, 1
+    )
 
 
-def render_scene(spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), width: int = 320,
-                 height: int = 240) -> list[View]:
+def render_scene(
+    spec: SceneSpec, cfg: TrajectoryConfig = TrajectoryConfig(), width: int = 320, height: int = 240
+) -> list[View]:
     """The wrist camera's views of one scene along a random trajectory, then ``cfg.free_frames`` from a
     free camera all round the board (see the module docstring)."""
-    world = FoldWorld(WorldConfig(garment=spec.garment, seed=spec.seed, embodiment="robot", wrist_camera=True,
-                                  image_width=width, image_height=height))
+    world = FoldWorld(
+        WorldConfig(
+            garment=spec.garment,
+            seed=spec.seed,
+            embodiment="robot",
+            wrist_camera=True,
+            image_width=width,
+            image_height=height,
+        )
+    )
     rng = np.random.default_rng(10_000 + spec.seed * 7 + SCENE_STATES.index(spec.state))
     try:
         prepare_scene(world, spec)
@@ -219,35 +236,49 @@ def _render(args):
     return spec, render_scene(spec, traj, width, height)
 
 
-def write_dataset(specs: list[SceneSpec], root: str | Path, repo_id: str = "local/fold_descriptor_views",
-                  trajectory: TrajectoryConfig = TrajectoryConfig(), width: int = 320, height: int = 240,
-                  num_workers: int = 2):
+def write_dataset(
+    specs: list[SceneSpec],
+    root: str | Path,
+    repo_id: str = "local/fold_descriptor_views",
+    trajectory: TrajectoryConfig = TrajectoryConfig(),
+    width: int = 320,
+    height: int = 240,
+    num_workers: int = 2,
+):
     """Render every scene (in ``num_workers`` processes) and write them as one LeRobot dataset at ``root``."""
     from lerobot.datasets import LeRobotDataset
 
-    ds = LeRobotDataset.create(repo_id, fps=10, features=features(width, height), root=root,
-                               robot_type="ur5_sim", use_videos=True)
+    ds = LeRobotDataset.create(
+        repo_id, fps=10, features=features(width, height), root=root, robot_type="ur5_sim", use_videos=True
+    )
     jobs = [(s, trajectory, width, height) for s in specs]
     try:
         with ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            for spec, views in tqdm(pool.map(_render, jobs), total=len(jobs),
-                                    desc="rendering descriptor scenes"):
+            for spec, views in tqdm(
+                pool.map(_render, jobs), total=len(jobs), desc="rendering descriptor scenes"
+            ):
                 if len(views) < 2:
                     logging.warning("scene %s: only %d reachable views, skipped", spec.name, len(views))
                     continue
                 for view in views:
                     K = CameraIntrinsics.from_fovy(width, height)
-                    ds.add_frame({
-                        f"observation.images.{CAMERA}": view.rgb,
-                        f"observation.depth.{CAMERA}": view.depth[..., None].astype(np.float32),
-                        "observation.state": view.q.astype(np.float32),
-                        f"observation.extrinsics.{CAMERA}": np.concatenate(
-                            [view.T_world_cam.position, view.T_world_cam.quat]).astype(np.float32),
-                        f"observation.intrinsics.{CAMERA}": np.array([K.fx, K.fy, K.cx, K.cy], np.float32),
-                        "observation.board_pose": np.concatenate([view.board_pose.position,
-                                                                  view.board_pose.quat]).astype(np.float32),
-                        "task": spec.name,
-                    })
+                    ds.add_frame(
+                        {
+                            f"observation.images.{CAMERA}": view.rgb,
+                            f"observation.depth.{CAMERA}": view.depth[..., None].astype(np.float32),
+                            "observation.state": view.q.astype(np.float32),
+                            f"observation.extrinsics.{CAMERA}": np.concatenate(
+                                [view.T_world_cam.position, view.T_world_cam.quat]
+                            ).astype(np.float32),
+                            f"observation.intrinsics.{CAMERA}": np.array(
+                                [K.fx, K.fy, K.cx, K.cy], np.float32
+                            ),
+                            "observation.board_pose": np.concatenate(
+                                [view.board_pose.position, view.board_pose.quat]
+                            ).astype(np.float32),
+                            "task": spec.name,
+                        }
+                    )
                 with kept_scheduling():  # SVT-AV1 leaves root on SCHED_FIFO
                     ds.save_episode()
     finally:

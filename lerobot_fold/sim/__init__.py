@@ -3,4 +3,3 @@
 from lerobot_fold.sim.gl import configure_gl
 
 configure_gl()
-

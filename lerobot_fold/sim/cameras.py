@@ -51,4 +51,6 @@ def camera_extrinsics(cam_pos: np.ndarray, cam_xmat: np.ndarray) -> Pose:
 
     The position is copied: ``mjData.cam_xpos`` rows change with the next ``mj_forward``.
     """
-    return Pose(np.array(cam_pos, float), quat_from_matrix(np.asarray(cam_xmat).reshape(3, 3) @ CV_FROM_MUJOCO))
+    return Pose(
+        np.array(cam_pos, float), quat_from_matrix(np.asarray(cam_xmat).reshape(3, 3) @ CV_FROM_MUJOCO)
+    )

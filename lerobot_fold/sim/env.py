@@ -123,10 +123,15 @@ class FoldEnvOptions:
         object.__setattr__(self, "seed", int(self.seed))
         if self.cameras is not None:
             object.__setattr__(self, "cameras", tuple(self.cameras))  # names are checked by the world
-        if not (self.timestep > 0 and np.isfinite(self.control_dt)) or self.control_dt < self.timestep or abs(
-                self.control_dt / self.timestep - round(self.control_dt / self.timestep)) > 1e-6:
-            raise ValueError(f"{owner}.control_dt={self.control_dt} must be a whole multiple of "
-                             f"timestep={self.timestep} (> 0)")
+        if (
+            not (self.timestep > 0 and np.isfinite(self.control_dt))
+            or self.control_dt < self.timestep
+            or abs(self.control_dt / self.timestep - round(self.control_dt / self.timestep)) > 1e-6
+        ):
+            raise ValueError(
+                f"{owner}.control_dt={self.control_dt} must be a whole multiple of "
+                f"timestep={self.timestep} (> 0)"
+            )
         if self.max_episode_steps < 1:
             raise ValueError(f"{owner}.max_episode_steps={self.max_episode_steps} must be >= 1")
 
@@ -155,13 +160,21 @@ class FoldEnv(gym.Env):
         self._max_episode_steps = config.max_episode_steps
         self.limits = variation_limits(config.limits, config.variation)
         self.thresholds = config.thresholds
-        self.judge = (ClassifierJudge(DEFAULT_CAMERA[config.embodiment], config.classifier_model)
-                      if config.success_classifier else None)
-        self._world_kwargs = dict(garment=config.garment, embodiment=config.embodiment,
-                                  randomize=config.randomize,
-                                  image_width=config.image_width, image_height=config.image_height,
-                                  timestep=config.timestep, cloth_spacing=config.cloth_spacing,
-                                  variation=config.variation)
+        self.judge = (
+            ClassifierJudge(DEFAULT_CAMERA[config.embodiment], config.classifier_model)
+            if config.success_classifier
+            else None
+        )
+        self._world_kwargs = dict(
+            garment=config.garment,
+            embodiment=config.embodiment,
+            randomize=config.randomize,
+            image_width=config.image_width,
+            image_height=config.image_height,
+            timestep=config.timestep,
+            cloth_spacing=config.cloth_spacing,
+            variation=config.variation,
+        )
         self._seed = config.seed
         self.world: FoldWorld | None = None
         self.metadata = dict(self.metadata, render_fps=int(round(1 / config.control_dt)))
@@ -172,7 +185,9 @@ class FoldEnv(gym.Env):
         if config.oracle_state:
             obs["environment_state"] = spaces.Box(-np.inf, np.inf, (GRAPH_STATE_DIM,), np.float32)
         if self.depth_enabled and not config.flat_keys:
-            obs["depth"] = spaces.Dict({c: spaces.Box(0, np.inf, (h, w, 1), np.float32) for c in self.cameras})
+            obs["depth"] = spaces.Dict(
+                {c: spaces.Box(0, np.inf, (h, w, 1), np.float32) for c in self.cameras}
+            )
         if config.flat_keys:
             obs["frame_index"] = spaces.Box(0, np.iinfo(np.int64).max, (1,), np.int64)
             for c in self.cameras:
@@ -187,12 +202,19 @@ class FoldEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ValueError(f"FoldEnv.reset(seed={seed!r}): the seed must be an integer >= 0 (lerobot-eval "
-                             "--seed, gymnasium reset(seed=...))")
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+        ):
+            raise ValueError(
+                f"FoldEnv.reset(seed={seed!r}): the seed must be an integer >= 0 (lerobot-eval "
+                "--seed, gymnasium reset(seed=...))"
+            )
         super().reset(seed=seed)
-        world_seed = self._seed if seed is None and self.world is None else (
-            int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1)))
+        world_seed = (
+            self._seed
+            if seed is None and self.world is None
+            else (int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1)))
+        )
         if self.world is None or self.world.config.seed != world_seed:
             if self.world is not None:
                 self.world.close()
@@ -200,11 +222,17 @@ class FoldEnv(gym.Env):
         world = self.world
         world.reset()
         if self.task == "mid_fold":
-            world.set_state({"physics": mid_fold_start(world, run_expert_fold), "plate_target": world.home_pose,
-                             "joint_target": world.home_q.copy() if self.embodiment == "robot" else None})
+            world.set_state(
+                {
+                    "physics": mid_fold_start(world, run_expert_fold),
+                    "plate_target": world.home_pose,
+                    "joint_target": world.home_q.copy() if self.embodiment == "robot" else None,
+                }
+            )
         self._steps = 0
-        self._tracker = PhaseTracker(self.task, world.board, world.tool, world.garment_vertices_board(),
-                                     self.thresholds)
+        self._tracker = PhaseTracker(
+            self.task, world.board, world.tool, world.garment_vertices_board(), self.thresholds
+        )
         self._accepted: bool | None = None  # the classifier's verdict, once the four sub-processes are solved
         self._phases = self._update_phases()
         return self._observation(), self._info([], 0.0)
@@ -254,7 +282,9 @@ class FoldEnv(gym.Env):
     def _update_phases(self) -> dict[str, bool]:
         w = self.world
         plate_board = w.board_pose.inverse() @ w.plate_pose()
-        return self._tracker.update(plate_board, w.panel_angle(TASK_PANEL[self.task]), w.garment_vertices_board())
+        return self._tracker.update(
+            plate_board, w.panel_angle(TASK_PANEL[self.task]), w.garment_vertices_board()
+        )
 
     def _observation(self) -> dict:
         w = self.world
@@ -288,15 +318,22 @@ class FoldEnv(gym.Env):
         plate = w.board_pose.inverse() @ w.plate_pose()
         q = plate.quat if plate.quat[0] >= 0 else -plate.quat
         panel = TASK_PANEL[self.task]
-        anchors = panel_corners(w.board, panel, w.panel_angle(panel))[2:2 + N_ANCHORS]  # the free edge
+        anchors = panel_corners(w.board, panel, w.panel_angle(panel))[2 : 2 + N_ANCHORS]  # the free edge
         return np.concatenate([plate.position, q, anchors.ravel()]).astype(np.float32)
 
     def _info(self, clipped: list[str], ik_error: float) -> dict:
         m = self._tracker.metrics
-        return {"is_success": self.success, "phases": dict(self._phases), "sub_processes": self.sub_processes,
-                "classifier_accepted": self._accepted,
-                "fold_fraction": m.fraction_folded, "fold_error_m": m.fold_error_m,
-                "clipped": list(clipped), "ik_error_m": float(ik_error), "task": self.task}
+        return {
+            "is_success": self.success,
+            "phases": dict(self._phases),
+            "sub_processes": self.sub_processes,
+            "classifier_accepted": self._accepted,
+            "fold_fraction": m.fraction_folded,
+            "fold_error_m": m.fold_error_m,
+            "clipped": list(clipped),
+            "ik_error_m": float(ik_error),
+            "task": self.task,
+        }
 
 
 class FoldExpert:
@@ -312,7 +349,9 @@ class FoldExpert:
 
     def reset(self) -> None:
         w = self.env.world
-        self.plan = self.planner(self.env.task, w.home_in_board, w.board, w.tool, expert_params(self.env.embodiment))
+        self.plan = self.planner(
+            self.env.task, w.home_in_board, w.board, w.tool, expert_params(self.env.embodiment)
+        )
         self.t = 0.0
 
     @property

@@ -62,18 +62,23 @@ class ExpertParams:
 
     def __post_init__(self):
         owner = "ExpertParams"
-        require_non_negative(owner, insert_depth=self.insert_depth, standoff=self.standoff,
-                             clearance_above=self.clearance_above,
-                             underside_clearance=self.underside_clearance,
-                             press=self.press, **{f.name: getattr(self, f.name) for f in fields(self)
-                                                  if f.name.startswith("t_")})
+        require_non_negative(
+            owner,
+            insert_depth=self.insert_depth,
+            standoff=self.standoff,
+            clearance_above=self.clearance_above,
+            underside_clearance=self.underside_clearance,
+            press=self.press,
+            **{f.name: getattr(self, f.name) for f in fields(self) if f.name.startswith("t_")},
+        )
         # The plate lifts the panel flat, then turns it past the lift angle and over (at most half a turn).
         require_in_range(owner, "lift_angle", self.lift_angle, 0.0, np.pi / 2)
         require_in_range(owner, "push_angle", self.push_angle, self.lift_angle, np.pi)
         along = dict(self.along)
         if not set(along) <= set(TASK_PANEL.values()):
-            raise ValueError(f"{owner}.along={self.along!r} names panels other than "
-                             f"{', '.join(TASK_PANEL.values())}")
+            raise ValueError(
+                f"{owner}.along={self.along!r} names panels other than {', '.join(TASK_PANEL.values())}"
+            )
         require_finite(owner, **{f"along[{panel}]": offset for panel, offset in along.items()})
 
 
@@ -88,8 +93,9 @@ def expert_params(embodiment: str) -> ExpertParams:
     return ROBOT_EXPERT if embodiment == "robot" else ExpertParams()
 
 
-def plate_on_panel(h: Hinge, angle: float, tilt: float, radius: float, offset: float,
-                   along: float = 0.0) -> Pose:
+def plate_on_panel(
+    h: Hinge, angle: float, tilt: float, radius: float, offset: float, along: float = 0.0
+) -> Pose:
     """Plate pose (board frame) under panel ``h`` lifted to ``angle``, plate tilted by ``tilt``.
 
     ``radius``: distance of the plate centre from the hinge along the panel; ``offset``: distance
@@ -126,20 +132,22 @@ class FoldPlan:
         a = self.start if i == 0 else self.waypoints[i - 1].pose
         b = self.waypoints[i].pose
         s = (t - self.times[i]) / max(self.waypoints[i].duration, 1e-9)
-        s = s ** 2 if self.waypoints[i].profile == "ease_in" else minimum_jerk(s)
+        s = s**2 if self.waypoints[i].profile == "ease_in" else minimum_jerk(s)
         return Pose(a.position + s * (b.position - a.position), slerp(a.quat, b.quat, s))
 
 
-def plan_fold(task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
-              params: ExpertParams | None = None) -> FoldPlan:
+def plan_fold(
+    task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry, params: ExpertParams | None = None
+) -> FoldPlan:
     """Plan ``task`` (``left_fold``, ``right_fold``, ``mid_fold``) from plate pose ``start`` (board frame)."""
     require_choice("task", task, TASKS)
     p = params or ExpertParams()
     h = hinges(board)[TASK_PANEL[task]]
     below = board.panel_thickness + tool.plate_thickness / 2 + p.underside_clearance
     if h.panel not in dict(p.along):
-        raise ValueError(f"ExpertParams.along={p.along!r} gives no contact offset for the {h.panel} panel "
-                         f"({task})")
+        raise ValueError(
+            f"ExpertParams.along={p.along!r} gives no contact offset for the {h.panel} panel ({task})"
+        )
     along = dict(p.along)[h.panel]
     r_in = h.width - p.insert_depth
     r_out = h.width + p.standoff

@@ -21,7 +21,9 @@ def expert_fold_steps(world: FoldWorld, task: str, control_dt: float = 0.1) -> I
 
     Step k commands the plan's pose at ``k * control_dt`` seconds; stopping the iteration stops the fold.
     """
-    plan = plan_fold(task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment))
+    plan = plan_fold(
+        task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment)
+    )
     n = int(round(control_dt / world.model.opt.timestep))
     for k in range(1, int(np.ceil(plan.duration / control_dt)) + 1):
         world.set_plate_target(world.board_pose @ plan.pose_at(k * control_dt))

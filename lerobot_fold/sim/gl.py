@@ -28,8 +28,10 @@ def available_backends() -> list[str]:
 
 def rendering_help() -> str:
     """What to install or set so that MuJoCo can render off-screen."""
-    return (f"install EGL (`apt-get install {_DEBIAN_PACKAGES['egl']}`, then MUJOCO_GL=egl) or OSMesa "
-            f"(`apt-get install {_DEBIAN_PACKAGES['osmesa']}`, then MUJOCO_GL=osmesa), or run with a display")
+    return (
+        f"install EGL (`apt-get install {_DEBIAN_PACKAGES['egl']}`, then MUJOCO_GL=egl) or OSMesa "
+        f"(`apt-get install {_DEBIAN_PACKAGES['osmesa']}`, then MUJOCO_GL=osmesa), or run with a display"
+    )
 
 
 def configure_gl() -> str:
@@ -61,7 +63,9 @@ def _bind_late() -> str:
     chosen its platform yet, and without a display; returns the backend ("" when none could be bound)."""
     if os.environ.get("DISPLAY") or "OpenGL" in sys.modules:
         return ""
-    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context") or sys.modules.get("mujoco.gl_context")
+    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context") or sys.modules.get(
+        "mujoco.gl_context"
+    )
     backends = available_backends()
     if gl_context is None or not backends:
         return ""

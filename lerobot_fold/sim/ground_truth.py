@@ -51,7 +51,9 @@ class MotionFrame:
 class MotionFieldProbe:
     """Call `before()`, move the world, then `after()` to get the true motion between the two renders."""
 
-    def __init__(self, world, camera: str, width: int, height: int, min_motion_m: float = 0.001, k_cloth: int = 4):
+    def __init__(
+        self, world, camera: str, width: int, height: int, min_motion_m: float = 0.001, k_cloth: int = 4
+    ):
         self.world, self.camera, self.width, self.height = world, camera, width, height
         self.min_motion_m, self.k_cloth = min_motion_m, k_cloth
         self._snap = None
@@ -61,9 +63,18 @@ class MotionFieldProbe:
         rgb, depth = w.render(self.camera, width=self.width, height=self.height)
         objid, objtype = render_segmentation(w, self.camera, self.width, self.height)
         K, T = w.intrinsics(self.width, self.height), w.extrinsics(self.camera)
-        self._snap = dict(rgb=rgb, depth=depth, objid=objid, objtype=objtype, K=K, T=T,
-                          points=backproject(depth, K, T), xpos=w.data.xpos.copy(), xmat=w.data.xmat.copy(),
-                          flex=w.data.flexvert_xpos.copy())
+        self._snap = dict(
+            rgb=rgb,
+            depth=depth,
+            objid=objid,
+            objtype=objtype,
+            K=K,
+            T=T,
+            points=backproject(depth, K, T),
+            xpos=w.data.xpos.copy(),
+            xmat=w.data.xmat.copy(),
+            flex=w.data.flexvert_xpos.copy(),
+        )
 
     def after(self) -> MotionFrame:
         if self._snap is None:
@@ -83,17 +94,27 @@ class MotionFieldProbe:
             dist, idx = cKDTree(s["flex"]).query(P[cloth], k=self.k_cloth)
             weights = 1.0 / np.maximum(dist, 1e-6)
             weights /= weights.sum(1, keepdims=True)
-            moved[cloth] = P[cloth] + np.einsum("nk,nkd->nd", weights, w.data.flexvert_xpos[idx] - s["flex"][idx])
+            moved[cloth] = P[cloth] + np.einsum(
+                "nk,nkd->nd", weights, w.data.flexvert_xpos[idx] - s["flex"][idx]
+            )
         valid = s["objtype"] >= 0
         flow = project(moved, s["K"], s["T"]) - project(P, s["K"], s["T"])
         motion = np.linalg.norm(moved - P, axis=-1)
         flow[~valid], motion[~valid] = 0.0, 0.0
-        return MotionFrame(s["rgb"], rgb1, s["depth"], flow.astype(np.float32), motion,
-                           valid & (motion >= self.min_motion_m), valid)
+        return MotionFrame(
+            s["rgb"],
+            rgb1,
+            s["depth"],
+            flow.astype(np.float32),
+            motion,
+            valid & (motion >= self.min_motion_m),
+            valid,
+        )
 
 
-def visible_marker_faces(world, camera: str, width: int, height: int, min_cos: float = 0.4,
-                         depth: np.ndarray | None = None) -> list[int]:
+def visible_marker_faces(
+    world, camera: str, width: int, height: int, min_cos: float = 0.4, depth: np.ndarray | None = None
+) -> list[int]:
     """ArUco markers on the tool's cube that ``camera`` sees: inside the image, facing it by at least
     ``min_cos``, and (with the frame's ``depth``) not hidden behind something at the marker's centre."""
     K, T = world.intrinsics(width, height), world.extrinsics(camera)

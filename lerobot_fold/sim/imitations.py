@@ -26,8 +26,14 @@ MISTAKES = ("other_side", "stall", "short_flip", "wrong_push")
 OTHER_SIDE = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
 
 
-def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, tool: ToolGeometry,
-                  params: ExpertParams | None = None) -> FoldPlan:
+def mistaken_plan(
+    mistake: str,
+    task: str,
+    start: Pose,
+    board: BoardGeometry,
+    tool: ToolGeometry,
+    params: ExpertParams | None = None,
+) -> FoldPlan:
     """``task``'s plan from ``start`` (board frame) with ``mistake`` (one of `MISTAKES`)."""
     require_choice("mistake", mistake, MISTAKES)
     p = params or ExpertParams()
@@ -38,7 +44,7 @@ def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, to
     plan = plan_fold(task, start, board, tool, p)
     # the push starts where the rotating phase ends: the plate aligned under the lifted panel
     push_start = max(i for i, w in enumerate(plan.waypoints) if w.phase == "rotating")
-    kept = plan.waypoints[:push_start + 1]
+    kept = plan.waypoints[: push_start + 1]
     aligned = kept[-1].pose
     rest = plan.duration - float(plan.times[push_start + 1])
     if mistake == "stall":
@@ -46,5 +52,12 @@ def mistaken_plan(mistake: str, task: str, start: Pose, board: BoardGeometry, to
     outward = hinges(board)[TASK_PANEL[task]].outward
     pulled = Pose(aligned.position + 0.12 * outward, aligned.quat)
     up = Pose(pulled.position + [0.0, 0.0, 0.10], aligned.quat)
-    return FoldPlan([*kept, Waypoint(pulled, p.t_push, "pushing"), Waypoint(up, p.t_retreat, "pushing"),
-                     Waypoint(up, rest - p.t_push - p.t_retreat, "pushing")], start)
+    return FoldPlan(
+        [
+            *kept,
+            Waypoint(pulled, p.t_push, "pushing"),
+            Waypoint(up, p.t_retreat, "pushing"),
+            Waypoint(up, rest - p.t_push - p.t_retreat, "pushing"),
+        ],
+        start,
+    )

@@ -40,11 +40,20 @@ def cache_key(world: FoldWorld) -> str:
         cfg.pop("variation")
     m = world.model
     sizes = [m.nq, m.nv, m.nu, m.na, m.nmocap, m.nflexvert, m.ngeom]
-    payload = json.dumps({"config": cfg, "board": asdict(world.board), "tool": asdict(world.tool),
-                          "expert": asdict(expert_params(world.config.embodiment)), "sizes": sizes, "version": __version__,
-                          "randomization": asdict(world.randomization),
-                          "recipe": START_RECIPE},
-                         sort_keys=True, default=str)
+    payload = json.dumps(
+        {
+            "config": cfg,
+            "board": asdict(world.board),
+            "tool": asdict(world.tool),
+            "expert": asdict(expert_params(world.config.embodiment)),
+            "sizes": sizes,
+            "version": __version__,
+            "randomization": asdict(world.randomization),
+            "recipe": START_RECIPE,
+        },
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(payload.encode()).hexdigest()[:20]
 
 
@@ -113,14 +122,22 @@ def garment_on_board(world: FoldWorld, share: float = 0.95, margin: float = 0.02
     """Whether ``share`` of the garment's vertices lie over the board's footprint, none down on the table."""
     b = world.board
     v = world.garment_vertices_board()
-    inside = ((np.abs(v[:, 0]) <= b.total_width / 2 + margin)
-              & (v[:, 1] >= -(b.bottom_depth + b.hinge_gap) - margin) & (v[:, 1] <= b.middle_depth + margin)
-              & (v[:, 2] > -(b.base_height + 0.5 * b.panel_thickness)))
+    inside = (
+        (np.abs(v[:, 0]) <= b.total_width / 2 + margin)
+        & (v[:, 1] >= -(b.bottom_depth + b.hinge_gap) - margin)
+        & (v[:, 1] <= b.middle_depth + margin)
+        & (v[:, 2] > -(b.base_height + 0.5 * b.panel_thickness))
+    )
     return bool(inside.mean() >= share)
 
 
-def reopen_panels(world: FoldWorld, seconds: float = 2.0, kp: float = 6.0, kd: float = 0.6,
-                  contact_free_above: float = np.pi / 2) -> None:
+def reopen_panels(
+    world: FoldWorld,
+    seconds: float = 2.0,
+    kp: float = 6.0,
+    kd: float = 0.6,
+    contact_free_above: float = np.pi / 2,
+) -> None:
     """Lay flipped panels open again with their hinge motors, then idle the motors.
 
     Each motor tracks a minimum-jerk path from the panel's angle down to flat (PD, torque-limited).
@@ -172,9 +189,9 @@ def send_tool_home(world: FoldWorld) -> None:
         m = world.model
         free = m.jnt_qposadr[m.joint("tool_free").id]
         dof = m.jnt_dofadr[m.joint("tool_free").id]
-        d.qpos[free:free + 3] = world.home_pose.position
-        d.qpos[free + 3:free + 7] = world.home_pose.quat
-        d.qvel[dof:dof + 6] = 0.0
+        d.qpos[free : free + 3] = world.home_pose.position
+        d.qpos[free + 3 : free + 7] = world.home_pose.quat
+        d.qvel[dof : dof + 6] = 0.0
         d.mocap_pos[world.hand_mocap] = world.home_pose.position
         d.mocap_quat[world.hand_mocap] = world.home_pose.quat
     world.plate_target = world.home_pose

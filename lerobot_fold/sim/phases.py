@@ -55,13 +55,16 @@ class PhaseThresholds:
         values = dict(self.__dict__.items())
         bad = [k for k, v in values.items() if not np.isfinite(v) or v < 0]
         if bad:
-            raise ValueError(f"PhaseThresholds: {bad} must be finite and >= 0, "
-                             f"got {[values[k] for k in bad]}")
+            raise ValueError(
+                f"PhaseThresholds: {bad} must be finite and >= 0, got {[values[k] for k in bad]}"
+            )
         if not 0 < self.fold_fraction_min <= 1:
             raise ValueError(f"PhaseThresholds.fold_fraction_min={self.fold_fraction_min} must be in (0, 1]")
         if not self.lift_threshold < self.flip_threshold <= np.pi:
-            raise ValueError(f"PhaseThresholds: lift_threshold ({self.lift_threshold}) < flip_threshold "
-                             f"({self.flip_threshold}) <= pi is required")
+            raise ValueError(
+                f"PhaseThresholds: lift_threshold ({self.lift_threshold}) < flip_threshold "
+                f"({self.flip_threshold}) <= pi is required"
+            )
 
 
 @dataclass
@@ -74,8 +77,14 @@ class FoldMetrics:
     relative_error: float = 1.0
 
 
-def fold_metrics(initial_board: np.ndarray, current_board: np.ndarray, board: BoardGeometry,
-                 panel: str, on_panel: np.ndarray, hinge_band: float = 0.015) -> FoldMetrics:
+def fold_metrics(
+    initial_board: np.ndarray,
+    current_board: np.ndarray,
+    board: BoardGeometry,
+    panel: str,
+    on_panel: np.ndarray,
+    hinge_band: float = 0.015,
+) -> FoldMetrics:
     """Fraction of ``on_panel`` vertices now across the hinge, and their mirror-distance error (m).
 
     ``initial_board`` / ``current_board``: garment vertices (V x 3) in the board frame at the
@@ -92,9 +101,14 @@ def fold_metrics(initial_board: np.ndarray, current_board: np.ndarray, board: Bo
     return FoldMetrics(float(across.mean()), float(err), float(err / unfolded))
 
 
-def garment_folded(initial_board: np.ndarray, current_board: np.ndarray, board: BoardGeometry, panel: str,
-                   thresholds: PhaseThresholds = PhaseThresholds(),
-                   on_panel: np.ndarray | None = None) -> tuple[bool, FoldMetrics]:
+def garment_folded(
+    initial_board: np.ndarray,
+    current_board: np.ndarray,
+    board: BoardGeometry,
+    panel: str,
+    thresholds: PhaseThresholds = PhaseThresholds(),
+    on_panel: np.ndarray | None = None,
+) -> tuple[bool, FoldMetrics]:
     """The fold-success rule on the garment: is the part that lay on ``panel`` folded over the middle?
 
     True when at least ``fold_fraction_min`` of it lies across the hinge and its mirror error is at
@@ -104,12 +118,15 @@ def garment_folded(initial_board: np.ndarray, current_board: np.ndarray, board: 
     if on_panel is None:
         on_panel = vertices_on_panel(initial_board, board, panel, thresholds.hinge_band)
     m = fold_metrics(initial_board, current_board, board, panel, on_panel, thresholds.hinge_band)
-    return (m.fraction_folded >= thresholds.fold_fraction_min
-            and m.relative_error <= thresholds.relative_fold_error_max), m
+    return (
+        m.fraction_folded >= thresholds.fold_fraction_min
+        and m.relative_error <= thresholds.relative_fold_error_max
+    ), m
 
 
-def vertices_on_panel(initial_board: np.ndarray, board: BoardGeometry, panel: str,
-                      hinge_band: float = 0.015) -> np.ndarray:
+def vertices_on_panel(
+    initial_board: np.ndarray, board: BoardGeometry, panel: str, hinge_band: float = 0.015
+) -> np.ndarray:
     """Mask of garment vertices (board frame) lying on ``panel``, beyond the band round its hinge."""
     h = hinges(board)[panel]
     return (initial_board - h.point) @ h.outward > hinge_band
@@ -128,8 +145,9 @@ class PhaseTracker:
     def __post_init__(self):
         require_choice("task", self.task, TASK_PANEL)
         self.panel = TASK_PANEL[self.task]
-        self.on_panel = vertices_on_panel(self.initial_garment_board, self.board, self.panel,
-                                          self.thresholds.hinge_band)
+        self.on_panel = vertices_on_panel(
+            self.initial_garment_board, self.board, self.panel, self.thresholds.hinge_band
+        )
         self.reached = dict.fromkeys(PHASES, False)
         self.max_angle = 0.0
         self.metrics = FoldMetrics(0.0, float("inf"))
@@ -142,9 +160,11 @@ class PhaseTracker:
         rel = plate_board.position - h.point
         r, along = rel @ h.outward, rel @ h.axis
         top = plate_board.position[2] + self.tool.plate_thickness / 2
-        under_edge = (h.width - self.tool.plate_radius - th.approach_reach < r < h.width - th.edge_inset
-                      and abs(along) < h.length / 2
-                      and top < -self.board.panel_thickness + th.underside_margin)
+        under_edge = (
+            h.width - self.tool.plate_radius - th.approach_reach < r < h.width - th.edge_inset
+            and abs(along) < h.length / 2
+            and top < -self.board.panel_thickness + th.underside_margin
+        )
         reached = self.reached
         if not reached["approaching"] and under_edge and panel_angle < th.flat_angle:
             reached["approaching"] = True
@@ -155,8 +175,9 @@ class PhaseTracker:
             cos = float(np.clip(plate_board.rotation[:, 2] @ panel_normal, -1.0, 1.0))
             if panel_angle > th.lift_threshold and np.arccos(cos) < th.align_tolerance:
                 reached["rotating"] = True
-        folded, self.metrics = garment_folded(self.initial_garment_board, garment_board, self.board,
-                                              self.panel, th, self.on_panel)
+        folded, self.metrics = garment_folded(
+            self.initial_garment_board, garment_board, self.board, self.panel, th, self.on_panel
+        )
         if reached["rotating"]:
             reached["pushing"] = self.max_angle > th.flip_threshold and folded
         return dict(reached)

@@ -61,8 +61,11 @@ def split_calibration(features: dict) -> dict:
     ``observation.extrinsics.<cam>`` (T_base_cam: x, y, z, qw, qx, qy, qz); the rest unchanged."""
     state = features.get("observation.state")
     names = list(state["names"]) if state and state.get("names") else []
-    cameras = [n.removesuffix(".fx") for n in names
-               if n.endswith(".fx") and all(f"{n.removesuffix('.fx')}.{c}" in names for c in CALIBRATION_NAMES)]
+    cameras = [
+        n.removesuffix(".fx")
+        for n in names
+        if n.endswith(".fx") and all(f"{n.removesuffix('.fx')}.{c}" in names for c in CALIBRATION_NAMES)
+    ]
     if not cameras:
         return features
     out, moved = dict(features), set()

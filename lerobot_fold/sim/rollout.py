@@ -48,8 +48,17 @@ def run_expert_episode(env: FoldEnv, seed: int, record: bool = False) -> Episode
         if terminated or truncated or expert.done():
             break
     return EpisodeSummary(
-        task=env.task, garment=env.garment, seed=seed, embodiment=env.embodiment,
-        phases=info["phases"], success=bool(info["is_success"]), fold_error_m=float(info["fold_error_m"]),
-        fold_fraction=float(info["fold_fraction"]), sim_seconds=round(steps * env.control_dt, 3),
-        wall_seconds=time.perf_counter() - start, steps=steps, clipped_steps=clipped, frames=frames,
+        task=env.task,
+        garment=env.garment,
+        seed=seed,
+        embodiment=env.embodiment,
+        phases=info["phases"],
+        success=bool(info["is_success"]),
+        fold_error_m=float(info["fold_error_m"]),
+        fold_fraction=float(info["fold_fraction"]),
+        sim_seconds=round(steps * env.control_dt, 3),
+        wall_seconds=time.perf_counter() - start,
+        steps=steps,
+        clipped_steps=clipped,
+        frames=frames,
     )

@@ -42,9 +42,17 @@ def placed_garment(garment: str, spacing: float, r: Randomization) -> GarmentMes
     return GarmentMesh(mesh.name, v, mesh.triangles, mesh.outline)
 
 
-def build_spec(cfg: WorldConfig, r: Randomization, board: BoardGeometry, tool: ToolGeometry, *,
-               board_pose: Pose, nominal_board_pose: Pose, robot_base_pose: Pose,
-               garment_mesh: GarmentMesh) -> mujoco.MjSpec:
+def build_spec(
+    cfg: WorldConfig,
+    r: Randomization,
+    board: BoardGeometry,
+    tool: ToolGeometry,
+    *,
+    board_pose: Pose,
+    nominal_board_pose: Pose,
+    robot_base_pose: Pose,
+    garment_mesh: GarmentMesh,
+) -> mujoco.MjSpec:
     """The world's model: the board at ``board_pose``, ``garment_mesh`` on it, the cameras and the
     demonstrator's home laid out round ``nominal_board_pose``, the UR5's base at ``robot_base_pose``."""
     spec = mujoco.MjSpec()
@@ -65,16 +73,27 @@ def build_spec(cfg: WorldConfig, r: Randomization, board: BoardGeometry, tool: T
     spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
 
     wb = spec.worldbody
-    wb.add_light(name="key", pos=[0.3, -0.3, 1.6], dir=[-0.2, 0.2, -1.0], castshadow=True,
-                 diffuse=[0.6, 0.6, 0.6])
-    wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.8, 0.8, 0.05],
-                pos=[0.0, -0.1, -0.05 + r.table_height], rgba=list(r.table_rgb) + [1.0], friction=[0.8, 0.005, 0.0001])
+    wb.add_light(
+        name="key", pos=[0.3, -0.3, 1.6], dir=[-0.2, 0.2, -1.0], castshadow=True, diffuse=[0.6, 0.6, 0.6]
+    )
+    wb.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.8, 0.8, 0.05],
+        pos=[0.0, -0.1, -0.05 + r.table_height],
+        rgba=list(r.table_rgb) + [1.0],
+        friction=[0.8, 0.005, 0.0001],
+    )
     add_board(spec, board, board_pose.position, r.board_yaw)
 
     garment = mujoco.MjSpec.from_string(
-        garment_flexcomp_xml(garment_mesh, garment_rgb(r.colour) + (1.0,), radius=cfg.cloth_radius))
-    spec.attach(garment, frame=wb.add_frame(pos=list(board_pose.position), quat=list(board_pose.quat)),
-                prefix="cloth/")
+        garment_flexcomp_xml(garment_mesh, garment_rgb(r.colour) + (1.0,), radius=cfg.cloth_radius)
+    )
+    spec.attach(
+        garment,
+        frame=wb.add_frame(pos=list(board_pose.position), quat=list(board_pose.quat)),
+        prefix="cloth/",
+    )
     if cfg.embodiment == "robot":
         _add_robot(spec, tool, robot_base_pose, cfg.wrist_camera)
     else:
@@ -92,9 +111,15 @@ def _add_robot(spec: mujoco.MjSpec, tool: ToolGeometry, base: Pose, wrist_camera
         g.rgba = [0.62, 0.66, 0.7, 1.0]
     frame = spec.worldbody.add_frame(pos=list(base.position), quat=list(base.quat))
     spec.attach(arm, frame=frame, prefix="ur5/")
-    spec.worldbody.add_geom(name="ur5_pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.075, 0.005, 0],
-                            pos=list(base.position + [0, 0, 0.005]), rgba=[0.3, 0.3, 0.3, 1],
-                            contype=0, conaffinity=0)
+    spec.worldbody.add_geom(
+        name="ur5_pedestal",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.075, 0.005, 0],
+        pos=list(base.position + [0, 0, 0.005]),
+        rgba=[0.3, 0.3, 0.3, 1],
+        contype=0,
+        conaffinity=0,
+    )
     for name in JOINT_NAMES:
         j = spec.joint(f"ur5/{name}")
         j.armature = 0.1
@@ -104,39 +129,63 @@ def _add_robot(spec: mujoco.MjSpec, tool: ToolGeometry, base: Pose, wrist_camera
         act.set_to_position(kp=float(ARM_KP[k]))
         act.forcerange = [-float(ARM_TORQUE_LIMIT[k]), float(ARM_TORQUE_LIMIT[k])]
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    for name in ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"):
+    for name in (
+        "shoulder_link",
+        "upper_arm_link",
+        "forearm_link",
+        "wrist_1_link",
+        "wrist_2_link",
+        "wrist_3_link",
+    ):
         spec.body(f"ur5/{name}").gravcomp = 1.0
     add_tool(spec, spec.body("ur5/wrist_3_link"), tool, T_WRIST3_TOOL0 @ tool.flange_pose().inverse())
     if wrist_camera:
         mount = T_WRIST3_TOOL0 @ WRIST_CAMERA_IN_TOOL0
         R_mujoco = mount.rotation @ CV_FROM_MUJOCO
-        spec.body("ur5/wrist_3_link").add_camera(name="wrist", pos=list(mount.position),
-                                                 quat=list(quat_from_matrix(R_mujoco)), fovy=L515_FOVY_DEG)
+        spec.body("ur5/wrist_3_link").add_camera(
+            name="wrist", pos=list(mount.position), quat=list(quat_from_matrix(R_mujoco)), fovy=L515_FOVY_DEG
+        )
 
 
 def _add_demonstrator_tool(spec: mujoco.MjSpec, tool: ToolGeometry, home: Pose, render_forearm: bool) -> None:
-    hand = spec.worldbody.add_body(name="demonstrator_hand", mocap=True, pos=list(home.position),
-                                   quat=list(home.quat))
+    hand = spec.worldbody.add_body(
+        name="demonstrator_hand", mocap=True, pos=list(home.position), quat=list(home.quat)
+    )
     if render_forearm:
         # A forearm continuing the strip past the cube: seen, never touched.
         d = tool.strip_direction
         start = tool.cube_pose().position + d * tool.cube_size * 0.4
-        hand.add_geom(name="forearm", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                      fromto=list(start) + list(start + d * 0.3), size=[0.03, 0, 0],
-                      rgba=[0.87, 0.68, 0.55, 1.0], contype=0, conaffinity=0, group=1)
+        hand.add_geom(
+            name="forearm",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=list(start) + list(start + d * 0.3),
+            size=[0.03, 0, 0],
+            rgba=[0.87, 0.68, 0.55, 1.0],
+            contype=0,
+            conaffinity=0,
+            group=1,
+        )
     body = spec.worldbody.add_body(name="tool", pos=list(home.position), quat=list(home.quat))
     body.add_freejoint(name="tool_free")
     add_tool(spec, body, tool, Pose(np.zeros(3), [1, 0, 0, 0]))
-    weld = spec.add_equality(name="hand_grip", type=mujoco.mjtEq.mjEQ_WELD, name1="demonstrator_hand",
-                             name2="tool", objtype=mujoco.mjtObj.mjOBJ_BODY)
+    weld = spec.add_equality(
+        name="hand_grip",
+        type=mujoco.mjtEq.mjEQ_WELD,
+        name1="demonstrator_hand",
+        name2="tool",
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+    )
     weld.solref = [0.005, 1.0]
     # anchor (3), relative pose (pos 3, quat 4), torque scale: the tool sits exactly at the hand.
     weld.data = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0], dtype=float)
 
 
-def _add_camera(spec: mujoco.MjSpec, placement: CameraPlacement, jitter: np.ndarray, nominal_board_pose: Pose) -> None:
+def _add_camera(
+    spec: mujoco.MjSpec, placement: CameraPlacement, jitter: np.ndarray, nominal_board_pose: Pose
+) -> None:
     # Mounted in the workspace (not on the board): a moved board moves in the image.
     eye = nominal_board_pose.transform(np.asarray(placement.eye) + jitter)
     target = nominal_board_pose.transform(np.asarray(placement.target))
-    spec.worldbody.add_camera(name=placement.name, pos=list(eye), quat=list(look_at_quat(eye, target)),
-                              fovy=L515_FOVY_DEG)
+    spec.worldbody.add_camera(
+        name=placement.name, pos=list(eye), quat=list(look_at_quat(eye, target)), fovy=L515_FOVY_DEG
+    )

@@ -61,17 +61,23 @@ def apply_variation(randomization, name: str, seed: int):
     r = randomization
     if name == "viewpoint":
         jitter = dict(r.camera_jitter)
-        jitter[ROBOT_CAMERA.name] = tuple(np.asarray(jitter.get(ROBOT_CAMERA.name, (0, 0, 0))) + viewpoint_shift())
+        jitter[ROBOT_CAMERA.name] = tuple(
+            np.asarray(jitter.get(ROBOT_CAMERA.name, (0, 0, 0))) + viewpoint_shift()
+        )
         return dataclasses.replace(r, camera_jitter=jitter)
     if name == "colours":
         colours = list(HELD_OUT_COLOURS)
         return dataclasses.replace(r, colour=colours[np.random.default_rng(seed).integers(len(colours))])
     if name == "placement":
-        return dataclasses.replace(r, garment_offset=tuple(PLACEMENT_SCALE * np.asarray(r.garment_offset)),
-                                   garment_yaw=PLACEMENT_SCALE * r.garment_yaw)
+        return dataclasses.replace(
+            r,
+            garment_offset=tuple(PLACEMENT_SCALE * np.asarray(r.garment_offset)),
+            garment_yaw=PLACEMENT_SCALE * r.garment_yaw,
+        )
     if name == "table":
-        return dataclasses.replace(r, table_height=float(np.random.default_rng(seed).uniform(-TABLE_HEIGHT_M,
-                                                                                             TABLE_HEIGHT_M)))
+        return dataclasses.replace(
+            r, table_height=float(np.random.default_rng(seed).uniform(-TABLE_HEIGHT_M, TABLE_HEIGHT_M))
+        )
     return r
 
 

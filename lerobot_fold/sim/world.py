@@ -34,8 +34,18 @@ from lerobot_fold.sim.world_config import (
 )
 
 # The world's public names, those of its configuration and layout among them.
-__all__ = ["EMBODIMENTS", "HOME_IN_BOARD", "IMAGE_HEIGHT_RANGE", "IMAGE_WIDTH_RANGE", "ROBOT_BASE_IN_WORLD",
-           "WRIST_CAMERA_IN_TOOL0", "FoldWorld", "Randomization", "WorldConfig", "sample_randomization"]
+__all__ = [
+    "EMBODIMENTS",
+    "HOME_IN_BOARD",
+    "IMAGE_HEIGHT_RANGE",
+    "IMAGE_WIDTH_RANGE",
+    "ROBOT_BASE_IN_WORLD",
+    "WRIST_CAMERA_IN_TOOL0",
+    "FoldWorld",
+    "Randomization",
+    "WorldConfig",
+    "sample_randomization",
+]
 
 # An elbow configuration from which every fold path stays clear of singularities.
 HOME_Q_GUESS = np.array([3.79, -1.84, -0.54, -2.8, 1.03, 0.78])
@@ -48,14 +58,20 @@ IK_ACCEPT_ERROR_M = 1e-3
 class FoldWorld:
     """One compiled folding world: model, data, kinematics, cameras and handles into them."""
 
-    def __init__(self, config: WorldConfig | None = None, board: BoardGeometry | None = None,
-                 tool: ToolGeometry | None = None):
+    def __init__(
+        self,
+        config: WorldConfig | None = None,
+        board: BoardGeometry | None = None,
+        tool: ToolGeometry | None = None,
+    ):
         self.config = config or WorldConfig()
         self.board = board or BoardGeometry()
         self.tool = tool or ToolGeometry()
         self.randomization = apply_variation(
             sample_randomization(self.config.seed, self.config.randomize, self.config.embodiment),
-            self.config.variation, self.config.seed)
+            self.config.variation,
+            self.config.seed,
+        )
         r = self.randomization
         self.board_pose = Pose(
             [r.board_offset[0], r.board_offset[1], self.board.base_height + r.table_height],
@@ -65,9 +81,16 @@ class FoldWorld:
         self.nominal_board_pose = Pose([0.0, 0.0, self.board.base_height], [1.0, 0.0, 0.0, 0.0])
         self.robot_base_pose = ROBOT_BASE_IN_WORLD  # the UR5's base_link stands on the table
         self.garment_mesh = placed_garment(self.config.garment, self.config.cloth_spacing, r)
-        self.spec = build_spec(self.config, r, self.board, self.tool, board_pose=self.board_pose,
-                               nominal_board_pose=self.nominal_board_pose, robot_base_pose=self.robot_base_pose,
-                               garment_mesh=self.garment_mesh)
+        self.spec = build_spec(
+            self.config,
+            r,
+            self.board,
+            self.tool,
+            board_pose=self.board_pose,
+            nominal_board_pose=self.nominal_board_pose,
+            robot_base_pose=self.robot_base_pose,
+            garment_mesh=self.garment_mesh,
+        )
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._ids()
@@ -114,8 +137,8 @@ class FoldWorld:
             self.joint_target = self.home_q.copy()
         else:
             free = self.model.jnt_qposadr[self.model.joint("tool_free").id]
-            self.data.qpos[free:free + 3] = self.home_pose.position
-            self.data.qpos[free + 3:free + 7] = self.home_pose.quat
+            self.data.qpos[free : free + 3] = self.home_pose.position
+            self.data.qpos[free + 3 : free + 7] = self.home_pose.quat
             self.data.mocap_pos[self.hand_mocap] = self.home_pose.position
             self.data.mocap_quat[self.hand_mocap] = self.home_pose.quat
         self.plate_target = self.home_pose
@@ -128,12 +151,18 @@ class FoldWorld:
 
     def step(self, n: int = 1) -> None:
         """Advance n physics steps; ``RuntimeError`` if MuJoCo flagged a diverged state (it resets silently)."""
-        bad = [mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC]
+        bad = [
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQACC,
+        ]
         before = [int(self.data.warning[w].number) for w in bad]
         mujoco.mj_step(self.model, self.data, nstep=n)
         if any(int(self.data.warning[w].number) > b for w, b in zip(bad, before, strict=True)):
-            raise RuntimeError(f"the simulation diverged (NaN or huge state at t = {self.data.time:.3f} s; MuJoCo "
-                               "reset its state): reset the env")
+            raise RuntimeError(
+                f"the simulation diverged (NaN or huge state at t = {self.data.time:.3f} s; MuJoCo "
+                "reset its state): reset the env"
+            )
 
     def set_plate_target(self, target: Pose) -> tuple[bool, float]:
         """Drive the plate towards ``target`` (world frame).
@@ -182,7 +211,7 @@ class FoldWorld:
         """World positions of the garment's flex vertices (V x 3, metres)."""
         m = self.model
         start, n = m.flex_vertadr[self.garment_flex], m.flex_vertnum[self.garment_flex]
-        return self.data.flexvert_xpos[start:start + n].copy()
+        return self.data.flexvert_xpos[start : start + n].copy()
 
     def garment_vertices_board(self) -> np.ndarray:
         return self.board_pose.inverse().transform(self.garment_vertices())
@@ -204,7 +233,9 @@ class FoldWorld:
 
     # ------------------------------------------------------------------ cameras
     def intrinsics(self, width: int | None = None, height: int | None = None) -> CameraIntrinsics:
-        return CameraIntrinsics.from_fovy(width or self.config.image_width, height or self.config.image_height)
+        return CameraIntrinsics.from_fovy(
+            width or self.config.image_width, height or self.config.image_height
+        )
 
     def extrinsics(self, camera: str) -> Pose:
         """``T_world_cam`` of ``camera`` in the OpenCV convention (x right, y down, z forward)."""
@@ -229,8 +260,9 @@ class FoldWorld:
                 ) from e
         return self._renderers[key]
 
-    def render(self, camera: str, depth: bool = True, width: int | None = None,
-               height: int | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    def render(
+        self, camera: str, depth: bool = True, width: int | None = None, height: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """RGB (H x W x 3 uint8) and metric depth (H x W float32, metres) from ``camera``."""
         if camera not in self.camera_names:
             raise ValueError(f"camera={camera!r} is unknown; choose one of {self.camera_names}")

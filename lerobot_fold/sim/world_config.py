@@ -55,7 +55,9 @@ class Randomization:
     colour: str = "navy"
     board_offset: tuple[float, float] = (0.0, 0.0)  # metres, table plane
     board_yaw: float = 0.0  # radians
-    table_height: float = 0.0  # metres, the table top (the board on it) above its nominal height (`variations`)
+    table_height: float = (
+        0.0  # metres, the table top (the board on it) above its nominal height (`variations`)
+    )
     garment_offset: tuple[float, float] = (0.0, 0.0)  # metres, board plane
     garment_yaw: float = 0.0  # radians
     camera_jitter: dict = field(default_factory=dict)  # camera name -> eye offset (3,) metres
@@ -68,8 +70,11 @@ def sample_randomization(seed: int, enabled: bool = True, embodiment: str = "rob
     if not enabled:
         return Randomization()
     require_choice("embodiment", embodiment, EMBODIMENTS)
-    offset, yaw = ((BOARD_OFFSET_M, BOARD_YAW_DEG) if embodiment == "robot"
-                   else (DEMONSTRATOR_BOARD_OFFSET_M, DEMONSTRATOR_BOARD_YAW_DEG))
+    offset, yaw = (
+        (BOARD_OFFSET_M, BOARD_YAW_DEG)
+        if embodiment == "robot"
+        else (DEMONSTRATOR_BOARD_OFFSET_M, DEMONSTRATOR_BOARD_YAW_DEG)
+    )
     rng = np.random.default_rng(seed)
     colour = list(GARMENT_COLOURS)[rng.integers(len(GARMENT_COLOURS))]
     return Randomization(
@@ -78,10 +83,13 @@ def sample_randomization(seed: int, enabled: bool = True, embodiment: str = "rob
         board_yaw=float(rng.uniform(-np.deg2rad(yaw), np.deg2rad(yaw))),
         garment_offset=tuple(rng.uniform(-GARMENT_OFFSET_M, GARMENT_OFFSET_M, 2)),
         garment_yaw=float(rng.uniform(-np.deg2rad(GARMENT_YAW_DEG), np.deg2rad(GARMENT_YAW_DEG))),
-        camera_jitter={c.name: tuple(rng.uniform(-CAMERA_JITTER_M, CAMERA_JITTER_M, 3))
-                       for c in (ROBOT_CAMERA, DEMONSTRATOR_CAMERA)},
-        table_rgb=tuple(np.clip(np.array(TABLE_RGB) + rng.uniform(-TABLE_RGB_JITTER, TABLE_RGB_JITTER, 3),
-                                0, 1)),
+        camera_jitter={
+            c.name: tuple(rng.uniform(-CAMERA_JITTER_M, CAMERA_JITTER_M, 3))
+            for c in (ROBOT_CAMERA, DEMONSTRATOR_CAMERA)
+        },
+        table_rgb=tuple(
+            np.clip(np.array(TABLE_RGB) + rng.uniform(-TABLE_RGB_JITTER, TABLE_RGB_JITTER, 3), 0, 1)
+        ),
     )
 
 
@@ -131,11 +139,18 @@ class WorldConfig:
         require_choice("variation", self.variation, VARIATIONS)
         (w_lo, w_hi), (h_lo, h_hi) = IMAGE_WIDTH_RANGE, IMAGE_HEIGHT_RANGE
         if not (w_lo <= self.image_width <= w_hi and h_lo <= self.image_height <= h_hi):
-            raise ValueError(f"image size {self.image_width}x{self.image_height} is outside "
-                             f"{w_lo}..{w_hi} x {h_lo}..{h_hi}")
+            raise ValueError(
+                f"image size {self.image_width}x{self.image_height} is outside "
+                f"{w_lo}..{w_hi} x {h_lo}..{h_hi}"
+            )
         if not (0 < self.timestep <= MAX_CLOTH_TIMESTEP_S):
-            raise ValueError(f"timestep={self.timestep} s: "
-                             f"cloth needs 0 < timestep <= {MAX_CLOTH_TIMESTEP_S}")
+            raise ValueError(
+                f"timestep={self.timestep} s: cloth needs 0 < timestep <= {MAX_CLOTH_TIMESTEP_S}"
+            )
         require_at_least("WorldConfig", 1, solver_iterations=self.solver_iterations)
-        require_positive("WorldConfig", solver_tolerance=self.solver_tolerance,
-                         cloth_spacing=self.cloth_spacing, cloth_radius=self.cloth_radius)
+        require_positive(
+            "WorldConfig",
+            solver_tolerance=self.solver_tolerance,
+            cloth_spacing=self.cloth_spacing,
+            cloth_radius=self.cloth_radius,
+        )

@@ -8,5 +8,13 @@ from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph
 from lerobot_fold.stg.quadratic import graph_cost_expansion, quadratic_model
 from lerobot_fold.stg.sources import GraphSourceConfig, OracleGraphSource, PerceptionGraphSource
 
-__all__ = ["GraphFrame", "GraphSourceConfig", "OracleGraphSource", "PerceptionGraphSource", "SpatioTemporalGraph",
-           "graph_cost", "graph_cost_expansion", "quadratic_model"]
+__all__ = [
+    "GraphFrame",
+    "GraphSourceConfig",
+    "OracleGraphSource",
+    "PerceptionGraphSource",
+    "SpatioTemporalGraph",
+    "graph_cost",
+    "graph_cost_expansion",
+    "quadratic_model",
+]

@@ -17,8 +17,10 @@ def _vertices(name: str, value) -> np.ndarray:
     if array.ndim < 2 or array.shape[-1] != 3:
         raise ValueError(f"{name} must hold 3-D vertices [..., n, 3], got shape {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} contains NaN or inf vertices; a lost vertex must carry its last estimate "
-                         "(see docs/stg.md), never a NaN")
+        raise ValueError(
+            f"{name} contains NaN or inf vertices; a lost vertex must carry its last estimate "
+            "(see docs/stg.md), never a NaN"
+        )
     return array
 
 
@@ -41,8 +43,10 @@ def graph_cost(demo_ee, demo_board, robot_ee, robot_board, weights=None, flags=N
     demo_ee, demo_board = _vertices("demo_ee", demo_ee), _vertices("demo_board", demo_board)
     robot_ee, robot_board = _vertices("robot_ee", robot_ee), _vertices("robot_board", robot_board)
     if robot_ee.shape != demo_ee.shape:
-        raise ValueError(f"robot_ee {robot_ee.shape} must have demo_ee's shape {demo_ee.shape}: both graphs "
-                         "have the same structure at the same time step (Sec. II)")
+        raise ValueError(
+            f"robot_ee {robot_ee.shape} must have demo_ee's shape {demo_ee.shape}: both graphs "
+            "have the same structure at the same time step (Sec. II)"
+        )
     if robot_board.shape != demo_board.shape:
         raise ValueError(f"robot_board {robot_board.shape} must have demo_board's shape {demo_board.shape}")
     if demo_ee.shape[:-2] != demo_board.shape[:-2]:
@@ -50,8 +54,9 @@ def graph_cost(demo_ee, demo_board, robot_ee, robot_board, weights=None, flags=N
     n_e, n_b = demo_ee.shape[-2], demo_board.shape[-2]
     w = np.ones((n_e, n_b)) if weights is None else np.asarray(weights, dtype=np.float64)
     if w.shape != (n_e, n_b) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise ValueError(f"weights must be finite, >= 0 and of shape ({n_e}, {n_b}) (n_e x n_b), "
-                         f"got {w.shape}")
+        raise ValueError(
+            f"weights must be finite, >= 0 and of shape ({n_e}, {n_b}) (n_e x n_b), got {w.shape}"
+        )
     # edge vectors v_i - v_j, [..., n_e, n_b, 3]
     demo_edges = demo_ee[..., :, None, :] - demo_board[..., None, :, :]
     robot_edges = robot_ee[..., :, None, :] - robot_board[..., None, :, :]
@@ -63,6 +68,7 @@ def graph_cost(demo_ee, demo_board, robot_ee, robot_board, weights=None, flags=N
         try:
             terms = np.where(np.broadcast_to(f, terms.shape), terms, 0.0)
         except ValueError:
-            raise ValueError(f"flags {f.shape} must broadcast to the edges' shape {terms.shape} "
-                             "(leading axes, n_e, n_b)") from None
+            raise ValueError(
+                f"flags {f.shape} must broadcast to the edges' shape {terms.shape} (leading axes, n_e, n_b)"
+            ) from None
     return terms.sum(axis=(-2, -1))

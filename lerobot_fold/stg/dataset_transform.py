@@ -70,9 +70,13 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
     """
     state_names = list((features.get("observation.state") or {}).get("names") or [])
     index = {n: i for i, n in enumerate(state_names)}
-    rgb = {k.removeprefix("observation.images."): k for k, f in features.items()
-           if k.startswith("observation.images.") and f.get("dtype") in ("video", "image")
-           and tuple(f["shape"])[-1] == 3}
+    rgb = {
+        k.removeprefix("observation.images."): k
+        for k, f in features.items()
+        if k.startswith("observation.images.")
+        and f.get("dtype") in ("video", "image")
+        and tuple(f["shape"])[-1] == 3
+    }
     depth = {}
     for cam in rgb:
         for key in (f"observation.depth.{cam}", f"observation.images.{cam}_depth"):
@@ -80,32 +84,43 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
                 depth[cam] = key
     if camera is not None:
         if camera not in rgb:
-            raise ValueError(f"the dataset has no RGB camera {camera!r} (observation.images.<camera>); "
-                             f"it has {sorted(rgb)}")
+            raise ValueError(
+                f"the dataset has no RGB camera {camera!r} (observation.images.<camera>); "
+                f"it has {sorted(rgb)}"
+            )
         if camera not in depth:
-            raise ValueError(f"camera {camera!r} has no depth (observation.depth.{camera} or "
-                             f"observation.images.{camera}_depth): the graph needs metric depth; record "
-                             "with depth on (--robot.depth=true)")
+            raise ValueError(
+                f"camera {camera!r} has no depth (observation.depth.{camera} or "
+                f"observation.images.{camera}_depth): the graph needs metric depth; record "
+                "with depth on (--robot.depth=true)"
+            )
     else:
         if not depth:
-            raise ValueError(f"the dataset has no camera with depth (RGB cameras: {sorted(rgb)}; looked for "
-                             "observation.depth.<camera> and observation.images.<camera>_depth): the graph "
-                             "needs RGB-D, record with depth on")
+            raise ValueError(
+                f"the dataset has no camera with depth (RGB cameras: {sorted(rgb)}; looked for "
+                "observation.depth.<camera> and observation.images.<camera>_depth): the graph "
+                "needs RGB-D, record with depth on"
+            )
         if len(depth) > 1:
-            raise ValueError(f"the dataset has several RGB-D cameras {sorted(depth)}: choose one with "
-                             "--camera")
+            raise ValueError(
+                f"the dataset has several RGB-D cameras {sorted(depth)}: choose one with --camera"
+            )
         camera = next(iter(depth))
     missing_state = [n for n in AGENT_POS_NAMES if n not in index]
     if missing_state:
-        raise ValueError(f"observation.state lacks {missing_state} (its names: {state_names}): the dataset "
-                         "was not recorded by a fold robot (ur5, ur5_sim, fold_demonstrator)")
+        raise ValueError(
+            f"observation.state lacks {missing_state} (its names: {state_names}): the dataset "
+            "was not recorded by a fold robot (ur5, ur5_sim, fold_demonstrator)"
+        )
     intr, extr = f"observation.intrinsics.{camera}", f"observation.extrinsics.{camera}"
     if intr in features and extr in features:
         return CameraStream(camera, rgb[camera], depth[camera], intr, extr, index)
     missing = [f"{camera}.{n}" for n in CALIBRATION_NAMES if f"{camera}.{n}" not in index]
     if missing:
-        raise ValueError(f"camera {camera!r} has no calibration: neither {intr} + {extr} features nor "
-                         f"{missing} in observation.state; the graph back-projects depth with them")
+        raise ValueError(
+            f"camera {camera!r} has no calibration: neither {intr} + {extr} features nor "
+            f"{missing} in observation.state; the graph back-projects depth with them"
+        )
     return CameraStream(camera, rgb[camera], depth[camera], None, None, index)
 
 
@@ -124,8 +139,10 @@ def task_of(description: str, task: str | None = None) -> str:
     for name, text in TASK_DESCRIPTIONS.items():
         if said in (text.lower(), name.replace("_", " ")):
             return name
-    raise ValueError(f"episode task {description!r} is none of the folds' descriptions {TASK_DESCRIPTIONS}: "
-                     "pass --task to say which fold it films")
+    raise ValueError(
+        f"episode task {description!r} is none of the folds' descriptions {TASK_DESCRIPTIONS}: "
+        "pass --task to say which fold it films"
+    )
 
 
 @dataclass(frozen=True)
@@ -157,8 +174,10 @@ def encode_episodes(dataset, options: EncodeOptions, progress: bool = True) -> d
     ee_source = options.ee_source
     if ee_source == "auto":
         ee_source = "marker" if meta.robot_type in MARKER_ROBOT_TYPES else "kinematics"
-    out = {key: np.zeros((meta.total_frames, f["shape"][0]), np.float32)
-           for key, f in stg_features(options.graph.n_cloth).items()}
+    out = {
+        key: np.zeros((meta.total_frames, f["shape"][0]), np.float32)
+        for key, f in stg_features(options.graph.n_cloth).items()
+    }
     bar = tqdm(total=meta.total_frames, desc="STG encoding", unit="frame", disable=not progress)
     for ep in range(meta.total_episodes):
         start = int(meta.episodes["dataset_from_index"][ep])
@@ -191,8 +210,14 @@ def encode_episodes(dataset, options: EncodeOptions, progress: bool = True) -> d
     return out
 
 
-def encode_dataset(repo_id: str, root: str | Path, output_root: str | Path, output_repo_id: str | None = None,
-                   options: EncodeOptions | None = None, progress: bool = True):
+def encode_dataset(
+    repo_id: str,
+    root: str | Path,
+    output_root: str | Path,
+    output_repo_id: str | None = None,
+    options: EncodeOptions | None = None,
+    progress: bool = True,
+):
     """Write the STG-encoded copy of the dataset at ``root`` to ``output_root`` (which must not exist).
 
     Returns the new `LeRobotDataset`. Nothing is written when the input is refused (no RGB-D camera,
@@ -204,16 +229,22 @@ def encode_dataset(repo_id: str, root: str | Path, output_root: str | Path, outp
     options = options or EncodeOptions()
     root, output_root = Path(root), Path(output_root)
     if output_root.exists():
-        raise ValueError(f"--output_root={output_root} exists: the encoded dataset is written to a new "
-                         "folder")
+        raise ValueError(
+            f"--output_root={output_root} exists: the encoded dataset is written to a new folder"
+        )
     source = open_local_dataset(repo_id, root, return_uint8=True, depth_output_unit="m")
     if is_stg_encoded(source.meta.features):
-        raise ValueError(f"the dataset at {root} is already STG-encoded (observation.stg.*): encode the "
-                         "original")
+        raise ValueError(
+            f"the dataset at {root} is already STG-encoded (observation.stg.*): encode the original"
+        )
     arrays = encode_episodes(source, options, progress)
     infos = stg_features(options.graph.n_cloth)
     with partial_folder(output_root) as partial:
-        encoded = add_features(source, {k: (arrays[k], infos[k]) for k in infos}, output_dir=partial,
-                               repo_id=output_repo_id or f"{repo_id}_stg")
+        encoded = add_features(
+            source,
+            {k: (arrays[k], infos[k]) for k in infos},
+            output_dir=partial,
+            repo_id=output_repo_id or f"{repo_id}_stg",
+        )
         recompute_stats(encoded)
     return LeRobotDataset(output_repo_id or f"{repo_id}_stg", root=output_root, video_backend="pyav")

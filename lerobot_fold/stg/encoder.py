@@ -50,8 +50,10 @@ def stg_feature_names(n_cloth: int) -> dict[str, tuple[str, ...]]:
 
 def stg_features(n_cloth: int) -> dict[str, dict]:
     """LeRobot dataset feature descriptions of the encoded entries (float32 vectors with names)."""
-    return {key: {"dtype": "float32", "shape": (len(names),), "names": list(names)}
-            for key, names in stg_feature_names(n_cloth).items()}
+    return {
+        key: {"dtype": "float32", "shape": (len(names),), "names": list(names)}
+        for key, names in stg_feature_names(n_cloth).items()
+    }
 
 
 @dataclass(frozen=True)
@@ -80,8 +82,10 @@ def require_quat_reference(reference) -> tuple[float, float, float, float]:
     r = np.asarray(reference, np.float64).reshape(-1)
     norm = np.linalg.norm(r) if r.size == 4 else 0.0
     if r.size != 4 or not np.isfinite(norm) or norm < 1e-6:
-        raise ValueError(f"quat_reference={tuple(np.asarray(reference).ravel())} must be a finite, non-zero "
-                         "quaternion (w, x, y, z)")
+        raise ValueError(
+            f"quat_reference={tuple(np.asarray(reference).ravel())} must be a finite, non-zero "
+            "quaternion (w, x, y, z)"
+        )
     return tuple(float(v) for v in r / norm)
 
 
@@ -111,8 +115,9 @@ def graph_state(frame: GraphFrame, task: str, quat_reference=(1.0, 0.0, 0.0, 0.0
     return np.concatenate([frame.ee[0], q, anchors[:N_ANCHORS].ravel()])
 
 
-def encode_frame(frame: GraphFrame, agent_pos: np.ndarray, task: str,
-                 quat_reference=(1.0, 0.0, 0.0, 0.0)) -> dict[str, np.ndarray]:
+def encode_frame(
+    frame: GraphFrame, agent_pos: np.ndarray, task: str, quat_reference=(1.0, 0.0, 0.0, 0.0)
+) -> dict[str, np.ndarray]:
     """One graph frame (and the arm's ``observation.state`` then) as the ``observation.stg.*`` entries."""
     g = graph_state(frame, task, quat_reference)
     parts = state_parts(agent_pos, g)
@@ -131,11 +136,17 @@ def decode_frame(t: float, encoded: dict) -> GraphFrame:
     inverse, but for the state)."""
     ee = np.asarray(encoded[f"{STG_PREFIX}.ee"], np.float64)
     age = np.asarray(encoded[f"{STG_PREFIX}.age"]).astype(np.int64)
-    return GraphFrame(t, ee[None, :3], ee[None, 3:],
-                      np.asarray(encoded[f"{STG_PREFIX}.board"], np.float64).reshape(len(BOARD_IDS), 3),
-                      BOARD_IDS, np.asarray(encoded[f"{STG_PREFIX}.cloth"], np.float64).reshape(-1, 3),
-                      flags=np.asarray(encoded[f"{STG_PREFIX}.flags"])[None] > 0.5, ee_age=age[:1],
-                      board_age=age[1:])
+    return GraphFrame(
+        t,
+        ee[None, :3],
+        ee[None, 3:],
+        np.asarray(encoded[f"{STG_PREFIX}.board"], np.float64).reshape(len(BOARD_IDS), 3),
+        BOARD_IDS,
+        np.asarray(encoded[f"{STG_PREFIX}.cloth"], np.float64).reshape(-1, 3),
+        flags=np.asarray(encoded[f"{STG_PREFIX}.flags"])[None] > 0.5,
+        ee_age=age[:1],
+        board_age=age[1:],
+    )
 
 
 class StgEncoder:
@@ -144,15 +155,27 @@ class StgEncoder:
     first sighting come out with it, back-filled; with ``"kinematics"`` always exactly this frame).
     ``close()`` at the end of the video raises if frames are still held."""
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose,
-                 config: StgEncoderConfig | None = None, fps: float = 10.0):
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Pose,
+        config: StgEncoderConfig | None = None,
+        fps: float = 10.0,
+    ):
         self.config = config or StgEncoderConfig()
         self.source = PerceptionGraphSource(intrinsics, T_world_cam, self.config.graph, fps=fps)
         self._agent_pos: list[np.ndarray] = []
 
     @classmethod
-    def from_calibration(cls, intrinsics: np.ndarray, extrinsics: np.ndarray, width: int, height: int,
-                         config: StgEncoderConfig | None = None, fps: float = 10.0) -> StgEncoder:
+    def from_calibration(
+        cls,
+        intrinsics: np.ndarray,
+        extrinsics: np.ndarray,
+        width: int,
+        height: int,
+        config: StgEncoderConfig | None = None,
+        fps: float = 10.0,
+    ) -> StgEncoder:
         """From the recorded calibration vectors: (fx, fy, cx, cy) and the camera's pose in the
         calibration frame (T_base_cam in the env and our datasets) as position + quaternion (w, x, y,
         z), OpenCV camera frame."""
@@ -164,18 +187,20 @@ class StgEncoder:
         """The board's pose in the calibration frame as the camera perceives it (after the first frame)."""
         return self.source.board.state.board_pose
 
-    def update(self, rgb: np.ndarray, depth: np.ndarray,
-               agent_pos: np.ndarray) -> list[dict[str, np.ndarray]]:
+    def update(
+        self, rgb: np.ndarray, depth: np.ndarray, agent_pos: np.ndarray
+    ) -> list[dict[str, np.ndarray]]:
         agent_pos = np.asarray(agent_pos, np.float64).reshape(-1)
         plate = None
         if self.config.ee_source == "kinematics":
             plate = Pose(agent_pos[AGENT_POS["plate_position"]], agent_pos[AGENT_POS["plate_quat"]])
         self._agent_pos.append(agent_pos)
         frames = self.source.update(rgb, depth, plate_world=plate)
-        done, self._agent_pos = self._agent_pos[:len(frames)], self._agent_pos[len(frames):]
-        return [encode_frame(f, a, self.config.graph.task, self.config.quat_reference)
-                for f, a in zip(frames, done, strict=True)]
+        done, self._agent_pos = self._agent_pos[: len(frames)], self._agent_pos[len(frames) :]
+        return [
+            encode_frame(f, a, self.config.graph.task, self.config.quat_reference)
+            for f, a in zip(frames, done, strict=True)
+        ]
 
     def close(self) -> None:
         self.source.close()
-

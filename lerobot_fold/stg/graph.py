@@ -24,8 +24,9 @@ def _points(name: str, value, width: int = 3) -> np.ndarray:
     if array.ndim != 2 or array.shape[1] != width:
         raise ValueError(f"GraphFrame.{name} must be [n, {width}], got shape {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"GraphFrame.{name} contains NaN or inf: "
-                         "a lost vertex keeps its last estimate and age")
+        raise ValueError(
+            f"GraphFrame.{name} contains NaN or inf: a lost vertex keeps its last estimate and age"
+        )
     return array
 
 
@@ -61,9 +62,11 @@ class GraphFrame:
         put(self, "board_ids", tuple(self.board_ids))
         n_e, n_b = len(self.ee), len(self.board)
         if len(self.ee_quat) != n_e or len(self.board_ids) != n_b or len(set(self.board_ids)) != n_b:
-            raise ValueError(f"GraphFrame: {len(self.ee_quat)} orientations for {n_e} end-effector vertices, "
-                             f"{len(self.board_ids)} ids (unique: {len(set(self.board_ids))}) for {n_b} "
-                             "board vertices")
+            raise ValueError(
+                f"GraphFrame: {len(self.ee_quat)} orientations for {n_e} end-effector vertices, "
+                f"{len(self.board_ids)} ids (unique: {len(set(self.board_ids))}) for {n_b} "
+                "board vertices"
+            )
         flags = np.ones((n_e, n_b), bool) if self.flags is None else np.asarray(self.flags)
         if flags.shape != (n_e, n_b) or flags.dtype != np.bool_:
             raise ValueError(f"GraphFrame.flags must be bool [{n_e}, {n_b}], got {flags.dtype} {flags.shape}")
@@ -103,9 +106,11 @@ class SpatioTemporalGraph:
         first = frames[0].structure
         for k, f in enumerate(frames):
             if f.structure != first:
-                raise ValueError(f"frame {k} has structure {f.structure}, frame 0 {first}: "
-                                 "one graph sequence keeps its vertex sets "
-                                 "(resample the cloth contour to a fixed count)")
+                raise ValueError(
+                    f"frame {k} has structure {f.structure}, frame 0 {first}: "
+                    "one graph sequence keeps its vertex sets "
+                    "(resample the cloth contour to a fixed count)"
+                )
         times = np.array([f.t for f in frames])
         if np.any(np.diff(times) < 0):
             raise ValueError("SpatioTemporalGraph frames must be in time order")
@@ -143,17 +148,28 @@ class SpatioTemporalGraph:
                     s = (t[k] - t[a]) / (t[b] - t[a]) if t[b] > t[a] else (k - a) / (b - a)
                     ee[k, i] = ee[a, i] + s * (ee[b, i] - ee[a, i])
                     quat[k, i] = slerp(quat[a, i], quat[b, i], s)
-        return SpatioTemporalGraph(tuple(
-            GraphFrame(f.t, ee[k], quat[k], f.board, f.board_ids, f.cloth, f.flags, f.ee_age, f.board_age)
-            for k, f in enumerate(self.frames)))
+        return SpatioTemporalGraph(
+            tuple(
+                GraphFrame(f.t, ee[k], quat[k], f.board, f.board_ids, f.cloth, f.flags, f.ee_age, f.board_age)
+                for k, f in enumerate(self.frames)
+            )
+        )
 
     def cost_against(self, robot: SpatioTemporalGraph, weights=None, use_flags: bool = True) -> np.ndarray:
         """Eq. (1) per step between this (the demonstration's) graph and ``robot``'s, [N]; the flags are
         the demonstration's (``use_flags=False``: pure STG, every edge kept)."""
         if len(robot) != len(self) or robot.frames[0].structure != self.frames[0].structure:
-            raise ValueError(f"the robot graph ({len(robot)} frames, {robot.frames[0].structure}) must match "
-                             f"the demonstration's ({len(self)} frames, {self.frames[0].structure}): "
-                             "resample it first")
+            raise ValueError(
+                f"the robot graph ({len(robot)} frames, {robot.frames[0].structure}) must match "
+                f"the demonstration's ({len(self)} frames, {self.frames[0].structure}): "
+                "resample it first"
+            )
         flags = self.stack("flags") if use_flags else None
-        return graph_cost(self.stack("ee"), self.stack("board"), robot.stack("ee"), robot.stack("board"),
-                          weights=weights, flags=flags)
+        return graph_cost(
+            self.stack("ee"),
+            self.stack("board"),
+            robot.stack("ee"),
+            robot.stack("board"),
+            weights=weights,
+            flags=flags,
+        )

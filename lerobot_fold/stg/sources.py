@@ -129,8 +129,14 @@ class PerceptionGraphSource:
     frames to it. The first frame must show the board flat (its corners are initialised there).
     """
 
-    def __init__(self, intrinsics: CameraIntrinsics, T_world_cam: Pose, config: GraphSourceConfig | None = None,
-                 fps: float = 10.0, board_pose: Pose | None = None):
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        T_world_cam: Pose,
+        config: GraphSourceConfig | None = None,
+        fps: float = 10.0,
+        board_pose: Pose | None = None,
+    ):
         self.config = config or GraphSourceConfig()
         self.K, self.T_world_cam, self.dt = intrinsics, T_world_cam, 1.0 / fps
         self.board = BoardVertexTracker(intrinsics, T_world_cam)
@@ -164,8 +170,11 @@ class PerceptionGraphSource:
             if len(outline) >= 3:
                 self._cloth = to_board.transform(resample_polyline(outline, self.config.n_cloth))
         if self._cloth is None:  # not seen yet: the middle panel's centre, until it is
-            self._cloth = np.repeat(to_board.transform(state.corners["middle"]).mean(0, keepdims=True),
-                                    self.config.n_cloth, axis=0)
+            self._cloth = np.repeat(
+                to_board.transform(state.corners["middle"]).mean(0, keepdims=True),
+                self.config.n_cloth,
+                axis=0,
+            )
         moving = np.zeros(len(BOARD_IDS), bool)
         if self.config.edge_flags:
             if self._prev_rgb is not None:
@@ -178,26 +187,55 @@ class PerceptionGraphSource:
         rest = (to_board.transform(corners_world), BOARD_IDS, self._cloth.copy())
         if plate_world is not None:
             plate = to_board @ plate_world
-            return [GraphFrame(t, plate.position[None], plate.quat[None], *rest, flags=flags,
-                               ee_age=np.zeros(1, np.int64), board_age=board_age)]
+            return [
+                GraphFrame(
+                    t,
+                    plate.position[None],
+                    plate.quat[None],
+                    *rest,
+                    flags=flags,
+                    ee_age=np.zeros(1, np.int64),
+                    board_age=board_age,
+                )
+            ]
         tool = self.tool.update(rgb, depth)
         if tool.pose_world is None:
             self._held.append((t, rest, flags, board_age))
             return []
         plate = to_board @ tool.pose_world
         held, self._held = self._held, []
-        frames = [GraphFrame(t_k, plate.position[None], plate.quat[None], *rest_k, flags=flags_k,
-                             ee_age=np.array([len(held) - k]), board_age=age_k)
-                  for k, (t_k, rest_k, flags_k, age_k) in enumerate(held)]
-        frames.append(GraphFrame(t, plate.position[None], plate.quat[None], *rest, flags=flags,
-                                 ee_age=np.array([tool.age_frames]), board_age=board_age))
+        frames = [
+            GraphFrame(
+                t_k,
+                plate.position[None],
+                plate.quat[None],
+                *rest_k,
+                flags=flags_k,
+                ee_age=np.array([len(held) - k]),
+                board_age=age_k,
+            )
+            for k, (t_k, rest_k, flags_k, age_k) in enumerate(held)
+        ]
+        frames.append(
+            GraphFrame(
+                t,
+                plate.position[None],
+                plate.quat[None],
+                *rest,
+                flags=flags,
+                ee_age=np.array([tool.age_frames]),
+                board_age=board_age,
+            )
+        )
         return frames
 
     def close(self) -> None:
         """End of the video: ``ValueError`` when frames are still held (the marker was never seen after them)."""
         if self._held:
-            raise ValueError(f"the tool's marker was not seen in the last {len(self._held)} frames of the video: "
-                             "they have no end-effector vertex (is the ArUco cube in view?)")
+            raise ValueError(
+                f"the tool's marker was not seen in the last {len(self._held)} frames of the video: "
+                "they have no end-effector vertex (is the ArUco cube in view?)"
+            )
 
 
 class OracleGraphSource:
@@ -217,14 +255,26 @@ class OracleGraphSource:
         t, self._k = self._k * self.dt, self._k + 1
         plate = world.board_pose.inverse() @ world.plate_pose()
         corners = board_corners(world.board, {p: world.panel_angle(p) for p in HINGED})
-        moved = (np.zeros(len(corners), bool) if self._previous is None
-                 else np.linalg.norm(corners - self._previous, axis=1) > self.config.move_threshold_m)
+        moved = (
+            np.zeros(len(corners), bool)
+            if self._previous is None
+            else np.linalg.norm(corners - self._previous, axis=1) > self.config.move_threshold_m
+        )
         self._previous = corners
         garment = world.garment_vertices_board()
         if self._cloth_index is None:  # the same flex vertices in every frame, spread along the mesh
             self._cloth_index = np.linspace(0, len(garment) - 1, self.config.n_cloth).round().astype(int)
-        return [GraphFrame(t, plate.position[None], plate.quat[None], corners, BOARD_IDS,
-                           garment[self._cloth_index], flags=self._flags.update(moved))]
+        return [
+            GraphFrame(
+                t,
+                plate.position[None],
+                plate.quat[None],
+                corners,
+                BOARD_IDS,
+                garment[self._cloth_index],
+                flags=self._flags.update(moved),
+            )
+        ]
 
     def close(self) -> None:
         """End of the video (nothing is ever held back)."""

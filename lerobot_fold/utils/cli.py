@@ -34,7 +34,9 @@ def input_error_message(exc: BaseException) -> str:
     decoding = [e for e in chain if isinstance(e, DecodingError)]
     if decoding:
         return _one_line(decoding[0])
-    causes = [e for e in chain if isinstance(e, (ValueError, FileNotFoundError)) and not isinstance(e, ParsingError)]
+    causes = [
+        e for e in chain if isinstance(e, (ValueError, FileNotFoundError)) and not isinstance(e, ParsingError)
+    ]
     return _one_line(causes[-1] if causes else chain[0])
 
 
@@ -59,8 +61,10 @@ def run_cli(main: Callable[[], T], prog: str | None = None) -> T:
         if debug:
             raise
         name = prog or os.path.basename(sys.argv[0]) or "lerobot-fold"
-        print(f"{name}: error: {input_error_message(exc)} (rerun with {DEBUG_FLAG} for the traceback)",
-              file=sys.stderr)
+        print(
+            f"{name}: error: {input_error_message(exc)} (rerun with {DEBUG_FLAG} for the traceback)",
+            file=sys.stderr,
+        )
         raise SystemExit(USAGE_ERROR_STATUS) from None
 
 

@@ -27,17 +27,21 @@ def _parquet(path: Path, what: str, read: bool = True):
     import pyarrow.parquet as pq
 
     if not path.is_file():
-        raise FileNotFoundError(f"{what}: {path} is missing; the dataset is incomplete: re-record it or copy "
-                                "it again")
+        raise FileNotFoundError(
+            f"{what}: {path} is missing; the dataset is incomplete: re-record it or copy it again"
+        )
     try:
         return pq.read_table(path) if read else pq.read_metadata(path)
     except (pa.ArrowException, OSError) as exc:
-        raise ValueError(f"{what}: {path} is not a readable parquet file ({' '.join(str(exc).split())[:120]}); "
-                         "the dataset is damaged: re-record it or copy it again") from None
+        raise ValueError(
+            f"{what}: {path} is not a readable parquet file ({' '.join(str(exc).split())[:120]}); "
+            "the dataset is damaged: re-record it or copy it again"
+        ) from None
 
 
-def check_local_dataset(root: str | Path | None, episodes: list[int] | None = None, videos: bool = True,
-                        arg: str = ARG) -> dict:
+def check_local_dataset(
+    root: str | Path | None, episodes: list[int] | None = None, videos: bool = True, arg: str = ARG
+) -> dict:
     """Check that ``root`` holds a whole LeRobot v3 dataset (the ``episodes`` asked, default all) and
     return its ``meta/info.json``; ``videos``: the video files are needed too. ``arg`` names the flag
     the root came from in the errors."""
@@ -45,21 +49,29 @@ def check_local_dataset(root: str | Path | None, episodes: list[int] | None = No
         raise ValueError(f"{arg} is required: the dataset is read from a local folder (no Hub access)")
     root = Path(root)
     if not root.is_dir():
-        raise FileNotFoundError(f"{arg}={root} does not exist; record a dataset there first "
-                                "(lerobot-record or lerobot-fold-record-expert) or give its folder")
+        raise FileNotFoundError(
+            f"{arg}={root} does not exist; record a dataset there first "
+            "(lerobot-record or lerobot-fold-record-expert) or give its folder"
+        )
     info_path = root / META_INFO
     if not info_path.is_file():
         raise FileNotFoundError(f"{arg}={root} holds no LeRobot dataset: {info_path} is missing")
     try:
         info = json.loads(info_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{info_path} is not valid JSON ({exc}); the dataset is damaged: re-record it") from None
-    missing = [k for k in ("codebase_version", "fps", "features", "total_episodes", "data_path") if k not in info]
+        raise ValueError(
+            f"{info_path} is not valid JSON ({exc}); the dataset is damaged: re-record it"
+        ) from None
+    missing = [
+        k for k in ("codebase_version", "fps", "features", "total_episodes", "data_path") if k not in info
+    ]
     if missing:
         raise ValueError(f"{info_path} lacks {missing}; it is not a LeRobot v3 dataset's info file")
     if not str(info["codebase_version"]).startswith("v3"):
-        raise ValueError(f"{info_path} is a LeRobot {info['codebase_version']} dataset; convert it to v3.0 "
-                         "(lerobot's convert_dataset_v21_to_v30)")
+        raise ValueError(
+            f"{info_path} is a LeRobot {info['codebase_version']} dataset; convert it to v3.0 "
+            "(lerobot's convert_dataset_v21_to_v30)"
+        )
     _parquet(root / META_TASKS, "the task list")
     episode_files = sorted((root / META_EPISODES).glob("chunk-*/file-*.parquet"))
     if not episode_files:
@@ -68,8 +80,10 @@ def check_local_dataset(root: str | Path | None, episodes: list[int] | None = No
     by_index = {int(r["episode_index"]): r for r in rows}
     total = int(info["total_episodes"])
     if sorted(by_index) != list(range(total)):
-        raise ValueError(f"{root / META_EPISODES} lists episodes {sorted(by_index)[:10]}..., {info_path} says "
-                         f"{total}; the dataset is damaged: re-record it")
+        raise ValueError(
+            f"{root / META_EPISODES} lists episodes {sorted(by_index)[:10]}..., {info_path} says "
+            f"{total}; the dataset is damaged: re-record it"
+        )
     wanted = range(total) if episodes is None else episodes
     bad = [e for e in wanted if e not in by_index]
     if bad:
@@ -78,18 +92,25 @@ def check_local_dataset(root: str | Path | None, episodes: list[int] | None = No
     needed: dict[Path, str] = {}
     for e in wanted:
         r = by_index[e]
-        needed.setdefault(root / info["data_path"].format(chunk_index=r["data/chunk_index"],
-                                                          file_index=r["data/file_index"]), f"episode {e}'s frames")
+        needed.setdefault(
+            root
+            / info["data_path"].format(chunk_index=r["data/chunk_index"], file_index=r["data/file_index"]),
+            f"episode {e}'s frames",
+        )
         for key in video_keys:
-            path = info["video_path"].format(video_key=key, chunk_index=r[f"videos/{key}/chunk_index"],
-                                             file_index=r[f"videos/{key}/file_index"])
+            path = info["video_path"].format(
+                video_key=key,
+                chunk_index=r[f"videos/{key}/chunk_index"],
+                file_index=r[f"videos/{key}/file_index"],
+            )
             needed.setdefault(root / path, f"episode {e}'s {key} video")
     for path, what in needed.items():
         if path.suffix == ".parquet":
             _parquet(path, what, read=False)
         elif not path.is_file() or path.stat().st_size == 0:
-            raise FileNotFoundError(f"{what}: {path} is missing or empty; re-record the dataset or copy "
-                                    "the file back")
+            raise FileNotFoundError(
+                f"{what}: {path} is missing or empty; re-record the dataset or copy the file back"
+            )
     return info
 
 
@@ -107,8 +128,9 @@ class LocalFrames:
         return str(tasks.index[tasks["task_index"] == int(self.columns["task_index"][row])][0])
 
 
-def read_local_frames(repo_id: str, root: str | Path | None, episodes: list[int] | None = None,
-                      arg: str = ARG) -> LocalFrames:
+def read_local_frames(
+    repo_id: str, root: str | Path | None, episodes: list[int] | None = None, arg: str = ARG
+) -> LocalFrames:
     """The frames (not the videos) of ``episodes`` (default all) of the local dataset at ``root``,
     after `check_local_dataset` without videos: for readers of actions or encoded columns, which a
     missing video must not stop."""
@@ -118,9 +140,16 @@ def read_local_frames(repo_id: str, root: str | Path | None, episodes: list[int]
 
     info = check_local_dataset(root, episodes, videos=False, arg=arg)
     meta = LeRobotDatasetMetadata(repo_id, root=root)
-    files = sorted({Path(root) / info["data_path"].format(chunk_index=meta.episodes["data/chunk_index"][e],
-                                                           file_index=meta.episodes["data/file_index"][e])
-                    for e in (range(meta.total_episodes) if episodes is None else episodes)})
+    files = sorted(
+        {
+            Path(root)
+            / info["data_path"].format(
+                chunk_index=meta.episodes["data/chunk_index"][e],
+                file_index=meta.episodes["data/file_index"][e],
+            )
+            for e in (range(meta.total_episodes) if episodes is None else episodes)
+        }
+    )
     table = pa.concat_tables([_parquet(f, "the frames") for f in files])
     if episodes is not None:
         table = table.filter(pc.is_in(table["episode_index"], pa.array(episodes, pa.int64())))
@@ -139,8 +168,14 @@ def _numpy_column(column) -> np.ndarray:
     return column.to_numpy(zero_copy_only=False)
 
 
-def open_local_dataset(repo_id: str, root: str | Path | None, episodes: list[int] | None = None,
-                       videos: bool = True, arg: str = ARG, **kwargs):
+def open_local_dataset(
+    repo_id: str,
+    root: str | Path | None,
+    episodes: list[int] | None = None,
+    videos: bool = True,
+    arg: str = ARG,
+    **kwargs,
+):
     """`LeRobotDataset` of the local dataset at ``root``, after `check_local_dataset` (pyAV decoding)."""
     from lerobot.datasets import LeRobotDataset
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 import logging
 
 IMPORT_UTILS_LOGGER = "lerobot.utils.import_utils"
-ONE_LINE = ("torchcodec is installed but cannot load its FFmpeg libraries: LeRobot decodes videos with "
-            "pyav (install FFmpeg 4-7 for torchcodec)")
+ONE_LINE = (
+    "torchcodec is installed but cannot load its FFmpeg libraries: LeRobot decodes videos with "
+    "pyav (install FFmpeg 4-7 for torchcodec)"
+)
 
 
 class TorchcodecFallbackFilter(logging.Filter):

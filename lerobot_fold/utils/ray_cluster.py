@@ -12,12 +12,15 @@ def require_listening(address: str, timeout_s: float = 5.0) -> None:
     """A clear `ConnectionError` at once when nothing listens at ``address`` (host:port, or ray://host:port)."""
     host, _, port = address.removeprefix("ray://").rpartition(":")
     if not host or not port.isdigit():
-        raise ValueError(f"--ray_address={address} must be host:port (e.g. 127.0.0.1:6379), ray://host:port or auto")
+        raise ValueError(
+            f"--ray_address={address} must be host:port (e.g. 127.0.0.1:6379), ray://host:port or auto"
+        )
     try:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
     except OSError as exc:
-        raise ConnectionError(f"no Ray cluster at --ray_address={address} ({exc.strerror or exc}); "
-                              + START_HINT) from None
+        raise ConnectionError(
+            f"no Ray cluster at --ray_address={address} ({exc.strerror or exc}); " + START_HINT
+        ) from None
 
 
 def connect(address: str | None, num_cpus: int | None = None) -> bool:

@@ -64,8 +64,9 @@ def require_range(owner: str, field: str, value, low: float = -math.inf, high: f
     if len(pair) != 2 or not all(_finite(v) for v in pair) or not low <= pair[0] <= pair[1] <= high:
         floor = "" if low == -math.inf else f"{low} <= "
         ceiling = "" if high == math.inf else f" <= {high}"
-        raise ValueError(f"{owner}.{field}={value!r} must be a finite (min, max) pair with "
-                         f"{floor}min <= max{ceiling}")
+        raise ValueError(
+            f"{owner}.{field}={value!r} must be a finite (min, max) pair with {floor}min <= max{ceiling}"
+        )
 
 
 def require_vector(owner: str, field: str, value, size: int) -> None:

@@ -19,10 +19,18 @@ CASES = [
     ("lerobot_policy_stg_pilqr.train", ["--backend=dask"], "--backend='dask'"),
     ("lerobot_policy_stg_pilqr.train", ["--backend=ray", "--ray_workers=0"], "--ray_workers=0"),
     ("lerobot_policy_stg_pilqr.train", ["--variation=fog"], "--variation='fog'"),
-    ("lerobot_policy_stg_pilqr.train", ["--cost=oracle", "--variation=table"], "--variation belongs to the video"),
+    (
+        "lerobot_policy_stg_pilqr.train",
+        ["--cost=oracle", "--variation=table"],
+        "--variation belongs to the video",
+    ),
     ("lerobot_fold.cli.expert", ["--task=bogus"], "bogus"),
     ("lerobot_fold.cli.record_expert", ["--episodes=0"], "episodes"),
-    ("lerobot_policy_stg_pilqr.train", ["--demo.root={missing}", "--output_dir={tmp}/out"], "--demo.root={missing}"),
+    (
+        "lerobot_policy_stg_pilqr.train",
+        ["--demo.root={missing}", "--output_dir={tmp}/out"],
+        "--demo.root={missing}",
+    ),
     ("lerobot_fold.cli.encode", ["--dataset.root={missing}", "--output_root={tmp}/out"], "{missing}"),
     ("lerobot_fold.cli.demo", ["--rollouts=2"], "rollouts=2"),
     ("lerobot_fold.cli.demo", ["--garment=sock"], "sock"),
@@ -31,8 +39,12 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("module", "argv", "culprit"), CASES, ids=[f"{m.split('.')[-1]}{a}" for m, a, _ in CASES])
-def test_a_bad_flag_is_one_line_naming_it_and_exit_status_2(module, argv, culprit, tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize(
+    ("module", "argv", "culprit"), CASES, ids=[f"{m.split('.')[-1]}{a}" for m, a, _ in CASES]
+)
+def test_a_bad_flag_is_one_line_naming_it_and_exit_status_2(
+    module, argv, culprit, tmp_path, monkeypatch, capsys
+):
     missing = tmp_path / "missing"
     fill = {"missing": str(missing), "tmp": str(tmp_path)}
     argv = [a.format(**fill) for a in argv]
@@ -78,10 +90,15 @@ def test_the_torchcodec_fallback_warning_is_one_line_once(caplog):
 
     logger = logging.getLogger(IMPORT_UTILS_LOGGER)
     assert sum(isinstance(f, TorchcodecFallbackFilter) for f in logger.filters) == 1
-    noisy = "OSError: libavutil.so.60\n" * 50 + "'torchcodec' is installed but cannot be loaded. Falling back to 'pyav'"
+    noisy = (
+        "OSError: libavutil.so.60\n" * 50
+        + "'torchcodec' is installed but cannot be loaded. Falling back to 'pyav'"
+    )
     fresh = TorchcodecFallbackFilter()
-    records = [logging.LogRecord(IMPORT_UTILS_LOGGER, logging.WARNING, __file__, 1, noisy, (), None)
-               for _ in range(3)]
+    records = [
+        logging.LogRecord(IMPORT_UTILS_LOGGER, logging.WARNING, __file__, 1, noisy, (), None)
+        for _ in range(3)
+    ]
     kept = [r for r in records if fresh.filter(r)]
     assert len(kept) == 1 and kept[0].getMessage() == ONE_LINE
     other = logging.LogRecord(IMPORT_UTILS_LOGGER, logging.WARNING, __file__, 1, "something else", (), None)

@@ -21,23 +21,36 @@ def make_pristine(root: Path) -> Path:
     """A real two-episode LeRobot v3 dataset at ``root``: a 7-D action and one 32 x 24 video stream."""
     from lerobot.datasets import LeRobotDataset
 
-    features = {"action": {"dtype": "float32", "shape": (7,), "names": None},
-                "observation.images.cam": {"dtype": "video", "shape": (24, 32, 3),
-                                           "names": ["height", "width", "channels"]}}
+    features = {
+        "action": {"dtype": "float32", "shape": (7,), "names": None},
+        "observation.images.cam": {
+            "dtype": "video",
+            "shape": (24, 32, 3),
+            "names": ["height", "width", "channels"],
+        },
+    }
     ds = LeRobotDataset.create("local/damage", FPS, root=root, features=features, use_videos=True)
     rng = np.random.default_rng(0)
     for _ in range(EPISODES):
         for _ in range(FRAMES):
-            ds.add_frame({"action": rng.normal(size=7).astype(np.float32), "task": "fold",
-                          "observation.images.cam": rng.integers(0, 255, (24, 32, 3), dtype=np.uint8)})
+            ds.add_frame(
+                {
+                    "action": rng.normal(size=7).astype(np.float32),
+                    "task": "fold",
+                    "observation.images.cam": rng.integers(0, 255, (24, 32, 3), dtype=np.uint8),
+                }
+            )
         ds.save_episode()
     ds.finalize()
     return root
 
 
 def _tree(root: Path) -> dict:
-    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def _first(root: Path, pattern: str) -> Path:
@@ -52,22 +65,52 @@ def _truncate(path: Path) -> None:
 DAMAGE = [
     ("info deleted", lambda r: (r / "meta/info.json").unlink(), FileNotFoundError, "meta/info.json"),
     ("info truncated", lambda r: _truncate(r / "meta/info.json"), ValueError, "meta/info.json"),
-    ("info of v2.1", lambda r: (r / "meta/info.json").write_text(
-        (r / "meta/info.json").read_text().replace('"v3.0"', '"v2.1"')), ValueError, "meta/info.json"),
+    (
+        "info of v2.1",
+        lambda r: (r / "meta/info.json").write_text(
+            (r / "meta/info.json").read_text().replace('"v3.0"', '"v2.1"')
+        ),
+        ValueError,
+        "meta/info.json",
+    ),
     ("tasks deleted", lambda r: (r / "meta/tasks.parquet").unlink(), FileNotFoundError, "meta/tasks.parquet"),
     ("episodes deleted", lambda r: shutil.rmtree(r / "meta/episodes"), FileNotFoundError, "meta/episodes"),
-    ("episodes truncated", lambda r: _truncate(_first(r, "meta/episodes/*/*.parquet")), ValueError,
-     "meta/episodes/chunk-000/file-000.parquet"),
-    ("data deleted", lambda r: _first(r, "data/*/*.parquet").unlink(), FileNotFoundError,
-     "data/chunk-000/file-000.parquet"),
-    ("data truncated", lambda r: _truncate(_first(r, "data/*/*.parquet")), ValueError,
-     "data/chunk-000/file-000.parquet"),
-    ("data garbage", lambda r: _first(r, "data/*/*.parquet").write_bytes(b"\0" * 999), ValueError,
-     "data/chunk-000/file-000.parquet"),
-    ("video deleted", lambda r: _first(r, "videos/*/*/*.mp4").unlink(), FileNotFoundError,
-     "videos/observation.images.cam/chunk-000/file-000.mp4"),
-    ("video emptied", lambda r: _first(r, "videos/*/*/*.mp4").write_bytes(b""), FileNotFoundError,
-     "videos/observation.images.cam/chunk-000/file-000.mp4"),
+    (
+        "episodes truncated",
+        lambda r: _truncate(_first(r, "meta/episodes/*/*.parquet")),
+        ValueError,
+        "meta/episodes/chunk-000/file-000.parquet",
+    ),
+    (
+        "data deleted",
+        lambda r: _first(r, "data/*/*.parquet").unlink(),
+        FileNotFoundError,
+        "data/chunk-000/file-000.parquet",
+    ),
+    (
+        "data truncated",
+        lambda r: _truncate(_first(r, "data/*/*.parquet")),
+        ValueError,
+        "data/chunk-000/file-000.parquet",
+    ),
+    (
+        "data garbage",
+        lambda r: _first(r, "data/*/*.parquet").write_bytes(b"\0" * 999),
+        ValueError,
+        "data/chunk-000/file-000.parquet",
+    ),
+    (
+        "video deleted",
+        lambda r: _first(r, "videos/*/*/*.mp4").unlink(),
+        FileNotFoundError,
+        "videos/observation.images.cam/chunk-000/file-000.mp4",
+    ),
+    (
+        "video emptied",
+        lambda r: _first(r, "videos/*/*/*.mp4").write_bytes(b""),
+        FileNotFoundError,
+        "videos/observation.images.cam/chunk-000/file-000.mp4",
+    ),
     ("root missing", lambda r: shutil.rmtree(r), FileNotFoundError, None),
 ]
 

@@ -32,7 +32,9 @@ def test_the_reward_is_the_papers():
     z_r[0, 0] = 1.0  # ||d||^2 = 1
     expected = [-0.8 - 0.001 * np.sqrt(1 + 1e-5), -0.001 * np.sqrt(1e-5)]
     np.testing.assert_allclose(tcn_reward(z_e, z_r), expected, rtol=1e-12)
-    np.testing.assert_allclose(tcn_reward(torch.as_tensor(z_e), torch.as_tensor(z_r)).numpy(), expected, rtol=1e-12)
+    np.testing.assert_allclose(
+        tcn_reward(torch.as_tensor(z_e), torch.as_tensor(z_r)).numpy(), expected, rtol=1e-12
+    )
 
 
 def test_triplets_pair_two_views_of_an_instant_against_another_time():
@@ -56,8 +58,8 @@ def _two_views_of_a_moving_blob(n: int, seed: int) -> np.ndarray:
     for i in range(n):
         x = int(round(2 + 24 * i / (n - 1))) + int(rng.integers(-1, 2))
         y = 8 + int(rng.integers(-1, 2))
-        out[i, 0, 0, y:y + 8, x:x + 6] = 255
-        out[i, 1, 2, y:y + 8, 32 - x - 6:32 - x] = 255
+        out[i, 0, 0, y : y + 8, x : x + 6] = 255
+        out[i, 1, 2, y : y + 8, 32 - x - 6 : 32 - x] = 255
     return out
 
 
@@ -74,9 +76,13 @@ def one_thread():
 def test_the_phase_error_is_zero_when_aligned_two_thirds_for_a_reversed_clock_and_names_a_short_side():
     demo, execution = np.linspace(0, 1, 5), np.linspace(0, 1, 3)
     assert phase_error(np.abs(demo[:, None] - execution[None])) == 0.0  # every frame finds its own time
-    assert phase_error(np.abs(demo[::-1, None] - execution[None])) == pytest.approx(2 / 3)  # |1 - 2s|, s = 0, 1/2, 1
+    assert phase_error(np.abs(demo[::-1, None] - execution[None])) == pytest.approx(
+        2 / 3
+    )  # |1 - 2s|, s = 0, 1/2, 1
     z_demo, z_exec = demo[:, None] * np.ones(4), execution[:, None] * np.ones(4)
-    assert alignment_error(z_demo, z_exec) == 0.0 and alignment_error(z_demo[::-1], z_exec) == pytest.approx(2 / 3)
+    assert alignment_error(z_demo, z_exec) == 0.0 and alignment_error(z_demo[::-1], z_exec) == pytest.approx(
+        2 / 3
+    )
     with pytest.raises(ValueError, match="demonstration 1, execution 3"):
         phase_error(np.zeros((1, 3)))
 
@@ -88,8 +94,9 @@ def test_a_trained_tcn_aligns_another_view_in_time(one_thread):
     untrained = TCN(config)
     demo, execution = videos[0][:, 0], videos[1][:, 1]  # one viewpoint against the other, other episodes
     before = alignment_error(embed(untrained, demo), embed(untrained, execution))
-    model, losses = train_tcn(videos, TCNTrainConfig(steps=150, batch=16, min_gap=4, lr=3e-3), TCN(config),
-                              progress=False)
+    model, losses = train_tcn(
+        videos, TCNTrainConfig(steps=150, batch=16, min_gap=4, lr=3e-3), TCN(config), progress=False
+    )
     after = alignment_error(embed(model, demo), embed(model, execution))
     assert np.mean(losses[-20:]) < 0.5 * np.mean(losses[:20]), (losses[:5], losses[-5:])
     assert after < 0.08 and after < 0.5 * before, (before, after)
@@ -106,16 +113,29 @@ def test_lerobot_fold_tcn_records_trains_and_evaluates(tmp_path):
 
     tcn = Path(sys.executable).parent / "lerobot-fold-tcn"
     root, out = tmp_path / "tcn", tmp_path / "weights"
-    for cmd in (["record", f"--root={root}", "--episodes=2", "--image_width=64", "--image_height=48"],
-                ["train", f"--root={root}", f"--output_dir={out}", "--steps=30", "--batch=8", "--image_height=48",
-                 "--image_width=64"],
-                ["eval", f"--root={root}", f"--weights={out}"]):
+    for cmd in (
+        ["record", f"--root={root}", "--episodes=2", "--image_width=64", "--image_height=48"],
+        [
+            "train",
+            f"--root={root}",
+            f"--output_dir={out}",
+            "--steps=30",
+            "--batch=8",
+            "--image_height=48",
+            "--image_width=64",
+        ],
+        ["eval", f"--root={root}", f"--weights={out}"],
+    ):
         res = subprocess.run([str(tcn), *cmd], capture_output=True, text=True, timeout=1200)
         assert res.returncode == 0, res.stderr[-3000:]
-    assert json.loads((root / "recorded.json").read_text()) == {"demonstrations": str(root / "demonstrations"),
-                                                                 "executions": str(root / "executions")}
+    assert json.loads((root / "recorded.json").read_text()) == {
+        "demonstrations": str(root / "demonstrations"),
+        "executions": str(root / "executions"),
+    }
     train = json.loads((out / "train.json").read_text())
-    assert train["episodes"] == {"demonstrations": 2, "executions": 2} and (out / "model.safetensors").exists()
+    assert (
+        train["episodes"] == {"demonstrations": 2, "executions": 2} and (out / "model.safetensors").exists()
+    )
     report = json.loads((out / "eval.json").read_text())
     assert report["executions"] == 2 and 0.0 <= report["alignment_error_trained"] <= 1.0
     assert len(report["per_execution"]["untrained"]) == 2
@@ -123,6 +143,10 @@ def test_lerobot_fold_tcn_records_trains_and_evaluates(tmp_path):
     assert 0.0 <= report["alignment_error_same_embodiment_other_camera"] <= 1.0
     losses = report["episode_loss_mean"]
     assert losses["execution"] > 0 and losses["hold_first_frame"] > 0
-    missing = subprocess.run([str(tcn), "eval", f"--root={root}", f"--weights={tmp_path / 'none'}"],
-                             capture_output=True, text=True, timeout=300)
+    missing = subprocess.run(
+        [str(tcn), "eval", f"--root={root}", f"--weights={tmp_path / 'none'}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert missing.returncode != 0 and "holds no TCN" in missing.stderr

@@ -47,7 +47,9 @@ def camera_mask(polygon_xy: np.ndarray, view: BoardView) -> np.ndarray:
 
 def grid_mask(polygon_xy: np.ndarray) -> np.ndarray:
     """The polygon drawn straight onto the board-frame grid."""
-    uv = np.linalg.solve(GRID.board_from_pixel(), np.column_stack([polygon_xy, np.ones(len(polygon_xy))]).T).T[:, :2]
+    uv = np.linalg.solve(
+        GRID.board_from_pixel(), np.column_stack([polygon_xy, np.ones(len(polygon_xy))]).T
+    ).T[:, :2]
     m = np.zeros(GRID.shape, np.uint8)
     cv2.fillPoly(m, [np.round(uv * 16).astype(np.int32)], 1, shift=4)
     return m.astype(bool)
@@ -72,7 +74,9 @@ def test_the_top_down_mask_does_not_depend_on_the_viewpoint_the_image_mask_does(
     assert iou(top_front, top_back) > 0.9
     raw = np.abs(clothing_features(img_front)[:60] - clothing_features(img_back)[:60]).max()
     rectified = np.abs(clothing_features(top_front)[:60:5] - clothing_features(top_back)[:60:5]).max()
-    assert raw > 0.05 and rectified < raw / 3  # per-bin area shares: seen from behind, the image mask turns over
+    assert (
+        raw > 0.05 and rectified < raw / 3
+    )  # per-bin area shares: seen from behind, the image mask turns over
 
 
 def test_board_region_features_measure_the_panels():
@@ -96,6 +100,8 @@ def test_bad_input_is_named():
         board_region_features(np.ones((240, 320), bool))
     with pytest.raises(ValueError, match="empty"):
         board_region_features(np.zeros(GRID.shape, bool))
-    in_the_plane = BoardView(K, Pose(np.zeros(3), np.array([1.0, 0, 0, 0])))  # camera centre on the board plane
+    in_the_plane = BoardView(
+        K, Pose(np.zeros(3), np.array([1.0, 0, 0, 0]))
+    )  # camera centre on the board plane
     with pytest.raises(ValueError, match="degenerate"):
         mask_in_board_frame(np.ones((240, 320), bool), in_the_plane)

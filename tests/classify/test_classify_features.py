@@ -8,8 +8,24 @@ from lerobot_fold.classify import N_FEATURES, clothing_features, hu_moments
 
 
 def tshirt_mask(size=(240, 320), centre=(160, 120), scale=1.0, angle_deg=0.0):
-    body = np.array([[-40, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-40, 60], [-40, -15],
-                     [-55, -5], [-70, -30]], float) * scale
+    body = (
+        np.array(
+            [
+                [-40, -50],
+                [40, -50],
+                [70, -30],
+                [55, -5],
+                [40, -15],
+                [40, 60],
+                [-40, 60],
+                [-40, -15],
+                [-55, -5],
+                [-70, -30],
+            ],
+            float,
+        )
+        * scale
+    )
     a = np.deg2rad(angle_deg)
     R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     pts = (body @ R.T + centre).round().astype(np.int32)
@@ -55,11 +71,11 @@ def test_radial_bins_turn_with_the_garment():
     for angle in (55, 100, -70):
         turned = tshirt_mask(size=(400, 400), centre=(200, 200), angle_deg=10 + angle)
         f = clothing_features(turned, bin_origin="principal")
-        areas, ref_areas = f[:N_BINS * 5:5], base[:N_BINS * 5:5]
+        areas, ref_areas = f[: N_BINS * 5 : 5], base[: N_BINS * 5 : 5]
         assert np.abs(areas - ref_areas).max() < 0.01
         d = np.deg2rad(angle)  # image angles are clockwise (v down); principal_direction is counter-clockwise
         delta = np.mod(principal_direction(ref) - principal_direction(turned) - d + np.pi, 2 * np.pi) - np.pi
         assert abs(delta) < np.deg2rad(5.0)  # the axis of a T-shirt (near-isotropic second moments) is soft
         # Image-anchored bins do not turn: their area shares change.
-        fixed = clothing_features(turned, bin_origin="image")[:N_BINS * 5:5]
-        assert np.abs(fixed - clothing_features(ref, bin_origin="image")[:N_BINS * 5:5]).max() > 0.02
+        fixed = clothing_features(turned, bin_origin="image")[: N_BINS * 5 : 5]
+        assert np.abs(fixed - clothing_features(ref, bin_origin="image")[: N_BINS * 5 : 5]).max() > 0.02

@@ -12,11 +12,26 @@ from lerobot_fold.sim.cameras import camera_extrinsics, look_at_quat
 
 # A camera 0.6 m straight above the middle panel: image right is the board's +x, image up its +y.
 EYE = np.array([0.0, 0.12, 0.6])
-OVERHEAD = BoardView(CameraIntrinsics.from_fovy(320, 240),
-                     camera_extrinsics(EYE, matrix_from_quat(look_at_quat(EYE, np.array([0.0, 0.12, 0.0])))).inverse())
+OVERHEAD = BoardView(
+    CameraIntrinsics.from_fovy(320, 240),
+    camera_extrinsics(EYE, matrix_from_quat(look_at_quat(EYE, np.array([0.0, 0.12, 0.0])))).inverse(),
+)
 
-TSHIRT = np.array([[-40, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-40, 60], [-40, -15],
-                   [-55, -5], [-70, -30]], float)
+TSHIRT = np.array(
+    [
+        [-40, -50],
+        [40, -50],
+        [70, -30],
+        [55, -5],
+        [40, -15],
+        [40, 60],
+        [-40, 60],
+        [-40, -15],
+        [-55, -5],
+        [-70, -30],
+    ],
+    float,
+)
 LEFT_FOLDED = np.array([[-15, -50], [40, -50], [70, -30], [55, -5], [40, -15], [40, 60], [-15, 60]], float)
 
 
@@ -54,7 +69,9 @@ def test_separates_folded_from_unfolded_shapes_on_held_out_samples(tmp_path):
     rng = np.random.default_rng(5)
     assert again.is_correct(shape_mask(LEFT_FOLDED, rng), "left_fold", OVERHEAD)
     assert not again.is_correct(shape_mask(TSHIRT, rng), "left_fold", OVERHEAD)
-    assert again.is_correct(mask_in_board_frame(shape_mask(LEFT_FOLDED, rng), OVERHEAD), "left_fold")  # board frame
+    assert again.is_correct(
+        mask_in_board_frame(shape_mask(LEFT_FOLDED, rng), OVERHEAD), "left_fold"
+    )  # board frame
     with pytest.raises(ValueError, match="no model for fold"):
         again.is_correct(shape_mask(TSHIRT, rng), "mid_fold", OVERHEAD)
     with pytest.raises(ValueError, match="no view was given"):  # a camera's mask needs its view

@@ -20,13 +20,16 @@ def two_descriptor_images():
     return d_a, d_b, matches_a, matches_b, non_a, non_b
 
 
-@pytest.mark.parametrize("variant,scaled,expected", [
-    # matches: distances² 1 and 0 -> 0.5. Non-matches: distances 0.5 and 1 with margin 0.8.
-    ("paper", True, 0.5 + (0.8 - 0.5) ** 2),          # one hard negative: 0.09 / 1
-    ("paper", False, 0.5 + (0.8 - 0.5) ** 2 / 2),     # averaged over both non-matches
-    ("reference", True, 0.5 + (0.8 - 0.25)),          # hinge on the squared distance: 0.55 / 1
-    ("reference", False, 0.5 + (0.8 - 0.25) / 2),
-])
+@pytest.mark.parametrize(
+    "variant,scaled,expected",
+    [
+        # matches: distances² 1 and 0 -> 0.5. Non-matches: distances 0.5 and 1 with margin 0.8.
+        ("paper", True, 0.5 + (0.8 - 0.5) ** 2),  # one hard negative: 0.09 / 1
+        ("paper", False, 0.5 + (0.8 - 0.5) ** 2 / 2),  # averaged over both non-matches
+        ("reference", True, 0.5 + (0.8 - 0.25)),  # hinge on the squared distance: 0.55 / 1
+        ("reference", False, 0.5 + (0.8 - 0.25) / 2),
+    ],
+)
 def test_contrastive_loss_on_hand_computed_tensors(variant, scaled, expected):
     cfg = ContrastiveLossConfig(variant=variant, margin=0.8, hard_negative_scaling=scaled)
     loss, info = pixelwise_contrastive_loss(*two_descriptor_images(), cfg)
@@ -48,7 +51,7 @@ def test_contrastive_loss_gradients_pull_matches_and_push_non_matches():
 
 def plane_scene(T_cam: Pose, K: CameraIntrinsics) -> np.ndarray:
     """Depth of the plane z = 0 seen by a camera (ray casting)."""
-    v, u = np.mgrid[0:K.height, 0:K.width]
+    v, u = np.mgrid[0 : K.height, 0 : K.width]
     p = intersect_plane(np.stack([u.ravel(), v.ravel()], -1), K, T_cam, np.zeros(3), [0, 0, 1.0])
     return camera_depth(p, T_cam).reshape(K.height, K.width)
 
@@ -93,7 +96,9 @@ def test_non_matches_come_from_the_board_near_the_match_and_anywhere_in_their_sh
     # Uniform draws land on the 2400 px board or within 24 px of the match only by chance (3% / 2.4% of 50%).
     assert on_board.mean() == pytest.approx(0.3 + 0.5 * 2400 / 76800, abs=0.015)
     assert (dist <= 24.5).mean() == pytest.approx(0.2 + 0.5 * np.pi * 24**2 / 76800, abs=0.015)
-    assert (dist < cfg.min_non_match_px - 0.71).mean() < 0.002  # local draws keep their distance (uniform: 0.07%)
+    assert (
+        dist < cfg.min_non_match_px - 0.71
+    ).mean() < 0.002  # local draws keep their distance (uniform: 0.07%)
     assert nb.min() >= 0 and nb[:, 0].max() < 320 and nb[:, 1].max() < 240
     with pytest.raises(ValueError, match="sum to <= 1"):  # refused when the config is built
         DescriptorTrainConfig(masked_non_match_share=0.8, local_non_match_share=0.5)
@@ -111,8 +116,16 @@ def test_augmented_pairs_keep_their_correspondences():
 
     v, u = np.mgrid[0:240, 0:320]
     coded = np.stack([u // 2, v, np.zeros_like(u)], -1).astype(np.uint8)  # smooth, so interpolation keeps it
-    cfg = AugmentConfig(enabled=True, rotate_deg=20, scale=(0.8, 1.25), shift=0.1,
-                        brightness=0, contrast=0, saturation=0, hue=0)
+    cfg = AugmentConfig(
+        enabled=True,
+        rotate_deg=20,
+        scale=(0.8, 1.25),
+        shift=0.1,
+        brightness=0,
+        contrast=0,
+        saturation=0,
+        hue=0,
+    )
     rng = np.random.default_rng(1)
     M = random_similarity(rng, cfg, 320, 240)
     s = np.sqrt(np.linalg.det(M[:, :2]))
@@ -131,7 +144,9 @@ def test_augmented_pairs_keep_their_correspondences():
     assert np.abs(position(out_a, ma) - position(out_b, mb)).max() <= 4
     # and what they read is a pixel the pair was drawn at: the image moved with its pixels.
     assert np.linalg.norm(position(out_a, ma)[:, None] - pix[None], axis=-1).min(1).max() <= 3.5
-    np.testing.assert_allclose(warp_pixels([[160.0, 120.0]], np.hstack([np.eye(2), [[5.0], [-3.0]]])), [[165, 117]])
+    np.testing.assert_allclose(
+        warp_pixels([[160.0, 120.0]], np.hstack([np.eye(2), [[5.0], [-3.0]]])), [[165, 117]]
+    )
     with pytest.raises(ValueError, match="scale"):
         AugmentConfig(scale=(1.2, 0.9))
 
@@ -140,7 +155,10 @@ def test_a_stride_32_stage_grown_onto_trained_weights_starts_where_they_were():
     from lerobot_fold.perception.descriptor_network import DescriptorNet, DescriptorNetConfig
 
     torch.manual_seed(0)
-    small, grown = DescriptorNet(DescriptorNetConfig(top_layer=3)), DescriptorNet(DescriptorNetConfig(top_layer=4))
+    small, grown = (
+        DescriptorNet(DescriptorNetConfig(top_layer=3)),
+        DescriptorNet(DescriptorNetConfig(top_layer=4)),
+    )
     missing, unexpected = grown.load_state_dict(small.state_dict(), strict=False)
     assert not unexpected and all(k.startswith(("layer4.", "lateral.2.")) for k in missing)
     small.eval(), grown.eval()
@@ -196,7 +214,12 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     from lerobot_fold.perception import DenseDescriptor
 
     root = tmp_path / "views"
-    scenes = ["--scenes.seeds=[3]", "--scenes.states=[bare,flat]", "--scenes.frames=5", "--scenes.num_workers=1"]
+    scenes = [
+        "--scenes.seeds=[3]",
+        "--scenes.states=[bare,flat]",
+        "--scenes.frames=5",
+        "--scenes.num_workers=1",
+    ]
     run_command(["generate", f"--root={root}", *scenes])
     loaded = load_scenes(root)
     assert len(loaded) == 2 and all(len(s.rgb) >= 2 for s in loaded)
@@ -209,20 +232,36 @@ def test_generate_train_resume_and_load_through_the_cli(tmp_path):
     np.testing.assert_array_equal(twice[3].rgb, loaded[1].rgb)
     with pytest.raises(FileNotFoundError, match="nothing does not exist"):
         run_command(["merge", f"--sources=[{root},{tmp_path / 'nothing'}]", f"--root={tmp_path / 'm2'}"])
-    common = [f"--root={root}", "--train.log_every=1", "--train.checkpoint_every=2", "--train.matches=50",
-              "--train.non_matches_per_match=20", "--train.threads=1", "--train.augment.enabled=true"]
+    common = [
+        f"--root={root}",
+        "--train.log_every=1",
+        "--train.checkpoint_every=2",
+        "--train.matches=50",
+        "--train.non_matches_per_match=20",
+        "--train.threads=1",
+        "--train.augment.enabled=true",
+    ]
     run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'once'}"])
     run_command(["train", *common, "--train.steps=2", f"--output_dir={tmp_path / 'twice'}"])
     run_command(["train", *common, "--train.steps=4", f"--output_dir={tmp_path / 'twice'}", "--resume=true"])
-    a, b = load_file(tmp_path / "once" / "model.safetensors"), load_file(tmp_path / "twice" / "model.safetensors")
+    a, b = (
+        load_file(tmp_path / "once" / "model.safetensors"),
+        load_file(tmp_path / "twice" / "model.safetensors"),
+    )
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=1e-5, atol=1e-6)
     # the same 2 steps in bfloat16: the trainer honours --train.precision (weights differ by rounding only)
-    run_command(["train", *common, "--train.steps=2", "--train.precision=bf16", f"--output_dir={tmp_path / 'bf16'}"])
+    run_command(
+        ["train", *common, "--train.steps=2", "--train.precision=bf16", f"--output_dir={tmp_path / 'bf16'}"]
+    )
     fp32 = load_file(tmp_path / "twice" / "checkpoints" / "step_000002" / "model.safetensors")
     bf16 = load_file(tmp_path / "bf16" / "model.safetensors")
-    gap = max(float((fp32[k] - bf16[k]).abs().max()) for k in fp32 if "running_" not in k)  # BatchNorm statistics aside
-    assert 0 < gap < 2 * 2 * 2 * DescriptorTrainConfig().lr  # 2 runs x 2 Adam steps of about lr (up to ~2 lr) each
+    gap = max(
+        float((fp32[k] - bf16[k]).abs().max()) for k in fp32 if "running_" not in k
+    )  # BatchNorm statistics aside
+    assert (
+        0 < gap < 2 * 2 * 2 * DescriptorTrainConfig().lr
+    )  # 2 runs x 2 Adam steps of about lr (up to ~2 lr) each
     d = DenseDescriptor.from_pretrained(tmp_path / "once")
     assert d.compute(loaded[0].rgb[0]).shape == (240, 320, 8)
     assert (tmp_path / "once" / "logs").exists() and (tmp_path / "once" / "train_summary.json").exists()
@@ -237,8 +276,13 @@ def test_a_dataset_without_the_descriptor_features_is_named_in_the_error(tmp_pat
     from lerobot_fold.descriptor.dataset import load_scenes
 
     other = tmp_path / "other"
-    ds = LeRobotDataset.create("local/other", fps=10, root=other, use_videos=False,
-                               features={"observation.state": {"dtype": "float32", "shape": (6,), "names": None}})
+    ds = LeRobotDataset.create(
+        "local/other",
+        fps=10,
+        root=other,
+        use_videos=False,
+        features={"observation.state": {"dtype": "float32", "shape": (6,), "names": None}},
+    )
     ds.add_frame({"observation.state": np.zeros(6, np.float32), "task": "t"})
     ds.save_episode()
     ds.finalize()

@@ -43,8 +43,12 @@ def test_step_costs_are_zero_for_the_demonstration_itself_and_grow_with_a_shift(
     np.testing.assert_allclose(same["pure"], 0.0, atol=1e-12)
     from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph
 
-    shifted = SpatioTemporalGraph(tuple(GraphFrame(f.t, f.ee + [0.05, 0, 0], f.ee_quat, f.board, f.board_ids,
-                                                   f.cloth, f.flags) for f in graph.frames))
+    shifted = SpatioTemporalGraph(
+        tuple(
+            GraphFrame(f.t, f.ee + [0.05, 0, 0], f.ee_quat, f.board, f.board_ids, f.cloth, f.flags)
+            for f in graph.frames
+        )
+    )
     costs = step_costs(demo, shifted)
     n_flags = demo.flags.sum(axis=1)
     np.testing.assert_allclose(costs["refined"], 0.05 * n_flags, rtol=1e-9)
@@ -54,10 +58,12 @@ def test_step_costs_are_zero_for_the_demonstration_itself_and_grow_with_a_shift(
 def test_discrimination_reports_auc_and_separation():
     from lerobot_fold.evaluation.cost_curves import discrimination
 
-    runs = [{"correct": True, "refined": [1.0, 1.0], "pure": [2.0, 2.0]},
-            {"correct": True, "refined": [0.5, 0.5], "pure": [6.0, 0.0]},
-            {"correct": False, "refined": [3.0, 3.0], "pure": [3.0, 2.0]},
-            {"correct": False, "refined": [4.0, 4.0], "pure": [9.0, 9.0]}]
+    runs = [
+        {"correct": True, "refined": [1.0, 1.0], "pure": [2.0, 2.0]},
+        {"correct": True, "refined": [0.5, 0.5], "pure": [6.0, 0.0]},
+        {"correct": False, "refined": [3.0, 3.0], "pure": [3.0, 2.0]},
+        {"correct": False, "refined": [4.0, 4.0], "pure": [9.0, 9.0]},
+    ]
     out = discrimination(runs)
     assert out["auc"] == {"refined": 1.0, "pure": 0.75}
     assert out["separation"]["refined"] == pytest.approx(6.0 / 2.0)
@@ -85,8 +91,13 @@ def test_step_costs_add_the_tcn_loss_on_the_resampled_embeddings(synthetic_graph
 def test_discrimination_scores_only_the_methods_every_run_has():
     from lerobot_fold.evaluation.cost_curves import discrimination
 
-    runs = [{"correct": True, "refined": [1.0], "pure": [1.0], "tcn": [5.0]},
-            {"correct": False, "refined": [2.0], "pure": [2.0], "tcn": [1.0]}]
+    runs = [
+        {"correct": True, "refined": [1.0], "pure": [1.0], "tcn": [5.0]},
+        {"correct": False, "refined": [2.0], "pure": [2.0], "tcn": [1.0]},
+    ]
     out = discrimination(runs)
     assert out["auc"] == {"refined": 1.0, "pure": 1.0, "tcn": 0.0}
-    assert set(discrimination([{k: v for k, v in r.items() if k != "tcn"} for r in runs])["auc"]) == {"refined", "pure"}
+    assert set(discrimination([{k: v for k, v in r.items() if k != "tcn"} for r in runs])["auc"]) == {
+        "refined",
+        "pure",
+    }

@@ -15,14 +15,32 @@ BIN = Path(sys.executable).parent
 
 def test_table_counts_read_the_sub_processes_from_max_reward():
     # lerobot-eval 0.6's eval_info.json layout, two tasks' episodes
-    info = {"per_task": [{"task_group": "fold", "task_id": 0,
-                          "metrics": {"max_rewards": [0.0, 0.25, 1.0], "successes": [False, False, True]}},
-                         {"task_group": "fold", "task_id": 1,
-                          "metrics": {"max_rewards": [0.75, 1.0], "successes": [False, False]}}],
-            "overall": {}}
+    info = {
+        "per_task": [
+            {
+                "task_group": "fold",
+                "task_id": 0,
+                "metrics": {"max_rewards": [0.0, 0.25, 1.0], "successes": [False, False, True]},
+            },
+            {
+                "task_group": "fold",
+                "task_id": 1,
+                "metrics": {"max_rewards": [0.75, 1.0], "successes": [False, False]},
+            },
+        ],
+        "overall": {},
+    }
     counts = table_counts(info, first_seed=1000)
-    assert counts == {"episodes": 5, "approaching": 4, "lifting": 3, "rotating": 3, "pushing": 2, "success": 1,
-                      "sub_processes": [0, 1, 4, 3, 4], "seeds": [1000, 1001, 1002, 1003, 1004]}
+    assert counts == {
+        "episodes": 5,
+        "approaching": 4,
+        "lifting": 3,
+        "rotating": 3,
+        "pushing": 2,
+        "success": 1,
+        "sub_processes": [0, 1, 4, 3, 4],
+        "seeds": [1000, 1001, 1002, 1003, 1004],
+    }
     with pytest.raises(ValueError, match="per_task"):
         table_counts({"per_episode": []})
 
@@ -32,8 +50,12 @@ def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
     """The whole pipeline at its smallest: a demonstration recorded by lerobot-record, encoded, PILQR with
     the refined graph cost from its video (with the lead-out home), lerobot-eval of a policy that reads
     the robot's camera through stg_encoder, the report."""
-    res = subprocess.run([str(BIN / "lerobot-fold-demo"), f"--output_dir={tmp_path}", "--quick=true"],
-                         capture_output=True, text=True, timeout=1800)
+    res = subprocess.run(
+        [str(BIN / "lerobot-fold-demo"), f"--output_dir={tmp_path}", "--quick=true"],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert res.returncode == 0, (res.stdout[-2000:], res.stderr[-3000:])
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["rollouts_used"] == 3 and result["table"]["episodes"] == 1

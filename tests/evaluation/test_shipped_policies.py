@@ -25,9 +25,23 @@ FOLDS = _shipped("refined_stg")
 def _eval_one_episode(policy: Path, fold: str, seed: int, tmp_path: Path, *flags: str) -> dict:
     """The issue's `lerobot-eval` command for one episode of ``seed``: its metrics (successes, max_rewards)."""
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={policy}", "--env.type=fold", f"--env.task={fold}",
-                         *flags, "--eval.n_episodes=1", f"--seed={seed}", f"--output_dir={tmp_path / 'eval'}"],
-                        env=env, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    ev = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={policy}",
+            "--env.type=fold",
+            f"--env.task={fold}",
+            *flags,
+            "--eval.n_episodes=1",
+            f"--seed={seed}",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+        env=env,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert ev.returncode == 0, ev.stderr[-3000:]
     return json.loads((tmp_path / "eval" / "eval_info.json").read_text())["per_task"][0]["metrics"]
 
@@ -122,7 +136,9 @@ def test_no_policy_under_pretrained_learned_from_simulator_state():
     assert len(configs) >= 9
     for path in configs:
         cfg = json.loads(path.read_text())
-        assert "oracle" not in (cfg.get("cost"), cfg.get("graph_source")) and cfg.get("cost") != "oracle_video", path
+        assert (
+            "oracle" not in (cfg.get("cost"), cfg.get("graph_source")) and cfg.get("cost") != "oracle_video"
+        ), path
 
 
 TABLE_TRAINED = ROOT / "policies" / "pretrained" / "refined_stg_table"

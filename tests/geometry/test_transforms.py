@@ -65,8 +65,9 @@ def test_slerp_runs_at_constant_angular_speed_the_short_way():
     q0 = quat_from_matrix(np.eye(3))
     q1 = quat_from_matrix(axis_angle_matrix([0, 0, 1], 1.2))
     for s in (0.0, 0.25, 0.5, 1.0):
-        assert rotation_angle(np.eye(3),
-                              matrix_from_quat(slerp(q0, q1, s))) == pytest.approx(1.2 * s, abs=1e-9)
+        assert rotation_angle(np.eye(3), matrix_from_quat(slerp(q0, q1, s))) == pytest.approx(
+            1.2 * s, abs=1e-9
+        )
     # -q1 is the same rotation: still the 1.2 rad way, not the 2 pi - 1.2 one
     assert rotation_angle(np.eye(3), matrix_from_quat(slerp(q0, -q1, 0.5))) == pytest.approx(0.6, abs=1e-9)
 

@@ -20,9 +20,12 @@ def test_demo_graph_marks_what_the_marker_measured_and_fills_gaps_between_sighti
     g = synthetic_graph(AGES)
     # as a live source holds them: before the first sighting its pose, a gap the last sighting's
     held = [g.frames[3].ee if k < 3 else (g.frames[3].ee if k == 4 else f.ee) for k, f in enumerate(g.frames)]
-    g = SpatioTemporalGraph(tuple(GraphFrame(f.t, e, f.ee_quat, f.board, f.board_ids, f.cloth, f.flags,
-                                             f.ee_age)
-                                  for f, e in zip(g.frames, held, strict=True)))
+    g = SpatioTemporalGraph(
+        tuple(
+            GraphFrame(f.t, e, f.ee_quat, f.board, f.board_ids, f.cloth, f.flags, f.ee_age)
+            for f, e in zip(g.frames, held, strict=True)
+        )
+    )
     demo = DemoGraph.from_graph(g, "left_fold")
     np.testing.assert_array_equal(demo.measured, [False, False, False, True, True, True, True, False, False])
     np.testing.assert_allclose(demo.ee[4], [0.04, 0.1, 0.26])  # halfway between sightings 3 and 5
@@ -90,8 +93,10 @@ def test_the_cost_model_is_the_smoothed_cost_at_its_expansion_point(synthetic_gr
     x0, u = X.mean(0), rng.normal(size=(len(demo), 7)) * 0.01
     board = demo.board.copy()
     board[:, anchor_mask("left_fold")] = x0[:, sl["anchor_points"]].reshape(len(demo), 2, 3)
-    want = [loss.graph_loss(t, x0[t, sl["plate_position"]], board[t], x0[t, sl["plate_orientation"]], u[t])
-            for t in range(len(demo))]
+    want = [
+        loss.graph_loss(t, x0[t, sl["plate_position"]], board[t], x0[t, sl["plate_orientation"]], u[t])
+        for t in range(len(demo))
+    ]
     np.testing.assert_allclose(model.evaluate(x0[None], u[None])[0], want, rtol=1e-4, atol=1e-6)
 
 
@@ -128,14 +133,22 @@ def test_the_rollout_transform_pairs_the_cost_with_the_state_before_the_action(s
 
     rng = np.random.default_rng(3)
     ee, board, u = demo.ee[2] + 0.01, demo.board[2] + 0.002, rng.normal(size=7) * 0.01
-    before = TensorDict({**{k: torch.full((n,), 0.5) for k, n in STATE_SIZES.items()},
-                         "stg_ee": torch.tensor(ee), "stg_quat": torch.tensor(demo.quat[2]),
-                         "stg_board": torch.tensor(board.ravel()), "frame_index": torch.tensor([2]),
-                         "action": torch.tensor(u)}, batch_size=[])
+    before = TensorDict(
+        {
+            **{k: torch.full((n,), 0.5) for k, n in STATE_SIZES.items()},
+            "stg_ee": torch.tensor(ee),
+            "stg_quat": torch.tensor(demo.quat[2]),
+            "stg_board": torch.tensor(board.ravel()),
+            "frame_index": torch.tensor([2]),
+            "action": torch.tensor(u),
+        },
+        batch_size=[],
+    )
     after = step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
     want = loss.graph_loss(2, ee, board, demo.quat[2], u)
-    assert (float(after["reward"]) == pytest.approx(-want, rel=1e-6)
-            and float(after["stg_ee"].abs().sum()) == 0)
+    assert (
+        float(after["reward"]) == pytest.approx(-want, rel=1e-6) and float(after["stg_ee"].abs().sum()) == 0
+    )
     crashed = step(before, TensorDict({"reward": torch.tensor([float("nan")])}, batch_size=[]))
     assert torch.isnan(crashed["reward"]).all()
     for key in (*STATE_SIZES, "stg_ee", "stg_board"):  # the last graph repeated, as the env repeats its frame
@@ -157,7 +170,9 @@ def test_a_board_frame_controller_is_sent_in_the_base_frame_and_keeps_its_own_ac
     board = Pose([0.42, 0.03, 0.0], quat_from_matrix(axis_angle_matrix([0, 0, 1], -0.12)))
     plate = quat_from_matrix(axis_angle_matrix([1, 0, 0], 2.8))
     u = np.random.default_rng(2).normal(size=7) * 0.01
-    td = TensorDict({"action": torch.tensor(u), "agent_pos": torch.tensor(np.r_[np.zeros(9), plate])}, batch_size=[])
+    td = TensorDict(
+        {"action": torch.tensor(u), "agent_pos": torch.tensor(np.r_[np.zeros(9), plate])}, batch_size=[]
+    )
     graph = RobotGraphObservation("left_fold")
     transform = BoardFrameAction(graph)
     with pytest.raises(RuntimeError, match="before any reset"):
@@ -189,7 +204,9 @@ def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_th
         fold_imitation(demo, np.full(7, 0.003), action_frame="board")
 
 
-def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollouts_env(synthetic_graph, monkeypatch):
+def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollouts_env(
+    synthetic_graph, monkeypatch
+):
     from lerobot_fold.learn import imitation
 
     asked = []
@@ -238,7 +255,9 @@ def test_the_encoder_and_the_policy_config_carry_the_reference(synthetic_graph):
 
 
 def test_approach_anchors_keep_the_folded_panels_free_edge_until_it_moves(synthetic_graph):
-    demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")  # every corner drifts (1, 1, 1) mm a frame
+    demo = DemoGraph.from_graph(
+        synthetic_graph(AGES), "left_fold"
+    )  # every corner drifts (1, 1, 1) mm a frame
     assert demo.panel_motion_start(0.005) == 3  # sqrt(3) k mm > 5 mm from k = 3 on
     assert demo.panel_motion_start(1.0) == len(demo)  # never
     anchored = demo.with_approach_anchors(0.005)
@@ -258,16 +277,23 @@ def test_a_graph_training_run_writes_its_rollouts_with_the_robots_camera(synthet
     from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 
     demo = DemoGraph.from_graph(synthetic_graph(AGES), "left_fold")
-    task = make_graph_task(demo, "graph", GraphCostWeights(), np.full(7, 0.003), horizon=4, init="hold",
-                           seed=1)
-    trainer = PILQRTrainer(task, TrainerConfig(iterations=1, rollouts_per_iteration=2, num_envs=2, seed=1,
-                                               output_dir=tmp_path, logger="none"))
+    task = make_graph_task(
+        demo, "graph", GraphCostWeights(), np.full(7, 0.003), horizon=4, init="hold", seed=1
+    )
+    trainer = PILQRTrainer(
+        task,
+        TrainerConfig(
+            iterations=1, rollouts_per_iteration=2, num_envs=2, seed=1, output_dir=tmp_path, logger="none"
+        ),
+    )
     trainer.train(progress=False)
     ds = LeRobotDataset("local/rollouts", root=tmp_path / "rollouts", video_backend="pyav")
     assert ds.meta.total_episodes == trainer.rollouts_used == 2 and len(ds) == 2 * 4
     assert ds.meta.fps == 10 and ds.meta.robot_type == "ur5_sim"
     features = ds.meta.features
-    assert features["observation.state"]["shape"] == (13,) and features["observation.tvlg_state"]["shape"] == (21,)
+    assert features["observation.state"]["shape"] == (13,) and features["observation.tvlg_state"][
+        "shape"
+    ] == (21,)
     assert features["observation.images.workspace"]["dtype"] == "video"
     assert {f"next.phase.{p}" for p in ("approaching", "lifting", "rotating", "pushing")} <= set(features)
     frame = ds[5]
@@ -283,7 +309,9 @@ def test_a_gap_from_above_the_board_to_under_a_panel_descends_first_then_slides_
     above, under = np.array([0.36, 0.16, 0.05]), np.array([0.30, 0.16, -0.015])
     for k, p in ((0, above), (5, under), (6, under + [-0.02, 0, 0])):
         f = frames[k]
-        frames[k] = GraphFrame(f.t, p[None], f.ee_quat, f.board, f.board_ids, f.cloth, flags=f.flags, ee_age=f.ee_age)
+        frames[k] = GraphFrame(
+            f.t, p[None], f.ee_quat, f.board, f.board_ids, f.cloth, flags=f.flags, ee_age=f.ee_age
+        )
     demo = DemoGraph.from_graph(SpatioTemporalGraph(tuple(frames)), "right_fold")
     path = demo.ee[:6]
     # 6.5 cm down, then 6 cm across, in 5 equal steps of the 12.5 cm path: z first, x after
@@ -292,4 +320,6 @@ def test_a_gap_from_above_the_board_to_under_a_panel_descends_first_then_slides_
     assert (path[path[:, 2] > -0.015, 0] == 0.36).all()  # above the panel's underside: still outside its edge
     # a gap that stays above the board is the straight interpolation
     straight = DemoGraph.from_graph(synthetic_graph([0, 1, 2, 0]), "right_fold")
-    np.testing.assert_allclose(straight.ee[1], straight.ee[0] + (straight.ee[3] - straight.ee[0]) / 3, atol=1e-9)
+    np.testing.assert_allclose(
+        straight.ee[1], straight.ee[0] + (straight.ee[3] - straight.ee[0]) / 3, atol=1e-9
+    )

@@ -30,7 +30,11 @@ def _reference(T: int = 3) -> ExpertReference:
 
 def _state_at(ref: ExpertReference, t: int) -> np.ndarray:
     sl, x = state_slices(), np.zeros(FOLD_STATE_DIM)
-    x[sl["plate_position"]], x[sl["anchor_points"]], x[sl["plate_orientation"]] = ref.plate[t], ref.anchors[t], ref.quat[t]
+    x[sl["plate_position"]], x[sl["anchor_points"]], x[sl["plate_orientation"]] = (
+        ref.plate[t],
+        ref.anchors[t],
+        ref.quat[t],
+    )
     return x
 
 
@@ -61,10 +65,14 @@ def test_the_simulator_state_takes_the_hemisphere_of_the_perceived_state():
     graph[GRAPH_STATE["anchors"]] = [0.3, 0.0, 0.0, 0.0, 0.0, 0.0]
     sl = state_slices()
     x = simulator_state(np.arange(13, dtype=float), graph, quat_reference=(0.0, 0.0, 0.0, -1.0))
-    assert np.allclose(x[sl["plate_orientation"]], [-0.05, 0.0, 0.0, -0.99875])  # flipped into the reference's
+    assert np.allclose(
+        x[sl["plate_orientation"]], [-0.05, 0.0, 0.0, -0.99875]
+    )  # flipped into the reference's
     assert np.allclose(x[sl["anchor_distances"]], [0.5, 0.4])  # sqrt(0.3² + 0.4²), 0.4
-    assert np.allclose(simulator_state(np.zeros(13), graph, (1.0, 0, 0, 0))[sl["plate_orientation"]],
-                       graph[GRAPH_STATE["plate_quat"]])
+    assert np.allclose(
+        simulator_state(np.zeros(13), graph, (1.0, 0, 0, 0))[sl["plate_orientation"]],
+        graph[GRAPH_STATE["plate_quat"]],
+    )
     with pytest.raises(ValueError, match="environment_state"):
         simulator_state(np.zeros(13), graph[:7], (1.0, 0, 0, 0))
 
@@ -82,7 +90,9 @@ def _imitation(synthetic_graph, monkeypatch):
     """`fold_imitation` of a synthetic video (9 frames, the marker seen on frames 3-6, then lost), the robot
     starting above the board (no camera: its start is given)."""
     start = Pose(np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))
-    monkeypatch.setattr(imitation, "robot_start", lambda *a: (Pose(np.zeros(3), np.array([1.0, 0, 0, 0])), start))
+    monkeypatch.setattr(
+        imitation, "robot_start", lambda *a: (Pose(np.zeros(3), np.array([1.0, 0, 0, 0])), start)
+    )
     demo = DemoGraph.from_graph(synthetic_graph([3, 2, 1, 0, 1, 0, 0, 1, 2]), "left_fold")
     return demo, fold_imitation(demo, np.full(7, 0.003), init="video")
 
@@ -91,7 +101,7 @@ def test_the_reference_is_the_video_frames_world_and_the_lead_outs_return(synthe
     demo, setup = _imitation(synthetic_graph, monkeypatch)
     last = 6  # the last sighting
     assert setup.lead_out.sum() == setup.horizon - len(demo) + (len(demo) - 1 - last)  # the steps after it
-    assert not setup.lead_out[: last + 1].any() and setup.lead_out[last + 1:].all()
+    assert not setup.lead_out[: last + 1].any() and setup.lead_out[last + 1 :].all()
     truth = np.random.default_rng(1).normal(size=(len(demo), GRAPH_STATE_DIM))
     ref, mask = oracle_reference(setup, truth)
     frames, back = setup.video_frame, setup.lead_out
@@ -116,9 +126,15 @@ def test_the_rollout_reward_is_the_oracle_cost_of_the_simulators_state_before_th
     transform = StepCostReward(loss)
     graph = np.concatenate([ref.plate[2] + [0.02, 0.0, 0.0], ref.quat[2], ref.anchors[2]])
     u = np.full(7, 0.01)
-    before = TensorDict({"agent_pos": torch.zeros(13, dtype=torch.float64),
-                         "environment_state": torch.tensor(graph), "frame_index": torch.tensor([2]),
-                         "action": torch.tensor(u)}, batch_size=[])
+    before = TensorDict(
+        {
+            "agent_pos": torch.zeros(13, dtype=torch.float64),
+            "environment_state": torch.tensor(graph),
+            "frame_index": torch.tensor([2]),
+            "action": torch.tensor(u),
+        },
+        batch_size=[],
+    )
     after = transform._step(before, TensorDict({"reward": torch.zeros(1)}, batch_size=[]))
     want = W.relation * 0.02**2 + 0.5 * W.action * u @ u
     assert float(after["reward"]) == pytest.approx(-want, rel=1e-6) and loss.horizon == 4
@@ -130,8 +146,19 @@ def test_the_demonstrators_world_replays_frame_for_frame_and_another_seed_is_ref
     from lerobot_fold.recording import RecordingSpec, record_expert_dataset
 
     root = tmp_path / "demo"
-    record_expert_dataset(RecordingSpec(repo_id="local/demo", root=root, task="left_fold", embodiment="human",
-                                        episodes=1, seed0=4, image_width=64, image_height=48, depth=False))
+    record_expert_dataset(
+        RecordingSpec(
+            repo_id="local/demo",
+            root=root,
+            task="left_fold",
+            embodiment="human",
+            episodes=1,
+            seed0=4,
+            image_width=64,
+            image_height=48,
+            depth=False,
+        )
+    )
     truth = recorded_demonstration_truth("local/demo", root, 0, "left_fold", seed=4)
     plate = truth[:, GRAPH_STATE["plate_position"]]
     assert truth.shape[1] == GRAPH_STATE_DIM and len(truth) > 40

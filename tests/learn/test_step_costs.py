@@ -17,29 +17,44 @@ from lerobot_fold.stg.state import FOLD_STATE_DIM, STATE_KEYS, state_slices
 def _reference(T: int) -> ExpertReference:
     rng = np.random.default_rng(0)
     quat = rng.normal(size=(T, 4))
-    return ExpertReference(rng.normal(size=(T, 3)) * 0.1, quat / np.linalg.norm(quat, axis=1, keepdims=True),
-                           rng.normal(size=(T, 6)) * 0.1, np.zeros((T, 7)))
+    return ExpertReference(
+        rng.normal(size=(T, 3)) * 0.1,
+        quat / np.linalg.norm(quat, axis=1, keepdims=True),
+        rng.normal(size=(T, 6)) * 0.1,
+        np.zeros((T, 7)),
+    )
 
 
 def test_every_cost_is_a_step_cost_with_a_model_over_its_horizon(synthetic_graph):
     demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
     quadratic = oracle_cost_model(_reference(5), OracleCostWeights())
-    costs = [GraphCost(demo, GraphCostWeights()), TcnCost(np.zeros((5, 8)), "left_fold", TcnCostWeights()),
-             OracleVideoCost(quadratic, "left_fold"), StateQuadraticCost(quadratic, STATE_KEYS)]
+    costs = [
+        GraphCost(demo, GraphCostWeights()),
+        TcnCost(np.zeros((5, 8)), "left_fold", TcnCostWeights()),
+        OracleVideoCost(quadratic, "left_fold"),
+        StateQuadraticCost(quadratic, STATE_KEYS),
+    ]
     rng = np.random.default_rng(1)
     X, U = rng.normal(size=(4, 5, FOLD_STATE_DIM)) * 0.01, rng.normal(size=(4, 5, 7)) * 0.01
     for cost in costs:
         assert isinstance(cost, StepCost), type(cost).__name__
         model = cost.model(X, U, rng.normal(size=(4, 5)))
         assert isinstance(model, QuadraticCost) and model.T == cost.horizon == 5, type(cost).__name__
-    assert not isinstance(quadratic, StepCost)  # a bare quadratic names no observation: it is not a task's cost
+    assert not isinstance(
+        quadratic, StepCost
+    )  # a bare quadratic names no observation: it is not a task's cost
 
 
 def test_a_graph_costs_loss_of_an_observation_is_its_loss_of_the_graph(synthetic_graph):
     demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "left_fold")
     cost = GraphCost(demo, GraphCostWeights(graph=10.0, action=1.0, rotation=2.0))
     rng = np.random.default_rng(2)
-    ee, board, quat, u = demo.ee[3] + 0.01, demo.board[3] + 0.003, demo.quat[3] + 0.1, rng.normal(size=7) * 0.01
+    ee, board, quat, u = (
+        demo.ee[3] + 0.01,
+        demo.board[3] + 0.003,
+        demo.quat[3] + 0.1,
+        rng.normal(size=7) * 0.01,
+    )
     observation = {"stg_ee": ee, "stg_board": board.ravel(), "stg_quat": quat}
     assert set(observation) == set(cost.observation_keys)
     want = cost.graph_loss(3, ee, board, quat, u)

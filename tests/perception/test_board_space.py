@@ -36,14 +36,18 @@ def test_flat_board_heights():
     s = space()
     middle = np.array([0.0, 0.16, 0.0])
     up = np.array([0.0, 0.0, 1.0])
-    pts = np.array([middle + 0.008 * up,  # cloth on the middle
-                    middle,  # bare middle
-                    middle + 0.2 * up,  # the arm above it
-                    [0.0, 0.16, -0.03],  # the table seen through nothing (below the top)
-                    [-0.25, 0.16, 0.008],  # cloth on the left panel
-                    [-0.12 - 0.18 - 0.03, 0.16, 0.008],  # beyond the left panel's free edge + margin
-                    [0.0, -0.1, 0.008],  # on the bottom panel
-                    [0.0, GEOM.middle_depth + 0.01, 0.008]])  # hanging over the back edge (margin)
+    pts = np.array(
+        [
+            middle + 0.008 * up,  # cloth on the middle
+            middle,  # bare middle
+            middle + 0.2 * up,  # the arm above it
+            [0.0, 0.16, -0.03],  # the table seen through nothing (below the top)
+            [-0.25, 0.16, 0.008],  # cloth on the left panel
+            [-0.12 - 0.18 - 0.03, 0.16, 0.008],  # beyond the left panel's free edge + margin
+            [0.0, -0.1, 0.008],  # on the bottom panel
+            [0.0, GEOM.middle_depth + 0.01, 0.008],
+        ]
+    )  # hanging over the back edge (margin)
     np.testing.assert_array_equal(s.on_board(pts), [True, False, False, False, True, False, True, True])
 
 
@@ -52,8 +56,12 @@ def test_a_folded_panel_carries_its_space_and_hides_what_is_under_it():
     folded = dict(FLAT, left=np.pi - 0.1)
     s = space(folded)
     on_panel = h.point + h.rotation(folded["left"]) @ (0.09 * h.outward + np.array([0, 0, 0.008]))
-    back = h.point + h.rotation(folded["left"]) @ (0.09 * h.outward + np.array([0, 0, -0.02]))  # the tool on its back
-    flat_spot = np.array([-0.25, 0.16, 0.008])  # where the flat left panel's cloth was: now the bare table side
+    back = h.point + h.rotation(folded["left"]) @ (
+        0.09 * h.outward + np.array([0, 0, -0.02])
+    )  # the tool on its back
+    flat_spot = np.array(
+        [-0.25, 0.16, 0.008]
+    )  # where the flat left panel's cloth was: now the bare table side
     right_of_fold = np.array([0.11, 0.16, 0.008])  # cloth on the middle beyond the folded panel's reach
     got = s.on_board(np.array([on_panel, back, flat_spot, right_of_fold]))
     np.testing.assert_array_equal(got, [True, False, False, True])

@@ -51,12 +51,20 @@ def views():
 def _setup(demo, robot, descriptor):
     demo_rgb, demo_depth = descriptor.add(demo, "demonstrator")
     rgb, depth = descriptor.add(robot, "workspace")
-    demo_board = BoardVertexTracker(demo.intrinsics(), demo.extrinsics("demonstrator"), demo.board).initialize(
-        demo_rgb, demo_depth).board_pose
+    demo_board = (
+        BoardVertexTracker(demo.intrinsics(), demo.extrinsics("demonstrator"), demo.board)
+        .initialize(demo_rgb, demo_depth)
+        .board_pose
+    )
     wrong_prior = BoardTrackerConfig(prior_yaw=np.pi)
     K, T = robot.intrinsics(), robot.extrinsics("workspace")
     reference = View(demo_rgb, demo.intrinsics(), demo.extrinsics("demonstrator"))
-    return reference, demo_board, View(rgb, K, T, depth), lambda: BoardVertexTracker(K, T, robot.board, wrong_prior)
+    return (
+        reference,
+        demo_board,
+        View(rgb, K, T, depth),
+        lambda: BoardVertexTracker(K, T, robot.board, wrong_prior),
+    )
 
 
 def test_votes_turn_a_back_to_front_outline_round(views):
@@ -98,5 +106,7 @@ def test_shipped_descriptor_carries_the_board_across_workspaces():
         demo.close()
         robot.close()
     assert "transfer_error" not in result, result.get("transfer_error")
-    assert np.median(result["transferred_m"]) < 0.01 and max(result["transferred_m"]) < 0.02, result["transferred_m"]
+    assert np.median(result["transferred_m"]) < 0.01 and max(result["transferred_m"]) < 0.02, result[
+        "transferred_m"
+    ]
     assert np.median(result["descriptor_only_m"]) > 0.05  # single matches alone do not place corners

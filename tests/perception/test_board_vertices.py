@@ -54,7 +54,7 @@ def test_vertices_tracked_through_a_fold_within_10mm(embodiment, camera):
     assert max(angles) > 2.5  # the panel really turned over
     assert np.median(errors) <= 0.010, np.median(errors, axis=1)
     # The folded panel's free edge (the anchor edge) is followed through the whole sweep.
-    right_free = errors[:, 4 * PANELS.index("right") + 2: 4 * PANELS.index("right") + 4]
+    right_free = errors[:, 4 * PANELS.index("right") + 2 : 4 * PANELS.index("right") + 4]
     assert np.median(right_free) <= 0.010 and np.percentile(right_free, 90) <= 0.03
     world.close()
 
@@ -71,6 +71,7 @@ def test_hidden_upper_middle_corners_follow_the_garment_normal():
     # A section tilted by 10° about the front edge: the upper corners turn with the garment's normal.
     axis = (front[1] - front[0]) / np.linalg.norm(front[1] - front[0])
     from lerobot_fold.geometry.transforms import axis_angle_matrix
+
     R = axis_angle_matrix(axis, np.deg2rad(10))
     upper = tracker.infer_upper_middle(front, R @ up)
     rise = (upper - front) @ up

@@ -33,7 +33,9 @@ def test_normal_and_vertices_of_a_tilted_rectangle():
     for c in corners_px:
         i = np.argmin(np.linalg.norm(g.vertices_px - c, axis=1))
         assert np.linalg.norm(g.vertices_px[i] - c) <= 1.0
-        truth = backproject_pixels(g.vertices_px[i], depth[int(g.vertices_px[i][1]), int(g.vertices_px[i][0])], K, T)
+        truth = backproject_pixels(
+            g.vertices_px[i], depth[int(g.vertices_px[i][1]), int(g.vertices_px[i][0])], K, T
+        )
         assert np.linalg.norm(g.vertices_world[i] - truth[0]) < 0.01
     assert g.planarity_rms_m < 1e-6
 

@@ -45,12 +45,14 @@ def test_saliency_of_a_constant_image_is_zero_and_bad_input_is_refused():
         spectral_residual_saliency(np.zeros((0, 0, 3), np.uint8))
 
 
-@pytest.mark.parametrize("config,tol", [(FlowConfig("dis", "medium"), 0.3), (FlowConfig("dis", "fast"), 0.5),
-                                        (FlowConfig("farneback"), 0.5)])
+@pytest.mark.parametrize(
+    "config,tol",
+    [(FlowConfig("dis", "medium"), 0.3), (FlowConfig("dis", "fast"), 0.5), (FlowConfig("farneback"), 0.5)],
+)
 def test_flow_of_a_known_translation(config, tol):
     big = texture(300, 400, seed=1)
     dx, dy = 3, 2
-    prev, curr = big[20:260, 20:340], big[20 - dy:260 - dy, 20 - dx:340 - dx]  # content moves by (+3, +2)
+    prev, curr = big[20:260, 20:340], big[20 - dy : 260 - dy, 20 - dx : 340 - dx]  # content moves by (+3, +2)
     flow = compute_flow(prev, curr, config)
     assert flow.shape == (240, 320, 2) and flow.dtype == np.float32
     epe = np.linalg.norm(flow[30:-30, 30:-30] - [dx, dy], axis=-1)
@@ -72,10 +74,10 @@ def moving_square_pair(shift=(4, 3)):
     fg = texture(80, 80, seed=3, scale=6)
     prev, curr = bg.copy(), bg.copy()
     x0, y0 = 140, 90
-    prev[y0:y0 + 80, x0:x0 + 80] = fg
-    curr[y0 + shift[1]:y0 + shift[1] + 80, x0 + shift[0]:x0 + shift[0] + 80] = fg
+    prev[y0 : y0 + 80, x0 : x0 + 80] = fg
+    curr[y0 + shift[1] : y0 + shift[1] + 80, x0 + shift[0] : x0 + shift[0] + 80] = fg
     truth = np.zeros((h, w), bool)
-    truth[y0 + shift[1]:y0 + shift[1] + 80, x0 + shift[0]:x0 + shift[0] + 80] = True
+    truth[y0 + shift[1] : y0 + shift[1] + 80, x0 + shift[0] : x0 + shift[0] + 80] = True
     return prev, curr, truth
 
 

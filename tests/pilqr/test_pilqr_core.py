@@ -97,11 +97,19 @@ def test_zero_cost_model_returns_old_controller():
 def test_kl_formula_matches_monte_carlo():
     rng = np.random.default_rng(1)
     T, dX, dU = 3, 2, 2
-    old = TVLG(rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), np.tile(np.diag([0.5, 0.8]), (T, 1, 1)))
-    new = TVLG(rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), np.tile(np.diag([0.3, 0.6]), (T, 1, 1)))
-    dyn = LinearGaussianDynamics(np.tile(np.concatenate([np.eye(2), 0.1 * np.eye(2)], 1), (T, 1, 1)),
-                                 np.zeros((T, 2)), np.tile(0.01 * np.eye(2), (T, 1, 1)), np.array([0.5, -0.3]),
-                                 0.2 * np.eye(2))
+    old = TVLG(
+        rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), np.tile(np.diag([0.5, 0.8]), (T, 1, 1))
+    )
+    new = TVLG(
+        rng.normal(size=(T, dU, dX)), rng.normal(size=(T, dU)), np.tile(np.diag([0.3, 0.6]), (T, 1, 1))
+    )
+    dyn = LinearGaussianDynamics(
+        np.tile(np.concatenate([np.eye(2), 0.1 * np.eye(2)], 1), (T, 1, 1)),
+        np.zeros((T, 2)),
+        np.tile(0.01 * np.eye(2), (T, 1, 1)),
+        np.array([0.5, -0.3]),
+        0.2 * np.eye(2),
+    )
     mu, sigma = forward_pass(new, dyn)
     kl = kl_per_step(new, old, mu, sigma)
     # Monte Carlo: E_x[KL of two Gaussians in u] with x ~ the state marginal at step 0.
@@ -110,7 +118,10 @@ def test_kl_formula_matches_monte_carlo():
 
     def logp(p, x, u):
         d = u - (x @ p.K[0].T + p.k[0])
-        return -0.5 * np.einsum("ni,ij,nj->n", d, p.inv_cov[0], d) - 0.5 * np.linalg.slogdet(2 * np.pi * p.cov[0])[1]
+        return (
+            -0.5 * np.einsum("ni,ij,nj->n", d, p.inv_cov[0], d)
+            - 0.5 * np.linalg.slogdet(2 * np.pi * p.cov[0])[1]
+        )
 
     mc = np.mean(logp(new, xs, us) - logp(old, xs, us))
     assert kl[0] == pytest.approx(mc, rel=0.02)
@@ -223,7 +234,9 @@ def test_cost_regression_recovers_a_quadratic():
     costs = 0.5 * (2 * (X[..., 0] - 1) ** 2 + 0.5 * X[..., 1] ** 2 + 0.2 * U[..., 0] ** 2) + 3.0
     model = fit_quadratic_cost(X, U, costs, pool=0)
     np.testing.assert_allclose(model.evaluate(X, U), costs, atol=1e-6)
-    np.testing.assert_allclose(np.diagonal(model.C, axis1=1, axis2=2), np.tile([2, 0.5, 0.2], (6, 1)), atol=1e-6)
+    np.testing.assert_allclose(
+        np.diagonal(model.C, axis1=1, axis2=2), np.tile([2, 0.5, 0.2], (6, 1)), atol=1e-6
+    )
 
 
 def test_tracking_cost_is_zero_on_reference():

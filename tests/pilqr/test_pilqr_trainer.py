@@ -13,14 +13,26 @@ PARAMS = PointContactParams(horizon=25)
 
 
 def toy_task(make_env=None) -> TrainingTask:
-    return TrainingTask("point_contact", make_env or (lambda: PointContactEnv(PARAMS)), ("position", "velocity"),
-                        PARAMS.horizon, PointContactCost(PARAMS),
-                        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0))
+    return TrainingTask(
+        "point_contact",
+        make_env or (lambda: PointContactEnv(PARAMS)),
+        ("position", "velocity"),
+        PARAMS.horizon,
+        PointContactCost(PARAMS),
+        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
+    )
 
 
 def config(tmp_path, name, iterations, **kw) -> TrainerConfig:
-    return TrainerConfig(iterations=iterations, rollouts_per_iteration=12, num_envs=12, seed=3,
-                         output_dir=tmp_path / name, pilqr=PILQRConfig(damping=10.0, pi2_kl_step=1.0), **kw)
+    return TrainerConfig(
+        iterations=iterations,
+        rollouts_per_iteration=12,
+        num_envs=12,
+        seed=3,
+        output_dir=tmp_path / name,
+        pilqr=PILQRConfig(damping=10.0, pi2_kl_step=1.0),
+        **kw,
+    )
 
 
 def test_pilqr_lowers_the_true_cost(tmp_path):
@@ -119,13 +131,21 @@ def test_all_rollouts_crashing_is_a_clear_error(tmp_path):
 def test_a_pi2_step_that_would_collapse_the_weights_is_refused_up_front(tmp_path):
     with pytest.raises(ValueError, match="rollouts_per_iteration"):
         TrainerConfig(rollouts_per_iteration=2, pilqr=PILQRConfig(pi2_kl_step=1.0), output_dir=tmp_path)
-    TrainerConfig(rollouts_per_iteration=2, pilqr=PILQRConfig(mode="lqr_flm", pi2_kl_step=1.0), output_dir=tmp_path)
+    TrainerConfig(
+        rollouts_per_iteration=2, pilqr=PILQRConfig(mode="lqr_flm", pi2_kl_step=1.0), output_dir=tmp_path
+    )
 
 
 def test_resume_refuses_a_checkpoint_of_another_shape(tmp_path):
     PILQRTrainer(toy_task(), config(tmp_path, "shape", 1)).train(progress=False)
-    other = TrainingTask("other", lambda: PointContactEnv(PARAMS), ("position", "velocity"), 10,
-                         PointContactCost(PARAMS), lambda: TVLG.initial(10, 4, 2, std=1.0))
+    other = TrainingTask(
+        "other",
+        lambda: PointContactEnv(PARAMS),
+        ("position", "velocity"),
+        10,
+        PointContactCost(PARAMS),
+        lambda: TVLG.initial(10, 4, 2, std=1.0),
+    )
     with pytest.raises(ValueError, match="another output_dir"):
         PILQRTrainer(other, config(tmp_path, "shape", 2, resume=True))
 
@@ -177,8 +197,11 @@ def test_each_env_sampling_its_rollouts_gives_what_stepping_the_batch_together_g
             seed = round_seed(40, r, 3)
             env.set_seed(seed)
             with torch.no_grad():
-                rounds.append(env.rollout(PARAMS.horizon, tvlg_module(TVLGActor(policy, seed=seed)),
-                                          break_when_any_done=False))
+                rounds.append(
+                    env.rollout(
+                        PARAMS.horizon, tvlg_module(TVLGActor(policy, seed=seed)), break_when_any_done=False
+                    )
+                )
     finally:
         env.close()
     td = torch.cat(rounds, 0)[:5]

@@ -18,14 +18,28 @@ N = 8
 
 
 def toy_task() -> TrainingTask:
-    return TrainingTask("point_contact", lambda: PointContactEnv(PARAMS), ("position", "velocity"), PARAMS.horizon,
-                        PointContactCost(PARAMS), lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
-                        state_names=("x", "y", "vx", "vy"), action_names=("fx", "fy"))
+    return TrainingTask(
+        "point_contact",
+        lambda: PointContactEnv(PARAMS),
+        ("position", "velocity"),
+        PARAMS.horizon,
+        PointContactCost(PARAMS),
+        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
+        state_names=("x", "y", "vx", "vy"),
+        action_names=("fx", "fy"),
+    )
 
 
 def config(out, iterations, **kw) -> TrainerConfig:
-    return TrainerConfig(iterations=iterations, rollouts_per_iteration=N, num_envs=N, seed=5, output_dir=out,
-                         pilqr=PILQRConfig(damping=10.0, pi2_kl_step=1.0), **kw)
+    return TrainerConfig(
+        iterations=iterations,
+        rollouts_per_iteration=N,
+        num_envs=N,
+        seed=5,
+        output_dir=out,
+        pilqr=PILQRConfig(damping=10.0, pi2_kl_step=1.0),
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -59,18 +73,26 @@ def test_one_iterations_update_refit_from_the_stored_rollouts_gives_the_checkpoi
     refit = PILQRTrainer(task, config(out, 3))
     refit.load_checkpoint(1)  # the learner before iteration 1's update
     stored = read_rollouts(out / "rollouts", 1)
-    refit.learner.update(stored.X, stored.U, stored.noise, stored.costs, task.cost.model(stored.X, stored.U,
-                                                                                          stored.costs))
+    refit.learner.update(
+        stored.X, stored.U, stored.noise, stored.costs, task.cost.model(stored.X, stored.U, stored.costs)
+    )
     saved = PILQRTrainer(task, config(out, 3))
     saved.load_checkpoint(2)
     for name in ("K", "k", "cov"):
-        np.testing.assert_allclose(getattr(refit.learner.policy, name), getattr(saved.learner.policy, name),
-                                   rtol=1e-9, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(
+            getattr(refit.learner.policy, name),
+            getattr(saved.learner.policy, name),
+            rtol=1e-9,
+            atol=1e-12,
+            err_msg=name,
+        )
     # and a wrong iteration's rollouts do not give it
     other = read_rollouts(out / "rollouts", 0)
     wrong = PILQRTrainer(task, config(out, 3))
     wrong.load_checkpoint(1)
-    wrong.learner.update(other.X, other.U, other.noise, other.costs, task.cost.model(other.X, other.U, other.costs))
+    wrong.learner.update(
+        other.X, other.U, other.noise, other.costs, task.cost.model(other.X, other.U, other.costs)
+    )
     assert not np.allclose(wrong.learner.policy.k, saved.learner.policy.k)
 
 
@@ -100,13 +122,16 @@ def test_a_resume_whose_rollouts_are_missing_is_refused(run, tmp_path):
 
 def test_the_rollouts_load_with_lerobot_in_a_fresh_process(run):
     out, trainer = run
-    code = ("import sys; from lerobot.datasets import LeRobotDataset; "
-            "ds = LeRobotDataset('local/rollouts', root=sys.argv[1]); "
-            "f = ds[len(ds) - 1]; "
-            "print(ds.meta.total_episodes, len(ds), int(f['pilqr.iteration']), int(f['pilqr.rollout']), "
-            "bool(f['next.done']))")
-    result = subprocess.run([sys.executable, "-c", code, str(out / "rollouts")], capture_output=True, text=True,
-                            timeout=300)
+    code = (
+        "import sys; from lerobot.datasets import LeRobotDataset; "
+        "ds = LeRobotDataset('local/rollouts', root=sys.argv[1]); "
+        "f = ds[len(ds) - 1]; "
+        "print(ds.meta.total_episodes, len(ds), int(f['pilqr.iteration']), int(f['pilqr.rollout']), "
+        "bool(f['next.done']))"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(out / "rollouts")], capture_output=True, text=True, timeout=300
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     episodes, frames, iteration, rollout, done = result.stdout.split()[-5:]
     assert int(episodes) == trainer.rollouts_used and int(frames) == trainer.rollouts_used * PARAMS.horizon
@@ -130,8 +155,14 @@ def test_the_streamed_videos_hold_every_frame_of_every_rollout(tmp_path):
     for i in range(n):
         for t in range(T):  # a bright bar sweeping across: each frame tells its index
             frames[i, t, :, t + i : t + i + 8] = 255
-    columns = rollout_columns(np.zeros((n, T, 4)), np.zeros((n, T, 2)), np.zeros((n, T, 2)), np.zeros((n, T)),
-                              None, {"observation.images.cam": frames})
+    columns = rollout_columns(
+        np.zeros((n, T, 4)),
+        np.zeros((n, T, 2)),
+        np.zeros((n, T, 2)),
+        np.zeros((n, T)),
+        None,
+        {"observation.images.cam": frames},
+    )
     record = RolloutRecord(fps=10.0, task="sweep", videos={"observation.images.cam": "pixels"})
     RolloutDatasetWriter(tmp_path / "rollouts", record, RolloutsConfig()).write(0, columns)
     ds = LeRobotDataset("local/rollouts", root=tmp_path / "rollouts", video_backend="pyav")

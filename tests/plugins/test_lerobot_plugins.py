@@ -30,35 +30,72 @@ def test_plugins_are_discovered_by_lerobot():
         "print(sorted(EnvConfig.get_known_choices()), sorted(PreTrainedConfig.get_known_choices()),"
         " sorted(RobotConfig.get_known_choices()), sorted(TeleoperatorConfig.get_known_choices()))\n"
     )
-    for name in ("'fold'", "'fold_replay'", "'stg_pilqr'", "'ur5'", "'ur5_sim'", "'fold_demonstrator'", "'fold_expert'"):
+    for name in (
+        "'fold'",
+        "'fold_replay'",
+        "'stg_pilqr'",
+        "'ur5'",
+        "'ur5_sim'",
+        "'fold_demonstrator'",
+        "'fold_expert'",
+    ):
         assert name in out, name
 
 
 def test_wrong_env_values_name_the_field():
     from lerobot_env_fold import FoldEnvConfig
 
-    for kwargs, field in ((dict(task="diagonal_fold"), "--env.task"), (dict(garment="sock"), "--env.garment"),
-                          (dict(camera="ceiling"), "--env.camera"), (dict(fps=30), "--env.fps"),
-                          (dict(graph_state="pixels"), "--env.graph_state")):
+    for kwargs, field in (
+        (dict(task="diagonal_fold"), "--env.task"),
+        (dict(garment="sock"), "--env.garment"),
+        (dict(camera="ceiling"), "--env.camera"),
+        (dict(fps=30), "--env.fps"),
+        (dict(graph_state="pixels"), "--env.graph_state"),
+    ):
         with pytest.raises(ValueError, match=field):
             FoldEnvConfig(**kwargs)
 
 
 def test_lerobot_eval_rejects_an_unknown_task_by_name(tmp_path):
-    out = subprocess.run([str(BIN / "lerobot-eval"), "--env.type=fold", "--env.task=diagonal_fold",
-                          "--policy.type=fold_replay", f"--output_dir={tmp_path / 'x'}"],
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            "--env.type=fold",
+            "--env.task=diagonal_fold",
+            "--policy.type=fold_replay",
+            f"--output_dir={tmp_path / 'x'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode != 0
-    assert "--env.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold" in out.stderr + out.stdout
+    assert (
+        "--env.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold" in out.stderr + out.stdout
+    )
 
 
 def test_lerobot_record_rejects_an_unknown_task_by_name(tmp_path):
-    out = subprocess.run([str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--robot.task=diagonal_fold",
-                          "--teleop.type=fold_expert", "--dataset.repo_id=local/x", f"--dataset.root={tmp_path / 'x'}",
-                          "--dataset.single_task=x", "--dataset.push_to_hub=false"],
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            str(BIN / "lerobot-record"),
+            "--robot.type=ur5_sim",
+            "--robot.task=diagonal_fold",
+            "--teleop.type=fold_expert",
+            "--dataset.repo_id=local/x",
+            f"--dataset.root={tmp_path / 'x'}",
+            "--dataset.single_task=x",
+            "--dataset.push_to_hub=false",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode != 0
-    assert "--robot.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold" in out.stderr + out.stdout
+    assert (
+        "--robot.task='diagonal_fold' is not one of left_fold, right_fold, mid_fold"
+        in out.stderr + out.stdout
+    )
 
 
 def test_mean_action_per_step_averages_over_episodes_reaching_it():
@@ -88,8 +125,13 @@ def test_replay_policy_sends_its_actions_then_holds():
     assert torch.equal(policy.select_action(batch)[0], actions[0])
 
 
-RECORD = ["--dataset.push_to_hub=false", "--dataset.fps=10", "--dataset.episode_time_s=40",
-          "--dataset.reset_time_s=0", "--play_sounds=false"]
+RECORD = [
+    "--dataset.push_to_hub=false",
+    "--dataset.fps=10",
+    "--dataset.episode_time_s=40",
+    "--dataset.reset_time_s=0",
+    "--play_sounds=false",
+]
 
 
 def _default_sigint() -> None:
@@ -100,9 +142,17 @@ def _default_sigint() -> None:
 
 
 def _lerobot_record(root, episodes, log=subprocess.PIPE, extra=()):
-    cmd = [str(BIN / "lerobot-record"), "--robot.type=ur5_sim", "--teleop.type=fold_expert",
-           "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", "--dataset.single_task=left fold",
-           f"--dataset.num_episodes={episodes}", *RECORD, *extra]
+    cmd = [
+        str(BIN / "lerobot-record"),
+        "--robot.type=ur5_sim",
+        "--teleop.type=fold_expert",
+        "--dataset.repo_id=local/fold_exec",
+        f"--dataset.root={root}",
+        "--dataset.single_task=left fold",
+        f"--dataset.num_episodes={episodes}",
+        *RECORD,
+        *extra,
+    ]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=log, text=True, preexec_fn=_default_sigint)
 
 
@@ -137,17 +187,51 @@ def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_p
         " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape),"
         " float(f['observation.images.workspace'].std()) > 0.05)\n"
     )
-    assert out.split() == ["4", "(7,)", "(3,", "240,", "320)", "(1,", "240,", "320)", "True", "(13,)", "230.5",
-                           "(7,)", "True"]
+    assert out.split() == [
+        "4",
+        "(7,)",
+        "(3,",
+        "240,",
+        "320)",
+        "(1,",
+        "240,",
+        "320)",
+        "True",
+        "(13,)",
+        "230.5",
+        "(7,)",
+        "True",
+    ]
     policy_dir = tmp_path / "replay"
-    subprocess.run([str(BIN / "lerobot-fold-replay"), "--dataset.repo_id=local/fold_exec",
-                    f"--dataset.root={root}", f"--output_dir={policy_dir}"], check=True, timeout=300)
+    subprocess.run(
+        [
+            str(BIN / "lerobot-fold-replay"),
+            "--dataset.repo_id=local/fold_exec",
+            f"--dataset.root={root}",
+            f"--output_dir={policy_dir}",
+        ],
+        check=True,
+        timeout=300,
+    )
     assert (policy_dir / "config.json").exists() and (policy_dir / "model.safetensors").exists()
     eval_dir = tmp_path / "eval"
-    res = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={policy_dir}", "--env.type=fold",
-                          "--env.task=left_fold", "--env.randomize=false", "--eval.n_episodes=4",
-                          "--eval.batch_size=2", "--seed=0", "--policy.device=cpu", f"--output_dir={eval_dir}"],
-                         capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={policy_dir}",
+            "--env.type=fold",
+            "--env.task=left_fold",
+            "--env.randomize=false",
+            "--eval.n_episodes=4",
+            "--eval.batch_size=2",
+            "--seed=0",
+            "--policy.device=cpu",
+            f"--output_dir={eval_dir}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     info = json.loads((eval_dir / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 4 and info["overall"]["pc_success"] >= 75.0
@@ -155,10 +239,23 @@ def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_p
 
 
 def _lerobot_train(config: str, root: Path, out: Path, steps: int) -> None:
-    res = subprocess.run([str(BIN / "lerobot-train"), f"--config_path={REPO / 'configs' / 'train' / config}",
-                          "--dataset.repo_id=local/fold_exec", f"--dataset.root={root}", f"--output_dir={out}",
-                          f"--steps={steps}", f"--save_freq={steps}", "--batch_size=2", "--num_workers=0",
-                          "--policy.device=cpu"], capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            str(BIN / "lerobot-train"),
+            f"--config_path={REPO / 'configs' / 'train' / config}",
+            "--dataset.repo_id=local/fold_exec",
+            f"--dataset.root={root}",
+            f"--output_dir={out}",
+            f"--steps={steps}",
+            f"--save_freq={steps}",
+            "--batch_size=2",
+            "--num_workers=0",
+            "--policy.device=cpu",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
 
 
@@ -170,14 +267,29 @@ def test_lerobot_train_act_and_diffusion_on_a_recording_with_depth_then_eval(rec
     _lerobot_train("act_left_fold.json", recorded_executions, tmp_path / "act", 2)
     _lerobot_train("diffusion_left_fold.json", recorded_executions, tmp_path / "diffusion", 1)
     for name in ("act", "diffusion"):
-        config = json.loads((tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
+        config = json.loads(
+            (tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text()
+        )
         assert sorted(config["input_features"]) == ["observation.images.workspace", "observation.state"]
         assert config["input_features"]["observation.state"]["shape"] == [13]
     eval_dir = tmp_path / "eval"
-    res = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={tmp_path / 'act/checkpoints/last/pretrained_model'}",
-                          "--env.type=fold", "--env.task=left_fold", "--env.episode_length=5", "--eval.n_episodes=1",
-                          "--eval.batch_size=1", "--seed=1000", "--policy.device=cpu", f"--output_dir={eval_dir}"],
-                         capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={tmp_path / 'act/checkpoints/last/pretrained_model'}",
+            "--env.type=fold",
+            "--env.task=left_fold",
+            "--env.episode_length=5",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--seed=1000",
+            "--policy.device=cpu",
+            f"--output_dir={eval_dir}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     assert json.loads((eval_dir / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
 
@@ -210,8 +322,11 @@ def test_interrupted_lerobot_record_keeps_saved_episodes(tmp_path):
         "print(ds.num_episodes, ds.num_frames > 40, tuple(ds[0]['action'].shape))\n"
     )
     # On failure, say when the signal went out against what the recorder logged.
-    assert out.split() == ["1", "True", "(7,)"], (out, f"SIGINT at {time.strftime('%H:%M:%S', time.localtime(signalled_at))}",
-                                                  log_path.read_text()[-2000:])
+    assert out.split() == ["1", "True", "(7,)"], (
+        out,
+        f"SIGINT at {time.strftime('%H:%M:%S', time.localtime(signalled_at))}",
+        log_path.read_text()[-2000:],
+    )
 
 
 @pytest.mark.slow
@@ -231,7 +346,9 @@ def test_expert_recorder_writes_depth_and_calibration_and_survives_a_crash(tmp_p
     monkeypatch.setattr(FoldEnv, "step", crashing_step)
     root = tmp_path / "fold_exec"
     with pytest.raises(RuntimeError, match="simulated crash"):
-        record_expert_dataset(RecordingSpec(repo_id="local/fold_exec", root=root, task="left_fold", episodes=3))
+        record_expert_dataset(
+            RecordingSpec(repo_id="local/fold_exec", root=root, task="left_fold", episodes=3)
+        )
     out = _run(
         "from lerobot.datasets import LeRobotDataset\n"
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
@@ -260,11 +377,18 @@ def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
 
     cfg = FoldEnvConfig()
     assert cfg.gym_kwargs["flat_keys"] and cfg.gym_kwargs["depth"]
-    assert {cfg.features_map[k] for k in ("depth.workspace", "intrinsics.workspace", "extrinsics.workspace",
-                                          "frame_index")} == {
-        "observation.depth.workspace", "observation.intrinsics.workspace", "observation.extrinsics.workspace",
-        "observation.frame_index"}
-    env = FoldEnv(**{k: v for k, v in cfg.gym_kwargs.items() if k != "max_episode_steps"}, max_episode_steps=5)
+    assert {
+        cfg.features_map[k]
+        for k in ("depth.workspace", "intrinsics.workspace", "extrinsics.workspace", "frame_index")
+    } == {
+        "observation.depth.workspace",
+        "observation.intrinsics.workspace",
+        "observation.extrinsics.workspace",
+        "observation.frame_index",
+    }
+    env = FoldEnv(
+        **{k: v for k, v in cfg.gym_kwargs.items() if k != "max_episode_steps"}, max_episode_steps=5
+    )
     try:
         obs, _ = env.reset(seed=2)
         assert "depth" not in obs and obs["frame_index"].tolist() == [0]
@@ -273,8 +397,12 @@ def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
         np.testing.assert_allclose(obs["extrinsics.workspace"][:3], T.position, atol=1e-6)
         obs, *_ = env.step(np.zeros(7, np.float32))
         assert obs["frame_index"].tolist() == [1]
-        batched = preprocess_observation({k: ({c: v[None] for c, v in val.items()} if isinstance(val, dict)
-                                              else val[None]) for k, val in obs.items()})
+        batched = preprocess_observation(
+            {
+                k: ({c: v[None] for c, v in val.items()} if isinstance(val, dict) else val[None])
+                for k, val in obs.items()
+            }
+        )
         assert tuple(batched["observation.depth.workspace"].shape) == (1, 240, 320, 1)
         assert 0.3 < float(batched["observation.depth.workspace"].median()) < 3.0  # metres
         assert tuple(batched["observation.intrinsics.workspace"].shape) == (1, 4)
@@ -303,7 +431,10 @@ def test_lerobot_record_gives_the_calibration_its_own_features():
     assert features["observation.images.workspace_depth"]["info"]["is_depth_map"]
     values = {n: float(i) for i, n in enumerate(AGENT_POS_NAMES)}
     values |= {f"workspace.{n}": 100.0 + i for i, n in enumerate(CALIBRATION_NAMES)}
-    values |= {"workspace": np.zeros((48, 64, 3), np.uint8), "workspace_depth": np.zeros((48, 64, 1), np.uint16)}
+    values |= {
+        "workspace": np.zeros((48, 64, 3), np.uint8),
+        "workspace_depth": np.zeros((48, 64, 1), np.uint16),
+    }
     frame = build_dataset_frame(features, values, prefix="observation")
     np.testing.assert_array_equal(frame["observation.state"], np.arange(13))
     np.testing.assert_array_equal(frame["observation.intrinsics.workspace"], [100, 101, 102, 103])
@@ -318,6 +449,12 @@ def test_the_record_hook_is_installed_into_lerobot_record():
 
     record_hook.install()
     merged = record_script.combine_feature_dicts(
-        {"observation.state": {"dtype": "float32", "shape": (12,),
-                               "names": ["j", *(f"cam.{n}" for n in record_hook.CALIBRATION_NAMES)]}})
+        {
+            "observation.state": {
+                "dtype": "float32",
+                "shape": (12,),
+                "names": ["j", *(f"cam.{n}" for n in record_hook.CALIBRATION_NAMES)],
+            }
+        }
+    )
     assert merged["observation.state"]["names"] == ["j"] and "observation.intrinsics.cam" in merged

@@ -17,8 +17,14 @@ from lerobot_robot_ur5.ur5 import rotvec_to_pose  # noqa: E402
 @pytest.fixture
 def arm(tmp_path):
     fake_rtde.ARM = fake_rtde.FakeArm()
-    robot = UR5(UR5Config(rtde_factory="fake_rtde:factory", calibration_dir=tmp_path, max_linear_step=0.02,
-                          max_angular_step=0.1))
+    robot = UR5(
+        UR5Config(
+            rtde_factory="fake_rtde:factory",
+            calibration_dir=tmp_path,
+            max_linear_step=0.02,
+            max_angular_step=0.1,
+        )
+    )
     robot.connect()
     yield robot, fake_rtde.ARM
     if robot.control is not None:
@@ -106,8 +112,14 @@ def test_missing_action_key_is_a_clear_error(arm):
         robot.send_action(dict.fromkeys(ACTION_NAMES[:-1], 0.0))
 
 
-@pytest.mark.parametrize("kwargs, field", [(dict(speed=3.0), "speed"), (dict(frequency=500.0), "frequency"),
-                                           (dict(max_linear_step=0.0), "max_linear_step")])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(speed=3.0), "speed"),
+        (dict(frequency=500.0), "frequency"),
+        (dict(max_linear_step=0.0), "max_linear_step"),
+    ],
+)
 def test_unsafe_config_is_refused(kwargs, field):
     with pytest.raises(ValueError, match=field):
         UR5Config(**kwargs)

@@ -116,12 +116,15 @@ def test_clipped_step_is_reported_by_the_env(env):
     assert any("max_linear_step" in c for c in info["clipped"])
 
 
-@pytest.mark.parametrize("bad", [
-    np.full(7, np.nan, np.float32),
-    np.zeros(6, np.float32),
-    np.zeros((1, 7), np.float32),
-    np.array([0, 0, np.inf, 0, 0, 0, 0], np.float32),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.full(7, np.nan, np.float32),
+        np.zeros(6, np.float32),
+        np.zeros((1, 7), np.float32),
+        np.array([0, 0, np.inf, 0, 0, 0, 0], np.float32),
+    ],
+)
 def test_bad_action_raises_and_leaves_the_world_as_it_was(env, bad):
     env.reset(seed=2)
     w = env.unwrapped.world
@@ -131,12 +134,15 @@ def test_bad_action_raises_and_leaves_the_world_as_it_was(env, bad):
     assert np.array_equal(w.data.qpos, qpos) and w.plate_target is target
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(task="diagonal_fold"), "task"),
-    (dict(garment="sock"), "garment"),
-    (dict(embodiment="octopus"), "embodiment"),
-    (dict(control_dt=0.0123), "control_dt"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(task="diagonal_fold"), "task"),
+        (dict(garment="sock"), "garment"),
+        (dict(embodiment="octopus"), "embodiment"),
+        (dict(control_dt=0.0123), "control_dt"),
+    ],
+)
 def test_unknown_names_raise_a_clear_error(kwargs, field):
     with pytest.raises(ValueError, match=field):
         FoldEnv(**kwargs)

@@ -18,8 +18,10 @@ from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.sim.world import EMBODIMENTS
 
 # mid_fold starts from the side folds' result: simulating it takes ~15-25 s a world (then cached).
-CASES = [pytest.param(t, g, e, marks=pytest.mark.slow) if t == "mid_fold" else (t, g, e)
-         for t, g, e in itertools.product(TASKS, GARMENTS, EMBODIMENTS)]
+CASES = [
+    pytest.param(t, g, e, marks=pytest.mark.slow) if t == "mid_fold" else (t, g, e)
+    for t, g, e in itertools.product(TASKS, GARMENTS, EMBODIMENTS)
+]
 SEED = 7
 
 
@@ -33,8 +35,9 @@ def _arrays(obs: dict):
 
 
 def _rollout(task: str, garment: str, embodiment: str, actions: np.ndarray) -> tuple[gym.Env, list[dict]]:
-    env = gym.make("lerobot_fold/Fold-v0", task=task, garment=garment, embodiment=embodiment,
-                   oracle_state=True)
+    env = gym.make(
+        "lerobot_fold/Fold-v0", task=task, garment=garment, embodiment=embodiment, oracle_state=True
+    )
     obs, _ = env.reset(seed=SEED)
     observations = [obs]
     for a in actions:

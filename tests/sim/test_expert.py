@@ -24,8 +24,15 @@ def _edge_stretch(env) -> tuple[float, float]:
 
 
 def _fold(task, garment, seed, embodiment="robot"):
-    env = FoldEnv(task=task, garment=garment, embodiment=embodiment, seed=seed, depth=False,
-                  image_width=160, image_height=120)
+    env = FoldEnv(
+        task=task,
+        garment=garment,
+        embodiment=embodiment,
+        seed=seed,
+        depth=False,
+        image_width=160,
+        image_height=120,
+    )
     try:
         summary = run_expert_episode(env, seed)
         assert np.isfinite(env.world.garment_vertices()).all()
@@ -56,9 +63,19 @@ def test_expert_folds_the_mid_fold_on_eight_seeds_in_ten():
     good = []
     for seed in SEEDS:
         summary, stretch = _fold("mid_fold", "tshirt", seed)
-        good.append((seed, bool(summary.success and summary.fold_fraction >= 0.8
-                                and stretch[0] < MAX_EDGE_STRETCH_P99 and stretch[1] < MAX_EDGE_STRETCH),
-                     round(summary.fold_fraction, 2), tuple(round(s, 3) for s in stretch)))
+        good.append(
+            (
+                seed,
+                bool(
+                    summary.success
+                    and summary.fold_fraction >= 0.8
+                    and stretch[0] < MAX_EDGE_STRETCH_P99
+                    and stretch[1] < MAX_EDGE_STRETCH
+                ),
+                round(summary.fold_fraction, 2),
+                tuple(round(s, 3) for s in stretch),
+            )
+        )
     assert sum(ok for _, ok, _, _ in good) >= 8, good
 
 
@@ -90,8 +107,15 @@ def test_the_main_jobs_mid_fold_demonstration_folds_when_the_physics_is_perturbe
     from lerobot_fold.cli.demo import DEMO_SEEDS
 
     seed = DEMO_SEEDS["mid_fold"]
-    env = FoldEnv(task="mid_fold", garment="tshirt", embodiment="human", seed=seed, depth=False,
-                  image_width=160, image_height=120)
+    env = FoldEnv(
+        task="mid_fold",
+        garment="tshirt",
+        embodiment="human",
+        seed=seed,
+        depth=False,
+        image_width=160,
+        image_height=120,
+    )
     try:
         env.reset(seed=seed)
         env.world.model.opt.ls_iterations = ls_iterations

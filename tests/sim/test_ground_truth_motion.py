@@ -13,7 +13,7 @@ def test_translated_tool_moves_by_its_projection():
     world.step(50)
     m, d = world.model, world.data
     adr = m.jnt_qposadr[m.joint("tool_free").id]
-    d.qpos[adr:adr + 3] = world.board_pose.transform([0.0, 0.15, 0.2])  # into the camera's view
+    d.qpos[adr : adr + 3] = world.board_pose.transform([0.0, 0.15, 0.2])  # into the camera's view
     mujoco.mj_forward(m, d)
     objid, objtype = render_segmentation(world, "demonstrator", 320, 240)  # what frame 0 shows
     probe = MotionFieldProbe(world, "demonstrator", 320, 240)

@@ -56,7 +56,9 @@ def test_the_workspace_is_fixed_and_the_board_moves_in_it(two_worlds):
 
 
 def test_actions_and_observations_are_in_the_robots_base_frame():
-    env = FoldEnv(task="left_fold", seed=5, pixels=False, flat_keys=True, depth=False, success_classifier=False)
+    env = FoldEnv(
+        task="left_fold", seed=5, pixels=False, flat_keys=True, depth=False, success_classifier=False
+    )
     try:
         obs, _ = env.reset(seed=5)
         w = env.world
@@ -116,7 +118,9 @@ def test_success_needs_the_four_sub_processes_and_the_classifier():
             rewards.append(reward)
             assert not terminated and not info["is_success"]
             if not all(info["phases"].values()):
-                assert judge.calls == [] and info["classifier_accepted"] is None  # asked once the four are solved
+                assert (
+                    judge.calls == [] and info["classifier_accepted"] is None
+                )  # asked once the four are solved
         assert info["sub_processes"] == 4 and rewards[-1] == 1.0
         assert info["classifier_accepted"] is False and len(judge.calls) >= 1
         assert set(np.round(np.array(rewards) * 4)) <= {0, 1, 2, 3, 4}

@@ -37,13 +37,17 @@ def test_each_variation_changes_its_one_respect_of_the_seeds_world(seed):
 
 
 def test_the_table_variation_spans_its_range_and_lowers_the_safety_floor_with_it():
-    heights = np.array([apply_variation(sample_randomization(s), "table", s).table_height for s in range(400)])
+    heights = np.array(
+        [apply_variation(sample_randomization(s), "table", s).table_height for s in range(400)]
+    )
     assert TABLE_HEIGHT_M >= 0.03 and np.abs(heights).max() <= TABLE_HEIGHT_M
     assert heights.min() < -0.9 * TABLE_HEIGHT_M and heights.max() > 0.9 * TABLE_HEIGHT_M
     limits = ActionLimits()
     assert variation_limits(limits, "placement") is limits
     low = variation_limits(limits, "table").workspace_low
-    assert low[:2] == limits.workspace_low[:2] and low[2] == pytest.approx(limits.workspace_low[2] - TABLE_HEIGHT_M)
+    assert low[:2] == limits.workspace_low[:2] and low[2] == pytest.approx(
+        limits.workspace_low[2] - TABLE_HEIGHT_M
+    )
 
 
 def test_the_table_carries_the_board_and_garment_and_keeps_their_clearance():
@@ -85,7 +89,10 @@ def test_an_unknown_variation_is_refused_where_a_user_names_it():
     from lerobot_fold.sim.env import FoldEnvOptions
 
     assert FoldEnvConfig(variation="colours").gym_kwargs["variation"] == "colours"
-    for make in (lambda: FoldEnvConfig(variation="fog"), lambda: FoldEnvOptions(variation="fog"),
-                 lambda: WorldConfig(variation="fog")):
+    for make in (
+        lambda: FoldEnvConfig(variation="fog"),
+        lambda: FoldEnvOptions(variation="fog"),
+        lambda: WorldConfig(variation="fog"),
+    ):
         with pytest.raises(ValueError, match="viewpoint"):
             make()

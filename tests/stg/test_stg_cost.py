@@ -53,17 +53,20 @@ def test_the_norm_is_not_squared():
     assert cost == pytest.approx(2.0)
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(robot_ee=np.zeros((2, 3))), "robot_ee"),
-    (dict(robot_board=np.zeros((3, 3))), "robot_board"),
-    (dict(demo_ee=np.array([[np.nan, 0.0, 0.0]])), "demo_ee"),
-    (dict(robot_board=np.array([[0.0, 0.0, 0.0], [np.inf, 0.0, 0.0]])), "robot_board"),
-    (dict(demo_board=np.zeros((2, 2))), "demo_board"),
-    (dict(weights=np.ones((2, 2))), "weights"),
-    (dict(weights=[[1.0, -1.0]]), "weights"),
-    (dict(flags=np.ones((1, 3), bool)), "flags"),
-    (dict(flags=np.ones((1, 2))), "flags"),
-])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(robot_ee=np.zeros((2, 3))), "robot_ee"),
+        (dict(robot_board=np.zeros((3, 3))), "robot_board"),
+        (dict(demo_ee=np.array([[np.nan, 0.0, 0.0]])), "demo_ee"),
+        (dict(robot_board=np.array([[0.0, 0.0, 0.0], [np.inf, 0.0, 0.0]])), "robot_board"),
+        (dict(demo_board=np.zeros((2, 2))), "demo_board"),
+        (dict(weights=np.ones((2, 2))), "weights"),
+        (dict(weights=[[1.0, -1.0]]), "weights"),
+        (dict(flags=np.ones((1, 3), bool)), "flags"),
+        (dict(flags=np.ones((1, 2))), "flags"),
+    ],
+)
 def test_bad_arguments_are_named(kwargs, name):
     args = dict(demo_ee=EE, demo_board=BOARD, robot_ee=EE, robot_board=BOARD) | kwargs
     with pytest.raises(ValueError, match=name):
@@ -89,8 +92,9 @@ def test_the_expansion_matches_finite_differences_and_eq1():
     v, g, H = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, w, flags, alpha)
     # as alpha -> 0 the smoothed value is Eq. (1) with the state's vertices
     robot_anchors = x0[:, anchors].reshape(len(x0), -1, 3)
-    eq1 = graph_cost(demo_ee[:, None], demo_anchors, x0[:, None, ee], robot_anchors, weights=w[None],
-                     flags=flags[:, None])
+    eq1 = graph_cost(
+        demo_ee[:, None], demo_anchors, x0[:, None, ee], robot_anchors, weights=w[None], flags=flags[:, None]
+    )
     np.testing.assert_allclose(v, eq1, rtol=1e-4)
     h = 1e-6
     for i in range(x0.shape[1]):
@@ -112,17 +116,23 @@ def test_fixed_vertices_add_their_edges_through_the_end_effector_only():
     v, g, H = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, alpha=1e-9, **kw)
     # Eq. (1) over all five board vertices, the fixed ones at their given robot positions
     robot_board = np.concatenate([x0[:, anchors].reshape(4, -1, 3), robot_fixed], axis=1)
-    eq1 = graph_cost(demo_ee[:, None], np.concatenate([demo_anchors, demo_fixed], axis=1), x0[:, None, ee],
-                     robot_board, weights=np.concatenate([np.ones(2), fw])[None],
-                     flags=np.concatenate([np.ones((4, 2), bool), ff], axis=1)[:, None])
+    eq1 = graph_cost(
+        demo_ee[:, None],
+        np.concatenate([demo_anchors, demo_fixed], axis=1),
+        x0[:, None, ee],
+        robot_board,
+        weights=np.concatenate([np.ones(2), fw])[None],
+        flags=np.concatenate([np.ones((4, 2), bool), ff], axis=1)[:, None],
+    )
     np.testing.assert_allclose(v, eq1, rtol=1e-6)
     v0, g0, H0 = graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, alpha=1e-9)
     other = np.setdiff1d(np.arange(x0.shape[1]), np.arange(3))
     np.testing.assert_allclose((g - g0)[:, other], 0.0, atol=1e-12)  # only the end-effector entries move
     assert np.abs(g - g0)[:, :3].max() > 1e-3
     with pytest.raises(ValueError, match="robot_fixed"):
-        graph_cost_expansion(x0, ee, anchors, demo_ee, demo_anchors, demo_fixed=demo_fixed,
-                             robot_fixed=robot_fixed[:, :2])
+        graph_cost_expansion(
+            x0, ee, anchors, demo_ee, demo_anchors, demo_fixed=demo_fixed, robot_fixed=robot_fixed[:, :2]
+        )
 
 
 def test_the_quadratic_model_reproduces_the_expansion_around_its_point():
@@ -167,9 +177,13 @@ def test_a_sequence_keeps_one_structure_resamples_evenly_and_costs_eq1():
 
 def test_held_end_effector_vertices_are_interpolated_between_sightings_offline():
     quat = np.array([[1.0, 0, 0, 0]])
-    frames = [_frame(0.0, ee=[[0.0, 0, 0]]), _frame(0.1, ee=[[0.0, 0, 0]], ee_age=[1]),
-              _frame(0.2, ee=[[0.0, 0, 0]], ee_age=[2]), _frame(0.3, ee=[[0.3, 0, 0]]),
-              _frame(0.4, ee=[[0.3, 0, 0]], ee_age=[1])]
+    frames = [
+        _frame(0.0, ee=[[0.0, 0, 0]]),
+        _frame(0.1, ee=[[0.0, 0, 0]], ee_age=[1]),
+        _frame(0.2, ee=[[0.0, 0, 0]], ee_age=[2]),
+        _frame(0.3, ee=[[0.3, 0, 0]]),
+        _frame(0.4, ee=[[0.3, 0, 0]], ee_age=[1]),
+    ]
     filled = SpatioTemporalGraph(tuple(frames)).interpolate_lost_ee()
     np.testing.assert_allclose(filled.stack("ee")[:, 0, 0], [0.0, 0.1, 0.2, 0.3, 0.3])
     np.testing.assert_array_equal(filled.stack("ee_age")[:, 0], [0, 1, 2, 0, 1])  # still marked as held

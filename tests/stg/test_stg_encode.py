@@ -18,8 +18,12 @@ from lerobot_fold.stg.sources import GraphSourceConfig
 
 BIN = Path(sys.executable).parent
 VIDEO = {"dtype": "video", "shape": (240, 320, 3), "names": ["height", "width", "channels"]}
-DEPTH = {"dtype": "video", "shape": (240, 320, 1), "names": ["height", "width", "channels"],
-         "info": {"is_depth_map": True}}
+DEPTH = {
+    "dtype": "video",
+    "shape": (240, 320, 1),
+    "names": ["height", "width", "channels"],
+    "info": {"is_depth_map": True},
+}
 
 
 def _state(*extra):
@@ -28,17 +32,26 @@ def _state(*extra):
 
 
 def test_find_stream_reads_both_recorder_layouts():
-    record = {"observation.state": _state(*(f"workspace.{n}" for n in CALIBRATION_NAMES)),
-              "observation.images.workspace": VIDEO, "observation.images.workspace_depth": DEPTH}
+    record = {
+        "observation.state": _state(*(f"workspace.{n}" for n in CALIBRATION_NAMES)),
+        "observation.images.workspace": VIDEO,
+        "observation.images.workspace_depth": DEPTH,
+    }
     s = find_stream(record)
-    assert (s.camera, s.depth_key, s.intrinsics_key) == ("workspace", "observation.images.workspace_depth",
-                                                         None)
+    assert (s.camera, s.depth_key, s.intrinsics_key) == (
+        "workspace",
+        "observation.images.workspace_depth",
+        None,
+    )
     state = np.arange(13 + 11, dtype=np.float64)
     np.testing.assert_array_equal(s.agent_pos(state), np.arange(13))
-    expert = {"observation.state": _state(), "observation.images.demonstrator": VIDEO,
-              "observation.depth.demonstrator": DEPTH,
-              "observation.intrinsics.demonstrator": {"dtype": "float32", "shape": (4,)},
-              "observation.extrinsics.demonstrator": {"dtype": "float32", "shape": (7,)}}
+    expert = {
+        "observation.state": _state(),
+        "observation.images.demonstrator": VIDEO,
+        "observation.depth.demonstrator": DEPTH,
+        "observation.intrinsics.demonstrator": {"dtype": "float32", "shape": (4,)},
+        "observation.extrinsics.demonstrator": {"dtype": "float32", "shape": (7,)},
+    }
     s = find_stream(expert)
     assert (s.camera, s.intrinsics_key) == ("demonstrator", "observation.intrinsics.demonstrator")
 
@@ -47,8 +60,11 @@ def test_find_stream_refuses_by_name():
     no_depth = {"observation.state": _state(), "observation.images.workspace": VIDEO}
     with pytest.raises(ValueError, match="no camera with depth"):
         find_stream(no_depth)
-    no_calibration = {"observation.state": _state(), "observation.images.workspace": VIDEO,
-                      "observation.images.workspace_depth": DEPTH}
+    no_calibration = {
+        "observation.state": _state(),
+        "observation.images.workspace": VIDEO,
+        "observation.images.workspace_depth": DEPTH,
+    }
     with pytest.raises(ValueError, match=r"no calibration.*workspace\.fx"):
         find_stream(no_calibration)
     with pytest.raises(ValueError, match="no RGB camera 'wrist'"):
@@ -56,8 +72,11 @@ def test_find_stream_refuses_by_name():
     two = {**no_calibration, "observation.images.top": VIDEO, "observation.depth.top": DEPTH}
     with pytest.raises(ValueError, match="several RGB-D cameras.*--camera"):
         find_stream(two)
-    foreign = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a", "b"]},
-               "observation.images.workspace": VIDEO, "observation.depth.workspace": DEPTH}
+    foreign = {
+        "observation.state": {"dtype": "float32", "shape": (2,), "names": ["a", "b"]},
+        "observation.images.workspace": VIDEO,
+        "observation.depth.workspace": DEPTH,
+    }
     with pytest.raises(ValueError, match="lacks.*shoulder_pan"):
         find_stream(foreign)
 
@@ -75,20 +94,34 @@ def test_task_of_reads_names_and_descriptions():
 def test_stg_features_have_one_name_per_entry():
     features = stg_features(8)
     assert {k: f["shape"] for k, f in features.items()} == {
-        "observation.stg.ee": (7,), "observation.stg.board": (48,), "observation.stg.cloth": (24,),
-        "observation.stg.flags": (16,), "observation.stg.age": (17,), "observation.stg.state": (21,)}
+        "observation.stg.ee": (7,),
+        "observation.stg.board": (48,),
+        "observation.stg.cloth": (24,),
+        "observation.stg.flags": (16,),
+        "observation.stg.age": (17,),
+        "observation.stg.state": (21,),
+    }
     assert all(len(f["names"]) == f["shape"][0] == len(set(f["names"])) for f in features.values())
 
 
 def _rgb_only_dataset(root):
     from lerobot.datasets import LeRobotDataset
 
-    features = {"observation.state": _state(), "action": {"dtype": "float32", "shape": (7,), "names": None},
-                "observation.images.workspace": {**VIDEO, "dtype": "image", "shape": (24, 32, 3)}}
+    features = {
+        "observation.state": _state(),
+        "action": {"dtype": "float32", "shape": (7,), "names": None},
+        "observation.images.workspace": {**VIDEO, "dtype": "image", "shape": (24, 32, 3)},
+    }
     ds = LeRobotDataset.create("local/rgb_only", fps=10, features=features, root=root, use_videos=False)
     for _ in range(2):
-        ds.add_frame({"observation.state": np.zeros(13, np.float32), "action": np.zeros(7, np.float32),
-                      "observation.images.workspace": np.zeros((24, 32, 3), np.uint8), "task": "left fold"})
+        ds.add_frame(
+            {
+                "observation.state": np.zeros(13, np.float32),
+                "action": np.zeros(7, np.float32),
+                "observation.images.workspace": np.zeros((24, 32, 3), np.uint8),
+                "task": "left fold",
+            }
+        )
     ds.save_episode()
     ds.finalize()
 
@@ -123,8 +156,9 @@ def _check_v3_layout(root: Path, new_features: dict) -> None:
         for stat in ("mean", "std", "min", "max"):
             assert len(stats[key][stat]) == feature["shape"][0], (key, stat)
         np.testing.assert_allclose(stats[key]["mean"], values.mean(0), rtol=1e-4, atol=1e-6)
-    episodes = pd.concat([pd.read_parquet(p)
-                          for p in sorted((root / "meta" / "episodes").glob("*/*.parquet"))])
+    episodes = pd.concat(
+        [pd.read_parquet(p) for p in sorted((root / "meta" / "episodes").glob("*/*.parquet"))]
+    )
     assert int(episodes["length"].sum()) == info["total_frames"]
 
 
@@ -134,11 +168,23 @@ def demonstration(build_once):
     once per test run."""
 
     def record(root):
-        cmd = [str(BIN / "lerobot-record"), "--robot.type=fold_demonstrator", "--robot.task=left_fold",
-               "--robot.seed=61", "--teleop.type=fold_expert", "--dataset.repo_id=local/fold_demo",
-               f"--dataset.root={root}", "--dataset.single_task=left fold", "--dataset.num_episodes=1",
-               "--dataset.episode_time_s=30", "--dataset.reset_time_s=0", "--dataset.push_to_hub=false",
-               "--dataset.fps=10", "--display_data=false", "--play_sounds=false"]
+        cmd = [
+            str(BIN / "lerobot-record"),
+            "--robot.type=fold_demonstrator",
+            "--robot.task=left_fold",
+            "--robot.seed=61",
+            "--teleop.type=fold_expert",
+            "--dataset.repo_id=local/fold_demo",
+            f"--dataset.root={root}",
+            "--dataset.single_task=left fold",
+            "--dataset.num_episodes=1",
+            "--dataset.episode_time_s=30",
+            "--dataset.reset_time_s=0",
+            "--dataset.push_to_hub=false",
+            "--dataset.fps=10",
+            "--display_data=false",
+            "--play_sounds=false",
+        ]
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
         assert out.returncode == 0, out.stderr[-3000:]
 
@@ -148,20 +194,34 @@ def demonstration(build_once):
 @pytest.mark.slow
 def test_lerobot_fold_encode_on_a_recorded_demonstration(demonstration, tmp_path):
     out = tmp_path / "fold_demo_stg"
-    res = subprocess.run([str(BIN / "lerobot-fold-encode"), "--dataset.repo_id=local/fold_demo",
-                          f"--dataset.root={demonstration}", f"--output_root={out}", "--progress=false"],
-                         capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            str(BIN / "lerobot-fold-encode"),
+            "--dataset.repo_id=local/fold_demo",
+            f"--dataset.root={demonstration}",
+            f"--output_root={out}",
+            "--progress=false",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
-    code = ("from lerobot.datasets import LeRobotDataset\n"
-            f"ds = LeRobotDataset('local/fold_demo_stg', root={str(out)!r}, video_backend='pyav')\n"
-            "import numpy as np, json\n"
-            "f = ds[0]\n"
-            "keys = sorted(k for k in ds.features if k.startswith('observation.stg.'))\n"
-            "print(json.dumps({'keys': keys, 'board': f['observation.stg.board'].tolist(),"
-            " 'images': 'observation.images.demonstrator' in f, 'n': ds.num_frames,"
-            " 'stats': sorted(ds.meta.stats)}))\n")
-    loaded = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                       check=True, timeout=300).stdout.strip().splitlines()[-1])
+    code = (
+        "from lerobot.datasets import LeRobotDataset\n"
+        f"ds = LeRobotDataset('local/fold_demo_stg', root={str(out)!r}, video_backend='pyav')\n"
+        "import numpy as np, json\n"
+        "f = ds[0]\n"
+        "keys = sorted(k for k in ds.features if k.startswith('observation.stg.'))\n"
+        "print(json.dumps({'keys': keys, 'board': f['observation.stg.board'].tolist(),"
+        " 'images': 'observation.images.demonstrator' in f, 'n': ds.num_frames,"
+        " 'stats': sorted(ds.meta.stats)}))\n"
+    )
+    loaded = json.loads(
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+        .stdout.strip()
+        .splitlines()[-1]
+    )
     assert loaded["keys"] == sorted(stg_features(16)) and loaded["images"]
     assert set(loaded["keys"]) <= set(loaded["stats"])
     # The flat board at the first frame: its corners where the board's geometry puts them (board frame).
@@ -180,8 +240,13 @@ def test_an_interrupted_encode_leaves_no_dataset(demonstration, tmp_path, monkey
 
     monkeypatch.setattr(tools, "recompute_stats", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        encode_dataset("local/fold_demo", demonstration, tmp_path / "out",
-                       options=EncodeOptions(graph=GraphSourceConfig(n_cloth=4)), progress=False)
+        encode_dataset(
+            "local/fold_demo",
+            demonstration,
+            tmp_path / "out",
+            options=EncodeOptions(graph=GraphSourceConfig(n_cloth=4)),
+            progress=False,
+        )
     assert list(tmp_path.iterdir()) == []
 
 
@@ -190,10 +255,24 @@ def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstrat
     """--cost=graph from the recorded demonstration video, then lerobot-eval of a policy that reads the
     robot's camera through stg_encoder (no --env.graph_state)."""
     out = tmp_path / "train"
-    res = subprocess.run([str(BIN / "lerobot-fold-train"), "--task=left_fold", "--cost=graph",
-                          "--demo.repo_id=local/fold_demo", f"--demo.root={demonstration}", "--iterations=1",
-                          "--rollouts_per_iteration=3", "--num_envs=2", "--parallel=true",
-                          f"--output_dir={out}", "--logger=csv"], capture_output=True, text=True, timeout=900)
+    res = subprocess.run(
+        [
+            str(BIN / "lerobot-fold-train"),
+            "--task=left_fold",
+            "--cost=graph",
+            "--demo.repo_id=local/fold_demo",
+            f"--demo.root={demonstration}",
+            "--iterations=1",
+            "--rollouts_per_iteration=3",
+            "--num_envs=2",
+            "--parallel=true",
+            f"--output_dir={out}",
+            "--logger=csv",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "train_summary.json").read_text())
     assert summary["cost"] == "graph" and summary["rollouts_used"] == 3
@@ -204,10 +283,23 @@ def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstrat
     assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
     config = json.loads((out / "pretrained_model" / "config.json").read_text())
     assert (config["graph_source"], config["cost"]) == ("perception", "graph")
-    ev = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={out / 'pretrained_model'}",
-                         "--env.type=fold", "--env.task=left_fold", "--eval.n_episodes=1",
-                         "--eval.batch_size=1", "--env.episode_length=15", "--seed=0", "--policy.device=cpu",
-                         f"--output_dir={tmp_path / 'eval'}"], capture_output=True, text=True, timeout=600)
+    ev = subprocess.run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={out / 'pretrained_model'}",
+            "--env.type=fold",
+            "--env.task=left_fold",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--env.episode_length=15",
+            "--seed=0",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert ev.returncode == 0, ev.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
 

@@ -80,7 +80,7 @@ def test_the_oracle_graph_is_the_board_and_plate_in_the_board_frame(demonstratio
     flags = np.array([f.flags[0] for _, _, f in frames])
     moving = flags[:, 6:8].all(axis=1)  # the left panel's free edge
     assert moving.any(), "the left panel's free edge never moved in the oracle graph"
-    after = flags[np.argmax(moving):]
+    after = flags[np.argmax(moving) :]
     # The right and bottom panels stay still once the fold has begun, but for the shake of the left
     # panel landing on the middle (on some CPUs the right panel's free edge dips 2.3-2.7 mm, past the
     # 2 mm threshold, in 2 frames, each flagged for the flag window): at most two such shakes.
@@ -98,7 +98,9 @@ def test_perception_builds_the_oracle_graph_from_pixels(demonstration):
     assert len(built) == len(frames)
     oracle = [f for _, _, f in frames]
     ee = np.array([np.linalg.norm(b.ee - o.ee) for b, o in zip(built, oracle, strict=True)])
-    vb = np.concatenate([np.linalg.norm(b.board - o.board, axis=1) for b, o in zip(built, oracle, strict=True)])
+    vb = np.concatenate(
+        [np.linalg.norm(b.board - o.board, axis=1) for b, o in zip(built, oracle, strict=True)]
+    )
     assert np.median(ee) < 0.005 and np.median(vb) < 0.010, (np.median(ee), np.median(vb))
     # the refined flow sees the left panel turn: its corners are flagged in some frame, mostly with the oracle
     assert any(b.flags[0, 4:8].any() for b in built[2:])

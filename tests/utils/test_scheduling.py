@@ -34,7 +34,9 @@ def test_lerobots_video_encoding_leaves_the_policy_as_it_was(tmp_path):
 
     rng = np.random.default_rng(0)
     for i in range(6):
-        Image.fromarray(rng.integers(0, 255, (32, 32, 3), dtype=np.uint8)).save(tmp_path / f"frame-{i:06d}.png")
+        Image.fromarray(rng.integers(0, 255, (32, 32, 3), dtype=np.uint8)).save(
+            tmp_path / f"frame-{i:06d}.png"
+        )
     before = os.sched_getscheduler(0), os.sched_getparam(0)
     with kept_scheduling():
         encode_video_frames(tmp_path, tmp_path / "out.mp4", fps=10)

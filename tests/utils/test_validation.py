@@ -33,18 +33,21 @@ def test_good_values_pass():
     require_choice("Cfg.mode", "a", ("a", "b"))
 
 
-@pytest.mark.parametrize("check, value, says", [
-    (require_finite, math.nan, "must be finite"),
-    (require_finite, math.inf, "must be finite"),
-    (require_finite, "1.0", "must be finite"),
-    (require_positive, 0.0, "must be finite and > 0"),
-    (require_positive, -1.0, "must be finite and > 0"),
-    (require_positive, math.inf, "must be finite and > 0"),
-    (require_positive, math.nan, "must be finite and > 0"),
-    (require_non_negative, -1e-12, "must be finite and >= 0"),
-    (require_non_negative, math.nan, "must be finite and >= 0"),
-    (require_non_negative, -math.inf, "must be finite and >= 0"),
-])
+@pytest.mark.parametrize(
+    "check, value, says",
+    [
+        (require_finite, math.nan, "must be finite"),
+        (require_finite, math.inf, "must be finite"),
+        (require_finite, "1.0", "must be finite"),
+        (require_positive, 0.0, "must be finite and > 0"),
+        (require_positive, -1.0, "must be finite and > 0"),
+        (require_positive, math.inf, "must be finite and > 0"),
+        (require_positive, math.nan, "must be finite and > 0"),
+        (require_non_negative, -1e-12, "must be finite and >= 0"),
+        (require_non_negative, math.nan, "must be finite and >= 0"),
+        (require_non_negative, -math.inf, "must be finite and >= 0"),
+    ],
+)
 def test_bad_values_are_refused_with_the_field_named(check, value, says):
     with pytest.raises(ValueError, match=rf"^BoardTrackerConfig\.harris_k={re.escape(repr(value))} {says}$"):
         check("BoardTrackerConfig", harris_k=value)
@@ -75,8 +78,11 @@ def test_values_outside_a_closed_range_are_refused(value):
 
 @pytest.mark.parametrize("value", [(0.8, 0.45), (0.45,), (0.1, 0.2, 0.3), (math.nan, 1.0), (-0.1, 0.5)])
 def test_ranges_must_be_ordered_finite_pairs_above_their_floor(value):
-    with pytest.raises(ValueError, match=r"^Cfg\.distance_m=.* must be a finite \(min, max\) pair "
-                                         r"with 0\.0 <= min"):
+    with pytest.raises(
+        ValueError,
+        match=r"^Cfg\.distance_m=.* must be a finite \(min, max\) pair "
+        r"with 0\.0 <= min",
+    ):
         require_range("Cfg", "distance_m", value, low=0.0)
 
 

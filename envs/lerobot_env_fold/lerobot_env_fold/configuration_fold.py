@@ -86,8 +86,9 @@ class FoldEnvConfig(EnvConfig):
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM,)),
-            pixels: PolicyFeature(type=FeatureType.VISUAL,
-                                  shape=(self.observation_height, self.observation_width, 3)),
+            pixels: PolicyFeature(
+                type=FeatureType.VISUAL, shape=(self.observation_height, self.observation_width, 3)
+            ),
         }
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, pixels: f"{OBS_IMAGES}.{self.camera}"}
         flat = {f"intrinsics.{self.camera}": (4,), f"extrinsics.{self.camera}": (7,), "frame_index": (1,)}
@@ -111,9 +112,18 @@ class FoldEnvConfig(EnvConfig):
     @property
     def gym_kwargs(self) -> dict:
         return {
-            "task": self.task, "garment": self.garment, "embodiment": self.embodiment, "seed": self.seed,
-            "randomize": self.randomize, "cameras": (self.camera,), "image_width": self.observation_width,
-            "image_height": self.observation_height, "depth": self.depth, "max_episode_steps": self.episode_length,
-            "oracle_state": self.graph_state == "oracle", "flat_keys": True,
-            "success_classifier": self.success_classifier, "variation": self.variation,
+            "task": self.task,
+            "garment": self.garment,
+            "embodiment": self.embodiment,
+            "seed": self.seed,
+            "randomize": self.randomize,
+            "cameras": (self.camera,),
+            "image_width": self.observation_width,
+            "image_height": self.observation_height,
+            "depth": self.depth,
+            "max_episode_steps": self.episode_length,
+            "oracle_state": self.graph_state == "oracle",
+            "flat_keys": True,
+            "success_classifier": self.success_classifier,
+            "variation": self.variation,
         }

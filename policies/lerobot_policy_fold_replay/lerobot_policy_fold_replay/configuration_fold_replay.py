@@ -30,8 +30,9 @@ class FoldReplayConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         if self.horizon < 1:
             raise ValueError(f"horizon={self.horizon} must be >= 1")
         if self.action_dim != ACTION_DIM:
-            raise ValueError(f"action_dim={self.action_dim}: "
-                             f"the fold action is the {ACTION_DIM}-D delta pose")
+            raise ValueError(
+                f"action_dim={self.action_dim}: the fold action is the {ACTION_DIM}-D delta pose"
+            )
         if not self.input_features:
             self.input_features = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(self.state_dim,))}
         if not self.output_features:

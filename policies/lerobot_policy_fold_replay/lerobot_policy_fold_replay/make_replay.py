@@ -37,8 +37,9 @@ class MakeReplayConfig:
 def make_replay_policy(repo_id: str, root: Path | None, output_dir: Path) -> FoldReplayPolicy:
     mean, counts, episodes = dataset_mean_actions(repo_id, root)
     config = FoldReplayConfig(horizon=len(mean))
-    policy = FoldReplayPolicy.from_actions(config, torch.as_tensor(mean, dtype=torch.float32),
-                                           torch.as_tensor(counts, dtype=torch.float32))
+    policy = FoldReplayPolicy.from_actions(
+        config, torch.as_tensor(mean, dtype=torch.float32), torch.as_tensor(counts, dtype=torch.float32)
+    )
     output_dir = Path(output_dir)
     policy.save_pretrained(output_dir)
     pre, post = make_fold_replay_pre_post_processors(config)

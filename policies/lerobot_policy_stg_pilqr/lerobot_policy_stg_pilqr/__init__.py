@@ -7,4 +7,9 @@ from lerobot_policy_stg_pilqr.processor_stg_pilqr import (
     make_stg_pilqr_pre_post_processors,
 )
 
-__all__ = ["StgPilqrConfig", "StgPilqrPolicy", "PilqrStateProcessorStep", "make_stg_pilqr_pre_post_processors"]
+__all__ = [
+    "StgPilqrConfig",
+    "StgPilqrPolicy",
+    "PilqrStateProcessorStep",
+    "make_stg_pilqr_pre_post_processors",
+]

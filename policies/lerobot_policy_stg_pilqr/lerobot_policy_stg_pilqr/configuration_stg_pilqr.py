@@ -61,25 +61,32 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         require_choice("cost", self.cost, COSTS)
         require_choice("action_frame", self.action_frame, ACTION_FRAMES)
         if self.action_frame == "board" and self.graph_source != "perception":
-            raise ValueError("action_frame=board needs graph_source=perception: the board is the one the "
-                             "robot's camera perceives")
+            raise ValueError(
+                "action_frame=board needs graph_source=perception: the board is the one the "
+                "robot's camera perceives"
+            )
         self.quat_reference = list(require_quat_reference(self.quat_reference))
         if self.horizon < 1:
             raise ValueError(f"horizon={self.horizon} must be >= 1")
         if self.state_dim != FOLD_STATE_DIM or self.action_dim != ACTION_DIM:
-            raise ValueError(f"state_dim={self.state_dim}, action_dim={self.action_dim}: stg_pilqr acts on the "
-                             f"{FOLD_STATE_DIM}-D fold state with the {ACTION_DIM}-D delta pose")
+            raise ValueError(
+                f"state_dim={self.state_dim}, action_dim={self.action_dim}: stg_pilqr acts on the "
+                f"{FOLD_STATE_DIM}-D fold state with the {ACTION_DIM}-D delta pose"
+            )
         if not self.input_features:
             self.input_features = {OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM,))}
             if self.graph_source == "oracle":
-                self.input_features[OBS_ENV_STATE] = PolicyFeature(type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,))
+                self.input_features[OBS_ENV_STATE] = PolicyFeature(
+                    type=FeatureType.ENV, shape=(GRAPH_STATE_DIM,)
+                )
             else:
                 keys = camera_keys(self.camera)
                 self.input_features |= {
                     keys["rgb"]: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 240, 320)),
                     keys["depth"]: PolicyFeature(type=FeatureType.ENV, shape=(240, 320, 1)),
                     keys["intrinsics"]: PolicyFeature(type=FeatureType.ENV, shape=(4,)),
-                    keys["extrinsics"]: PolicyFeature(type=FeatureType.ENV, shape=(7,))}
+                    keys["extrinsics"]: PolicyFeature(type=FeatureType.ENV, shape=(7,)),
+                }
         if not self.output_features:
             self.output_features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(self.action_dim,))}
 
@@ -90,11 +97,15 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         if self.graph_source == "oracle":
             missing = [k for k in (OBS_STATE, OBS_ENV_STATE) if k not in self.input_features]
             if missing:
-                raise ValueError(f"stg_pilqr (graph_source=oracle) needs input features {missing}: evaluate it "
-                                 "with --env.type=fold --env.graph_state=oracle (the env then sends "
-                                 "observation.environment_state)")
+                raise ValueError(
+                    f"stg_pilqr (graph_source=oracle) needs input features {missing}: evaluate it "
+                    "with --env.type=fold --env.graph_state=oracle (the env then sends "
+                    "observation.environment_state)"
+                )
             return
         missing = [k for k in (OBS_STATE, *camera_keys(self.camera).values()) if k not in self.input_features]
         if missing:
-            raise ValueError(f"stg_pilqr (graph_source=perception) needs input features {missing}: the camera "
-                             f"{self.camera!r} with depth and calibration, as --env.type=fold sends them")
+            raise ValueError(
+                f"stg_pilqr (graph_source=perception) needs input features {missing}: the camera "
+                f"{self.camera!r} with depth and calibration, as --env.type=fold sends them"
+            )

@@ -10,5 +10,9 @@ BOARD_POSE = f"{OBS_STR}.stg.board_pose"
 
 def camera_keys(camera: str) -> dict[str, str]:
     """The observation keys of ``camera``'s stream (the fold env's and our datasets' names)."""
-    return {"rgb": f"{OBS_IMAGES}.{camera}", "depth": f"{OBS_STR}.depth.{camera}",
-            "intrinsics": f"{OBS_STR}.intrinsics.{camera}", "extrinsics": f"{OBS_STR}.extrinsics.{camera}"}
+    return {
+        "rgb": f"{OBS_IMAGES}.{camera}",
+        "depth": f"{OBS_STR}.depth.{camera}",
+        "intrinsics": f"{OBS_STR}.intrinsics.{camera}",
+        "extrinsics": f"{OBS_STR}.extrinsics.{camera}",
+    }

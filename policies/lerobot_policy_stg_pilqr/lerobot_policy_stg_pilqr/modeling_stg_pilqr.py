@@ -41,8 +41,10 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
     @classmethod
     def from_tvlg(cls, config: StgPilqrConfig, tvlg: TVLG) -> "StgPilqrPolicy":
         if (tvlg.T, tvlg.dU, tvlg.dX) != (config.horizon, config.action_dim, config.state_dim):
-            raise ValueError(f"TVLG T={tvlg.T} dU={tvlg.dU} dX={tvlg.dX} does not match the config "
-                             f"(horizon={config.horizon}, action_dim={config.action_dim}, state_dim={config.state_dim})")
+            raise ValueError(
+                f"TVLG T={tvlg.T} dU={tvlg.dU} dX={tvlg.dX} does not match the config "
+                f"(horizon={config.horizon}, action_dim={config.action_dim}, state_dim={config.state_dim})"
+            )
         policy = cls(config)
         policy.K.copy_(torch.as_tensor(tvlg.K))
         policy.k.copy_(torch.as_tensor(tvlg.k))
@@ -51,12 +53,16 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
 
     def to_tvlg(self) -> TVLG:
         chol = self.chol.double().cpu().numpy()
-        return TVLG(self.K.double().cpu().numpy(), self.k.double().cpu().numpy(), chol.transpose(0, 2, 1) @ chol)
+        return TVLG(
+            self.K.double().cpu().numpy(), self.k.double().cpu().numpy(), chol.transpose(0, 2, 1) @ chol
+        )
 
     def action_at(self, t: int, batch: dict[str, Tensor]) -> Tensor:
         if PILQR_STATE not in batch:
-            raise KeyError(f"{PILQR_STATE} missing from the batch (keys {sorted(batch)}): load the policy's saved "
-                           "preprocessor (make_pre_post_processors with pretrained_path), it assembles the state")
+            raise KeyError(
+                f"{PILQR_STATE} missing from the batch (keys {sorted(batch)}): load the policy's saved "
+                "preprocessor (make_pre_post_processors with pretrained_path), it assembles the state"
+            )
         x = batch[PILQR_STATE].to(self.K.dtype)
         u = x @ self.K[t].T + self.k[t]
         if self.config.sample:
@@ -70,11 +76,15 @@ class StgPilqrPolicy(TimeIndexedPolicyMixin, PreTrainedPolicy):
         through the perceived board pose, at the plate's quaternion in ``observation.state``)."""
         missing = [k for k in (BOARD_POSE, OBS_STATE) if k not in batch]
         if missing:
-            raise KeyError(f"{missing} missing from the batch (keys {sorted(batch)}): a board-frame stg_pilqr "
-                           "policy needs the robot's state and the stg_encoder step of its saved preprocessor, run "
-                           "on the camera stream (an already-encoded dataset has no board pose)")
+            raise KeyError(
+                f"{missing} missing from the batch (keys {sorted(batch)}): a board-frame stg_pilqr "
+                "policy needs the robot's state and the stg_encoder step of its saved preprocessor, run "
+                "on the camera stream (an already-encoded dataset has no board pose)"
+            )
         poses = batch[BOARD_POSE].double().cpu().numpy().reshape(-1, 7)
-        maps = board_to_base_maps([Pose(p[:3], p[3:]) for p in poses], batch[OBS_STATE].double().cpu().numpy())
+        maps = board_to_base_maps(
+            [Pose(p[:3], p[3:]) for p in poses], batch[OBS_STATE].double().cpu().numpy()
+        )
         return torch.as_tensor(maps, dtype=self.K.dtype, device=self.K.device)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:

@@ -37,15 +37,18 @@ class PilqrStateProcessorStep(ObservationProcessorStep):
     def observation(self, observation: dict) -> dict:
         missing = [k for k in (OBS_STATE, OBS_ENV_STATE) if k not in observation]
         if missing:
-            raise KeyError(f"stg_pilqr needs {missing} in the observation (got {sorted(observation)}): run "
-                           "the fold env with --env.graph_state=oracle so it sends environment_state")
+            raise KeyError(
+                f"stg_pilqr needs {missing} in the observation (got {sorted(observation)}): run "
+                "the fold env with --env.graph_state=oracle so it sends environment_state"
+            )
         observation = dict(observation)
         observation[PILQR_STATE] = assemble_state(observation[OBS_STATE], observation[OBS_ENV_STATE])
         return observation
 
     def transform_features(self, features: dict) -> dict:
-        features[PipelineFeatureType.OBSERVATION][PILQR_STATE] = PolicyFeature(type=FeatureType.STATE,
-                                                                              shape=(FOLD_STATE_DIM,))
+        features[PipelineFeatureType.OBSERVATION][PILQR_STATE] = PolicyFeature(
+            type=FeatureType.STATE, shape=(FOLD_STATE_DIM,)
+        )
         return features
 
 
@@ -77,13 +80,21 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     _encoders: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
-        self._config = StgEncoderConfig(graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth,
-                                                                edge_flags=self.edge_flags),
-                                        ee_source="kinematics", quat_reference=tuple(self.quat_reference))
+        self._config = StgEncoderConfig(
+            graph=GraphSourceConfig(task=self.task, n_cloth=self.n_cloth, edge_flags=self.edge_flags),
+            ee_source="kinematics",
+            quat_reference=tuple(self.quat_reference),
+        )
 
     def get_config(self) -> dict:
-        return {"camera": self.camera, "task": self.task, "n_cloth": self.n_cloth, "fps": self.fps,
-                "quat_reference": list(self._config.quat_reference), "edge_flags": self.edge_flags}
+        return {
+            "camera": self.camera,
+            "task": self.task,
+            "n_cloth": self.n_cloth,
+            "fps": self.fps,
+            "quat_reference": list(self._config.quat_reference),
+            "edge_flags": self.edge_flags,
+        }
 
     def reset(self) -> None:
         self._encoders = {}
@@ -96,17 +107,20 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
         keys = camera_keys(self.camera)
         missing = [k for k in (*keys.values(), OBS_STATE) if k not in observation]
         if missing:
-            raise KeyError(f"stg_encoder needs {missing} in the observation (got {sorted(observation)}): the "
-                           f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), "
-                           "or a dataset encoded by lerobot-fold-encode")
+            raise KeyError(
+                f"stg_encoder needs {missing} in the observation (got {sorted(observation)}): the "
+                f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), "
+                "or a dataset encoded by lerobot-fold-encode"
+            )
         rgb = observation[keys["rgb"]]
         device = rgb.device
         batch = rgb.shape[0]
         frame_index = observation.get(FRAME_INDEX)
         out: dict[str, list[np.ndarray]] = {}
         for b in range(batch):
-            if b not in self._encoders or (frame_index is not None
-                                           and int(frame_index[b].reshape(-1)[0]) == 0):
+            if b not in self._encoders or (
+                frame_index is not None and int(frame_index[b].reshape(-1)[0]) == 0
+            ):
                 self._encoders[b] = self._new_encoder(observation, b)
             image = rgb[b].permute(1, 2, 0).cpu().numpy()
             image = (image * 255).round().clip(0, 255).astype(np.uint8) if image.dtype != np.uint8 else image
@@ -116,7 +130,9 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
             for key, value in frame.items():
                 out.setdefault(key, []).append(value)
             board = self._encoders[b].board_pose
-            out.setdefault(BOARD_POSE, []).append(np.concatenate([board.position, board.quat]).astype(np.float32))
+            out.setdefault(BOARD_POSE, []).append(
+                np.concatenate([board.position, board.quat]).astype(np.float32)
+            )
         observation = dict(observation)
         for key, values in out.items():
             observation[key] = torch.as_tensor(np.stack(values), device=device)
@@ -126,9 +142,14 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     def _new_encoder(self, observation: dict, b: int) -> StgEncoder:
         keys = camera_keys(self.camera)
         height, width = observation[keys["rgb"]].shape[-2:]
-        return StgEncoder.from_calibration(observation[keys["intrinsics"]][b].double().cpu().numpy(),
-                                           observation[keys["extrinsics"]][b].double().cpu().numpy(),
-                                           width, height, self._config, self.fps)
+        return StgEncoder.from_calibration(
+            observation[keys["intrinsics"]][b].double().cpu().numpy(),
+            observation[keys["extrinsics"]][b].double().cpu().numpy(),
+            width,
+            height,
+            self._config,
+            self.fps,
+        )
 
     def transform_features(self, features: dict) -> dict:
         obs = features[PipelineFeatureType.OBSERVATION]
@@ -145,8 +166,12 @@ def make_stg_pilqr_pre_post_processors(config, dataset_stats=None):
         state = PilqrStateProcessorStep()
     else:
         # the policy reads the state alone: its encoder skips the refined flow's flags
-        state = StgEncoderProcessorStep(camera=config.camera, task=config.task,
-                                        quat_reference=tuple(config.quat_reference), edge_flags=False)
+        state = StgEncoderProcessorStep(
+            camera=config.camera,
+            task=config.task,
+            quat_reference=tuple(config.quat_reference),
+            edge_flags=False,
+        )
     return make_policy_processor_pipelines(
         input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, state],
         output_steps=[s.unnormalize, s.to_cpu],

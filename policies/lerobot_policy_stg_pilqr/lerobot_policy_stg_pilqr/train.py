@@ -153,29 +153,38 @@ class FoldTrainConfig:
         require_choice("--backend", self.backend, BACKENDS)
         require_choice("--action_frame", self.action_frame, ACTION_FRAMES)
         if self.action_frame == "board" and self.cost == "oracle":
-            raise ValueError("--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
-                             "oracle ablation's policy perceives no board")
+            raise ValueError(
+                "--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
+                "oracle ablation's policy perceives no board"
+            )
         require_choice("--variation", self.variation, VARIATIONS)
         if self.variation != "none" and self.cost == "oracle":
-            raise ValueError("--variation belongs to the video protocol (graph, stg, tcn, oracle_video): the "
-                             "oracle ablation trains in the nominal worlds")
+            raise ValueError(
+                "--variation belongs to the video protocol (graph, stg, tcn, oracle_video): the "
+                "oracle ablation trains in the nominal worlds"
+            )
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
         if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
-            raise ValueError(f"--world_pool={self.world_pool} must be 0 or a positive multiple of --num_envs="
-                             f"{self.num_envs}")
+            raise ValueError(
+                f"--world_pool={self.world_pool} must be 0 or a positive multiple of --num_envs="
+                f"{self.num_envs}"
+            )
         if self.init is None:
             self.init = "oracle" if self.cost == "oracle" else "hold"
         if self.tcn_model is not None and self.cost != "tcn":
             raise ValueError(f"--tcn_model belongs to --cost=tcn, not --cost={self.cost}")
-        require_choice(f"--init (with --cost={self.cost})", self.init,
-                       INITS if self.cost == "oracle" else GRAPH_INITS)
+        require_choice(
+            f"--init (with --cost={self.cost})", self.init, INITS if self.cost == "oracle" else GRAPH_INITS
+        )
         if self.horizon is not None and self.horizon < 2:
             raise ValueError(f"--horizon={self.horizon} must be >= 2")
         if self.cost == "oracle" and (self.horizon is not None or self.demo.root is not None):
-            raise ValueError("--horizon and --demo.root belong to the graph costs: --cost=oracle compares "
-                             "with the scripted demonstrator's own run (seed --demo_seed) over its own "
-                             "length")
+            raise ValueError(
+                "--horizon and --demo.root belong to the graph costs: --cost=oracle compares "
+                "with the scripted demonstrator's own run (seed --demo_seed) over its own "
+                "length"
+            )
         if self.init_std_position <= 0 or self.init_std_orientation <= 0:
             raise ValueError("--init_std_position and --init_std_orientation must be > 0")
 
@@ -183,12 +192,22 @@ class FoldTrainConfig:
 def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
     """Run PILQR for ``cfg`` and save the stg_pilqr policy; returns the training summary."""
     t0 = time.perf_counter()
-    trainer_cfg = TrainerConfig(iterations=cfg.iterations, rollouts_per_iteration=cfg.rollouts_per_iteration,
-                                num_envs=cfg.num_envs, parallel=cfg.parallel, seed=cfg.seed,
-                                output_dir=cfg.output_dir, logger=cfg.logger, resume=cfg.resume,
-                                pilqr=cfg.pilqr, rollouts=cfg.rollouts, backend=cfg.backend,
-                                ray_address=cfg.ray_address, ray_workers=cfg.ray_workers,
-                                world_pool=cfg.world_pool)
+    trainer_cfg = TrainerConfig(
+        iterations=cfg.iterations,
+        rollouts_per_iteration=cfg.rollouts_per_iteration,
+        num_envs=cfg.num_envs,
+        parallel=cfg.parallel,
+        seed=cfg.seed,
+        output_dir=cfg.output_dir,
+        logger=cfg.logger,
+        resume=cfg.resume,
+        pilqr=cfg.pilqr,
+        rollouts=cfg.rollouts,
+        backend=cfg.backend,
+        ray_address=cfg.ray_address,
+        ray_workers=cfg.ray_workers,
+        world_pool=cfg.world_pool,
+    )
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
@@ -198,17 +217,28 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
         repo_id, root = encoded_demonstration(cfg)
         demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
         quat_reference = demo.quat_reference()
-        demo_info = {"demo_root": str(root), "demo_frames": len(demo),
-                     "demo_measured": int(demo.measured.sum()),
-                     "demo_last_sighting": int(np.flatnonzero(demo.measured)[-1]),
-                     "quat_reference": list(quat_reference)}
-        imitation = dict(horizon=cfg.horizon, garment=cfg.garment, init=cfg.init, seed=cfg.seed,
-                         lead_out=cfg.lead_out, quat_reference=quat_reference,
-                         approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
-                         action_frame=cfg.action_frame, variation=cfg.variation)
+        demo_info = {
+            "demo_root": str(root),
+            "demo_frames": len(demo),
+            "demo_measured": int(demo.measured.sum()),
+            "demo_last_sighting": int(np.flatnonzero(demo.measured)[-1]),
+            "quat_reference": list(quat_reference),
+        }
+        imitation = dict(
+            horizon=cfg.horizon,
+            garment=cfg.garment,
+            init=cfg.init,
+            seed=cfg.seed,
+            lead_out=cfg.lead_out,
+            quat_reference=quat_reference,
+            approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
+            action_frame=cfg.action_frame,
+            variation=cfg.variation,
+        )
         if cfg.cost == "oracle_video":
-            truth = recorded_demonstration_truth(repo_id, root, cfg.demo.episode, cfg.task, cfg.garment,
-                                                 cfg.demo_seed)
+            truth = recorded_demonstration_truth(
+                repo_id, root, cfg.demo.episode, cfg.task, cfg.garment, cfg.demo_seed
+            )
             task = make_oracle_video_task(demo, truth, cfg.weights, std, **imitation)
         elif cfg.cost == "tcn":
             folder = cfg.tcn_model or shipped_tcn(cfg.task)
@@ -220,17 +250,30 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, **imitation)
     trainer = PILQRTrainer(task, trainer_cfg)
     tvlg = trainer.train(progress=progress)
-    out = save_policy(tvlg, Path(cfg.output_dir) / "pretrained_model", cfg.task, cfg.cost,
-                      tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))), cfg.action_frame)
-    summary = {"task": cfg.task, "cost": cfg.cost, "init": cfg.init, "action_frame": cfg.action_frame,
-               **({"variation": cfg.variation} if cfg.variation != "none" else {}),
-               "horizon": tvlg.T, **demo_info,
-               "rollouts_used": trainer.rollouts_used, "iterations": trainer.learner.iteration,
-               "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
-               "wall_time_s": round(time.perf_counter() - t0, 1),
-               "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
-               "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],
-               "policy_path": str(out)}
+    out = save_policy(
+        tvlg,
+        Path(cfg.output_dir) / "pretrained_model",
+        cfg.task,
+        cfg.cost,
+        tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))),
+        cfg.action_frame,
+    )
+    summary = {
+        "task": cfg.task,
+        "cost": cfg.cost,
+        "init": cfg.init,
+        "action_frame": cfg.action_frame,
+        **({"variation": cfg.variation} if cfg.variation != "none" else {}),
+        "horizon": tvlg.T,
+        **demo_info,
+        "rollouts_used": trainer.rollouts_used,
+        "iterations": trainer.learner.iteration,
+        "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
+        "wall_time_s": round(time.perf_counter() - t0, 1),
+        "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
+        "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],
+        "policy_path": str(out),
+    }
     (Path(cfg.output_dir) / "train_summary.json").write_text(json.dumps(summary, indent=1))
     (Path(cfg.output_dir) / "train_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
     return summary
@@ -255,32 +298,63 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
         check_local_dataset(root, videos=True, arg="--demo.root")  # encoding reads the videos
     else:
         root = out / "demo"
-    source = {"root": str(Path(root).resolve()), "repo_id": repo_id, "task": cfg.task,
-              "demo_seed": cfg.demo_seed if cfg.demo.root is None else None}
+    source = {
+        "root": str(Path(root).resolve()),
+        "repo_id": repo_id,
+        "task": cfg.task,
+        "demo_seed": cfg.demo_seed if cfg.demo.root is None else None,
+    }
     encoded, record = out / "demo_stg", out / "demo_stg_source.json"
     if encoded.exists():
         if not record.exists() or json.loads(record.read_text()) != source:
-            raise ValueError(f"{encoded} encodes another demonstration "
-                             f"({record.read_text() if record.exists() else '?'}"
-                             f", not {source}): use another --output_dir")
+            raise ValueError(
+                f"{encoded} encodes another demonstration "
+                f"({record.read_text() if record.exists() else '?'}"
+                f", not {source}): use another --output_dir"
+            )
         return f"{repo_id}_stg", encoded
     if cfg.demo.root is None and not root.exists():
-        record_expert_dataset(RecordingSpec(repo_id=repo_id, root=root, task=cfg.task, garment=cfg.garment,
-                                            embodiment="human", episodes=1, seed0=cfg.demo_seed))
-    encode_dataset(repo_id, root, encoded, f"{repo_id}_stg",
-                   EncodeOptions(task=cfg.task, graph=GraphSourceConfig(task=cfg.task)))
+        record_expert_dataset(
+            RecordingSpec(
+                repo_id=repo_id,
+                root=root,
+                task=cfg.task,
+                garment=cfg.garment,
+                embodiment="human",
+                episodes=1,
+                seed0=cfg.demo_seed,
+            )
+        )
+    encode_dataset(
+        repo_id,
+        root,
+        encoded,
+        f"{repo_id}_stg",
+        EncodeOptions(task=cfg.task, graph=GraphSourceConfig(task=cfg.task)),
+    )
     record.write_text(json.dumps(source))
     return f"{repo_id}_stg", encoded
 
 
-def save_policy(tvlg: TVLG, out: Path, task: str, cost: str,
-                quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0), action_frame: str = "base") -> Path:
+def save_policy(
+    tvlg: TVLG,
+    out: Path,
+    task: str,
+    cost: str,
+    quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0),
+    action_frame: str = "base",
+) -> Path:
     """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
     graph, stg and tcn costs make a policy that reads pixels (graph source perception), its plate
     quaternion in ``quat_reference``'s hemisphere and its actions in ``action_frame``, as in training."""
-    policy_cfg = StgPilqrConfig(horizon=tvlg.T, task=task, cost=cost,
-                                graph_source="oracle" if cost == "oracle" else "perception",
-                                quat_reference=list(quat_reference), action_frame=action_frame)
+    policy_cfg = StgPilqrConfig(
+        horizon=tvlg.T,
+        task=task,
+        cost=cost,
+        graph_source="oracle" if cost == "oracle" else "perception",
+        quat_reference=list(quat_reference),
+        action_frame=action_frame,
+    )
     policy = StgPilqrPolicy.from_tvlg(policy_cfg, tvlg)
     policy.save_pretrained(out)
     pre, post = make_stg_pilqr_pre_post_processors(policy_cfg)

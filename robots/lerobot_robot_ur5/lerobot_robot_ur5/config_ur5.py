@@ -39,14 +39,20 @@ class UR5Config(RobotConfig):
     def __post_init__(self):
         super().__post_init__()
         if not 1.0 <= self.frequency <= 125.0:
-            raise ValueError(f"--robot.frequency={self.frequency} Hz is outside 1..125 (RTDE runs at 125 Hz on CB3)")
+            raise ValueError(
+                f"--robot.frequency={self.frequency} Hz is outside 1..125 (RTDE runs at 125 Hz on CB3)"
+            )
         for name in ("max_linear_step", "max_angular_step", "speed", "acceleration"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"--robot.{name}={getattr(self, name)} must be > 0")
         if self.speed > 1.0 or self.acceleration > 2.0:
-            raise ValueError(f"--robot.speed={self.speed} m/s or --robot.acceleration={self.acceleration} m/s^2 "
-                             "exceeds this project's safety ceiling (1 m/s, 2 m/s^2)")
+            raise ValueError(
+                f"--robot.speed={self.speed} m/s or --robot.acceleration={self.acceleration} m/s^2 "
+                "exceeds this project's safety ceiling (1 m/s, 2 m/s^2)"
+            )
         if any(lo >= hi for lo, hi in zip(self.workspace_low, self.workspace_high, strict=True)):
-            raise ValueError(f"--robot.workspace_low={self.workspace_low} must be below workspace_high={self.workspace_high}")
+            raise ValueError(
+                f"--robot.workspace_low={self.workspace_low} must be below workspace_high={self.workspace_high}"
+            )
         if not (0.03 <= self.servo_lookahead_s <= 0.2 and 100 <= self.servo_gain <= 2000):
             raise ValueError("servoL needs 0.03 <= servo_lookahead_s <= 0.2 and 100 <= servo_gain <= 2000")

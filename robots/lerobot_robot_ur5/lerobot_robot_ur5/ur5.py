@@ -48,7 +48,9 @@ def _default_rtde(robot_ip: str):
         import rtde_control
         import rtde_receive
     except ImportError as e:
-        raise ImportError("--robot.type=ur5 needs ur_rtde: `pip install ur_rtde` (or the plugin's [hardware] extra)") from e
+        raise ImportError(
+            "--robot.type=ur5 needs ur_rtde: `pip install ur_rtde` (or the plugin's [hardware] extra)"
+        ) from e
     return rtde_control.RTDEControlInterface(robot_ip), rtde_receive.RTDEReceiveInterface(robot_ip)
 
 
@@ -60,8 +62,12 @@ class UR5(Robot):
         super().__init__(config)
         self.config = config
         self.cameras = make_cameras_from_configs(config.cameras)
-        self.limits = ActionLimits(config.max_linear_step, config.max_angular_step,
-                                   tuple(config.workspace_low), tuple(config.workspace_high))
+        self.limits = ActionLimits(
+            config.max_linear_step,
+            config.max_angular_step,
+            tuple(config.workspace_low),
+            tuple(config.workspace_high),
+        )
         self.control = self.receive = None
         self.commanded: Pose | None = None
 
@@ -82,7 +88,11 @@ class UR5(Robot):
     # ------------------------------------------------------------------ lifecycle
     @property
     def is_connected(self) -> bool:
-        return self.control is not None and self.receive is not None and all(c.is_connected for c in self.cameras.values())
+        return (
+            self.control is not None
+            and self.receive is not None
+            and all(c.is_connected for c in self.cameras.values())
+        )
 
     @property
     def is_calibrated(self) -> bool:
@@ -135,11 +145,14 @@ class UR5(Robot):
             self._emergency_stop()
             raise ConnectionError(
                 f"RTDE connection to the UR5 at {self.config.robot_ip} was lost mid-episode; the arm was told "
-                "to stop. Check the network cable and the controller's Remote Control mode, then reconnect.")
+                "to stop. Check the network cable and the controller's Remote Control mode, then reconnect."
+            )
         if self.receive.isProtectiveStopped():
             self._emergency_stop()
-            raise RuntimeError("the UR5 is in a protective stop: clear it on the teach pendant, check the "
-                               "workspace, then reconnect")
+            raise RuntimeError(
+                "the UR5 is in a protective stop: clear it on the teach pendant, check the "
+                "workspace, then reconnect"
+            )
 
     def _emergency_stop(self) -> None:
         try:
@@ -174,17 +187,25 @@ class UR5(Robot):
             logger.info("dry run: servoL(%s)", np.round(command, 4).tolist())
         else:
             try:
-                ok = self.control.servoL(command, self.config.speed, self.config.acceleration,
-                                         1.0 / self.config.frequency, self.config.servo_lookahead_s,
-                                         self.config.servo_gain)
+                ok = self.control.servoL(
+                    command,
+                    self.config.speed,
+                    self.config.acceleration,
+                    1.0 / self.config.frequency,
+                    self.config.servo_lookahead_s,
+                    self.config.servo_gain,
+                )
             except Exception as e:
                 self._emergency_stop()
-                raise ConnectionError(f"sending to the UR5 at {self.config.robot_ip} failed ({e}); the arm "
-                                      "was told to stop") from e
+                raise ConnectionError(
+                    f"sending to the UR5 at {self.config.robot_ip} failed ({e}); the arm was told to stop"
+                ) from e
             if ok is False:
                 self._check_link()
-                raise RuntimeError("the UR5 controller refused servoL (not in Remote Control, or a stop): "
-                                   "check the pendant, then reconnect")
+                raise RuntimeError(
+                    "the UR5 controller refused servoL (not in Remote Control, or a stop): "
+                    "check the pendant, then reconnect"
+                )
         sent = target.position - self.commanded.position
         q_prev = self.commanded.quat
         self.commanded = target

@@ -60,8 +60,17 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
 
     def connect(self, calibrate: bool = True) -> None:
         c = self.config
-        env = FoldEnv(task=c.task, garment=c.garment, embodiment=c.embodiment, seed=c.seed, randomize=c.randomize,
-                      cameras=c.camera_names, image_width=c.image_width, image_height=c.image_height, depth=c.depth)
+        env = FoldEnv(
+            task=c.task,
+            garment=c.garment,
+            embodiment=c.embodiment,
+            seed=c.seed,
+            randomize=c.randomize,
+            cameras=c.camera_names,
+            image_width=c.image_width,
+            image_height=c.image_height,
+            depth=c.depth,
+        )
         open_session(self.key, env, c.seed)
         self._connected = True
 
