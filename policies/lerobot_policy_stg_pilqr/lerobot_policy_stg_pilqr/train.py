@@ -26,167 +26,25 @@ Resume an interrupted run with the same flags plus ``--resume=true``. PILQR: Che
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import draccus
 import numpy as np
 
 from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
-from lerobot_fold.geometry.action import ACTION_FRAMES
-from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.demo_graph import DemoGraph
-from lerobot_fold.learn.fold_task import INITS, OracleCostWeights, make_fold_task, record_expert_reference
-from lerobot_fold.learn.graph_cost import GraphCostWeights
+from lerobot_fold.learn.fold_task import make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import make_graph_task
-from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
-from lerobot_fold.learn.tcn_task import TcnCostWeights, demonstration_embeddings, make_tcn_task
-from lerobot_fold.pilqr.algorithm import PILQRConfig
-from lerobot_fold.pilqr.ray_backend import BACKENDS
-from lerobot_fold.pilqr.rollout_dataset import RolloutsConfig
+from lerobot_fold.learn.tcn_task import demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
 from lerobot_fold.pilqr.tvlg import TVLG
-from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.utils.cli import run_cli
-from lerobot_fold.utils.validation import require_choice
-from lerobot_policy_stg_pilqr.configuration_stg_pilqr import COSTS, StgPilqrConfig
+from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
-
-
-@dataclass
-class DemoArgs:
-    """Args:
-    repo_id: the demonstration dataset's id.
-    root: its folder (recorded with lerobot-record --robot.type=fold_demonstrator, or already encoded
-        by lerobot-fold-encode); None: the scripted demonstrator records one (seed ``demo_seed``).
-    episode: the episode that is the demonstration.
-    """
-
-    repo_id: str = "local/fold_demo"
-    root: Path | None = None
-    episode: int = 0
-
-
-@dataclass
-class FoldTrainConfig:
-    """Args:
-    task: left_fold, right_fold or mid_fold.
-    garment: tshirt or shorts.
-    cost: graph (refined Eq. 1 from pixels), stg (pure STG), tcn (the TCN baseline), oracle_video (Table
-        I's oracle-cost reference: the video protocol of the three, its cost from simulator state,
-        `lerobot_fold.learn.oracle_task`) or oracle (the simulator-state bench: its state, start
-        and reference from the simulator).
-    demo: the demonstration (graph, stg, tcn and oracle_video costs).
-    init: the initial controller: hold (K = 0, k = 0: the home pose, with exploration noise), video
-        (k_t follows the plate path perceived in the demonstration video, mapped into the robot's
-        frame through the board its camera sees at the start; graph, stg) or oracle (the scripted
-        demonstrator's own delta poses from the simulator; the oracle ablation only). Default: hold
-        for graph and stg, oracle for oracle.
-    horizon: the controller's T (default: the demonstration's length with its lead-out; the oracle's
-        is its own).
-    lead_out: the demonstration's frames after the marker's last sighting become the robot's return
-        to its start, costed (graph and stg; `DemoGraph.with_lead_out`); false: they cost nothing.
-    approach_anchors: the refined flags also keep the anchor edges (plate to the folded panel's free
-        edge) on every frame before that panel first moves in the video (graph;
-        `DemoGraph.with_approach_anchors`); false: the online rule alone.
-    action_frame: where the controller's delta poses are: base (the robot's base frame, as the env takes
-        them) or board (the board the robot's camera perceives at each episode's first frame; the policy
-        sends the same motion in the base frame; graph, stg, tcn and oracle_video costs).
-    variation: the training worlds' generalisation condition (`lerobot_fold.sim.variations`; graph, stg,
-        tcn and oracle_video costs): none, or e.g. table (the work table up to 3 cm higher or lower).
-    init_std_position: initial exploration std of the position deltas (m per step).
-    init_std_orientation: initial std of the quaternion deltas (per step).
-    demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
-        against the video; and the recorded one without --demo.root).
-    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
-    rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
-        (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
-    backend: local (this machine) or ray (each iteration's rounds of num_envs rollouts on Ray actors;
-        the same rollouts); ray_address: an existing cluster (None: a local one); ray_workers: actors
-        (None: one per round).
-    world_pool: 0: every training rollout a fresh seeded world; N (a multiple of num_envs): the same N
-        worlds every iteration, fresh noise (GPS-style conditions; the mid fold's resets are dear: each
-        new world's start is the expert's left and right folds, cached per world).
-    output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
-    weights: the oracle costs'; graph_weights: the graph costs'; tcn_weights: the TCN cost's.
-    tcn_model: the TCN (a `lerobot-fold-tcn train` folder; None: the one shipped for the fold).
-    """
-
-    task: str = "left_fold"
-    garment: str = "tshirt"
-    cost: str = "graph"
-    demo: DemoArgs = field(default_factory=DemoArgs)
-    init: str | None = None
-    horizon: int | None = None
-    lead_out: bool = True
-    approach_anchors: bool = False
-    action_frame: str = "base"
-    variation: str = "none"
-    init_std_position: float = 0.003
-    init_std_orientation: float = 0.003
-    demo_seed: int = 0
-    iterations: int = 10
-    rollouts_per_iteration: int = 10
-    num_envs: int = 2
-    parallel: bool = True
-    seed: int = 0
-    logger: str = "csv"
-    resume: bool = False
-    rollouts: RolloutsConfig = field(default_factory=RolloutsConfig)
-    backend: str = "local"
-    ray_address: str | None = None
-    ray_workers: int | None = None
-    world_pool: int = 0
-    output_dir: Path = Path("outputs/train/stg_pilqr")
-    weights: OracleCostWeights = field(default_factory=OracleCostWeights)
-    graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
-    tcn_weights: TcnCostWeights = field(default_factory=TcnCostWeights)
-    tcn_model: Path | None = None
-    pilqr: PILQRConfig = field(default_factory=lambda: PILQRConfig(damping=10.0, pi2_kl_step=1.0))
-
-    def __post_init__(self):
-        require_choice("--task", self.task, TASKS)
-        require_choice("--garment", self.garment, GARMENTS)
-        require_choice("--cost", self.cost, COSTS)
-        require_choice("--backend", self.backend, BACKENDS)
-        require_choice("--action_frame", self.action_frame, ACTION_FRAMES)
-        if self.action_frame == "board" and self.cost == "oracle":
-            raise ValueError(
-                "--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
-                "oracle ablation's policy perceives no board"
-            )
-        require_choice("--variation", self.variation, VARIATIONS)
-        if self.variation != "none" and self.cost == "oracle":
-            raise ValueError(
-                "--variation belongs to the video protocol (graph, stg, tcn, oracle_video): the "
-                "oracle ablation trains in the nominal worlds"
-            )
-        if self.ray_workers is not None and self.ray_workers < 1:
-            raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
-        if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
-            raise ValueError(
-                f"--world_pool={self.world_pool} must be 0 or a positive multiple of --num_envs="
-                f"{self.num_envs}"
-            )
-        if self.init is None:
-            self.init = "oracle" if self.cost == "oracle" else "hold"
-        if self.tcn_model is not None and self.cost != "tcn":
-            raise ValueError(f"--tcn_model belongs to --cost=tcn, not --cost={self.cost}")
-        require_choice(
-            f"--init (with --cost={self.cost})", self.init, INITS if self.cost == "oracle" else GRAPH_INITS
-        )
-        if self.horizon is not None and self.horizon < 2:
-            raise ValueError(f"--horizon={self.horizon} must be >= 2")
-        if self.cost == "oracle" and (self.horizon is not None or self.demo.root is not None):
-            raise ValueError(
-                "--horizon and --demo.root belong to the graph costs: --cost=oracle compares "
-                "with the scripted demonstrator's own run (seed --demo_seed) over its own "
-                "length"
-            )
-        if self.init_std_position <= 0 or self.init_std_orientation <= 0:
-            raise ValueError("--init_std_position and --init_std_orientation must be > 0")
+from lerobot_policy_stg_pilqr.train_config import FoldTrainConfig
 
 
 def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
