@@ -49,7 +49,8 @@ def eq1_distances(demo: DemoGraph, execution: DemoGraph, refined: bool) -> np.nd
 
 
 def encoded(root: Path, repo_id: str, work: Path, task: str) -> tuple[Path, str]:
-    """``root`` and ``repo_id`` if it is STG-encoded, else its encoding in ``work`` (made once) and its repo id."""
+    """``root`` and ``repo_id`` if it is STG-encoded, else its encoding in ``work`` (made once) and its
+    repo id."""
     from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset, is_stg_encoded
     from lerobot_fold.stg.sources import GraphSourceConfig
 

@@ -19,7 +19,8 @@ checkpoint. The sampling's wall time not spent in the workers' CPU is their wait
 worker, the trainer). The reference is the physics and rendering of the iteration spread over the
 workers (their sum / ``width``): the wall time two cores need for them alone.
 
-    .venv/bin/python benchmarks/iteration_profile.py [--iterations 3] [--output_dir outputs/benchmarks/iteration_profile]
+    .venv/bin/python benchmarks/iteration_profile.py [--iterations 3] \\
+        [--output_dir outputs/benchmarks/iteration_profile]
 """
 
 from __future__ import annotations

@@ -236,7 +236,8 @@ def run(seeds: list[int], every: int, flows: bool = True) -> list[dict]:
             sessions.append(session(seed, embodiment, camera, task, every, flows))
             g = {k: np.array(v) for k, v in sessions[-1]["garment_iou"].items()}
             print(
-                f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t:.0f} s; garment mask IoU < 0.9 in"
+                f"  seed {seed} {camera:12s} {task}: {time.perf_counter() - t:.0f} s;"
+                " garment mask IoU < 0.9 in"
                 f" {(g['colour'] < 0.9).sum()} (colour) / {(g['colour_depth'] < 0.9).sum()} (colour + depth)"
                 f" of {len(g['colour'])} frames",
                 flush=True,

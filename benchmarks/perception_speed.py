@@ -121,7 +121,8 @@ def main() -> None:
         print(f"  {name:38s} {ms:7.2f} ms")
     print(f"  {'total':38s} {total:7.2f} ms  -> {fps:.0f} fps")
     print(
-        f"  vs real time ({REAL_TIME_FPS:.0f} fps): {fps / REAL_TIME_FPS:.1f}x   vs the {GOAL_FPS:.0f} fps goal: {fps / GOAL_FPS:.2f}x"
+        f"  vs real time ({REAL_TIME_FPS:.0f} fps): {fps / REAL_TIME_FPS:.1f}x"
+        f"   vs the {GOAL_FPS:.0f} fps goal: {fps / GOAL_FPS:.2f}x"
     )
     print("alternatives:")
     for name, ms in alternatives.items():

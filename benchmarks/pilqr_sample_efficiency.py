@@ -8,7 +8,8 @@ step; PPO (TorchRL ClipPPOLoss + GAE, tanh-Gaussian MLP actor) gets the same cos
 After every update each method's mean action is scored on 10 noise-free rollouts (not counted).
 Target: the best noise-free cost LQR-FLM reaches in its run (what the model alone gets to).
 
-    .venv/bin/python benchmarks/pilqr_sample_efficiency.py [--points 3] [--iterations 15] [--ppo_rollouts 4000]
+    .venv/bin/python benchmarks/pilqr_sample_efficiency.py [--points 3] [--iterations 15] \\
+        [--ppo_rollouts 4000]
 """
 
 from __future__ import annotations
@@ -27,8 +28,12 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lerobot_fold.pilqr import TVLG, PILQRConfig
-from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
+from lerobot_fold.pilqr import PILQRConfig
+from lerobot_fold.pilqr.toy_task import (
+    PointContactEnv,
+    PointContactParams,
+    point_contact_task,
+)
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(n_points=3)
@@ -37,14 +42,7 @@ EVAL_ROLLOUTS = 10
 
 
 def task() -> TrainingTask:
-    return TrainingTask(
-        "point_contact",
-        lambda: PointContactEnv(PARAMS),
-        ("position", "velocity"),
-        PARAMS.horizon,
-        PointContactCost(PARAMS),
-        lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0),
-    )
+    return point_contact_task(PARAMS)
 
 
 def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) -> list[tuple[int, float]]:
@@ -172,7 +170,8 @@ def main() -> None:
     target = min(c for _, c in curves["lqr_flm"])
     print(f"target cost (best noise-free cost of LQR-FLM): {target:.3f}")
     print(
-        f"{'method':8s} {'rollouts to target':>19s} {'best cost':>10s} {'final cost':>11s} {'rollouts':>9s} {'wall s':>7s}"
+        f"{'method':8s} {'rollouts to target':>19s} {'best cost':>10s} {'final cost':>11s}"
+        f" {'rollouts':>9s} {'wall s':>7s}"
     )
     result = {"target": target, "methods": {}}
     for m, curve in curves.items():

@@ -47,7 +47,8 @@ PROBES = {
     "table 0.75 cm lower": {"table_height": -0.0075},
     "table 1.5 cm higher": {"table_height": 0.015},
     "table 3 cm higher": {"table_height": 0.03},
-    # beyond the protocol's placement, along the mid fold's approach axis (appended: earlier probes keep their seeds)
+    # beyond the protocol's placement, along the mid fold's approach axis (appended: earlier probes keep
+    # their seeds)
     "board 8 cm farther": {"board_offset": (0.0, 0.08)},
     "board 12 cm farther": {"board_offset": (0.0, 0.12)},
     "board 20 cm farther": {"board_offset": (0.0, 0.20)},
@@ -57,7 +58,8 @@ PROBE_SEED0 = 9000  # the probes' worlds are asked for by these seeds (none of t
 
 
 def probe_worlds(sample):
-    """``sample_randomization`` with each probe's seed giving the nominal world changed in that probe's respect."""
+    """``sample_randomization`` with each probe's seed giving the nominal world changed in that probe's
+    respect."""
     probes = {
         PROBE_SEED0 + i: dataclasses.replace(Randomization(), **change)
         for i, change in enumerate(PROBES.values())
@@ -101,7 +103,8 @@ def main() -> None:
                 results[task][probe] = row
                 print(
                     f"{task:10s} {probe:28s} replay success {row['replay']['success']!s:5s} "
-                    f"(approaching {row['replay']['approaching']!s:5s})  expert success {row['expert']['success']}",
+                    f"(approaching {row['replay']['approaching']!s:5s})  expert success "
+                    f"{row['expert']['success']}",
                     flush=True,
                 )
     args.output.parent.mkdir(parents=True, exist_ok=True)

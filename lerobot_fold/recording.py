@@ -3,9 +3,10 @@
 One episode per (seed, task): RGB video and metric depth of the chosen cameras, the 13-D state
 (`lerobot_fold.geometry.layout.AGENT_POS_NAMES`, as the robot plugins record it),
 the 7-D delta-pose action, and each camera's intrinsics (fx, fy, cx, cy in pixels) and extrinsics
-(``T_base_cam``, calibrated to the robot's base: position + quaternion w-x-y-z, OpenCV camera frame) as per-frame features, so
-every frame carries what a perception stage needs to back-project it. Each episode is saved as soon
-as it ends: a recording interrupted later leaves the episodes before it on disk, loadable.
+(``T_base_cam``, calibrated to the robot's base: position + quaternion w-x-y-z, OpenCV camera frame) as
+per-frame features, so every frame carries what a perception stage needs to back-project it. Each
+episode is saved as soon as it ends: a recording interrupted later leaves the episodes before it on
+disk, loadable.
 """
 
 from __future__ import annotations

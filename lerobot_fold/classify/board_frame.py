@@ -1,4 +1,5 @@
-"""Garment masks seen in the board's own frame, and the board-region features the classifier adds to the paper's.
+"""Garment masks seen in the board's own frame, and the board-region features the classifier adds to
+the paper's.
 
 A camera's garment mask depends on where the camera stands: the same fold seen from the far side of
 the board is a mirror-like, foreshortened silhouette. The board's frame (`lerobot_fold.geometry.board`: x to
@@ -63,14 +64,16 @@ class BoardFrameGrid:
 
 @dataclass(frozen=True)
 class BoardView:
-    """How a camera sees the board: its intrinsics and ``T_cam_board`` (board frame -> OpenCV camera frame)."""
+    """How a camera sees the board: its intrinsics and ``T_cam_board`` (board frame -> OpenCV camera
+    frame)."""
 
     intrinsics: CameraIntrinsics
     T_cam_board: Pose
 
     @classmethod
     def of_camera(cls, intrinsics: CameraIntrinsics, T_world_cam: Pose, T_world_board: Pose) -> "BoardView":
-        """From a calibrated camera and the board pose (e.g. `BoardVertices.board_pose` from board tracking)."""
+        """From a calibrated camera and the board pose (e.g. `BoardVertices.board_pose` from board
+        tracking)."""
         return cls(intrinsics, T_world_cam.inverse() @ T_world_board)
 
 
@@ -148,5 +151,6 @@ N_STATE_FEATURES = 67 + len(BOARD_FEATURES)
 
 
 def state_features(board_mask: np.ndarray, grid: BoardFrameGrid = BoardFrameGrid()) -> np.ndarray:
-    """The classifier's input for one top-down mask: the paper's `clothing_features` then `board_region_features`."""
+    """The classifier's input for one top-down mask: the paper's `clothing_features` then
+    `board_region_features`."""
     return np.concatenate([clothing_features(board_mask), board_region_features(board_mask, grid)])

@@ -1,4 +1,5 @@
-"""The clothing-state classifier (paper Sec. III-A-3): one scikit-learn SVC per fold on the garment's top-down mask.
+"""The clothing-state classifier (paper Sec. III-A-3): one scikit-learn SVC per fold on the garment's
+top-down mask.
 
 ``ClothingStateClassifier.is_correct(mask, fold, view)`` says whether the garment in ``mask`` is in
 the correct state after ``fold``. The camera's mask is first warped into the board's frame
@@ -136,7 +137,8 @@ class ClothingStateClassifier:
         meta: dict | None = None,
         groups: np.ndarray | None = None,
     ) -> "ClothingStateClassifier":
-        """Train one SVC per fold from `state_features` (N x 75), the fold each sample follows, and correct/wrong labels.
+        """Train one SVC per fold from `state_features` (N x 75), the fold each sample follows, and
+        correct/wrong labels.
 
         ``groups`` (e.g. the session seed per sample) enables the grouped hyper-parameter search.
         """
@@ -271,7 +273,8 @@ def _require_features(features: np.ndarray) -> np.ndarray:
     X = np.asarray(features, dtype=np.float64)
     if X.ndim != 2 or X.shape[1] != N_STATE_FEATURES:
         raise ValueError(
-            f"features must be N x {N_STATE_FEATURES} (board_frame.state_features per mask), got shape {X.shape}"
+            f"features must be N x {N_STATE_FEATURES} (board_frame.state_features per mask), "
+            f"got shape {X.shape}"
         )
     if not np.all(np.isfinite(X)):
         raise ValueError("features contain NaN or inf: an empty or broken mask reached the classifier")

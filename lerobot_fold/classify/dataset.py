@@ -1,4 +1,5 @@
-"""Clothing-state feature sets: rendered fold states turned into the classifier's `state_features`, cached per session.
+"""Clothing-state feature sets: rendered fold states turned into the classifier's `state_features`,
+cached per session.
 
 One session (garment, seed) is rendered by `lerobot_fold.renders.clothing_states.render_fold_states` and
 stored as

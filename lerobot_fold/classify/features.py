@@ -61,7 +61,8 @@ def principal_direction(mask: np.ndarray) -> float:
 
 
 def clothing_features(mask: np.ndarray, bin_origin: str = "image") -> np.ndarray:
-    """1-D float64 features of a garment mask (H x W, bool or 0/1): 12 bins x 5 region features, then 7 Hu moments.
+    """1-D float64 features of a garment mask (H x W, bool or 0/1): 12 bins x 5 region features, then
+    7 Hu moments.
 
     Bins are 30° sectors around the mask centroid (Eq. (3) of the paper, Sec. III-A-3), counter-clockwise
     in the image (v down). They start along the image +u axis (``bin_origin="image"``, the default), or

@@ -128,7 +128,8 @@ def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np
 
 
 def run(cfg: DemoConfig) -> list[dict]:
-    """Film the scripted expert's folds (``cfg.embodiments`` x ``cfg.tasks``): videos, strips, summary.json."""
+    """Film the scripted expert's folds (``cfg.embodiments`` x ``cfg.tasks``): videos, strips,
+    summary.json."""
     import imageio.v3 as iio
 
     out = Path(cfg.output_dir) / "expert"
@@ -305,7 +306,8 @@ def _main(cfg: DemoConfig) -> None:
     result = pipeline(cfg)
     t = result["table"]
     print(
-        f"{cfg.task}: PILQR from home ({cfg.init} start), {result['rollouts_used']} rollouts -> lerobot-eval on "
+        f"{cfg.task}: PILQR from home ({cfg.init} start), "
+        f"{result['rollouts_used']} rollouts -> lerobot-eval on "
         f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
         f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "
         f"report {result['report']}, {result['wall_time_s']:.0f} s"

@@ -6,7 +6,8 @@ The paper's Sec. III-A-2 descriptor, trained as Dense Object Nets (Florence et a
     lerobot-fold-descriptor merge --sources='[data/views_a,data/views_b]' --root=data/descriptor_train
     lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor
     lerobot-fold-descriptor train --root=data/descriptor_train --output_dir=outputs/descriptor --resume=true
-    lerobot-fold-descriptor eval --weights=outputs/descriptor/model.safetensors --output_dir=outputs/descriptor_eval
+    lerobot-fold-descriptor eval --weights=outputs/descriptor/model.safetensors \\
+        --output_dir=outputs/descriptor_eval
 
 ``generate`` renders wrist-camera views of scenes (seeds x states) into a LeRobot dataset; ``merge``
 joins such datasets into one (LeRobot's dataset aggregation); ``train``
@@ -147,7 +148,8 @@ def generate(cfg: GenerateConfig) -> dict:
 
 
 def merge(cfg: MergeConfig) -> dict:
-    """Several descriptor datasets as one (LeRobot's `aggregate_datasets`): more worlds without re-rendering."""
+    """Several descriptor datasets as one (LeRobot's `aggregate_datasets`): more worlds without
+    re-rendering."""
     from lerobot.datasets import LeRobotDatasetMetadata
     from lerobot.datasets.aggregate import aggregate_datasets
 

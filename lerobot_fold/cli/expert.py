@@ -1,6 +1,7 @@
 """`lerobot-fold-expert`: run the scripted expert for one fold and write a summary and a video.
 
-    lerobot-fold-expert --task=left_fold --garment=tshirt --seed=0 --embodiment=robot --output_dir=outputs/expert
+    lerobot-fold-expert --task=left_fold --garment=tshirt --seed=0 --embodiment=robot \\
+        --output_dir=outputs/expert
 
 Writes ``OUTPUT_DIR/summary.json`` (task, garment, seed, embodiment, phases, success, fold_error_m,
 sim_seconds, wall_seconds, ...) and ``OUTPUT_DIR/<task>_<embodiment>_seed<seed>.mp4``.

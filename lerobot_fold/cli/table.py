@@ -92,7 +92,8 @@ def _main(cfg: TableConfig) -> None:
     out = make_table(cfg, "lerobot-fold-table " + " ".join(sys.argv[1:]))
     for c in out["cells"]:
         print(
-            f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/{len(c['episodes'])} folded"
+            f"{c['method']}/{c['fold']}: {sum(e['success'] for e in c['episodes'])}/"
+            f"{len(c['episodes'])} folded"
         )
     for r in out["references"]:
         print(

@@ -59,7 +59,8 @@ def board_frame_points(
 
 
 def _inside_outline(p: np.ndarray, geometry: BoardGeometry, grow_m: float) -> np.ndarray:
-    """Board-frame points (H x W x 3) within the flat board's outline grown by ``grow_m`` (negative: shrunk)."""
+    """Board-frame points (H x W x 3) within the flat board's outline grown by ``grow_m`` (negative:
+    shrunk)."""
     corners = np.concatenate(
         [panel_corners(geometry, name) for name in ("middle", "left", "right", "bottom")]
     )

@@ -2,9 +2,9 @@
 
 - `match_errors`: for view pairs of held-out scenes, pixels on the bare board in view A with a true
   correspondence in B (`correspondences`); the prediction is the pixel of B's board region (the board
-  and what lies on it, `workspace_mask`) with the nearest descriptor. Reported: pixel error per query. The classical reference on the same pairs and
-  pixels: SIFT descriptors at the query pixels matched to SIFT descriptors on a stride-2 grid of B's
-  board region.
+  and what lies on it, `workspace_mask`) with the nearest descriptor. Reported: pixel error per query.
+  The classical reference on the same pairs and pixels: SIFT descriptors at the query pixels matched to
+  SIFT descriptors on a stride-2 grid of B's board region.
 - `transfer_board_corners`: the board's outline key points found in the demonstrator's view (Harris +
   structure prior, `BoardVertexTracker`) are carried to the robot's view by descriptor matching,
   snapped to the nearest Harris corner there, and cast onto the board plane: the 3-D error against the

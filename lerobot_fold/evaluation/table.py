@@ -171,8 +171,8 @@ def plot_success_bars(
 
 def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> Path:
     """Mean rollout cost against rollouts used, per fold, one line per method or trained reference row
-    (from the run's CSV log, or a shipped policy's training summary), relative to its first iteration's (the methods' costs have
-    their own units)."""
+    (from the run's CSV log, or a shipped policy's training summary), relative to its first iteration's
+    (the methods' costs have their own units)."""
     fig, axes = plt.subplots(1, len(folds), figsize=(4 * len(folds), 3.2), squeeze=False)
     for ax, fold in zip(axes[0], folds, strict=True):
         for c in cells:

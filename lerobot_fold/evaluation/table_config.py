@@ -12,7 +12,8 @@ from lerobot_fold.utils.validation import require_at_least, require_choice
 # Table I's methods and the training cost each is: refined STG is Eq. (1) with the flags F; pure STG keeps
 # every edge (F = 1); TCN compares camera frames in the time-contrastive embedding shipped for the fold.
 METHOD_COST = {"refined_stg": "graph", "stg": "stg", "tcn": "tcn"}
-# The reference rows trained like a method's cell, and their cost: the same protocol, its cost from simulator state.
+# The reference rows trained like a method's cell, and their cost: the same protocol, its cost from
+# simulator state.
 REFERENCE_COST = {"oracle": "oracle_video"}
 TRAINING_COST = METHOD_COST | REFERENCE_COST
 DEFAULT_RECIPES = {
@@ -30,7 +31,8 @@ class TableConfig:
     folds, methods: the table's sub-tables and columns (refined_stg, stg, tcn).
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
-    retrain: methods (or the oracle reference) trained here even where --shipped finds a shipped policy for them.
+    retrain: methods (or the oracle reference) trained here even where --shipped finds a shipped policy
+        for them.
     garment: the garment of every cell's worlds (tshirt; shorts: trained cells learn the shorts, shipped
         T-shirt policies are scored on them).
     variation: the held-out worlds' generalisation condition (none, viewpoint, colours, placement, table;
@@ -38,7 +40,8 @@ class TableConfig:
     references: the reference rows scored beside the methods (hold, replay, expert, and oracle: trained like a
         method's cell, or shipped); [] for none.
     replay_executions: the expert's robot executions (seeds 0, 1, ...) the replay reference averages.
-    iterations: each trained cell's PILQR iterations (None: the recipe's budget); shipped cells are only scored.
+    iterations: each trained cell's PILQR iterations (None: the recipe's budget); shipped cells are only
+        scored.
     eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
     backend: local (cells one after another) or ray (each cell a Ray task of CPUS_PER_CELL CPUs).
     ray_address: an existing Ray cluster (auto, host:port); None starts a local one.

@@ -87,7 +87,8 @@ def require_extrinsics(T_world_cam: Pose) -> Pose:
 
 
 def require_depth(depth: np.ndarray | None, K: CameraIntrinsics, name: str = "depth") -> np.ndarray:
-    """``depth`` as float64 H x W metres matching ``K``; ``ValueError`` if missing, misshaped or all invalid."""
+    """``depth`` as float64 H x W metres matching ``K``; ``ValueError`` if missing, misshaped or all
+    invalid."""
     if depth is None:
         raise ValueError(
             f"{name} is missing: this step needs the RGB-D camera's depth image "
@@ -148,7 +149,8 @@ def pixel_rays(uv: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose) -> tuple[
 def intersect_plane(
     uv: np.ndarray, K: CameraIntrinsics, T_world_cam: Pose, point: np.ndarray, normal: np.ndarray
 ) -> np.ndarray:
-    """World points (N x 3) where pixel rays meet the plane through ``point`` with ``normal`` (NaN if parallel)."""
+    """World points (N x 3) where pixel rays meet the plane through ``point`` with ``normal`` (NaN if
+    parallel)."""
     origin, d = pixel_rays(uv, K, T_world_cam)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     denom = d @ n

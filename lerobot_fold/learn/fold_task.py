@@ -60,7 +60,8 @@ class OracleCostWeights:
 
 @dataclass
 class ExpertReference:
-    """The demonstration's board-frame graph per step: plate position [T, 3], quaternion [T, 4], anchors [T, 6]."""
+    """The demonstration's board-frame graph per step: plate position [T, 3], quaternion [T, 4],
+    anchors [T, 6]."""
 
     plate: np.ndarray
     quat: np.ndarray

@@ -1,4 +1,5 @@
-"""The paper's cost: Eq. (1) between the demonstration's graph and the robot's, per step, and its quadratic model.
+"""The paper's cost: Eq. (1) between the demonstration's graph and the robot's, per step, and its
+quadratic model.
 
 The per-step loss (the paper's Eq. (8)):
 

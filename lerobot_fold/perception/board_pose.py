@@ -72,7 +72,8 @@ def harris_corners(
 
 
 def outline_key_points(geom: BoardGeometry) -> np.ndarray:
-    """Board-frame key points on the top plane that Harris can see: outer corners and hinge-line ends (N x 3)."""
+    """Board-frame key points on the top plane that Harris can see: outer corners and hinge-line ends
+    (N x 3)."""
     pts = [panel_corners(geom, p)[i] for p in HINGED for i in range(4)]
     pts += list(panel_corners(geom, "middle"))
     return np.array(pts)

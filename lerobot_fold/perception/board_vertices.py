@@ -104,7 +104,8 @@ class BoardVertexTracker:
     def initialize(
         self, rgb: np.ndarray, depth: np.ndarray, coarse_pose: Pose | None = None
     ) -> BoardVertices:
-        """Board frame and all corners from the first frame (panels flat); ``ValueError`` if no board is in view.
+        """Board frame and all corners from the first frame (panels flat); ``ValueError`` if no board is
+        in view.
 
         ``coarse_pose``: a first board frame found otherwise (`board_transfer.transfer_board_pose`, by
         descriptor matches from another view); without it the outline rectangle and ``prior_yaw`` give it.
@@ -163,7 +164,8 @@ class BoardVertexTracker:
         return state
 
     def board_space(self, config: BoardSpaceConfig = BoardSpaceConfig()) -> BoardSpace:
-        """The board as last tracked, for this camera: which pixels stand on a panel (`garment_mask`'s depth test)."""
+        """The board as last tracked, for this camera: which pixels stand on a panel (`garment_mask`'s
+        depth test)."""
         if self.state is None:
             raise RuntimeError("call initialize() on a frame with the board flat before board_space()")
         return BoardSpace(

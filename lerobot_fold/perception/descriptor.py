@@ -37,7 +37,8 @@ class DenseDescriptor:
 
     @classmethod
     def from_pretrained(cls, path: str | Path | None = None, device: str = "cpu") -> "DenseDescriptor":
-        """Load weights from ``path`` (a .safetensors file or a folder holding model.safetensors); None: shipped."""
+        """Load weights from ``path`` (a .safetensors file or a folder holding model.safetensors); None:
+        shipped."""
         p = Path(path) if path is not None else DEFAULT_WEIGHTS
         if p.is_dir():
             p = p / "model.safetensors"

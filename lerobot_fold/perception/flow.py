@@ -102,7 +102,8 @@ def flow_polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def hsv_coded(
     magnitude: np.ndarray, degrees: np.ndarray, max_magnitude: float, min_magnitude: float = 0.0
 ) -> np.ndarray:
-    """`flow_to_hsv_image` from polar flow: ``max_magnitude`` is full brightness, below ``min_magnitude`` dark."""
+    """`flow_to_hsv_image` from polar flow: ``max_magnitude`` is full brightness, below ``min_magnitude``
+    dark."""
     # beta = -0.5 turns the saturating cast's rounding into truncation
     value = cv2.convertScaleAbs(magnitude, alpha=255.0 / max_magnitude, beta=-0.5)
     if min_magnitude > 0:

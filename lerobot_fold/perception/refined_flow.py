@@ -116,7 +116,8 @@ def refined_flow(
 
 
 def points_on_mask(mask: np.ndarray, points_px: np.ndarray, radius_px: int = 3) -> np.ndarray:
-    """bool per point: its pixel (u, v) lies in ``mask`` dilated by ``radius_px`` (False outside the image)."""
+    """bool per point: its pixel (u, v) lies in ``mask`` dilated by ``radius_px`` (False outside the
+    image)."""
     if isinstance(radius_px, bool) or not isinstance(radius_px, (int, np.integer)) or radius_px < 0:
         raise ValueError(f"radius_px={radius_px!r} must be an integer >= 0 (pixels)")
     m = require_mask(mask).astype(np.uint8)

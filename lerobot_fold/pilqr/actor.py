@@ -1,4 +1,5 @@
-"""The TVLG as a TorchRL policy: a `TensorDictModule` that reads the state and step count and writes its noise."""
+"""The TVLG as a TorchRL policy: a `TensorDictModule` that reads the state and step count and writes its
+noise."""
 
 from __future__ import annotations
 

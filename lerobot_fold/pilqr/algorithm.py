@@ -64,7 +64,8 @@ class PILQR:
     def update(
         self, X: np.ndarray, U: np.ndarray, noise: np.ndarray, costs: np.ndarray, cost_model: QuadraticCost
     ) -> dict:
-        """Improve ``self.policy`` from rollouts sampled with it: X [N, T, dX], U, noise [N, T, dU], costs [N, T]."""
+        """Improve ``self.policy`` from rollouts sampled with it: X [N, T, dX], U, noise [N, T, dU],
+        costs [N, T]."""
         N = len(X)
         if not (X.shape[:2] == U.shape[:2] == noise.shape[:2] == costs.shape):
             raise ValueError(

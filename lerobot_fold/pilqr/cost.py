@@ -54,7 +54,8 @@ class QuadraticCost:
     def tracking(
         cls, x_ref: np.ndarray, wx: np.ndarray, wu: np.ndarray, u_ref: np.ndarray | None = None
     ) -> "QuadraticCost":
-        """½(x − x_ref)ᵀ diag(wx)(x − x_ref) + ½(u − u_ref)ᵀ diag(wu)(u − u_ref), weights per step or shared."""
+        """½(x − x_ref)ᵀ diag(wx)(x − x_ref) + ½(u − u_ref)ᵀ diag(wu)(u − u_ref), weights per step or
+        shared."""
         T, dX = x_ref.shape
         dU = np.shape(wu)[-1]
         u_ref = np.zeros((T, dU)) if u_ref is None else u_ref

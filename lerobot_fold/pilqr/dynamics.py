@@ -88,7 +88,8 @@ class LinearGaussianDynamics:
 
 @dataclass
 class NormalWishartPrior:
-    """A prior on one step's joint Gaussian over [x_t, u_t, x_{t+1}]: mean mu0, scatter Phi, strengths m, n0."""
+    """A prior on one step's joint Gaussian over [x_t, u_t, x_{t+1}]: mean mu0, scatter Phi, strengths
+    m, n0."""
 
     mu0: np.ndarray
     Phi: np.ndarray

@@ -19,7 +19,8 @@ from lerobot_fold.utils.validation import require_non_negative, require_positive
 def replay_noise(
     policy: TVLG, dynamics: LinearGaussianDynamics, noise: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """States and actions [N, T, ·] of the stored noise ε [N, T, dU] run on the mean fitted dynamics from x0_mean."""
+    """States and actions [N, T, ·] of the stored noise ε [N, T, dU] run on the mean fitted dynamics
+    from x0_mean."""
     N, T, dU = noise.shape
     X = np.zeros((N, T, policy.dX))
     U = np.zeros((N, T, dU))
@@ -41,7 +42,8 @@ def residual_costs(
 
 @dataclass
 class ResidualStepRule:
-    """γ_t = mean_i Σ_{τ≥t}|r| / mean_i Σ_{τ≥t}|cs|: halve step_mult_t above ``high``, double it below ``low``.
+    """γ_t = mean_i Σ_{τ≥t}|r| / mean_i Σ_{τ≥t}|cs|: halve step_mult_t above ``high``, double it below
+    ``low``.
 
     ε_t = linspace(*base_kl_step, T)_t · step_mult_t, step_mult_t clipped to
     [linspace(*min_mult, T)_t, linspace(*max_mult, T)_t].

@@ -57,7 +57,8 @@ class StateSample:
 
 
 def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt: float = 0.1) -> None:
-    """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls back."""
+    """Run ``task`` until ``fraction`` of its rotating phase, then pull the tool away: the panel falls
+    back."""
     plan = plan_fold(
         task, world.home_in_board, world.board, world.tool, expert_params(world.config.embodiment)
     )
@@ -72,7 +73,8 @@ def dropped_fold(world: FoldWorld, task: str, fraction: float = 0.5, control_dt:
 
 
 def random_views(rng: np.random.Generator, n: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``n`` (eye, target) pairs in the board frame: 0.65-0.95 m from the board, 40-75° elevation, any azimuth."""
+    """``n`` (eye, target) pairs in the board frame: 0.65-0.95 m from the board, 40-75° elevation, any
+    azimuth."""
     views = []
     for _ in range(n):
         r, el, az = rng.uniform(0.65, 0.95), np.deg2rad(rng.uniform(40, 75)), rng.uniform(0, 2 * np.pi)

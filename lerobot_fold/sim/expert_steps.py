@@ -17,7 +17,8 @@ from lerobot_fold.sim.world import FoldWorld
 def expert_fold_steps(world: FoldWorld, task: str, control_dt: float = 0.1) -> Iterator[tuple[int, str]]:
     """Run the expert's ``task`` on ``world``, yielding (step index, phase) after each step.
 
-    The plan starts at the home pose (`FoldWorld.home_in_board`) whatever the world's state, as the expert's does.
+    The plan starts at the home pose (`FoldWorld.home_in_board`) whatever the world's state, as the
+    expert's does.
 
     Step k commands the plan's pose at ``k * control_dt`` seconds; stopping the iteration stops the fold.
     """

@@ -7,8 +7,9 @@ For the panel that a task flips (board frame, `lerobot_fold.geometry.board.hinge
 - rotating: the plate's normal is aligned with the panel's normal (within ``align_tolerance``);
 - pushing: the panel is flipped past ``flip_threshold`` and the garment part that lay on the panel
   now lies folded over the middle: at least ``fold_fraction_min`` of those flex vertices (beyond a
-  ``hinge_band`` round the hinge, where cloth bends rather than folds) are across the hinge line, and their mean distance to their mirror images (the ideal fold, ``fold_error_m``)
-  is at most ``relative_fold_error_max`` of what it is for the garment left unfolded.
+  ``hinge_band`` round the hinge, where cloth bends rather than folds) are across the hinge line, and
+  their mean distance to their mirror images (the ideal fold, ``fold_error_m``) is at most
+  ``relative_fold_error_max`` of what it is for the garment left unfolded.
 Phases latch in order: a phase counts only once the ones before it have been reached.
 """
 

@@ -1,10 +1,11 @@
 """`lerobot-record` adapted to the fold robots: the expert ends its episodes, calibration is not state.
 
-1. The scripted expert ends a `lerobot-record` episode when its fold is over. LeRobot 0.6.1's record loop ends an episode on a timer or on the keyboard's "next" key, whose flags
-live in a dict that `lerobot.scripts.lerobot_record.record()` gets from `init_keyboard_listener()`
-(lerobot/utils/keyboard_input.py). Wrapping that function when the plugin is imported by
-`register_third_party_plugins()` gives the expert the same flag a person presses. Without it (any
-other caller), episodes end on their timer and the expert holds the tool still once it is done.
+1. The scripted expert ends a `lerobot-record` episode when its fold is over. LeRobot 0.6.1's record
+   loop ends an episode on a timer or on the keyboard's "next" key, whose flags live in a dict that
+   `lerobot.scripts.lerobot_record.record()` gets from `init_keyboard_listener()`
+   (lerobot/utils/keyboard_input.py). Wrapping that function when the plugin is imported by
+   `register_third_party_plugins()` gives the expert the same flag a person presses. Without it (any
+   other caller), episodes end on their timer and the expert holds the tool still once it is done.
 2. A simulated camera's calibration (``<cam>.fx`` .. ``<cam>.qz``, floats of the robot's observation)
    gets its own features, ``observation.intrinsics.<cam>`` and ``observation.extrinsics.<cam>``, as the
    fold env and `lerobot-fold-record-expert` write them: LeRobot packs every float of a robot's

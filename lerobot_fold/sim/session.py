@@ -50,7 +50,8 @@ def get_session(key: str) -> SimSession:
     except KeyError:
         raise RuntimeError(
             f"no simulated bench with id {key!r} is connected: the fold_expert teleoperator drives a "
-            f"--robot.type=ur5_sim (or fold_demonstrator) robot with the same id (--robot.id / --teleop.robot_id)"
+            "--robot.type=ur5_sim (or fold_demonstrator) robot with the same id "
+            "(--robot.id / --teleop.robot_id)"
         ) from None
 
 

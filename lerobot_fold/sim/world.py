@@ -150,7 +150,8 @@ class FoldWorld:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps; ``RuntimeError`` if MuJoCo flagged a diverged state (it resets silently)."""
+        """Advance n physics steps; ``RuntimeError`` if MuJoCo flagged a diverged state (it resets
+        silently)."""
         bad = [
             mujoco.mjtWarning.mjWARN_BADQPOS,
             mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -182,7 +183,8 @@ class FoldWorld:
         return res.converged, res.position_error_m
 
     def in_base(self, pose: Pose) -> Pose:
-        """A world-frame pose in the robot's base frame (actions, plate pose and calibration are given there)."""
+        """A world-frame pose in the robot's base frame (actions, plate pose and calibration are given
+        there)."""
         return self.robot_base_pose.inverse() @ pose
 
     def plate_pose(self) -> Pose:

@@ -95,7 +95,8 @@ class GraphSourceConfig:
 
 
 class _Flags:
-    """The flag rule shared by both sources: moving within the window, else the anchor edge before any motion."""
+    """The flag rule shared by both sources: moving within the window, else the anchor edge before any
+    motion."""
 
     def __init__(self, config: GraphSourceConfig):
         self.anchors = anchor_mask(config.task)
@@ -151,8 +152,9 @@ class PerceptionGraphSource:
 
     def update(self, rgb: np.ndarray, depth: np.ndarray, plate_world: Pose | None = None) -> list[GraphFrame]:
         """The frames this video frame completes. ``plate_world``: the plate's pose in the calibration
-        frame (the robot's base) from the arm's own kinematics, when the camera is a robot's (it replaces the marker, never missing);
-        None: the plate from the ArUco cube (a demonstrator's tool has no joints)."""
+        frame (the robot's base) from the arm's own kinematics, when the camera is a robot's (it replaces
+        the marker, never missing); None: the plate from the ArUco cube (a demonstrator's tool has no
+        joints)."""
         t, self._k = self._k * self.dt, self._k + 1
         if self.board.state is None:
             state = self.board.initialize(rgb, depth, coarse_pose=self._coarse_board)
@@ -230,7 +232,8 @@ class PerceptionGraphSource:
         return frames
 
     def close(self) -> None:
-        """End of the video: ``ValueError`` when frames are still held (the marker was never seen after them)."""
+        """End of the video: ``ValueError`` when frames are still held (the marker was never seen after
+        them)."""
         if self._held:
             raise ValueError(
                 f"the tool's marker was not seen in the last {len(self._held)} frames of the video: "

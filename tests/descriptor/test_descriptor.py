@@ -1,4 +1,5 @@
-"""The dense descriptor: loss on hand-computed tensors, correspondences on a synthetic scene, shipped weights."""
+"""The dense descriptor: loss on hand-computed tensors, correspondences on a synthetic scene, shipped
+weights."""
 
 import numpy as np
 import pytest

@@ -23,7 +23,8 @@ FOLDS = _shipped("refined_stg")
 
 
 def _eval_one_episode(policy: Path, fold: str, seed: int, tmp_path: Path, *flags: str) -> dict:
-    """The issue's `lerobot-eval` command for one episode of ``seed``: its metrics (successes, max_rewards)."""
+    """The issue's `lerobot-eval` command for one episode of ``seed``: its metrics (successes,
+    max_rewards)."""
     env = dict(os.environ, HF_HUB_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     ev = subprocess.run(
         [

@@ -275,7 +275,8 @@ def _batched(obs: dict) -> dict:
 
 @pytest.mark.slow
 def test_stg_encoder_step_reads_the_state_from_the_camera():
-    """The online encoder on the robot's camera through a left fold: its PILQR state against simulator state."""
+    """The online encoder on the robot's camera through a left fold: its PILQR state against simulator
+    state."""
     from lerobot.envs.utils import preprocess_observation
 
     from lerobot_fold.sim.env import FoldEnv, FoldExpert

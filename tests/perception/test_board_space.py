@@ -23,7 +23,8 @@ IDENTITY = pose(np.eye(3), [0.0, 0.0, 0.0])
 
 
 def camera_above(board: Pose, height: float = 0.9) -> Pose:
-    """A camera looking straight down at the board's middle from ``height``: x right, y towards the board's front."""
+    """A camera looking straight down at the board's middle from ``height``: x right, y towards the
+    board's front."""
     R = np.diag([1.0, -1.0, -1.0])
     return board @ pose(R, [0.0, GEOM.middle_depth / 2, height])
 
@@ -85,7 +86,8 @@ def test_panel_boxes_bound_what_is_on_the_board():
     assert flat.on_board(inside(boxes)).all()
     assert not flat.on_board(boxes[:, 1::2].reshape(-1, 3) + [0.0, 0.0, 0.01]).any()  # 1 cm above the space
     # A lifted panel's box turns with it (the middle's margin beside its hinge is now behind it) and
-    # stands on its top surface: its low corners min_height_m off the panel's plane, its high ones max_height_m.
+    # stands on its top surface: its low corners min_height_m off the panel's plane, its high ones
+    # max_height_m.
     lifted = space(dict(FLAT, right=1.2))
     right = lifted.panel_boxes()[2]
     assert lifted.on_board(inside(right)).all()

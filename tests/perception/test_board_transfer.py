@@ -92,7 +92,8 @@ def test_uninformative_descriptor_is_a_clear_error(views):
 
 
 def test_shipped_descriptor_carries_the_board_across_workspaces():
-    """The real shipped weights: the demonstrator's board (seed 61) onto the UR5's (seed 1061), right end up."""
+    """The real shipped weights: the demonstrator's board (seed 61) onto the UR5's (seed 1061), right end
+    up."""
     from lerobot_fold.descriptor.evaluation import transfer_board_corners
     from lerobot_fold.perception.descriptor import DenseDescriptor
 

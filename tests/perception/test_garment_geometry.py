@@ -1,4 +1,5 @@
-"""Garment contour vertices and average normal: a synthetic tilted plane with known answers, then the simulator."""
+"""Garment contour vertices and average normal: a synthetic tilted plane with known answers, then the
+simulator."""
 
 import numpy as np
 import pytest

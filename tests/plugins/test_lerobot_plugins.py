@@ -135,7 +135,8 @@ RECORD = [
 
 
 def _default_sigint() -> None:
-    """In the child before exec: Ctrl-C does what it does in a terminal, whatever the test process inherited."""
+    """In the child before exec: Ctrl-C does what it does in a terminal, whatever the test process
+    inherited."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
@@ -158,7 +159,8 @@ def _lerobot_record(root, episodes, log=subprocess.PIPE, extra=()):
 
 @pytest.fixture(scope="session")
 def recorded_executions(build_once):
-    """4 left-fold executions recorded by lerobot-record (ur5_sim, unmoved world, depth on), once per test run."""
+    """4 left-fold executions recorded by lerobot-record (ur5_sim, unmoved world, depth on), once per test
+    run."""
 
     def record(root):
         rec = _lerobot_record(root, 4, extra=("--robot.randomize=false",))
@@ -183,8 +185,10 @@ def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_p
         "f = ds[5]\n"
         "print(ds.num_episodes, tuple(f['action'].shape), tuple(f['observation.images.workspace'].shape),"
         " tuple(f['observation.images.workspace_depth'].shape),"
-        " ds.features['observation.state']['names'] == list(AGENT_POS_NAMES), tuple(f['observation.state'].shape),"
-        " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape),"
+        " ds.features['observation.state']['names'] == list(AGENT_POS_NAMES),"
+        " tuple(f['observation.state'].shape),"
+        " round(float(f['observation.intrinsics.workspace'][0]), 1),"
+        " tuple(f['observation.extrinsics.workspace'].shape),"
         " float(f['observation.images.workspace'].std()) > 0.05)\n"
     )
     assert out.split() == [
@@ -354,7 +358,8 @@ def test_expert_recorder_writes_depth_and_calibration_and_survives_a_crash(tmp_p
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
         "f = ds[5]\n"
         "print(ds.num_episodes, tuple(f['observation.depth.workspace'].shape),"
-        " round(float(f['observation.intrinsics.workspace'][0]), 1), tuple(f['observation.extrinsics.workspace'].shape))\n"
+        " round(float(f['observation.intrinsics.workspace'][0]), 1),"
+        " tuple(f['observation.extrinsics.workspace'].shape))\n"
     )
     assert out.split() == ["1", "(1,", "240,", "320)", "230.5", "(7,)"]
 

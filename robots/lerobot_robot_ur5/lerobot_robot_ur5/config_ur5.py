@@ -52,7 +52,8 @@ class UR5Config(RobotConfig):
             )
         if any(lo >= hi for lo, hi in zip(self.workspace_low, self.workspace_high, strict=True)):
             raise ValueError(
-                f"--robot.workspace_low={self.workspace_low} must be below workspace_high={self.workspace_high}"
+                f"--robot.workspace_low={self.workspace_low} must be below "
+                f"workspace_high={self.workspace_high}"
             )
         if not (0.03 <= self.servo_lookahead_s <= 0.2 and 100 <= self.servo_gain <= 2000):
             raise ValueError("servoL needs 0.03 <= servo_lookahead_s <= 0.2 and 100 <= servo_gain <= 2000")

@@ -144,8 +144,9 @@ class UR5(Robot):
         if not (self.receive.isConnected() and self.control.isConnected()):
             self._emergency_stop()
             raise ConnectionError(
-                f"RTDE connection to the UR5 at {self.config.robot_ip} was lost mid-episode; the arm was told "
-                "to stop. Check the network cable and the controller's Remote Control mode, then reconnect."
+                f"RTDE connection to the UR5 at {self.config.robot_ip} was lost mid-episode; "
+                "the arm was told to stop. Check the network cable and the controller's Remote Control "
+                "mode, then reconnect."
             )
         if self.receive.isProtectiveStopped():
             self._emergency_stop()

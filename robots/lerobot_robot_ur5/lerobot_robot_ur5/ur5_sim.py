@@ -3,8 +3,8 @@
 Same feature names as the real `ur5` (joint angles, plate pose, cameras with depth, the 7-D delta
 pose), plus each camera's intrinsics and extrinsics as named floats: `lerobot-record` writes them as
 `observation.intrinsics.<cam>` / `observation.extrinsics.<cam>` (`lerobot_fold.sim.record_hook`), so
-`observation.state` holds the 13 proprioceptive entries, as the env sends. Episodes: the `fold_expert` teleoperator marks a fold as
-over; the next observation starts a new episode (seed + 1, world reset).
+`observation.state` holds the 13 proprioceptive entries, as the env sends. Episodes: the `fold_expert`
+teleoperator marks a fold as over; the next observation starts a new episode (seed + 1, world reset).
 """
 
 from __future__ import annotations
