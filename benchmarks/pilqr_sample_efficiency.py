@@ -28,8 +28,12 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from lerobot_fold.pilqr import TVLG, PILQRConfig
-from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
+from lerobot_fold.pilqr import PILQRConfig
+from lerobot_fold.pilqr.toy_task import (
+    PointContactEnv,
+    PointContactParams,
+    point_contact_task,
+)
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(n_points=3)
@@ -38,14 +42,7 @@ EVAL_ROLLOUTS = 10
 
 
 def task() -> TrainingTask:
-    return TrainingTask(
-        "point_contact",
-        lambda: PointContactEnv(PARAMS),
-        ("position", "velocity"),
-        PARAMS.horizon,
-        PointContactCost(PARAMS),
-        lambda: TVLG.initial(PARAMS.horizon, 4 * PARAMS.n_points, 2 * PARAMS.n_points, std=1.0),
-    )
+    return point_contact_task(PARAMS)
 
 
 def run_tvlg(mode: str, iterations: int, rollouts: int, seed: int, out: Path) -> list[tuple[int, float]]:

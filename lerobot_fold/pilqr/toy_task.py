@@ -16,6 +16,8 @@ import numpy as np
 from gymnasium import spaces
 
 from lerobot_fold.pilqr.cost import QuadraticCost
+from lerobot_fold.pilqr.sampling import TrainingTask
+from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.validation import (
     require_at_least,
     require_finite,
@@ -140,3 +142,18 @@ class PointContactCost:
 
     def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:
         return surrogate_cost(self.params)
+
+
+def point_contact_task(params: PointContactParams, make_env=None, **names) -> TrainingTask:
+    """The toy task as a `TrainingTask`: its env (or ``make_env``'s), its cost, and an initial controller
+    of zero gains with unit noise; ``names``: the `TrainingTask`'s ``state_names`` / ``action_names``."""
+    n = 2 * params.n_points
+    return TrainingTask(
+        "point_contact",
+        make_env or (lambda: PointContactEnv(params)),
+        ("position", "velocity"),
+        params.horizon,
+        PointContactCost(params),
+        lambda: TVLG.initial(params.horizon, 2 * n, n, std=1.0),
+        **names,
+    )

@@ -6,21 +6,19 @@ import numpy as np
 import pytest
 
 from lerobot_fold.pilqr import TVLG, PILQRConfig
-from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
+from lerobot_fold.pilqr.toy_task import (
+    PointContactCost,
+    PointContactEnv,
+    PointContactParams,
+    point_contact_task,
+)
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(horizon=25)
 
 
 def toy_task(make_env=None) -> TrainingTask:
-    return TrainingTask(
-        "point_contact",
-        make_env or (lambda: PointContactEnv(PARAMS)),
-        ("position", "velocity"),
-        PARAMS.horizon,
-        PointContactCost(PARAMS),
-        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
-    )
+    return point_contact_task(PARAMS, make_env)
 
 
 def config(tmp_path, name, iterations, **kw) -> TrainerConfig:

@@ -13,9 +13,12 @@ import cloudpickle
 import numpy as np
 import pytest
 
-from lerobot_fold.pilqr import TVLG, PILQRConfig
+from lerobot_fold.pilqr import PILQRConfig
 from lerobot_fold.pilqr.rollout_dataset import read_rollouts
-from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
+from lerobot_fold.pilqr.toy_task import (
+    PointContactParams,
+    point_contact_task,
+)
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 RAY = Path(sys.executable).parent / "ray"
@@ -24,14 +27,7 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers canno
 
 
 def toy_task() -> TrainingTask:
-    return TrainingTask(
-        "point_contact",
-        lambda: PointContactEnv(PARAMS),
-        ("position", "velocity"),
-        PARAMS.horizon,
-        PointContactCost(PARAMS),
-        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
-    )
+    return point_contact_task(PARAMS)
 
 
 def config(out, **kw) -> TrainerConfig:

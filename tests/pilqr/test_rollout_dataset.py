@@ -8,9 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-from lerobot_fold.pilqr import TVLG, PILQRConfig
+from lerobot_fold.pilqr import PILQRConfig
 from lerobot_fold.pilqr.rollout_dataset import read_rollouts
-from lerobot_fold.pilqr.toy_task import PointContactCost, PointContactEnv, PointContactParams
+from lerobot_fold.pilqr.toy_task import (
+    PointContactParams,
+    point_contact_task,
+)
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 
 PARAMS = PointContactParams(horizon=20)
@@ -18,16 +21,7 @@ N = 8
 
 
 def toy_task() -> TrainingTask:
-    return TrainingTask(
-        "point_contact",
-        lambda: PointContactEnv(PARAMS),
-        ("position", "velocity"),
-        PARAMS.horizon,
-        PointContactCost(PARAMS),
-        lambda: TVLG.initial(PARAMS.horizon, 4, 2, std=1.0),
-        state_names=("x", "y", "vx", "vy"),
-        action_names=("fx", "fy"),
-    )
+    return point_contact_task(PARAMS, state_names=("x", "y", "vx", "vy"), action_names=("fx", "fy"))
 
 
 def config(out, iterations, **kw) -> TrainerConfig:
