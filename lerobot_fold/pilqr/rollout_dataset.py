@@ -49,7 +49,7 @@ class RolloutsConfig:
         default (SVT-AV1 preset 12, a keyframe every 2 frames: ``--rollouts.vcodec=libsvtav1
         --rollouts.preset=12 --rollouts.g=2``) and writes a third of the bytes; the videos are written
         on the sampling path, and the frames are read back sequentially (measured 2026-12-24,
-        docs/benchmarks.md).
+        docs/experiments/iteration_speed.md).
     """
 
     enabled: bool = True

@@ -106,7 +106,7 @@ class WorldConfig:
         image_width, image_height: rendered size in pixels (the L515's native size is 640x480).
         timestep: physics step in seconds (cloth needs <= 5 ms).
         solver_iterations, solver_tolerance: CG solver budget (20 iterations keep a three-layer stack
-            of folded cloth stable, 10 do not; see docs/benchmarks.md).
+            of folded cloth stable, 10 do not; see docs/experiments/physics_settings.md).
         cloth_spacing: garment mesh spacing in metres (3 cm: 244 T-shirt vertices; 2.5 cm stretches
             edges by up to 23% in a fold against 10% at 3 cm).
         cloth_radius: collision radius of each cloth vertex in metres (4 mm: at 3 mm, vertices of
