@@ -4,8 +4,8 @@ warp (rotation about the image centre, scale, shift), its pixels carried along.
 The scenes give a few thousand views of ten-odd worlds; the network learns them by heart (2.3 px
 median on training scenes against 6.2 px on held-out ones, docs/experiments/descriptor_training.md and
 docs/deviations.md). A warp shows the same board from a new roll, distance and framing, and the colour
-jitter (torchvision's ColorJitter) a new camera, without rendering. The correspondences stay exact: a pixel u of a view is at M [u, 1] in
-its warped image; the ones warped out of the frame are dropped.
+jitter (torchvision's ColorJitter) a new camera, without rendering. The correspondences stay exact: a
+pixel u of a view is at M [u, 1] in its warped image; the ones warped out of the frame are dropped.
 """
 
 from __future__ import annotations
