@@ -8,7 +8,8 @@ import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 
-from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.pilqr.tvlg import TVLG, check_finite
+from lerobot_fold.utils.validation import require_integer
 
 
 class TVLGActor(nn.Module):
@@ -23,6 +24,8 @@ class TVLGActor(nn.Module):
         self, policy: TVLG, seed: int = 0, deterministic: bool = False, noise: np.ndarray | None = None
     ):
         super().__init__()
+        if not isinstance(policy, TVLG):
+            raise ValueError(f"TVLGActor policy must be a TVLG, got {type(policy).__name__}")
         self.register_buffer("K", torch.empty(0))
         self.register_buffer("k", torch.empty(0))
         self.register_buffer("chol", torch.empty(0))
@@ -31,11 +34,19 @@ class TVLGActor(nn.Module):
             raise ValueError(
                 f"noise of shape {np.shape(noise)}: one rollout's ε is [T, dU] = [{policy.T}, {policy.dU}]"
             )
+        if noise is not None:
+            check_finite(
+                "TVLGActor noise",
+                np.asarray(noise, dtype=np.float64),
+                hint="give the ε a rollout was sampled with",
+            )
         self.noise = None if noise is None else torch.as_tensor(noise, dtype=torch.float64)
         self.deterministic = deterministic
         self.generator = torch.Generator().manual_seed(seed)
 
     def load_policy(self, policy: TVLG) -> None:
+        if not isinstance(policy, TVLG):
+            raise ValueError(f"TVLGActor.load_policy takes a TVLG, got {type(policy).__name__}")
         self.K = torch.as_tensor(policy.K)
         self.k = torch.as_tensor(policy.k)
         self.chol = torch.as_tensor(policy.chol)
@@ -63,6 +74,7 @@ class TVLGActor(nn.Module):
 def round_noise(seed: int, width: int, horizon: int, action_dim: int) -> np.ndarray:
     """The exploration noise ε [width, horizon, dU] of a round of ``width`` rollouts seeded ``seed``: the
     draws an actor seeded ``seed`` makes stepping the ``width`` envs together, one [width, dU] per step."""
+    require_integer("round_noise", 1, width=width, horizon=horizon, action_dim=action_dim)
     generator = torch.Generator().manual_seed(seed)
     steps = [
         torch.randn((width, action_dim), generator=generator, dtype=torch.float64) for _ in range(horizon)

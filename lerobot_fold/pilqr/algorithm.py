@@ -14,8 +14,8 @@ from lerobot_fold.pilqr.dynamics import GMMDynamicsPrior, fit_dynamics
 from lerobot_fold.pilqr.lqr_flm import expected_cost, lqr_flm_step
 from lerobot_fold.pilqr.pi2 import pi2_step
 from lerobot_fold.pilqr.step_size import ResidualStepRule, residual_costs
-from lerobot_fold.pilqr.tvlg import TVLG
-from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.pilqr.tvlg import TVLG, check_finite
+from lerobot_fold.utils.validation import require_choice, require_integer, require_positive
 
 MODES = ("pilqr", "lqr_flm", "pi2")
 
@@ -40,15 +40,30 @@ class PILQRConfig:
     gmm_strength: float = 1.0
 
     def __post_init__(self):
+        owner = "PILQRConfig"
         require_choice("mode", self.mode, MODES)
-        if self.pi2_kl_step <= 0 or self.damping <= 0:
-            raise ValueError(f"pi2_kl_step={self.pi2_kl_step} and damping={self.damping} must be > 0")
+        require_positive(
+            owner, pi2_kl_step=self.pi2_kl_step, damping=self.damping, gmm_strength=self.gmm_strength
+        )
+        require_integer(owner, 2, gmm_max_clusters=self.gmm_max_clusters)
+        require_integer(
+            owner,
+            1,
+            gmm_min_samples_per_cluster=self.gmm_min_samples_per_cluster,
+            gmm_max_rollouts=self.gmm_max_rollouts,
+        )
+        if not isinstance(self.step_rule, ResidualStepRule):
+            raise ValueError(
+                f"{owner}.step_rule must be a ResidualStepRule, got {type(self.step_rule).__name__}"
+            )
 
 
 class PILQR:
     """The learner's state (controller, step multipliers, dynamics prior) and its update."""
 
     def __init__(self, policy: TVLG, config: PILQRConfig | None = None, seed: int = 0):
+        if not isinstance(policy, TVLG):
+            raise ValueError(f"PILQR policy must be a TVLG, got {type(policy).__name__}")
         self.config = config or PILQRConfig()
         self.policy = policy
         self.step_mult = self.config.step_rule.initial(policy.T)
@@ -66,12 +81,32 @@ class PILQR:
     ) -> dict:
         """Improve ``self.policy`` from rollouts sampled with it: X [N, T, dX], U, noise [N, T, dU],
         costs [N, T]."""
-        N = len(X)
-        if not (X.shape[:2] == U.shape[:2] == noise.shape[:2] == costs.shape):
+        X, U, noise, costs = (np.asarray(a, dtype=np.float64) for a in (X, U, noise, costs))
+        pol = self.policy
+        if not (
+            X.ndim == U.ndim == noise.ndim == 3
+            and X.shape[:2] == U.shape[:2] == noise.shape[:2] == costs.shape
+        ):
             raise ValueError(
                 f"rollout arrays disagree: X {X.shape}, U {U.shape}, noise {noise.shape}, costs {costs.shape}"
             )
+        if X.shape[1:] != (pol.T, pol.dX) or U.shape[2] != pol.dU or noise.shape[2] != pol.dU:
+            raise ValueError(
+                f"rollouts X {X.shape}, U {U.shape}, noise {noise.shape} do not fit the controller: X "
+                f"[N, {pol.T}, {pol.dX}], U and noise [N, {pol.T}, {pol.dU}]"
+            )
+        for name, rollout_array in (("X", X), ("U", U), ("noise", noise), ("costs", costs)):
+            check_finite(
+                f"PILQR.update {name}", rollout_array, hint="drop crashed rollouts and NaN costs first"
+            )
+        N = len(X)
         cfg = self.config
+        if N < 2:
+            raise ValueError(f"PILQR.update needs at least 2 rollouts, got {N}")
+        if cfg.mode != "pi2" and not isinstance(cost_model, QuadraticCost):
+            raise ValueError(
+                f"PILQR.update cost_model must be a QuadraticCost, got {type(cost_model).__name__}"
+            )
         info: dict = {
             "iteration": self.iteration,
             "rollouts": N,

@@ -14,6 +14,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from lerobot_fold.pilqr.tvlg import check_finite, symmetrize
+from lerobot_fold.utils.validation import require_array, require_integer, require_non_negative
 
 
 @dataclass
@@ -25,7 +26,12 @@ class QuadraticCost:
     cc: np.ndarray | None = field(default=None)
 
     def __post_init__(self):
-        self.C = symmetrize(np.asarray(self.C, dtype=np.float64))
+        C = np.asarray(self.C, dtype=np.float64)
+        if C.ndim != 3 or C.shape[1] != C.shape[2] or 0 in C.shape:
+            raise ValueError(
+                f"QuadraticCost.C must be [T, n, n] with T >= 1 and n = dX + dU >= 1, got shape {C.shape}"
+            )
+        self.C = symmetrize(C)
         self.c = np.asarray(self.c, dtype=np.float64)
         T, n, _ = self.C.shape
         self.cc = np.zeros(T) if self.cc is None else np.asarray(self.cc, dtype=np.float64)
@@ -42,12 +48,27 @@ class QuadraticCost:
 
     def step_cost(self, t: int, x: np.ndarray, u: np.ndarray) -> float:
         """l_t of one state x [dX] and action u [dU]."""
+        if not 0 <= t < self.T:
+            raise ValueError(f"step t={t} is outside the cost's horizon 0..{self.T - 1}")
+        x, u = np.asarray(x, dtype=np.float64), np.asarray(u, dtype=np.float64)
         return float(self.evaluate(x[None, None], u[None, None], steps=slice(t, t + 1))[0, 0])
 
     def evaluate(self, X: np.ndarray, U: np.ndarray, steps: slice = slice(None)) -> np.ndarray:
         """Per-step model costs [N, T] of states X [N, T, dX] and actions U [N, T, dU] (at ``steps``)."""
-        y = np.concatenate([X, U], axis=-1)
+        X, U = np.asarray(X, dtype=np.float64), np.asarray(U, dtype=np.float64)
         C, c, cc = self.C[steps], self.c[steps], self.cc[steps]
+        n = self.C.shape[1]
+        if X.ndim != 3 or U.ndim != 3 or X.shape[:2] != U.shape[:2] or X.shape[1] not in (1, len(C)):
+            raise ValueError(
+                f"QuadraticCost.evaluate needs X [N, {len(C)}, dX] and U [N, {len(C)}, dU] (the steps "
+                f"asked; 1 step: the same state and action at every step), got X {X.shape} and U {U.shape}"
+            )
+        if X.shape[2] + U.shape[2] != n:
+            raise ValueError(
+                f"QuadraticCost.evaluate: X {X.shape} and U {U.shape} give dX + dU = "
+                f"{X.shape[2] + U.shape[2]}, the cost is over y = [x; u] of size {n}"
+            )
+        y = np.concatenate([X, U], axis=-1)
         return cc + 0.5 * np.einsum("nti,tij,ntj->nt", y, C, y) + np.einsum("nti,ti->nt", y, c)
 
     @classmethod
@@ -56,13 +77,36 @@ class QuadraticCost:
     ) -> "QuadraticCost":
         """½(x − x_ref)ᵀ diag(wx)(x − x_ref) + ½(u − u_ref)ᵀ diag(wu)(u − u_ref), weights per step or
         shared."""
+        x_ref = require_array("QuadraticCost.tracking x_ref", x_ref, "[T, dX]")
         T, dX = x_ref.shape
+        if np.ndim(wu) < 1:
+            raise ValueError(f"QuadraticCost.tracking wu={wu!r} must be [dU] (shared) or [T, dU] (per step)")
         dU = np.shape(wu)[-1]
-        u_ref = np.zeros((T, dU)) if u_ref is None else u_ref
-        w = np.concatenate([np.broadcast_to(wx, (T, dX)), np.broadcast_to(wu, (T, dU))], axis=1)
+        if u_ref is None:
+            u_ref = np.zeros((T, dU))
+        else:
+            u_ref = require_array("QuadraticCost.tracking u_ref", u_ref, "[T, dU]")
+            if u_ref.shape != (T, dU):
+                raise ValueError(f"QuadraticCost.tracking u_ref has shape {u_ref.shape}, needs ({T}, {dU})")
+        w = np.concatenate([_tracking_weights("wx", wx, T, dX), _tracking_weights("wu", wu, T, dU)], axis=1)
         y_ref = np.concatenate([x_ref, u_ref], axis=1)
         C = np.einsum("ti,ij->tij", w, np.eye(dX + dU))
         return cls(C, -w * y_ref, 0.5 * np.sum(w * y_ref**2, axis=1))
+
+
+def _tracking_weights(name: str, value, T: int, size: int) -> np.ndarray:
+    """Tracking weights broadcast to [T, size]; ``ValueError`` naming them unless finite and >= 0."""
+    w = np.asarray(value, dtype=np.float64)
+    try:
+        w = np.broadcast_to(w, (T, size))
+    except ValueError:
+        raise ValueError(
+            f"QuadraticCost.tracking {name} has shape {w.shape}: give [{size}] (shared) or [{T}, {size}] "
+            "(per step)"
+        ) from None
+    if not (np.all(np.isfinite(w)) and np.all(w >= 0)):
+        raise ValueError(f"QuadraticCost.tracking {name} must be finite and >= 0 (weights), got {value!r}")
+    return w
 
 
 def fit_quadratic_cost(
@@ -79,6 +123,19 @@ def fit_quadratic_cost(
     slopes and curvatures in standardised units (not the level); the diagonal of C is floored at
     ``min_curvature`` so that the action block stays positive definite.
     """
+    crashed = ": drop crashed rollouts first"
+    X = require_array("fit_quadratic_cost X", X, "[N, T, dX]", hint=crashed)
+    costs = require_array("fit_quadratic_cost costs", costs, "[N, T]", hint=crashed)
+    U = np.asarray(U, dtype=np.float64)  # dU may be 0: a cost of the states alone
+    if U.ndim != 3 or U.shape[:2] != X.shape[:2] or costs.shape != X.shape[:2]:
+        raise ValueError(
+            f"fit_quadratic_cost needs X [N, T, dX], U [N, T, dU] and costs [N, T] of equal N and T, got "
+            f"{X.shape}, {U.shape} and {costs.shape}"
+        )
+    if not np.all(np.isfinite(U)):
+        raise ValueError(f"fit_quadratic_cost U contains NaN or inf{crashed}")
+    require_integer("fit_quadratic_cost", 0, pool=pool)
+    require_non_negative("fit_quadratic_cost", ridge=ridge, min_curvature=min_curvature)
     N, T, dX = X.shape
     y = np.concatenate([X, U], axis=-1)
     n = y.shape[-1]
@@ -136,6 +193,15 @@ class StateQuadraticCost:
     quadratic: QuadraticCost
     state_keys: tuple[str, ...]
 
+    def __post_init__(self):
+        if not isinstance(self.quadratic, QuadraticCost):
+            raise ValueError(
+                f"StateQuadraticCost.quadratic must be a QuadraticCost, got {type(self.quadratic).__name__}"
+            )
+        self.state_keys = tuple(self.state_keys)
+        if not self.state_keys:
+            raise ValueError("StateQuadraticCost.state_keys must name at least one observation entry")
+
     @property
     def observation_keys(self) -> tuple[str, ...]:
         return self.state_keys
@@ -145,7 +211,12 @@ class StateQuadraticCost:
         return self.quadratic.T
 
     def step_cost(self, t: int, observation: Mapping[str, np.ndarray], u: np.ndarray) -> float:
-        x = np.concatenate([np.asarray(observation[k], np.float64).ravel() for k in self.state_keys])
+        try:
+            x = np.concatenate([np.asarray(observation[k], np.float64).ravel() for k in self.state_keys])
+        except KeyError as missing:
+            raise ValueError(
+                f"observation lacks {missing}: StateQuadraticCost reads {self.state_keys}"
+            ) from None
         return self.quadratic.step_cost(t, x, np.asarray(u, np.float64))
 
     def model(self, X: np.ndarray, U: np.ndarray, costs: np.ndarray) -> QuadraticCost:

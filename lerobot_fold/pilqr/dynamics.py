@@ -15,6 +15,12 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
 from lerobot_fold.pilqr.tvlg import check_finite, symmetrize
+from lerobot_fold.utils.validation import (
+    require_array,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +42,11 @@ class LinearGaussianDynamics:
         self.F, self.f, self.cov, self.x0_mean, self.x0_cov = (
             np.asarray(a, dtype=np.float64) for a in (self.F, self.f, self.cov, self.x0_mean, self.x0_cov)
         )
+        if self.F.ndim != 3 or 0 in self.F.shape:
+            raise ValueError(
+                "LinearGaussianDynamics.F must be [T, dX, dX+dU] with T, dX, dU >= 1, got shape "
+                f"{self.F.shape}"
+            )
         T, dX, n = self.F.shape
         if (
             self.f.shape != (T, dX)
@@ -80,7 +91,19 @@ class LinearGaussianDynamics:
         noise_cov: np.ndarray | None = None,
     ) -> "LinearGaussianDynamics":
         """Time-invariant x' = A x + B u (+ noise), repeated over T steps."""
+        A = require_array("LinearGaussianDynamics.linear A", A, "[dX, dX]")
+        B = require_array("LinearGaussianDynamics.linear B", B, "[dX, dU]")
         dX = A.shape[0]
+        if A.shape != (dX, dX) or B.shape[0] != dX:
+            raise ValueError(
+                f"LinearGaussianDynamics.linear needs a square A [dX, dX] and B [dX, dU] of as many rows, "
+                f"got A {A.shape} and B {B.shape}"
+            )
+        require_integer("LinearGaussianDynamics.linear", 1, T=T)
+        if noise_cov is not None and np.shape(noise_cov) != (dX, dX):
+            raise ValueError(
+                f"LinearGaussianDynamics.linear noise_cov has shape {np.shape(noise_cov)}, needs ({dX}, {dX})"
+            )
         F = np.tile(np.concatenate([A, B], axis=1), (T, 1, 1))
         cov = np.zeros((T, dX, dX)) if noise_cov is None else np.tile(noise_cov, (T, 1, 1))
         return cls(F, np.zeros((T, dX)), cov, x0_mean, np.zeros((dX, dX)) if x0_cov is None else x0_cov)
@@ -116,6 +139,11 @@ class GMMDynamicsPrior:
         strength: float = 1.0,
         seed: int = 0,
     ):
+        owner = "GMMDynamicsPrior"
+        require_integer(owner, 2, max_clusters=max_clusters)
+        require_integer(owner, 1, min_samples_per_cluster=min_samples_per_cluster, max_rollouts=max_rollouts)
+        require_integer(owner, 0, seed=seed)
+        require_positive(owner, strength=strength)
         self.max_clusters, self.min_samples_per_cluster = max_clusters, min_samples_per_cluster
         self.max_rollouts, self.strength, self.seed = max_rollouts, strength, seed
         self.X: np.ndarray | None = None
@@ -124,7 +152,12 @@ class GMMDynamicsPrior:
 
     def update(self, X: np.ndarray, U: np.ndarray) -> None:
         """Add rollouts X [N, T, dX], U [N, T, dU] and refit the mixture."""
-        check_finite("dynamics prior samples", X, U)
+        X, U = _rollouts("GMMDynamicsPrior.update", X, U)
+        if self.X is not None and (X.shape[1:] != self.X.shape[1:] or U.shape[1:] != self.U.shape[1:]):
+            raise ValueError(
+                f"GMMDynamicsPrior.update: rollouts X {X.shape}, U {U.shape} do not match the earlier ones "
+                f"[N, {self.X.shape[1]}, {self.X.shape[2]}] and [N, {self.U.shape[1]}, {self.U.shape[2]}]"
+            )
         self.X = X if self.X is None else np.concatenate([self.X, X])[-self.max_rollouts :]
         self.U = U if self.U is None else np.concatenate([self.U, U])[-self.max_rollouts :]
         pts = _transitions(self.X, self.U)
@@ -146,11 +179,35 @@ class GMMDynamicsPrior:
         """The prior for one step's points [N, dX+dU+dX]: responsibility-weighted clusters."""
         if self.gmm is None:
             raise RuntimeError("GMMDynamicsPrior.eval before update(): fit it on samples first")
+        width = self.gmm.means_.shape[1]
+        if np.ndim(points) != 2 or np.shape(points)[1] != width or len(points) == 0:
+            raise ValueError(
+                f"GMMDynamicsPrior.eval needs points [N >= 1, dX+dU+dX = {width}], got shape "
+                f"{np.shape(points)}"
+            )
         w = self.gmm.predict_proba(points).mean(axis=0)
         mu0 = w @ self.gmm.means_
         diff = self.gmm.means_ - mu0
         Phi = np.einsum("k,kij->ij", w, self.gmm.covariances_) + np.einsum("k,ki,kj->ij", w, diff, diff)
         return NormalWishartPrior(mu0, Phi, self.strength, self.strength)
+
+
+def _rollouts(owner: str, X, U) -> tuple[np.ndarray, np.ndarray]:
+    """X [N, T, dX] and U [N, T, dU] as float64, finite, of equal N and T >= 2; ``ValueError`` naming
+    ``owner`` otherwise."""
+    X = np.asarray(X, dtype=np.float64)
+    U = np.asarray(U, dtype=np.float64)
+    if X.ndim != 3 or U.ndim != 3 or X.shape[:2] != U.shape[:2] or 0 in X.shape or 0 in U.shape:
+        raise ValueError(
+            f"{owner} needs non-empty X [N, T, dX] and U [N, T, dU] of equal N and T, got {X.shape}, "
+            f"{U.shape}"
+        )
+    check_finite(f"rollouts given to {owner}", X, U)
+    if X.shape[1] < 2:
+        raise ValueError(
+            f"{owner} needs rollouts of T >= 2 steps (a transition x_t -> x_t+1), got T={X.shape[1]}"
+        )
+    return X, U
 
 
 def _transitions(X: np.ndarray, U: np.ndarray) -> np.ndarray:
@@ -167,16 +224,14 @@ def fit_dynamics(
     Without a prior each step needs N > dX + dU samples for a well-posed fit; the GMM prior (one
     pseudo-observation of the clusters that explain the step's points) makes small N solvable.
     """
-    X, U = np.asarray(X, dtype=np.float64), np.asarray(U, dtype=np.float64)
-    if X.ndim != 3 or U.ndim != 3 or X.shape[:2] != U.shape[:2]:
-        raise ValueError(
-            f"fit_dynamics needs X [N, T, dX] and U [N, T, dU] of equal N and T, got {X.shape}, {U.shape}"
-        )
-    check_finite("rollouts given to fit_dynamics", X, U)
+    X, U = _rollouts("fit_dynamics", X, U)
     N, T, dX = X.shape
     dU = U.shape[2]
     if N < 2:
         raise ValueError(f"fit_dynamics needs at least 2 rollouts, got {N}")
+    if prior is not None and not isinstance(prior, GMMDynamicsPrior):
+        raise ValueError(f"fit_dynamics prior must be a GMMDynamicsPrior or None, got {type(prior).__name__}")
+    require_non_negative("fit_dynamics", regularization=regularization)
     if prior is None and dX + dU >= N:
         log.warning(
             "fit_dynamics without prior: %d rollouts <= dX + dU = %d, the fit is regularised only", N, dX + dU

@@ -10,19 +10,27 @@ import numpy as np
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.dynamics import LinearGaussianDynamics
 from lerobot_fold.pilqr.tvlg import TVLG, symmetrize
+from lerobot_fold.utils.validation import require_integer, require_positive
 
 ETA_MIN, ETA_MAX = 1e-8, 1e16
 
 
-def _check_shapes(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost) -> None:
-    if (
-        (policy.T, policy.dX, policy.dU) != (dynamics.T, dynamics.dX, dynamics.dU)
-        or cost.T != policy.T
-        or cost.C.shape[1] != policy.dX + policy.dU
+def check_shapes(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost | None) -> None:
+    """``ValueError`` unless the three are a TVLG, dynamics and a cost (None: not needed) of one T, dX
+    and dU."""
+    expected = {"policy": (policy, TVLG), "dynamics": (dynamics, LinearGaussianDynamics)}
+    if cost is not None:
+        expected["cost"] = (cost, QuadraticCost)
+    for name, (value, kind) in expected.items():
+        if not isinstance(value, kind):
+            raise ValueError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+    if (policy.T, policy.dX, policy.dU) != (dynamics.T, dynamics.dX, dynamics.dU) or (
+        cost is not None and (cost.T != policy.T or cost.C.shape[1] != policy.dX + policy.dU)
     ):
         raise ValueError(
             f"mismatched shapes: policy T={policy.T} dX={policy.dX} dU={policy.dU}, dynamics "
-            f"T={dynamics.T} dX={dynamics.dX} dU={dynamics.dU}, cost C {cost.C.shape}"
+            f"T={dynamics.T} dX={dynamics.dX} dU={dynamics.dU}"
+            + ("" if cost is None else f", cost C {cost.C.shape}")
         )
 
 
@@ -31,6 +39,7 @@ def forward_pass(policy: TVLG, dynamics: LinearGaussianDynamics) -> tuple[np.nda
 
     The trajectory distribution π(τ) of Eq. (9) of the paper, with linear-Gaussian dynamics.
     """
+    check_shapes(policy, dynamics, None)
     T, dX, dU = policy.T, policy.dX, policy.dU
     mu = np.zeros((T, dX + dU))
     sigma = np.zeros((T, dX + dU, dX + dU))
@@ -48,7 +57,7 @@ def forward_pass(policy: TVLG, dynamics: LinearGaussianDynamics) -> tuple[np.nda
 
 def expected_cost(policy: TVLG, dynamics: LinearGaussianDynamics, cost: QuadraticCost) -> float:
     """E[Σ_t l_t] under the Gaussian trajectory distribution (cost units): J of Eq. (8) of the paper."""
-    _check_shapes(policy, dynamics, cost)
+    check_shapes(policy, dynamics, cost)
     mu, sigma = forward_pass(policy, dynamics)
     per_step = (
         cost.cc
@@ -61,6 +70,16 @@ def expected_cost(policy: TVLG, dynamics: LinearGaussianDynamics, cost: Quadrati
 
 def kl_per_step(new: TVLG, old: TVLG, mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     """KL(new(u|x) ‖ old(u|x)) averaged over the state marginal (mu, sigma of [x; u] under ``new``), [T]."""
+    if not (isinstance(new, TVLG) and isinstance(old, TVLG)):
+        raise ValueError(f"kl_per_step compares two TVLG, got {type(new).__name__} and {type(old).__name__}")
+    T, n = new.T, new.dX + new.dU
+    mu, sigma = np.asarray(mu), np.asarray(sigma)
+    if (old.T, old.dX, old.dU) != (T, new.dX, new.dU) or mu.shape != (T, n) or sigma.shape != (T, n, n):
+        raise ValueError(
+            f"kl_per_step needs controllers of one shape and the marginals mu [{T}, {n}], sigma "
+            f"[{T}, {n}, {n}]: got new T={T} dX={new.dX} dU={new.dU}, old T={old.T} dX={old.dX} "
+            f"dU={old.dU}, mu {mu.shape}, sigma {sigma.shape}"
+        )
     dX, dU = new.dX, new.dU
     kl = np.zeros(new.T)
     P_old = old.inv_cov
@@ -102,9 +121,15 @@ def backward_pass(
     Where P_t is not positive definite η_t is raised (δ from 1e-4, doubling) until it is; past 1e16
     the pass stops with ``failed=True`` (no NaN is ever returned).
     """
+    check_shapes(old, dynamics, cost)
     T, dX, dU = old.T, old.dX, old.dU
     ix, iu = slice(0, dX), slice(dX, dX + dU)
     eta = np.array(eta, dtype=np.float64)
+    if eta.shape != (T,) or not np.all(np.isfinite(eta) & (eta > 0)):
+        raise ValueError(
+            f"backward_pass eta must be [T] = [{T}] finite values > 0 (one multiplier per step), got "
+            f"shape {eta.shape}" + (f": {eta.tolist()}" if eta.size <= 8 else "")
+        )
     P_old = old.inv_cov
     K = np.zeros_like(old.K)
     k = np.zeros_like(old.k)
@@ -161,11 +186,17 @@ def lqr_flm_step(
     Returns the new policy and ``info``: ``kl`` [T], ``eta`` [T], ``converged``, ``failed`` (True when no
     positive-definite update exists; the old policy is returned then), ``iterations``.
     """
-    _check_shapes(policy, dynamics, cost)
+    check_shapes(policy, dynamics, cost)
     T = policy.T
-    eps = np.broadcast_to(np.asarray(kl_step, dtype=np.float64), (T,)).copy()
-    if np.any(eps <= 0):
-        raise ValueError(f"kl_step must be > 0, got {eps.min()}")
+    eps = np.asarray(kl_step, dtype=np.float64)
+    if eps.shape not in ((), (T,)):
+        raise ValueError(f"lqr_flm_step kl_step has shape {eps.shape}: give one bound or one per step [{T}]")
+    eps = np.broadcast_to(eps, (T,)).copy()
+    if not np.all(np.isfinite(eps) & (eps > 0)):
+        shown = float(eps[0]) if np.ndim(kl_step) == 0 else eps.tolist()
+        raise ValueError(f"lqr_flm_step kl_step={shown} must be finite and > 0 at every step")
+    require_integer("lqr_flm_step", 1, max_iterations=max_iterations)
+    require_positive("lqr_flm_step", tolerance=tolerance, eta_init=eta_init)
     log_eta = np.full(T, np.log(eta_init))
     lo = np.full(T, np.log(ETA_MIN))  # η known to give KL > ε (too small)
     hi = np.full(T, np.log(ETA_MAX))  # η known to give KL < ε (too large)

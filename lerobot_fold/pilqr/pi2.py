@@ -11,12 +11,16 @@ from scipy.optimize import minimize
 from scipy.special import logsumexp
 
 from lerobot_fold.pilqr.tvlg import TVLG, check_finite
+from lerobot_fold.utils.validation import require_positive
 
 ETA_FLOOR = 1e-3
 
 
 def cost_to_go(costs: np.ndarray) -> np.ndarray:
     """S[i, t] = Σ_{τ≥t} costs[i, τ] for costs [N, T]."""
+    costs = np.asarray(costs)
+    if costs.ndim != 2:
+        raise ValueError(f"cost_to_go needs per-step costs [N, T], got shape {costs.shape}")
     return np.cumsum(costs[:, ::-1], axis=1)[:, ::-1]
 
 
@@ -54,6 +58,11 @@ def pi2_temperature(S: np.ndarray, kl_step: float) -> float:
 
 def pi2_weights(S: np.ndarray, eta: float) -> np.ndarray:
     """w_i ∝ exp(−(S_i − min S)/η), normalised."""
+    S = np.asarray(S, dtype=np.float64)
+    if S.ndim != 1 or len(S) == 0 or not np.all(np.isfinite(S)):
+        raise ValueError(f"pi2_weights needs finite costs-to-go S [N >= 1], got shape {S.shape}")
+    if not (np.isfinite(eta) and eta > 0):
+        raise ValueError(f"pi2_weights eta={eta} must be finite and > 0 (a temperature)")
     z = -(S - S.min()) / eta
     return np.exp(z - logsumexp(z))
 
@@ -80,20 +89,27 @@ def pi2_step(
         damping: Σ_t = (tr(Σ_old⁻¹ Σ̂)/dU)^(1/damping) Σ_old.
     Returns the new policy and ``info`` with ``eta`` [T] and ``weights`` [T, N].
     """
+    if not isinstance(policy, TVLG):
+        raise ValueError(f"pi2_step policy must be a TVLG, got {type(policy).__name__}")
     noise, costs = np.asarray(noise, dtype=np.float64), np.asarray(costs, dtype=np.float64)
-    N, T, dU = noise.shape
-    if (T, dU) != (policy.T, policy.dU) or costs.shape != (N, T):
+    if noise.ndim != 3 or noise.shape[1:] != (policy.T, policy.dU) or costs.shape != noise.shape[:2]:
         raise ValueError(
             f"pi2_step: noise {noise.shape} and costs {costs.shape} must be [N, {policy.T}, "
             f"{policy.dU}] and [N, {policy.T}]"
         )
+    N, T, dU = noise.shape
+    if N < 2:
+        raise ValueError(f"pi2_step needs N >= 2 rollouts to weight, got {N}")
     if not 0 < kl_step < np.log(N):
         raise ValueError(
             f"PI2 kl_step={kl_step} must lie in (0, log N = {np.log(N):.3f}) for N={N} rollouts: "
             "at log N all weight collapses onto one sample"
         )
+    require_positive("pi2_step", damping=damping)
     check_finite("PI2 costs (drop rollouts with NaN costs first)", costs, noise)
     residual = costs if residual_costs is None else np.asarray(residual_costs, dtype=np.float64)
+    if residual.shape != costs.shape:
+        raise ValueError(f"pi2_step residual_costs {residual.shape} must have the costs' shape {costs.shape}")
     check_finite("PI2 residual costs", residual)
     S = cost_to_go(costs)
     S_res = cost_to_go(residual)

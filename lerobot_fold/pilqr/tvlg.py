@@ -6,15 +6,18 @@ The paper's Eq. (10) (Sec. III-C), the policy class of PILQR (Chebotar et al., a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Integral
 
 import numpy as np
 
 
-def check_finite(name: str, *arrays: np.ndarray) -> None:
-    """``ValueError`` naming ``name`` if any array holds NaN or inf."""
+def check_finite(
+    name: str, *arrays: np.ndarray, hint: str = "refit from finite samples (drop crashed rollouts)"
+) -> None:
+    """``ValueError`` naming ``name`` if any array holds NaN or inf; ``hint`` says what to do."""
     for a in arrays:
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} contains NaN or inf: refit from finite samples (drop crashed rollouts)")
+            raise ValueError(f"{name} contains NaN or inf: {hint}")
 
 
 def symmetrize(a: np.ndarray) -> np.ndarray:
@@ -46,9 +49,10 @@ class TVLG:
                 f"TVLG shapes disagree: K {self.K.shape} needs k ({T}, {dU}) and cov ({T}, {dU}, {dU}), "
                 f"got k {self.k.shape}, cov {self.cov.shape}"
             )
-        if T < 1 or dU < 1:
+        if T < 1 or dU < 1 or self.K.shape[2] < 1:
             raise ValueError(
-                f"a TVLG needs a horizon T >= 1 and an action size dU >= 1, got K {self.K.shape}"
+                f"a TVLG needs a horizon T >= 1, an action size dU >= 1 and a state size dX >= 1, "
+                f"got K {self.K.shape}"
             )
         check_finite("TVLG", self.K, self.k, self.cov)
         try:
@@ -87,8 +91,18 @@ class TVLG:
         x = np.asarray(x, dtype=np.float64)
         if x.shape[-1:] != (self.dX,):
             raise ValueError(f"state x has shape {x.shape}, the controller takes [..., {self.dX}]")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(
+                "state x contains NaN or inf: act on finite states (a crashed simulation gives NaN)"
+            )
         u = x @ self.K[t].T + self.k[t]
         if noise is not None:
+            noise = np.asarray(noise, dtype=np.float64)
+            if noise.shape != x.shape[:-1] + (self.dU,):
+                raise ValueError(
+                    f"noise has shape {noise.shape}, the controller takes ε [..., {self.dU}] with the "
+                    f"leading axes of x {x.shape}"
+                )
             u = u + noise @ self.chol[t]
         return u
 
@@ -100,8 +114,18 @@ class TVLG:
         cls, T: int, dX: int, dU: int, std: float | np.ndarray, k: np.ndarray | None = None
     ) -> "TVLG":
         """K = 0, k = 0 (or a reference ``k`` [T, dU]), Σ = diag(std²) in action units."""
-        std = np.broadcast_to(np.asarray(std, dtype=np.float64), (dU,))
-        if np.any(std <= 0):
+        if not all(isinstance(n, Integral) and not isinstance(n, bool) and n >= 1 for n in (T, dX, dU)):
+            raise ValueError(
+                "TVLG.initial needs a horizon T >= 1, a state size dX >= 1 and an action size dU >= 1 "
+                f"(integers), got T={T!r}, dX={dX!r}, dU={dU!r}"
+            )
+        std = np.asarray(std, dtype=np.float64)
+        if std.shape not in ((), (1,), (dU,)):
+            raise ValueError(f"initial action std has shape {std.shape}: give one std or dU = {dU}")
+        std = np.broadcast_to(std, (dU,))
+        if not np.all(np.isfinite(std)):
+            raise ValueError(f"initial action std contains NaN or inf: {std.tolist()}")
+        if not np.all(std > 0):
             raise ValueError(f"initial action std must be > 0, got {std.tolist()}")
         kk = np.zeros((T, dU)) if k is None else np.asarray(k, dtype=np.float64)
         return cls(np.zeros((T, dU, dX)), kk, np.tile(np.diag(std**2), (T, 1, 1)))

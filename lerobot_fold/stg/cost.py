@@ -14,8 +14,8 @@ import numpy as np
 
 def _vertices(name: str, value) -> np.ndarray:
     array = np.asarray(value, dtype=np.float64)
-    if array.ndim < 2 or array.shape[-1] != 3:
-        raise ValueError(f"{name} must hold 3-D vertices [..., n, 3], got shape {array.shape}")
+    if array.ndim < 2 or array.shape[-1] != 3 or array.shape[-2] < 1:
+        raise ValueError(f"{name} must hold 3-D vertices [..., n >= 1, 3], got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(
             f"{name} contains NaN or inf vertices; a lost vertex must carry its last estimate "

@@ -20,16 +20,17 @@ own kinematics in ``observation.state`` (``"kinematics"``, a robot's: it knows w
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from numbers import Real
 
 import numpy as np
 
 from lerobot_fold.geometry.camera import CameraIntrinsics
-from lerobot_fold.geometry.layout import AGENT_POS, N_ANCHORS, PLATE_POSE_NAMES
+from lerobot_fold.geometry.layout import AGENT_POS, AGENT_POS_DIM, N_ANCHORS, PLATE_POSE_NAMES
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.graph import GraphFrame
 from lerobot_fold.stg.sources import BOARD_IDS, GraphSourceConfig, PerceptionGraphSource, anchor_mask
 from lerobot_fold.stg.state import STATE_KEYS, STATE_SIZES, state_parts
-from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.utils.validation import require_choice, require_integer
 
 EE_SOURCES = ("marker", "kinematics")
 STG_PREFIX = "observation.stg"
@@ -38,6 +39,7 @@ _XYZ = ("x", "y", "z")
 
 def stg_feature_names(n_cloth: int) -> dict[str, tuple[str, ...]]:
     """The names of each ``observation.stg.*`` entry, in order (their count is the feature's shape)."""
+    require_integer("stg_feature_names", 1, n_cloth=n_cloth)
     return {
         f"{STG_PREFIX}.ee": PLATE_POSE_NAMES,
         f"{STG_PREFIX}.board": tuple(f"{b}.{a}" for b in BOARD_IDS for a in _XYZ),
@@ -74,6 +76,10 @@ class StgEncoderConfig:
 
     def __post_init__(self):
         require_choice("StgEncoderConfig.ee_source", self.ee_source, EE_SOURCES)
+        if not isinstance(self.graph, GraphSourceConfig):
+            raise ValueError(
+                f"StgEncoderConfig.graph must be a GraphSourceConfig, got {type(self.graph).__name__}"
+            )
         object.__setattr__(self, "quat_reference", require_quat_reference(self.quat_reference))
 
 
@@ -100,6 +106,10 @@ def quat_reference_of(quats: np.ndarray) -> tuple[float, float, float, float]:
     continuous (each quaternion in its predecessor's hemisphere). Every orientation within a quarter
     turn of it (in quaternion angle: a half turn of rotation) then keeps its sign."""
     q = np.asarray(quats, np.float64).copy()
+    if q.ndim != 2 or q.shape[1] != 4 or len(q) == 0 or not np.all(np.isfinite(q)):
+        raise ValueError(
+            f"quat_reference_of needs finite orientations quats [N >= 1, 4] (w, x, y, z), got shape {q.shape}"
+        )
     for t in range(1, len(q)):
         if q[t] @ q[t - 1] < 0:
             q[t] = -q[t]
@@ -134,6 +144,17 @@ def encode_frame(
 def decode_frame(t: float, encoded: dict) -> GraphFrame:
     """The graph frame at ``t`` seconds back from its ``observation.stg.*`` entries (`encode_frame`'s
     inverse, but for the state)."""
+    sizes = {"ee": 7, "board": 3 * len(BOARD_IDS), "flags": len(BOARD_IDS), "age": 1 + len(BOARD_IDS)}
+    for name in (*sizes, "cloth"):
+        if f"{STG_PREFIX}.{name}" not in encoded:
+            raise ValueError(f"encoded frame lacks {STG_PREFIX}.{name}: encode it with `encode_frame`")
+    for name, size in sizes.items():
+        n = np.size(encoded[f"{STG_PREFIX}.{name}"])
+        if n != size:
+            raise ValueError(f"encoded {STG_PREFIX}.{name} has {n} entries, needs {size}")
+    n_cloth = np.size(encoded[f"{STG_PREFIX}.cloth"])
+    if n_cloth == 0 or n_cloth % 3:
+        raise ValueError(f"encoded {STG_PREFIX}.cloth has {n_cloth} entries, needs 3 n_cloth (n_cloth >= 1)")
     ee = np.asarray(encoded[f"{STG_PREFIX}.ee"], np.float64)
     age = np.asarray(encoded[f"{STG_PREFIX}.age"]).astype(np.int64)
     return GraphFrame(
@@ -179,7 +200,19 @@ class StgEncoder:
         """From the recorded calibration vectors: (fx, fy, cx, cy) and the camera's pose in the
         calibration frame (T_base_cam in the env and our datasets) as position + quaternion (w, x, y,
         z), OpenCV camera frame."""
-        k, e = np.asarray(intrinsics, np.float64), np.asarray(extrinsics, np.float64)
+        k, e = np.asarray(intrinsics, np.float64).reshape(-1), np.asarray(extrinsics, np.float64).reshape(-1)
+        if k.shape != (4,) or e.shape != (7,):
+            raise ValueError(
+                f"StgEncoder.from_calibration needs intrinsics (fx, fy, cx, cy) and extrinsics (x, y, z, qw, "
+                f"qx, qy, qz), got {k.size} and {e.size} values"
+            )
+        if not all(
+            isinstance(v, Real) and np.isfinite(v) and v >= 1 and v == int(v) for v in (width, height)
+        ):
+            raise ValueError(
+                f"StgEncoder.from_calibration width={width!r} and height={height!r} must be image sizes in "
+                "whole pixels >= 1"
+            )
         return cls(CameraIntrinsics(int(width), int(height), *k), Pose(e[:3], e[3:]), config, fps)
 
     @property
@@ -190,7 +223,15 @@ class StgEncoder:
     def update(
         self, rgb: np.ndarray, depth: np.ndarray, agent_pos: np.ndarray
     ) -> list[dict[str, np.ndarray]]:
+        """The encoded frames this video frame completes: ``rgb`` H x W x 3 uint8, ``depth`` H x W metres,
+        ``agent_pos`` the arm's ``observation.state`` [13]."""
         agent_pos = np.asarray(agent_pos, np.float64).reshape(-1)
+        if agent_pos.shape != (AGENT_POS_DIM,):
+            raise ValueError(
+                f"agent_pos has {agent_pos.size} entries, the arm's observation.state has {AGENT_POS_DIM}"
+            )
+        if self.config.ee_source == "kinematics" and not np.all(np.isfinite(agent_pos)):
+            raise ValueError("agent_pos contains NaN or inf: the kinematics plate pose needs a finite state")
         plate = None
         if self.config.ee_source == "kinematics":
             plate = Pose(agent_pos[AGENT_POS["plate_position"]], agent_pos[AGENT_POS["plate_quat"]])

@@ -12,6 +12,7 @@ frame), never a zero or a NaN.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Integral
 
 import numpy as np
 
@@ -19,10 +20,11 @@ from lerobot_fold.geometry.transforms import slerp
 from lerobot_fold.stg.cost import graph_cost
 
 
-def _points(name: str, value, width: int = 3) -> np.ndarray:
+def _points(name: str, value, width: int = 3, least: int = 0) -> np.ndarray:
     array = np.asarray(value, dtype=np.float64)
-    if array.ndim != 2 or array.shape[1] != width:
-        raise ValueError(f"GraphFrame.{name} must be [n, {width}], got shape {array.shape}")
+    if array.ndim != 2 or array.shape[1] != width or len(array) < least:
+        at_least = f" with n >= {least}" if least else ""
+        raise ValueError(f"GraphFrame.{name} must be [n, {width}]{at_least}, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(
             f"GraphFrame.{name} contains NaN or inf: a lost vertex keeps its last estimate and age"
@@ -55,9 +57,9 @@ class GraphFrame:
         put = object.__setattr__
         if not np.isfinite(self.t):
             raise ValueError(f"GraphFrame.t={self.t} must be finite (seconds)")
-        put(self, "ee", _points("ee", self.ee))
+        put(self, "ee", _points("ee", self.ee, least=1))
         put(self, "ee_quat", _points("ee_quat", self.ee_quat, 4))
-        put(self, "board", _points("board", self.board))
+        put(self, "board", _points("board", self.board, least=1))
         put(self, "cloth", _points("cloth", self.cloth))
         put(self, "board_ids", tuple(self.board_ids))
         n_e, n_b = len(self.ee), len(self.board)
@@ -67,13 +69,21 @@ class GraphFrame:
                 f"{len(self.board_ids)} ids (unique: {len(set(self.board_ids))}) for {n_b} "
                 "board vertices"
             )
+        if np.any(np.linalg.norm(self.ee_quat, axis=1) < 1e-9):
+            raise ValueError(
+                f"GraphFrame.ee_quat holds a zero quaternion: {self.ee_quat.tolist()}; an orientation is a "
+                "unit (w, x, y, z)"
+            )
         flags = np.ones((n_e, n_b), bool) if self.flags is None else np.asarray(self.flags)
         if flags.shape != (n_e, n_b) or flags.dtype != np.bool_:
             raise ValueError(f"GraphFrame.flags must be bool [{n_e}, {n_b}], got {flags.dtype} {flags.shape}")
         put(self, "flags", flags)
         for name, n in (("ee_age", n_e), ("board_age", n_b)):
             age = np.zeros(n, np.int64) if getattr(self, name) is None else np.asarray(getattr(self, name))
-            if age.shape != (n,) or np.any(age < 0):
+            whole = age.dtype.kind in "iu" or (
+                age.dtype.kind == "f" and np.all(np.isfinite(age)) and np.all(age == np.round(age))
+            )
+            if age.shape != (n,) or not whole or not np.all(age >= 0):
                 raise ValueError(f"GraphFrame.{name} must be {n} non-negative frame counts, got {age}")
             put(self, name, age.astype(np.int64))
 
@@ -86,8 +96,8 @@ class GraphFrame:
 def resample_index(n: int, steps: int) -> np.ndarray:
     """The frame of ``n`` that each of ``steps`` evenly spread instants takes: the nearest index to
     k (n − 1) / (steps − 1), first and last kept (the uniform time warp of `SpatioTemporalGraph.resample`)."""
-    if steps < 1 or n < 1:
-        raise ValueError(f"steps={steps} and n={n} must be >= 1")
+    if not all(isinstance(v, Integral) and not isinstance(v, bool) and v >= 1 for v in (steps, n)):
+        raise ValueError(f"steps={steps} and n={n} must be integers >= 1")
     if steps == 1:
         return np.zeros(1, int)
     return np.rint(np.arange(steps) * (n - 1) / (steps - 1)).astype(int)
@@ -103,6 +113,9 @@ class SpatioTemporalGraph:
         frames = tuple(self.frames)
         if not frames:
             raise ValueError("SpatioTemporalGraph needs at least one frame")
+        others = sorted({type(f).__name__ for f in frames if not isinstance(f, GraphFrame)})
+        if others:
+            raise ValueError(f"SpatioTemporalGraph frames must be GraphFrame, got {', '.join(others)}")
         first = frames[0].structure
         for k, f in enumerate(frames):
             if f.structure != first:
@@ -158,6 +171,8 @@ class SpatioTemporalGraph:
     def cost_against(self, robot: SpatioTemporalGraph, weights=None, use_flags: bool = True) -> np.ndarray:
         """Eq. (1) per step between this (the demonstration's) graph and ``robot``'s, [N]; the flags are
         the demonstration's (``use_flags=False``: pure STG, every edge kept)."""
+        if not isinstance(robot, SpatioTemporalGraph):
+            raise ValueError(f"robot must be a SpatioTemporalGraph, got {type(robot).__name__}")
         if len(robot) != len(self) or robot.frames[0].structure != self.frames[0].structure:
             raise ValueError(
                 f"the robot graph ({len(robot)} frames, {robot.frames[0].structure}) must match "

@@ -15,6 +15,36 @@ from __future__ import annotations
 import numpy as np
 
 
+def _finite(name: str, value, shape: str, ndim: int) -> np.ndarray:
+    """``value`` as float64 with ``ndim`` axes and no NaN or inf; ``ValueError`` naming it otherwise."""
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim != ndim or 0 in array.shape:
+        raise ValueError(f"{name} must be {shape}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return array
+
+
+def _edge_weights(name: str, value, n: int) -> np.ndarray:
+    """w_j [n] (None: ones), finite and >= 0."""
+    if value is None:
+        return np.ones(n)
+    w = np.asarray(value, dtype=np.float64)
+    if w.shape != (n,) or not (np.all(np.isfinite(w)) and np.all(w >= 0)):
+        raise ValueError(f"{name} must be [{n}] finite weights >= 0, got shape {w.shape}")
+    return w
+
+
+def _edge_flags(name: str, value, T: int, n: int) -> np.ndarray:
+    """F_j broadcast to bool [T, n] (None: all True)."""
+    if value is None:
+        return np.ones((T, n), bool)
+    try:
+        return np.broadcast_to(np.asarray(value, bool), (T, n))
+    except ValueError:
+        raise ValueError(f"{name} {np.shape(value)} must broadcast to [T, n] = ({T}, {n})") from None
+
+
 def _edge_rows(dim: int, ee: slice, anchor: slice, j: int) -> np.ndarray:
     """D [3, dim]: the state's robot edge vector ee - anchor_j."""
     D = np.zeros((3, dim))
@@ -71,23 +101,26 @@ def graph_cost_expansion(
     Returns:
         value [T], gradient [T, dX], Hessian [T, dX, dX] of Σ_j w_j F_j sqrt(‖r_j‖² + α).
     """
-    x0 = np.asarray(x0, dtype=np.float64)
+    x0 = _finite("x0", x0, "[T, dX]", 2)
     T, dim = x0.shape
-    demo_ee, demo_anchors = np.asarray(demo_ee, np.float64), np.asarray(demo_anchors, np.float64)
+    demo_ee = _finite("demo_ee", demo_ee, f"({T}, 3)", 2)
+    demo_anchors = _finite("demo_anchors", demo_anchors, f"({T}, n_b, 3)", 3)
     n_b = demo_anchors.shape[1]
-    if (
-        demo_ee.shape != (T, 3)
-        or demo_anchors.shape != (T, n_b, 3)
-        or anchors.stop - anchors.start != 3 * n_b
-    ):
+    for name, where, size in (("ee", ee, 3), ("anchors", anchors, 3 * n_b)):
+        if not isinstance(where, slice) or len(range(dim)[where]) != size or (where.step or 1) != 1:
+            raise ValueError(
+                f"{name}={where!r} must be a slice of {size} consecutive entries of x (dX = {dim})"
+                + (f" for the {n_b} anchors in demo_anchors" if name == "anchors" else "")
+            )
+    if demo_ee.shape != (T, 3) or demo_anchors.shape != (T, n_b, 3):
         raise ValueError(
             f"demo_ee {demo_ee.shape} must be ({T}, 3) and demo_anchors {demo_anchors.shape} "
             f"({T}, n_b, 3) with the {anchors.stop - anchors.start} anchor entries of x = 3 n_b"
         )
-    if not alpha > 0:
-        raise ValueError(f"alpha={alpha} must be > 0 (m²)")
-    w = np.ones(n_b) if weights is None else np.asarray(weights, np.float64)
-    F = np.ones((T, n_b), bool) if flags is None else np.broadcast_to(np.asarray(flags, bool), (T, n_b))
+    if not (np.isfinite(alpha) and alpha > 0):
+        raise ValueError(f"alpha={alpha} must be finite and > 0 (m²)")
+    w = _edge_weights("weights", weights, n_b)
+    F = _edge_flags("flags", flags, T, n_b)
     value, grad, hess = np.zeros(T), np.zeros((T, dim)), np.zeros((T, dim, dim))
     for j in range(n_b):
         D = _edge_rows(dim, ee, anchors, j)
@@ -100,12 +133,11 @@ def graph_cost_expansion(
         raise ValueError(
             f"demo_fixed {demo_fixed.shape} and robot_fixed {robot_fixed.shape} must both be ({T}, m, 3)"
         )
-    w = np.ones(m) if fixed_weights is None else np.asarray(fixed_weights, np.float64)
-    F = (
-        np.ones((T, m), bool)
-        if fixed_flags is None
-        else np.broadcast_to(np.asarray(fixed_flags, bool), (T, m))
-    )
+    for name, vertices in (("demo_fixed", demo_fixed), ("robot_fixed", robot_fixed)):
+        if not np.all(np.isfinite(vertices)):
+            raise ValueError(f"{name} contains NaN or inf vertices")
+    w = _edge_weights("fixed_weights", fixed_weights, m)
+    F = _edge_flags("fixed_flags", fixed_flags, T, m)
     D = np.zeros((3, dim))
     D[:, ee] = np.eye(3)
     for j in range(m):
@@ -125,6 +157,15 @@ def quadratic_model(
     x0: np.ndarray, value: np.ndarray, grad: np.ndarray, hess: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(C, c, cc) with l(x) = cc + ½ xᵀ C x + xᵀ c equal to the expansion around x0 (per step)."""
+    x0, value, grad, hess = (np.asarray(a, dtype=np.float64) for a in (x0, value, grad, hess))
+    if x0.ndim != 2:
+        raise ValueError(f"quadratic_model x0 must be [T, dX], got shape {x0.shape}")
+    T, dim = x0.shape
+    if value.shape != (T,) or grad.shape != (T, dim) or hess.shape != (T, dim, dim):
+        raise ValueError(
+            f"quadratic_model needs value [{T}], grad [{T}, {dim}] and hess [{T}, {dim}, {dim}] for x0 "
+            f"{x0.shape}, got value {value.shape}, grad {grad.shape}, hess {hess.shape}"
+        )
     c = grad - np.einsum("tij,tj->ti", hess, x0)
     cc = value - np.einsum("ti,ti->t", grad, x0) + 0.5 * np.einsum("ti,tij,tj->t", x0, hess, x0)
     return hess, c, cc

@@ -37,25 +37,42 @@ from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.perception.refined_flow import RefinedFlowConfig, points_on_mask, refined_flow
 from lerobot_fold.perception.tool_pose import ToolPoseTracker
 from lerobot_fold.stg.graph import GraphFrame
-from lerobot_fold.utils.validation import (
-    require_at_least,
-    require_choice,
-    require_non_negative,
-    require_positive,
-)
+from lerobot_fold.utils.validation import require_choice, require_integer, require_positive
 
 BOARD_IDS = BOARD_VERTEX_IDS
+MAX_DEPTH_M = 20.0  # beyond any RGB-D camera's range: a median above it is depth in millimetres
+
+
+def require_depth_in_metres(depth) -> None:
+    """``ValueError`` when ``depth``'s valid (finite, positive) values look like millimetres (their
+    median, on every fourth pixel each way, is above `MAX_DEPTH_M`); None and an all-invalid image are
+    left to the depth readers, which name them."""
+    if depth is None:
+        return
+    d = np.asarray(depth)
+    sample = d[::4, ::4] if d.ndim >= 2 else d
+    valid = sample[np.isfinite(sample) & (sample > 0)]
+    if valid.size and np.median(valid) > MAX_DEPTH_M:
+        raise ValueError(
+            f"depth looks like millimetres (dtype {d.dtype}, median of its valid pixels "
+            f"{float(np.median(valid)):.0f}): the graph takes depth in metres; divide it by 1000 "
+            "(LeRobot records depth as uint16 millimetres)"
+        )
 
 
 def anchor_mask(task: str) -> np.ndarray:
     """bool [16]: the board vertices of the anchor edge, the free edge of the panel ``task`` folds."""
+    require_choice("task", task, TASKS)
     panel = TASK_PANEL[task]
     return np.array([bid in (f"{panel}.2", f"{panel}.3") for bid in BOARD_IDS])
 
 
 def resample_polyline(points: np.ndarray, n: int) -> np.ndarray:
     """``n`` points spread evenly by arc length along the closed polygon ``points`` [m, 3]."""
+    require_integer("resample_polyline", 1, n=n)
     p = np.asarray(points, np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0 or not np.all(np.isfinite(p)):
+        raise ValueError(f"resample_polyline needs finite points [m >= 1, 3], got shape {p.shape}")
     closed = np.concatenate([p, p[:1]])
     seg = np.linalg.norm(np.diff(closed, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
@@ -89,9 +106,20 @@ class GraphSourceConfig:
 
     def __post_init__(self):
         require_choice("GraphSourceConfig.task", self.task, TASKS)
-        require_at_least("GraphSourceConfig", 1, n_cloth=self.n_cloth, flag_window=self.flag_window)
-        require_non_negative("GraphSourceConfig", flag_radius_px=self.flag_radius_px)
+        require_integer("GraphSourceConfig", 1, n_cloth=self.n_cloth, flag_window=self.flag_window)
+        require_integer("GraphSourceConfig", 0, flag_radius_px=self.flag_radius_px)
         require_positive("GraphSourceConfig", move_threshold_m=self.move_threshold_m)
+        if not isinstance(self.refined, RefinedFlowConfig):
+            raise ValueError(
+                f"GraphSourceConfig.refined must be a RefinedFlowConfig, got {type(self.refined).__name__}"
+            )
+
+
+def _check_source_args(owner: str, config, fps) -> None:
+    """``ValueError`` unless ``config`` is a `GraphSourceConfig` (or None) and ``fps`` finite and > 0."""
+    if config is not None and not isinstance(config, GraphSourceConfig):
+        raise ValueError(f"{owner} config must be a GraphSourceConfig, got {type(config).__name__}")
+    require_positive(owner, fps=fps)
 
 
 class _Flags:
@@ -138,6 +166,12 @@ class PerceptionGraphSource:
         fps: float = 10.0,
         board_pose: Pose | None = None,
     ):
+        _check_source_args("PerceptionGraphSource", config, fps)
+        if not isinstance(intrinsics, CameraIntrinsics) or not isinstance(T_world_cam, Pose):
+            raise ValueError(
+                "PerceptionGraphSource needs the camera's CameraIntrinsics and its Pose T_world_cam, got "
+                f"{type(intrinsics).__name__} and {type(T_world_cam).__name__}"
+            )
         self.config = config or GraphSourceConfig()
         self.K, self.T_world_cam, self.dt = intrinsics, T_world_cam, 1.0 / fps
         self.board = BoardVertexTracker(intrinsics, T_world_cam)
@@ -155,6 +189,9 @@ class PerceptionGraphSource:
         frame (the robot's base) from the arm's own kinematics, when the camera is a robot's (it replaces
         the marker, never missing); None: the plate from the ArUco cube (a demonstrator's tool has no
         joints)."""
+        require_depth_in_metres(depth)
+        if plate_world is not None and not isinstance(plate_world, Pose):
+            raise ValueError(f"plate_world must be a Pose or None, got {type(plate_world).__name__}")
         t, self._k = self._k * self.dt, self._k + 1
         if self.board.state is None:
             state = self.board.initialize(rgb, depth, coarse_pose=self._coarse_board)
@@ -247,6 +284,7 @@ class OracleGraphSource:
     of a world object; nothing is ever lost (ages 0)."""
 
     def __init__(self, config: GraphSourceConfig | None = None, fps: float = 10.0):
+        _check_source_args("OracleGraphSource", config, fps)
         self.config = config or GraphSourceConfig()
         self.dt = 1.0 / fps
         self._flags = _Flags(self.config)

@@ -50,10 +50,16 @@ def state_slices() -> dict[str, slice]:
 def _parts(agent_pos, graph_state, norm) -> dict:
     """The named entries from ``agent_pos`` and ``graph_state`` arrays (numpy or torch; ``norm`` over the
     last axis)."""
-    if agent_pos.shape[-1] != AGENT_POS_DIM or graph_state.shape[-1] != GRAPH_STATE_DIM:
+    if (
+        agent_pos.ndim < 1
+        or graph_state.ndim < 1
+        or agent_pos.shape[-1] != AGENT_POS_DIM
+        or graph_state.shape[-1] != GRAPH_STATE_DIM
+        or tuple(agent_pos.shape[:-1]) != tuple(graph_state.shape[:-1])
+    ):
         raise ValueError(
             f"the fold state needs observation.state / agent_pos (..., {AGENT_POS_DIM}) and "
-            f"observation.environment_state (..., {GRAPH_STATE_DIM}), got "
+            f"observation.environment_state (..., {GRAPH_STATE_DIM}) of the same leading axes, got "
             f"{tuple(agent_pos.shape)} and {tuple(graph_state.shape)}"
         )
     plate = graph_state[..., GRAPH_STATE["plate_position"]]

@@ -7,6 +7,9 @@ messages read ``BoardTrackerConfig.harris_k=-1.0 must be finite and > 0``.
 
 import math
 from collections.abc import Iterable
+from numbers import Integral
+
+import numpy as np
 
 
 def require_choice(field: str, value, allowed: Iterable) -> None:
@@ -81,3 +84,26 @@ def require_nonempty(owner: str, **fields) -> None:
     for name, value in fields.items():
         if len(value) == 0:
             raise ValueError(f"{owner}.{name}={value!r} must not be empty")
+
+
+def require_integer(owner: str, low: int, **fields: int) -> None:
+    """``ValueError`` unless every field is an integer (not a bool) >= ``low`` (a horizon, a count)."""
+    for name, value in fields.items():
+        if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
+            raise ValueError(f"{owner}.{name}={value!r} must be an integer >= {low}")
+
+
+def require_array(name: str, value, axes: str, hint: str = "") -> np.ndarray:
+    """``value`` as a float64 array with one axis per name in ``axes`` (``"[N, T, dX]"``), none of them
+    empty, and no NaN or inf; ``ValueError`` naming ``name`` otherwise (``hint``, added to the NaN
+    message, says what to do)."""
+    ndim = len(axes.strip("[]").split(","))
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array {axes}, got {type(value).__name__}") from None
+    if array.ndim != ndim or 0 in array.shape:
+        raise ValueError(f"{name} must be a non-empty array {axes}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contains NaN or inf{hint}")
+    return array
