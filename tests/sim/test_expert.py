@@ -29,9 +29,7 @@ def _fold(task, garment, seed, embodiment="robot"):
         garment=garment,
         embodiment=embodiment,
         seed=seed,
-        depth=False,
-        image_width=160,
-        image_height=120,
+        pixels=False,  # the camera stream is not needed: the success judge renders its own view
     )
     try:
         summary = run_expert_episode(env, seed)
@@ -112,9 +110,7 @@ def test_the_main_jobs_mid_fold_demonstration_folds_when_the_physics_is_perturbe
         garment="tshirt",
         embodiment="human",
         seed=seed,
-        depth=False,
-        image_width=160,
-        image_height=120,
+        pixels=False,  # the camera stream is not needed: the success judge renders its own view
     )
     try:
         env.reset(seed=seed)
