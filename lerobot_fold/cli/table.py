@@ -13,8 +13,9 @@ cell like a method's, trained with ``--cost=oracle_video`` (or shipped under
 ``policies/ablations/oracle/<fold>``). ``--reuse_results=true`` counts the cells and rows recorded in
 ``--results_path`` with the same settings as finished (a fresh clone then runs only what is new).
 ``--backend=ray`` runs the cells as Ray tasks (each with the CPUs its two rollout envs use). Writes
-``results/table1.json`` and ``docs/results.md`` with the plots. The cells, the reference rows, their
-backends and the report are `lerobot_fold.evaluation.table_*`; this module runs them in turn.
+``docs/results.md`` with the plots and merges the run's cells and rows into ``results/table1.json`` (the
+others recorded there are kept; a run that fails leaves it as it was). The cells, the reference rows,
+their backends and the report are `lerobot_fold.evaluation.table_*`; this module runs them in turn.
 
     lerobot-fold-table --shipped=true
     lerobot-fold-table --methods='[refined_stg,stg]' --backend=ray --ray_address=auto
@@ -28,7 +29,7 @@ from pathlib import Path
 import draccus
 
 import lerobot_fold  # noqa: F401  (gym registration)
-from lerobot_fold.evaluation.table import write_results
+from lerobot_fold.evaluation.table import read_results, write_results
 from lerobot_fold.evaluation.table_backends import run_cells
 from lerobot_fold.evaluation.table_cache import reuse_recorded
 from lerobot_fold.evaluation.table_cells import (
@@ -47,9 +48,11 @@ __all__ = ["DEFAULT_RECIPES", "TableConfig", "main", "make_table"]
 
 
 def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
-    """Run (or, with ``report_only``, read back) every cell and reference row, then write the results file
-    and the report; ``command`` is what the report says wrote it."""
+    """Run (or, with ``report_only``, read back) every cell and reference row, then write the report and
+    merge them into the results file (`write_results`), last: a run that fails leaves the file as it
+    was, and a damaged one is refused before anything runs. ``command`` is what the report says wrote it."""
     t0 = time.perf_counter()
+    read_results(cfg.results_path)
     specs, reference_specs = cell_specs(cfg), trained_reference_specs(cfg)
     if cfg.reuse_results:
         reuse_recorded(cfg, [*specs, *reference_specs])
@@ -72,12 +75,12 @@ def make_table(cfg: TableConfig, command: str = "lerobot-fold-table") -> dict:
         rows[k] for k in ((name, fold) for fold in cfg.folds for name in cfg.references) if k in rows
     ]
     wall = time.perf_counter() - t0
+    report = write_table_report(cfg, cells, wall, command, references)
     results = write_results(
         cells,
         cfg.results_path,
         {"references": references, "wall_time_s": round(wall, 1), "config": asdict(cfg), "command": command},
     )
-    report = write_table_report(cfg, cells, wall, command, references)
     return {
         "cells": cells,
         "references": references,

@@ -8,6 +8,7 @@ one before); Approaching and Summary count over all runs (Sec. IV-B, Table I).
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import matplotlib
 import numpy as np
 
 from lerobot_fold.geometry.tasks import PHASES
+from lerobot_fold.utils.files import atomic_write, read_json, write_json
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -80,18 +82,54 @@ def conditional_counts(episodes: list[dict]) -> tuple[tuple[int, int], ...]:
     return tuple(out)
 
 
+CELL_KEYS = ("fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes")
+
+
+def read_results(path: str | Path) -> dict:
+    """The results file at ``path`` ({} when there is none); a damaged one raises a `ValueError` naming
+    it, before a run merges its cells into it or reuses them."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    todo = f"restore it (git checkout -- {path}, or a copy) or move it away to start a new one"
+    body = read_json(path, todo, what="the Table I results file --results_path=")
+    if not isinstance(body, dict) or not all(
+        isinstance(body.get(k, []), list) for k in ("cells", "references")
+    ):
+        raise ValueError(f"--results_path={path} holds no Table I results (cells, references): {todo}")
+    return body
+
+
+def _row_key(row: dict, name: str) -> tuple:
+    """A recorded row's identity: its fold, method (``name``: or reference) and settings."""
+    settings = json.dumps(row.get("extra", {}).get("settings"), sort_keys=True, default=str)
+    return row.get("fold"), row.get(name), settings
+
+
+def merge_rows(recorded: list[dict], new: list[dict], name: str) -> list[dict]:
+    """``recorded`` with each row of ``new`` in place of the one of the same fold, ``name`` (method or
+    reference) and settings; the new rows that replace none follow."""
+    by_key = {_row_key(r, name): r for r in new}
+    merged = [by_key.pop(_row_key(r, name), r) for r in recorded]
+    return merged + [r for r in new if _row_key(r, name) in by_key]
+
+
 def write_results(cells: list[dict], path: str | Path, extra: dict | None = None) -> Path:
     """``results/table1.json``: ``{"cells": [{fold, method, policy_path, rollouts_used, eval_args, episodes}],
-    ...extra}`` (the reference rows among ``extra``)."""
-    keys = ("fold", "method", "policy_path", "rollouts_used", "eval_args", "episodes")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    body = {
-        "cells": [{k: c[k] for k in keys} | {"extra": c.get("extra", {})} for c in cells],
-        **(extra or {}),
-    }
-    path.write_text(json.dumps(body, indent=1, default=str))
-    return path
+    ...extra}`` (the reference rows among ``extra``), merged into the file already there: this run's cells
+    and reference rows replace those of the same fold, method (reference) and settings, every other one
+    recorded is kept; the other keys of ``extra`` (the run's config, command, wall time) are this run's.
+    Written whole or not at all (`atomic_write`)."""
+    extra = dict(extra or {})
+    recorded = read_results(path)
+    rows = [{k: c[k] for k in CELL_KEYS} | {"extra": c.get("extra", {})} for c in cells]
+    body = {**recorded, **extra, "cells": merge_rows(recorded.get("cells", []), rows, "method")}
+    if "references" in recorded or "references" in extra:
+        body["references"] = merge_rows(
+            recorded.get("references", []), extra.get("references", []), "reference"
+        )
+    body = {"cells": body.pop("cells"), **body}
+    return write_json(path, body, default=str)
 
 
 def _fraction(kn: tuple[int, int]) -> str:
@@ -163,10 +201,7 @@ def plot_success_bars(
         ax.set_xticks([x for x, _ in ticks], [t for _, t in ticks], fontsize=8)
         ax.set_ylim(0, 1.05), ax.set_title(fold.replace("_", " ")), ax.set_ylabel("success rate")
     axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save_figure(fig, path)
 
 
 def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> Path:
@@ -194,7 +229,13 @@ def plot_cost_curves(cells: list[dict], folds: list[str], path: str | Path) -> P
         )
         if ax.lines:
             ax.legend(fontsize=7)
+    return _save_figure(fig, path)
+
+
+def _save_figure(fig, path: str | Path) -> Path:
+    """``fig`` as a PNG in ``path``, written whole (`atomic_write`), then closed."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
     plt.close(fig)
-    return Path(path)
+    return atomic_write(path, buffer.getvalue())

@@ -2,23 +2,21 @@
 each one recorded with the settings asked for is written into its empty folder, where it counts as
 finished."""
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
-from lerobot_fold.evaluation.table import REFERENCES
+from lerobot_fold.evaluation.table import REFERENCES, read_results
 from lerobot_fold.evaluation.table_cells import CellSpec, cell_settings
 from lerobot_fold.evaluation.table_config import TableConfig
 from lerobot_fold.evaluation.table_references import reference_folder, reference_settings
+from lerobot_fold.utils.files import write_json
 
 
 def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> None:
     """Write each cell and reference row recorded in ``cfg.results_path`` with the settings asked for into
-    its folder of ``cfg.output_dir`` where that folder holds none."""
-    path = Path(cfg.results_path)
-    if not path.exists():
-        return
-    body = json.loads(path.read_text())
+    its folder of ``cfg.output_dir`` where that folder holds none (a damaged results file: a `ValueError`
+    naming it)."""
+    body = read_results(cfg.results_path)
     recorded = [*body.get("cells", []), *body.get("references", [])]
 
     def reuse(folder: Path, settings: dict, same: Callable[[dict], bool]) -> None:
@@ -26,8 +24,7 @@ def reuse_recorded(cfg: TableConfig, specs: list[CellSpec]) -> None:
             return
         row = next((r for r in recorded if same(r) and r.get("extra", {}).get("settings") == settings), None)
         if row is not None:
-            folder.mkdir(parents=True, exist_ok=True)
-            (folder / "cell.json").write_text(json.dumps(row, indent=1))
+            write_json(folder / "cell.json", row)
 
     for spec in specs:
         reuse(

@@ -16,6 +16,7 @@ from pathlib import Path
 from lerobot_fold.evaluation.table import TRAINED_REFERENCES, episodes_from_eval
 from lerobot_fold.evaluation.table_config import REFERENCE_COST, TRAINING_COST, TableConfig
 from lerobot_fold.utils.cli import run_logged
+from lerobot_fold.utils.files import read_json, write_json
 
 REPO = Path(__file__).resolve().parents[2]
 # The file `lerobot-fold-tcn record` writes into its root once both datasets are complete
@@ -79,7 +80,7 @@ def finished_cell(folder: Path, settings: dict, report_only: bool = False) -> di
     done = folder / "cell.json"
     if not done.exists():
         return None
-    cell = json.loads(done.read_text())
+    cell = read_json(done, "delete it to run the cell again")
     if cell.get("extra", {}).get("settings", settings) != settings:
         todo = (
             "pass the flags it was run with (--shipped, --iterations, --garment, --variation, ...) to "
@@ -200,7 +201,7 @@ def run_cell(spec: CellSpec) -> dict:
             "mean_cost_per_iteration": summary.get("mean_cost_per_iteration"),
         },
     }
-    done.write_text(json.dumps(cell, indent=1))
+    write_json(done, cell)
     return cell
 
 

@@ -28,7 +28,8 @@ BACKENDS = ("local", "ray")  # cells one after another, or as Ray tasks (`table_
 class TableConfig:
     """Args:
     output_dir: one folder per cell (<method>/<fold>/); a rerun reuses finished cells, resumes training.
-    folds, methods: the table's sub-tables and columns (refined_stg, stg, tcn).
+    folds, methods: the table's sub-tables (at least one) and columns (refined_stg, stg, tcn; [] with
+        --references for a table of reference rows alone).
     recipes: the lerobot-fold-train config of each fold, the same for every method but its cost.
     shipped: score the policy shipped under policies/pretrained/<method>/<fold> where there is one.
     retrain: methods (or the oracle reference) trained here even where --shipped finds a shipped policy
@@ -45,7 +46,9 @@ class TableConfig:
     eval_episodes, eval_seed: lerobot-eval's held-out seeds eval_seed, eval_seed + 1, ...
     backend: local (cells one after another) or ray (each cell a Ray task of CPUS_PER_CELL CPUs).
     ray_address: an existing Ray cluster (auto, host:port); None starts a local one.
-    results_path, report_path, images_dir: the results file, the Markdown report and its plots.
+    results_path, report_path, images_dir: the results file, the Markdown report and its plots. The run's
+        cells and reference rows are merged into the results file (those of the same fold, method or
+        reference and settings replaced, the others kept); a run that fails leaves it as it was.
     quick: one iteration of three rollouts and one evaluation episode per cell (a test).
     report_only: run nothing: write the results and the report from the cells and reference rows already
         finished in output_dir (a cell not finished reads "not run").
@@ -76,6 +79,13 @@ class TableConfig:
     reuse_results: bool = False
 
     def __post_init__(self):
+        if not self.folds:
+            raise ValueError(f"--folds={self.folds} names no fold: give at least one of {', '.join(TASKS)}")
+        if not self.methods and not self.references:
+            raise ValueError(
+                f"--methods={self.methods} and --references={self.references} leave the table without a "
+                f"column: give a method ({', '.join(METHOD_COST)}) or a reference row"
+            )
         for fold in self.folds:
             require_choice("--folds", fold, TASKS)
             if fold not in self.recipes:

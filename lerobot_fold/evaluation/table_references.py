@@ -2,7 +2,6 @@
 held-out seeds and recorded in ``<output_dir>/reference/<name>/<fold>/cell.json``
 (`lerobot_fold.evaluation.references` rolls them out)."""
 
-import json
 import time
 from pathlib import Path
 
@@ -11,6 +10,7 @@ from tqdm.auto import tqdm
 from lerobot_fold.evaluation.table import REFERENCES
 from lerobot_fold.evaluation.table_cells import finished_cell, set_conditions
 from lerobot_fold.evaluation.table_config import TableConfig
+from lerobot_fold.utils.files import write_json
 
 
 def reference_settings(cfg: TableConfig, name: str, fold: str) -> dict:
@@ -55,7 +55,6 @@ def run_references(cfg: TableConfig, run: bool = True) -> list[dict]:
                 "episodes": episodes,
                 "extra": {"settings": settings, "seconds": round(time.perf_counter() - t0, 1)},
             }
-            folder.mkdir(parents=True, exist_ok=True)
-            (folder / "cell.json").write_text(json.dumps(row, indent=1))
+            write_json(folder / "cell.json", row)
         rows.append(row)
     return rows

@@ -14,6 +14,7 @@ from lerobot_fold.evaluation.table import (
 )
 from lerobot_fold.evaluation.table_cells import set_conditions
 from lerobot_fold.evaluation.table_config import TableConfig
+from lerobot_fold.utils.files import atomic_write
 
 REFERENCE_NOTES = {
     "hold": "the initial hold controller without noise (stays at home)",
@@ -30,7 +31,7 @@ def write_table_report(
     cfg: TableConfig, cells: list[dict], wall_s: float, command: str, references: list[dict] = ()
 ) -> Path:
     """``cfg.report_path``: the paper's layout per fold (ours beside the paper's), the plots (in
-    ``cfg.images_dir``), how to re-run."""
+    ``cfg.images_dir``), how to re-run; each file written whole (`atomic_write`)."""
     images = Path(cfg.images_dir)
     images.mkdir(parents=True, exist_ok=True)
     bars = plot_success_bars(cells, cfg.folds, cfg.methods, images / "table1_success.png", references)
@@ -98,6 +99,4 @@ def write_table_report(
             f"{source} | `lerobot-eval {' '.join(c['eval_args'])}` |"
         )
     kept = report.read_text().partition(NOTES_MARK)[2] if report.exists() else ""
-    report.parent.mkdir(parents=True, exist_ok=True)
-    report.write_text("\n".join(lines) + "\n" + (NOTES_MARK + kept if kept else ""))
-    return report
+    return atomic_write(report, "\n".join(lines) + "\n" + (NOTES_MARK + kept if kept else ""))

@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from safetensors.numpy import load_file, save_file
+from safetensors import SafetensorError
+from safetensors.numpy import load_file, save
 from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
@@ -30,10 +31,27 @@ from lerobot_fold.pilqr.sampling import (  # noqa: F401  (re-exported: the train
     world_rounds,
 )
 from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.utils.files import atomic_write, read_json, run_lock, write_json
 from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
 LOGGERS = ("csv", "tensorboard", "both", "none")
+# The settings a resumed run may give other values than the run it resumes: how long it trains, where
+# and how its rollouts are stepped and recorded, and its logs; none of them changes what is learned.
+RESUME_MAY_CHANGE = (
+    "iterations",
+    "resume",
+    "output_dir",
+    "logger",
+    "parallel",
+    "backend",
+    "ray_address",
+    "ray_workers",
+    "rollouts.*",
+)
+TRAINER_CONFIG = "trainer_config.json"
+# What is read from a checkpoint that cannot be (a truncated or overwritten file).
+DAMAGED = (SafetensorError, pickle.UnpicklingError, EOFError, ValueError, KeyError, TypeError)
 
 
 @dataclass
@@ -46,7 +64,9 @@ class TrainerConfig:
     seed: seeds env resets and exploration noise; a run is reproducible from (config, seed).
     output_dir: checkpoints (iteration_XXXX/), logs (csv/ and tensorboard/), final policy.
     logger: csv, tensorboard, both or none.
-    resume: continue from the newest checkpoint in output_dir.
+    resume: continue from the newest checkpoint in output_dir, with the settings recorded in its
+        trainer_config.json (another value of one is refused, but for `RESUME_MAY_CHANGE`'s:
+        iterations, logger, parallel, backend, ray_address, ray_workers and rollouts.*).
     eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
     rollouts: the rollouts dataset, ``output_dir/rollouts`` (`RolloutsConfig`).
     backend: local (this machine: ``num_envs`` envs, `ParallelEnv` or `SerialEnv`) or ray (the rounds
@@ -77,6 +97,15 @@ class TrainerConfig:
 
     def __post_init__(self):
         require_choice("logger", self.logger, LOGGERS)
+        if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
+            raise ValueError(
+                f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
+                f" >= 2 and num_envs={self.num_envs} >= 1 are required"
+            )
+        if Path(self.output_dir).exists() and not Path(self.output_dir).is_dir():
+            raise ValueError(
+                f"output_dir={self.output_dir} is a file: give a folder (it holds the checkpoints and logs)"
+            )
         width = min(self.num_envs, self.rollouts_per_iteration)
         if self.world_pool < 0 or self.world_pool % width:
             raise ValueError(
@@ -86,11 +115,6 @@ class TrainerConfig:
         require_choice("backend", self.backend, BACKENDS)
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"ray_workers={self.ray_workers} must be >= 1")
-        if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
-            raise ValueError(
-                f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
-                f" >= 2 and num_envs={self.num_envs} >= 1 are required"
-            )
         if self.pilqr.mode != "lqr_flm" and self.pilqr.pi2_kl_step >= np.log(self.rollouts_per_iteration):
             raise ValueError(
                 f"pi2_kl_step={self.pilqr.pi2_kl_step} must be < log(rollouts_per_iteration) = "
@@ -99,11 +123,84 @@ class TrainerConfig:
             )
 
 
+def flat_settings(settings: dict, prefix: str = "") -> dict:
+    """A config's settings (``asdict``, or as its JSON file records them) as ``{"pilqr.damping": 10.0}``,
+    each value as JSON writes it."""
+    out = {}
+    for key, value in json.loads(json.dumps(settings, default=str)).items():
+        if isinstance(value, dict):
+            out |= flat_settings(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def resume_differences(recorded: dict, given: dict, may_change=RESUME_MAY_CHANGE) -> list[str]:
+    """``--name recorded R, given G`` for each setting both name with different values, but those of
+    ``may_change`` (a name, or ``group.*``: every setting of a nested config)."""
+    recorded, given = flat_settings(recorded), flat_settings(given)
+
+    def free(name: str) -> bool:
+        return any(name == m or (m.endswith(".*") and name.startswith(m[:-1])) for m in may_change)
+
+    return [
+        f"--{name} recorded {recorded[name]!r}, given {value!r}"
+        for name, value in given.items()
+        if name in recorded and recorded[name] != value and not free(name)
+    ]
+
+
+def check_resume_settings(record: Path, given: dict, may_change=RESUME_MAY_CHANGE) -> None:
+    """Refuse to resume with settings ``given`` (``asdict`` of the config) that differ from those recorded
+    in ``record`` (the run's config file; none: nothing to compare) but for ``may_change``'s: a
+    `ValueError` naming each, with its recorded and given values."""
+    if not record.exists():
+        return
+    recorded = read_json(record, "restore it, or delete it to resume without comparing the settings")
+    if not isinstance(recorded, dict):
+        raise ValueError(f"{record} holds no run settings: restore it, or delete it to resume without them")
+    differ = resume_differences(recorded, given, may_change)
+    if differ:
+        allowed = ", ".join(f"--{m}" for m in may_change if m not in ("resume", "output_dir"))
+        raise ValueError(
+            f"--resume=true with other settings than the run recorded in {record}: {'; '.join(differ)}. "
+            f"Resume with the recorded values, or train into another --output_dir (a resume may change "
+            f"only {allowed})"
+        )
+
+
 def _timed(fn, *args) -> float:
     """Run ``fn(*args)``; its wall time in seconds."""
     t0 = time.perf_counter()
     fn(*args)
     return time.perf_counter() - t0
+
+
+def _read_checkpoint_file(d: Path, name: str, read):
+    """``read(d / name)``; a file that is missing or cannot be read raises an error naming it, which asks to
+    delete the checkpoint folder (a resume then starts from the one before it)."""
+    path, todo = d / name, f"delete the checkpoint folder {d} to resume from the one before it"
+    try:
+        return read(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"checkpoint {d} has no {name}: {todo}") from None
+    except DAMAGED as exc:
+        raise ValueError(f"checkpoint file {path} is damaged ({type(exc).__name__}: {exc}): {todo}") from exc
+
+
+def _read_progress(path: Path) -> dict:
+    progress = json.loads(path.read_text())
+    return {**progress, "history": list(progress["history"]), "rollouts_used": int(progress["rollouts_used"])}
+
+
+def _read_tvlg(path: Path) -> tuple[TVLG, np.ndarray]:
+    arrays = load_file(str(path))
+    return TVLG(arrays["K"], arrays["k"], arrays["cov"]), arrays["step_mult"]
+
+
+def _read_learner_state(path: Path) -> dict:
+    state = pickle.loads(path.read_bytes())
+    return {"prior": state["prior"], "iteration": int(state["iteration"])}
 
 
 class PILQRTrainer:
@@ -116,6 +213,7 @@ class PILQRTrainer:
         self.history: list[dict] = []
         self.rollouts_used = 0
         if config.resume:
+            check_resume_settings(self.output_dir / TRAINER_CONFIG, asdict(config))
             self._load_latest()
 
     # ------------------------------------------------------------------ checkpoints
@@ -123,21 +221,19 @@ class PILQRTrainer:
         return self.output_dir / "checkpoints" / f"iteration_{iteration:04d}"
 
     def save_checkpoint(self) -> Path:
+        """The checkpoint of the current iteration, each file written whole (`atomic_write`), progress.json
+        (which marks the checkpoint complete) last."""
         d = self._checkpoint_dir(self.learner.iteration)
         d.mkdir(parents=True, exist_ok=True)
         p = self.learner.policy
-        save_file(
-            {"K": p.K, "k": p.k, "cov": p.cov, "step_mult": self.learner.step_mult},
-            str(d / "tvlg.safetensors"),
+        atomic_write(
+            d / "tvlg.safetensors",
+            save({"K": p.K, "k": p.k, "cov": p.cov, "step_mult": self.learner.step_mult}),
         )
-        with open(d / "learner_state.pkl", "wb") as fh:
-            pickle.dump({"prior": self.learner.prior, "iteration": self.learner.iteration}, fh)
-        (d / "progress.json").write_text(
-            json.dumps(
-                {"history": self.history, "rollouts_used": self.rollouts_used, "task": self.task.name},
-                indent=1,
-            )
-        )
+        state = {"prior": self.learner.prior, "iteration": self.learner.iteration}
+        atomic_write(d / "learner_state.pkl", pickle.dumps(state))
+        progress = {"history": self.history, "rollouts_used": self.rollouts_used, "task": self.task.name}
+        write_json(d / "progress.json", progress)
         return d
 
     def _load_latest(self) -> None:
@@ -159,23 +255,21 @@ class PILQRTrainer:
         d = self._checkpoint_dir(iteration)
         if not (d / "progress.json").exists():
             raise FileNotFoundError(f"no checkpoint of iteration {iteration}: {d} is missing or incomplete")
-        progress = json.loads((d / "progress.json").read_text())
+        progress = _read_checkpoint_file(d, "progress.json", _read_progress)
         if progress.get("task", self.task.name) != self.task.name:
             raise ValueError(
                 f"checkpoint {d} was written by task {progress['task']!r}, this run is "
                 f"{self.task.name!r} (another cost, action frame or variation): use another output_dir"
             )
-        arrays = load_file(str(d / "tvlg.safetensors"))
-        policy = TVLG(arrays["K"], arrays["k"], arrays["cov"])
+        policy, step_mult = _read_checkpoint_file(d, "tvlg.safetensors", _read_tvlg)
         init = self.learner.policy
         if (policy.T, policy.dX, policy.dU) != (init.T, init.dX, init.dU):
             raise ValueError(
                 f"checkpoint {d} holds a TVLG of T={policy.T} dX={policy.dX} dU={policy.dU}, the task "
                 f"needs T={init.T} dX={init.dX} dU={init.dU}: use another output_dir"
             )
-        with open(d / "learner_state.pkl", "rb") as fh:
-            state = pickle.load(fh)
-        self.learner.policy, self.learner.step_mult = policy, arrays["step_mult"]
+        state = _read_checkpoint_file(d, "learner_state.pkl", _read_learner_state)
+        self.learner.policy, self.learner.step_mult = policy, step_mult
         self.learner.prior, self.learner.iteration = state["prior"], state["iteration"]
         self.history, self.rollouts_used = progress["history"], progress["rollouts_used"]
         log.info("loaded %s (iteration %d, %d rollouts used)", d, self.learner.iteration, self.rollouts_used)
@@ -215,9 +309,14 @@ class PILQRTrainer:
         self.save_checkpoint()
 
     def train(self, progress: bool = True) -> TVLG:
+        """Run the iterations left to ``config.iterations``; the controller. The output folder's lock
+        (`run_lock`) is held throughout, and its trainer_config.json records this run's settings."""
+        with run_lock(self.output_dir):
+            write_json(self.output_dir / TRAINER_CONFIG, asdict(self.config), default=str)
+            return self._train(progress)
+
+    def _train(self, progress: bool) -> TVLG:
         cfg = self.config
-        self.output_dir.mkdir(parents=True, exist_ok=True)
-        (self.output_dir / "trainer_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
         loggers = self._make_loggers()
         writer, record = None, None
         if cfg.rollouts.enabled:

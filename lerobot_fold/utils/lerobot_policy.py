@@ -2,8 +2,10 @@
 
 Both act by the step t of the episode, hold the commanded pose past their horizon and are not
 trained by gradient descent: `TrajectoryPolicyConfigMixin` answers LeRobot's config interface for
-them, `TimeIndexedPolicyMixin` the policy interface.
+them, `TimeIndexedPolicyMixin` the policy interface (and a damaged ``model.safetensors`` named).
 """
+
+from pathlib import Path
 
 import torch
 from lerobot.configs import NormalizationMode
@@ -50,6 +52,20 @@ class TimeIndexedPolicyMixin:
     """
 
     _t: int = 0
+
+    @classmethod
+    def _load_as_safetensor(cls, model, model_file: str, map_location: str, strict: bool):
+        """LeRobot's weights loader (``from_pretrained``); a missing or damaged ``model.safetensors``
+        raises an error naming the file and what to do instead of safetensors' own."""
+        from safetensors import SafetensorError
+
+        todo = "re-train the policy or restore the file"
+        if not Path(model_file).is_file():
+            raise FileNotFoundError(f"the policy folder has no weights: {model_file} is missing; {todo}")
+        try:
+            return super()._load_as_safetensor(model, model_file, map_location, strict)
+        except SafetensorError as exc:
+            raise ValueError(f"the policy weights {model_file} are damaged ({exc}): {todo}") from exc
 
     def action_at(self, t: int, batch: dict[str, Tensor]) -> Tensor:
         """The (B, action_dim) action at step ``t`` < horizon."""

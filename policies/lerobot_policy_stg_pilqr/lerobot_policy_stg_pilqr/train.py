@@ -19,8 +19,10 @@ Costs (`lerobot_fold.learn.graph_cost`, the paper's Eq. (1)):
 
 The demonstration is a LeRobot dataset (``--demo.root``; without it the scripted demonstrator records
 one into ``output_dir/demo``), STG-encoded once into ``output_dir/demo_stg`` unless it already is.
-Resume an interrupted run with the same flags plus ``--resume=true``. PILQR: Chebotar et al., arXiv
-1703.03078 (the paper's Sec. III-C).
+Resume an interrupted run with the same flags plus ``--resume=true`` (other values of the flags that
+change what is learned are refused; ``--iterations`` may grow). One run per ``--output_dir`` at a time:
+its ``run.lock`` names the run holding it. PILQR: Chebotar et al., arXiv 1703.03078 (the paper's
+Sec. III-C).
 """
 
 import json
@@ -38,19 +40,73 @@ from lerobot_fold.learn.fold_task import make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import make_graph_task
 from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
 from lerobot_fold.learn.tcn_task import demonstration_embeddings, make_tcn_task
-from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig
+from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask, check_resume_settings
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.files import run_lock, write_json
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
 from lerobot_policy_stg_pilqr.train_config import FoldTrainConfig
 
+TRAIN_CONFIG = "train_config.json"  # the run's settings, which a resume is checked against
+
 
 def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
-    """Run PILQR for ``cfg`` and save the stg_pilqr policy; returns the training summary."""
+    """Run PILQR for ``cfg`` and save the stg_pilqr policy; returns the training summary. The run holds
+    ``--output_dir``'s lock throughout (`run_lock`: a second run there is refused), and a resume with
+    other settings than its train_config.json records is refused before any work."""
     t0 = time.perf_counter()
-    trainer_cfg = TrainerConfig(
+    trainer_cfg = trainer_config(cfg)
+    check_demonstration(cfg)
+    out = Path(cfg.output_dir)
+    with run_lock(out):
+        if cfg.resume:
+            check_resume_settings(out / TRAIN_CONFIG, asdict(cfg))
+        write_json(out / TRAIN_CONFIG, asdict(cfg), default=str)
+        task, demo_info = make_training_task(cfg)
+        trainer = PILQRTrainer(task, trainer_cfg)
+        tvlg = trainer.train(progress=progress)
+        policy = save_policy(
+            tvlg,
+            out / "pretrained_model",
+            cfg.task,
+            cfg.cost,
+            tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))),
+            cfg.action_frame,
+        )
+        summary = {
+            "task": cfg.task,
+            "cost": cfg.cost,
+            "init": cfg.init,
+            "action_frame": cfg.action_frame,
+            **({"variation": cfg.variation} if cfg.variation != "none" else {}),
+            "horizon": tvlg.T,
+            **demo_info,
+            "rollouts_used": trainer.rollouts_used,
+            "iterations": trainer.learner.iteration,
+            "rollouts_dataset": str(out / "rollouts") if cfg.rollouts.enabled else None,
+            "wall_time_s": round(time.perf_counter() - t0, 1),
+            "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
+            "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],
+            "policy_path": str(policy),
+        }
+        write_json(out / "train_summary.json", summary)
+    return summary
+
+
+def check_demonstration(cfg: FoldTrainConfig) -> None:
+    """The dataset ``--demo.root`` names holds the demonstration episode: checked before the output folder
+    is made, so that a wrong root leaves nothing behind."""
+    from lerobot_fold.utils.datasets import check_local_dataset
+
+    if cfg.cost != "oracle" and cfg.demo.root is not None:
+        check_local_dataset(cfg.demo.root, [cfg.demo.episode], videos=False, arg="--demo.root")
+
+
+def trainer_config(cfg: FoldTrainConfig) -> TrainerConfig:
+    """The PILQR trainer's settings of ``cfg``."""
+    return TrainerConfig(
         iterations=cfg.iterations,
         rollouts_per_iteration=cfg.rollouts_per_iteration,
         num_envs=cfg.num_envs,
@@ -66,6 +122,10 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
         ray_workers=cfg.ray_workers,
         world_pool=cfg.world_pool,
     )
+
+
+def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
+    """The fold's training task for ``cfg.cost`` and what the summary records of its demonstration."""
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
     demo_info = {}
     if cfg.cost == "oracle":
@@ -106,35 +166,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             task = make_tcn_task(demo, z_video, model, cfg.tcn_weights, std, **imitation)
         else:
             task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, **imitation)
-    trainer = PILQRTrainer(task, trainer_cfg)
-    tvlg = trainer.train(progress=progress)
-    out = save_policy(
-        tvlg,
-        Path(cfg.output_dir) / "pretrained_model",
-        cfg.task,
-        cfg.cost,
-        tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))),
-        cfg.action_frame,
-    )
-    summary = {
-        "task": cfg.task,
-        "cost": cfg.cost,
-        "init": cfg.init,
-        "action_frame": cfg.action_frame,
-        **({"variation": cfg.variation} if cfg.variation != "none" else {}),
-        "horizon": tvlg.T,
-        **demo_info,
-        "rollouts_used": trainer.rollouts_used,
-        "iterations": trainer.learner.iteration,
-        "rollouts_dataset": str(Path(cfg.output_dir) / "rollouts") if cfg.rollouts.enabled else None,
-        "wall_time_s": round(time.perf_counter() - t0, 1),
-        "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
-        "rollout_success_per_iteration": [h.get("success_rate") for h in trainer.history],
-        "policy_path": str(out),
-    }
-    (Path(cfg.output_dir) / "train_summary.json").write_text(json.dumps(summary, indent=1))
-    (Path(cfg.output_dir) / "train_config.json").write_text(json.dumps(asdict(cfg), default=str, indent=1))
-    return summary
+    return task, demo_info
 
 
 def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
@@ -190,7 +222,7 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
         f"{repo_id}_stg",
         EncodeOptions(task=cfg.task, graph=GraphSourceConfig(task=cfg.task)),
     )
-    record.write_text(json.dumps(source))
+    write_json(record, source, indent=None)
     return f"{repo_id}_stg", encoded
 
 

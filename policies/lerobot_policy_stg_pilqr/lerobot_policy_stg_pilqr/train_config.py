@@ -63,7 +63,11 @@ class FoldTrainConfig:
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
         against the video; and the recorded one without --demo.root).
-    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger, resume: the trainer's.
+    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger: the trainer's.
+    resume: continue the run in output_dir with the settings recorded in its train_config.json; a
+        resume may give other values only to iterations (to train longer), logger, parallel, backend,
+        ray_address, ray_workers and rollouts.* (`RESUME_MAY_CHANGE`), another value of any other
+        setting is refused, naming it.
     rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
         (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
     backend: local (this machine) or ray (each iteration's rounds of num_envs rollouts on Ray actors;
@@ -128,6 +132,7 @@ class FoldTrainConfig:
             )
         if self.ray_workers is not None and self.ray_workers < 1:
             raise ValueError(f"--ray_workers={self.ray_workers} must be >= 1")
+        self._check_protocol()
         if self.world_pool < 0 or self.world_pool % min(self.num_envs, self.rollouts_per_iteration):
             raise ValueError(
                 f"--world_pool={self.world_pool} must be 0 or a positive multiple of --num_envs="
@@ -150,3 +155,18 @@ class FoldTrainConfig:
             )
         if self.init_std_position <= 0 or self.init_std_orientation <= 0:
             raise ValueError("--init_std_position and --init_std_orientation must be > 0")
+
+    def _check_protocol(self) -> None:
+        """The counts of the training protocol and the output folder."""
+        for flag, value, low in (
+            ("--iterations", self.iterations, 1),
+            ("--rollouts_per_iteration", self.rollouts_per_iteration, 2),  # a fit needs two rollouts
+            ("--num_envs", self.num_envs, 1),
+        ):
+            if value < low:
+                raise ValueError(f"{flag}={value} must be >= {low}")
+        out = Path(self.output_dir)
+        if out.exists() and not out.is_dir():
+            raise ValueError(
+                f"--output_dir={out} is a file: give a folder (it holds the checkpoints, logs and the policy)"
+            )
