@@ -6,7 +6,8 @@
 Every original feature is kept; ``observation.stg.{ee,board,cloth,flags,age,state}`` are added per
 frame, with statistics (`lerobot_fold.stg.dataset_transform`, docs/stg.md). The input is a
 demonstration recorded with ``lerobot-record --robot.type=fold_demonstrator`` (or
-``lerobot-fold-record-expert``) or robot executions (``ur5_sim``, ``ur5``).
+``lerobot-fold-record-expert``) or robot executions (``ur5_sim``, ``ur5``), at the controller's rate
+(``--dataset.fps=10``); a NaN or inf in its frames is refused by column, episode and frame.
 """
 
 import logging
@@ -38,7 +39,7 @@ class EncodeConfig:
     camera: the RGB-D camera to encode (default: the only one).
     ee_source: auto (marker for fold_demonstrator recordings, the arm's kinematics for robots),
         marker or kinematics.
-    task: the fold filmed (default: from each episode's task string).
+    task: the fold filmed (default: from each episode's task string; one naming another fold is refused).
     graph: the graph's settings (cloth vertex count, flag rule, refined flow); see GraphSourceConfig.
     progress: show a progress bar.
     """

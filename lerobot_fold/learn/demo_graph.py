@@ -72,12 +72,16 @@ class DemoGraph:
     def from_dataset(
         cls, repo_id: str, root: str | Path, episode: int = 0, task: str | None = None
     ) -> DemoGraph:
-        """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`)."""
-        from lerobot_fold.stg.dataset_transform import task_of
+        """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`).
+
+        Refused (ValueError) before anything is decoded: a NaN or inf in its frames, another rate than
+        the controller's (`require_control_rate`), a task string naming another fold than ``task``."""
+        from lerobot_fold.stg.dataset_transform import require_control_rate, task_of
         from lerobot_fold.utils.datasets import read_local_frames
 
         # the graph is in the encoded columns: the videos are not read
-        ds = read_local_frames(repo_id, root, episodes=[episode], arg="--demo.root")
+        arg = "--demo.root"
+        ds = read_local_frames(repo_id, root, episodes=[episode], arg=arg, finite=True)
         keys = [f"{STG_PREFIX}.{k}" for k in ("ee", "board", "cloth", "flags", "age")]
         missing = [k for k in keys if k not in ds.meta.features]
         if missing:
@@ -85,10 +89,12 @@ class DemoGraph:
                 f"the demonstration at {root} has no {missing}: encode it first with "
                 f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>"
             )
+        require_control_rate(ds.meta.fps, root, arg)
+        task = task_of(ds.task(), task, where=f"episode {episode} of {arg}={root}")
         stg = {k: ds.columns[k] for k in keys}
         times = ds.columns["timestamp"].astype(np.float64)
         frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))
-        return cls.from_graph(SpatioTemporalGraph(frames), task_of(ds.task(), task))
+        return cls.from_graph(SpatioTemporalGraph(frames), task)
 
     def quat_reference(self) -> tuple[float, float, float, float]:
         """The hemisphere reference of the plate quaternion for this fold: inside the orientations the

@@ -29,7 +29,7 @@ from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASKS
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
-from lerobot_fold.utils.datasets import open_local_dataset
+from lerobot_fold.utils.datasets import check_local_dataset, open_local_dataset
 from lerobot_fold.utils.files import partial_folder
 from lerobot_fold.utils.validation import require_choice
 
@@ -129,20 +129,50 @@ def is_stg_encoded(features: dict) -> bool:
     return any(k.startswith(f"{STG_PREFIX}.") for k in features)
 
 
-def task_of(description: str, task: str | None = None) -> str:
-    """The fold of an episode: ``task`` if given, else the one its task string names (a fold's description,
-    or its name: ``left_fold`` / ``left fold``)."""
-    if task is not None:
-        require_choice("task", task, TASKS)
-        return task
+def fold_named(description: str) -> str | None:
+    """The fold a task string names (a fold's description, or its name: ``left_fold`` / ``left fold``),
+    or None."""
     said = " ".join(description.replace("_", " ").lower().split())
     for name, text in TASK_DESCRIPTIONS.items():
         if said in (text.lower(), name.replace("_", " ")):
             return name
-    raise ValueError(
-        f"episode task {description!r} is none of the folds' descriptions {TASK_DESCRIPTIONS}: "
-        "pass --task to say which fold it films"
-    )
+    return None
+
+
+def task_of(description: str, task: str | None = None, where: str = "the episode") -> str:
+    """The fold of an episode: the one its task string names, else ``task`` (``--task``). ``task``
+    and a task string naming another fold are refused (``where`` names the episode in the error)."""
+    said = fold_named(description)
+    if task is not None:
+        require_choice("task", task, TASKS)
+        if said is not None and said != task:
+            raise ValueError(
+                f"--task={task}, but {where} records the {said} (its task string: {description!r}): "
+                f"give a recording of the {task}, or pass --task={said} to use the fold it shows"
+            )
+        return task
+    if said is None:
+        raise ValueError(
+            f"{where}'s task {description!r} is none of the folds' descriptions {TASK_DESCRIPTIONS}: "
+            "pass --task to say which fold it films"
+        )
+    return said
+
+
+def require_control_rate(fps: float, root, arg: str = "--dataset.root") -> None:
+    """ValueError unless a dataset's ``fps`` is the env's control rate (`FoldEnvOptions.control_dt`):
+    its graph is built and imitated one frame per control step (the flag window and the refined
+    flow's thresholds are per frame too)."""
+    from lerobot_fold.sim.env_options import FoldEnvOptions
+
+    dt = FoldEnvOptions().control_dt
+    if abs(float(fps) * dt - 1.0) > 1e-6:
+        raise ValueError(
+            f"{arg}={root} was recorded at {fps:g} fps, but the controller acts at the env's control "
+            f"rate, {1 / dt:g} Hz (FoldEnvOptions.control_dt={dt:g} s), one demonstration frame per "
+            f"step: re-record it at {1 / dt:g} fps (lerobot-record --dataset.fps={1 / dt:g}); no "
+            "resampler of recorded datasets is provided"
+        )
 
 
 @dataclass(frozen=True)
@@ -151,7 +181,8 @@ class EncodeOptions:
     camera: the RGB-D camera to encode (default: the dataset's only one).
     ee_source: auto (marker for ``fold_demonstrator`` recordings, kinematics for robots), marker or
         kinematics (`StgEncoderConfig`).
-    task: the fold filmed (default: read from each episode's task string).
+    task: the fold filmed (default: read from each episode's task string; one naming another fold is
+        refused).
     graph: the graph source's settings; its ``task`` is replaced by each episode's.
     """
 
@@ -166,6 +197,14 @@ class EncodeOptions:
             require_choice("task", self.task, TASKS)
 
 
+def episode_tasks(meta, task: str | None, root) -> list[str]:
+    """The fold of each episode of a dataset's metadata (`task_of` of its first task string)."""
+    return [
+        task_of(str(meta.episodes["tasks"][ep][0]), task, where=f"episode {ep} of --dataset.root={root}")
+        for ep in range(meta.total_episodes)
+    ]
+
+
 def encode_episodes(dataset, options: EncodeOptions, progress: bool = True) -> dict[str, np.ndarray]:
     """The ``observation.stg.*`` arrays [total_frames, ·] of every frame of a loaded `LeRobotDataset`."""
     meta = dataset.meta
@@ -178,12 +217,13 @@ def encode_episodes(dataset, options: EncodeOptions, progress: bool = True) -> d
         key: np.zeros((meta.total_frames, f["shape"][0]), np.float32)
         for key, f in stg_features(options.graph.n_cloth).items()
     }
+    tasks = episode_tasks(meta, options.task, dataset.root)
     bar = tqdm(total=meta.total_frames, desc="STG encoding", unit="frame", disable=not progress)
     for ep in range(meta.total_episodes):
         start = int(meta.episodes["dataset_from_index"][ep])
         stop = int(meta.episodes["dataset_to_index"][ep])
         first = dataset[start]
-        task = task_of(first["task"], options.task)
+        task = tasks[ep]
         K, T_world_cam = stream.calibration(first, width, height)
         config = StgEncoderConfig(graph=replace(options.graph, task=task), ee_source=ee_source)
         encoder = StgEncoder(K, T_world_cam, config, fps=meta.fps)
@@ -221,7 +261,8 @@ def encode_dataset(
     """Write the STG-encoded copy of the dataset at ``root`` to ``output_root`` (which must not exist).
 
     Returns the new `LeRobotDataset`. Nothing is written when the input is refused (no RGB-D camera,
-    no calibration, already encoded) or when encoding fails.
+    no calibration, already encoded, a NaN or inf in its frames, another rate than the controller's,
+    another fold than ``options.task``) or when encoding fails.
     """
     from lerobot.datasets import LeRobotDataset
     from lerobot.datasets.dataset_tools import add_features, recompute_stats
@@ -232,11 +273,14 @@ def encode_dataset(
         raise ValueError(
             f"--output_root={output_root} exists: the encoded dataset is written to a new folder"
         )
-    source = open_local_dataset(repo_id, root, return_uint8=True, depth_output_unit="m")
-    if is_stg_encoded(source.meta.features):
+    info = check_local_dataset(root, finite=True)
+    if is_stg_encoded(info["features"]):
         raise ValueError(
             f"the dataset at {root} is already STG-encoded (observation.stg.*): encode the original"
         )
+    require_control_rate(info["fps"], root)
+    source = open_local_dataset(repo_id, root, return_uint8=True, depth_output_unit="m")
+    episode_tasks(source.meta, options.task, root)  # every episode's fold, before any is encoded
     arrays = encode_episodes(source, options, progress)
     infos = stg_features(options.graph.n_cloth)
     with partial_folder(output_root) as partial:

@@ -4,7 +4,8 @@
 Face Hub (``OfflineModeIsEnabled`` naming no file). `check_local_dataset` reads the metadata and
 lists the files the episodes point at before anything is opened: a missing root, info file, data
 parquet or video file is a `FileNotFoundError` naming it, a damaged one a `ValueError` naming it.
-Nothing is created and the Hub is never asked.
+Nothing is created and the Hub is never asked. With ``finite=True`` the frames' numbers are read
+too: a NaN or inf is a `ValueError` naming its column, episode and frame.
 """
 
 from __future__ import annotations
@@ -16,13 +17,16 @@ from pathlib import Path
 import numpy as np
 
 ARG = "--dataset.root"
+# Every v3 frame's position: its episode and its index in it.
+FRAME_KEYS = ("episode_index", "frame_index")
 META_INFO = Path("meta/info.json")
 META_TASKS = Path("meta/tasks.parquet")
 META_EPISODES = Path("meta/episodes")
 
 
-def _parquet(path: Path, what: str, read: bool = True):
-    """The table at ``path`` (``read=False``: only its footer, which a truncated file lacks)."""
+def _parquet(path: Path, what: str, read: bool = True, numbers: bool = False):
+    """The table at ``path`` (``read=False``: only its footer, which a truncated file lacks;
+    ``numbers``: only its float columns, with ``episode_index`` and ``frame_index``)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -31,7 +35,13 @@ def _parquet(path: Path, what: str, read: bool = True):
             f"{what}: {path} is missing; the dataset is incomplete: re-record it or copy it again"
         )
     try:
-        return pq.read_table(path) if read else pq.read_metadata(path)
+        if not read:
+            return pq.read_metadata(path)
+        if numbers:
+            schema = pq.read_schema(path)
+            keep = [f.name for f in schema if f.name in FRAME_KEYS or _is_float(f.type)]
+            return pq.read_table(path, columns=keep)
+        return pq.read_table(path)
     except (pa.ArrowException, OSError) as exc:
         raise ValueError(
             f"{what}: {path} is not a readable parquet file ({' '.join(str(exc).split())[:120]}); "
@@ -39,12 +49,26 @@ def _parquet(path: Path, what: str, read: bool = True):
         ) from None
 
 
+def _is_float(dtype) -> bool:
+    """Whether an arrow type is a float or a list of floats."""
+    import pyarrow as pa
+
+    while pa.types.is_list(dtype) or pa.types.is_fixed_size_list(dtype):
+        dtype = dtype.value_type
+    return pa.types.is_floating(dtype)
+
+
 def check_local_dataset(
-    root: str | Path | None, episodes: list[int] | None = None, videos: bool = True, arg: str = ARG
+    root: str | Path | None,
+    episodes: list[int] | None = None,
+    videos: bool = True,
+    arg: str = ARG,
+    finite: bool = False,
 ) -> dict:
     """Check that ``root`` holds a whole LeRobot v3 dataset (the ``episodes`` asked, default all) and
-    return its ``meta/info.json``; ``videos``: the video files are needed too. ``arg`` names the flag
-    the root came from in the errors."""
+    return its ``meta/info.json``; ``videos``: the video files are needed too; ``finite``: every float
+    of those episodes' frames is finite (`require_finite_frames`). ``arg`` names the flag the root came
+    from in the errors."""
     if root is None:
         raise ValueError(f"{arg} is required: the dataset is read from a local folder (no Hub access)")
     root = Path(root)
@@ -111,7 +135,43 @@ def check_local_dataset(
             raise FileNotFoundError(
                 f"{what}: {path} is missing or empty; re-record the dataset or copy the file back"
             )
+    if finite:
+        files = [p for p in needed if p.suffix == ".parquet"]
+        table = _frame_table([_parquet(f, needed[f], numbers=True) for f in files], episodes)
+        columns = {name: _numpy_column(table[name]) for name in table.column_names}
+        require_finite_frames(columns, info["features"], root, arg)
     return info
+
+
+def require_finite_frames(columns: dict[str, np.ndarray], features: dict, root, arg: str = ARG) -> None:
+    """ValueError naming the first NaN or inf of a dataset's frames (``columns``, one row per frame, with
+    ``episode_index`` and ``frame_index``, in frame order): its column and entry, episode and frame."""
+    first = None  # (row, column, entry) of the earliest bad value
+    count = 0
+    for name, values in columns.items():
+        if values.dtype.kind != "f" or name in FRAME_KEYS:
+            continue
+        bad = ~np.isfinite(values.reshape(len(values), -1))
+        if bad.any():
+            count += int(bad.sum())
+            row, entry = np.argwhere(bad)[0]
+            if first is None or row < first[0]:
+                first = (int(row), name, int(entry))
+    if first is None:
+        return
+    row, name, entry = first
+    value = columns[name].reshape(len(columns[name]), -1)[row, entry]
+    names = (features.get(name) or {}).get("names")
+    where = name
+    if columns[name].ndim > 1:  # a vector: which entry
+        named = isinstance(names, list) and entry < len(names)
+        where = f"{name} entry {entry}" + (f" ({names[entry]})" if named else "")
+    raise ValueError(
+        f"{arg}={root}: {where} is {value} at episode {int(columns['episode_index'][row])}, frame "
+        f"{int(columns['frame_index'][row])} (the first of {count} NaN or inf values in its frames): a "
+        "sensor or an estimate failed while it was recorded; re-record that episode, or delete it "
+        "(lerobot-edit-dataset --operation.type=delete_episodes) and use the others"
+    )
 
 
 @dataclass
@@ -129,13 +189,16 @@ class LocalFrames:
 
 
 def read_local_frames(
-    repo_id: str, root: str | Path | None, episodes: list[int] | None = None, arg: str = ARG
+    repo_id: str,
+    root: str | Path | None,
+    episodes: list[int] | None = None,
+    arg: str = ARG,
+    finite: bool = False,
 ) -> LocalFrames:
     """The frames (not the videos) of ``episodes`` (default all) of the local dataset at ``root``,
     after `check_local_dataset` without videos: for readers of actions or encoded columns, which a
-    missing video must not stop."""
-    import pyarrow as pa
-    import pyarrow.compute as pc
+    missing video must not stop. ``finite``: refuse a NaN or inf in them (`require_finite_frames`;
+    off by default: a rollouts dataset keeps its crashed rollouts' NaN costs)."""
     from lerobot.datasets import LeRobotDatasetMetadata
 
     info = check_local_dataset(root, episodes, videos=False, arg=arg)
@@ -150,12 +213,22 @@ def read_local_frames(
             for e in (range(meta.total_episodes) if episodes is None else episodes)
         }
     )
-    table = pa.concat_tables([_parquet(f, "the frames") for f in files])
+    table = _frame_table([_parquet(f, "the frames") for f in files], episodes)
+    columns = {name: _numpy_column(table[name]) for name in table.column_names}
+    if finite:
+        require_finite_frames(columns, info["features"], root, arg)
+    return LocalFrames(meta, columns)
+
+
+def _frame_table(tables: list, episodes: list[int] | None):
+    """The frames of ``episodes`` (None: all) of the data files' ``tables``, by episode and frame."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    table = pa.concat_tables(tables)
     if episodes is not None:
         table = table.filter(pc.is_in(table["episode_index"], pa.array(episodes, pa.int64())))
-    table = table.sort_by([("episode_index", "ascending"), ("frame_index", "ascending")])
-    columns = {name: _numpy_column(table[name]) for name in table.column_names}
-    return LocalFrames(meta, columns)
+    return table.sort_by([(k, "ascending") for k in FRAME_KEYS])
 
 
 def _numpy_column(column) -> np.ndarray:
@@ -174,11 +247,13 @@ def open_local_dataset(
     episodes: list[int] | None = None,
     videos: bool = True,
     arg: str = ARG,
+    finite: bool = False,
     **kwargs,
 ):
-    """`LeRobotDataset` of the local dataset at ``root``, after `check_local_dataset` (pyAV decoding)."""
+    """`LeRobotDataset` of the local dataset at ``root``, after `check_local_dataset` (``finite`` too;
+    pyAV decoding)."""
     from lerobot.datasets import LeRobotDataset
 
-    check_local_dataset(root, episodes, videos, arg)
+    check_local_dataset(root, episodes, videos, arg, finite)
     kwargs.setdefault("video_backend", "pyav")
     return LeRobotDataset(repo_id, root=root, episodes=episodes, download_videos=videos, **kwargs)
