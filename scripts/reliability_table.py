@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/reliability_table.py > /tmp/table.md
 
-Runs every case of the table-driven tests (tests/bad_input/: test_bad_inputs.py, test_cli_errors.py,
+Runs every case of the table-driven tests (tests/bad_input/: the `TABLE_MODULES`, test_cli_errors.py,
 test_dataset_errors.py) and prints one Markdown row per case: class, input, outcome (the exception
 type, or "accepted" / a raw library error, which the tests forbid) and the message's first 160
 characters.
@@ -21,6 +21,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "bad_input"))
 
 CLEAR = (ValueError, FileNotFoundError)
+# The table-driven test modules of tests/bad_input/ whose ROWS are (class, input, culprit, call).
+TABLE_MODULES = ("test_bad_inputs", "test_api_inputs", "test_runs_and_files", "test_mismatched_inputs")
 
 
 def _outcome(call) -> tuple[str, str]:
@@ -52,11 +54,12 @@ def _cli_call(module: str, argv: list[str]):
 
 
 def rows() -> list[tuple[str, str, str, str]]:
-    import test_bad_inputs
     import test_cli_errors
     import test_dataset_errors
 
-    out = [(cls, name, *_outcome(call)) for cls, name, _, call in test_bad_inputs.ROWS]
+    out = []
+    for module in TABLE_MODULES:
+        out += [(cls, name, *_outcome(call)) for cls, name, _, call in importlib.import_module(module).ROWS]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for module, argv, _ in test_cli_errors.CASES:
