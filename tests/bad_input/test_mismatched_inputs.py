@@ -328,3 +328,47 @@ def test_a_refused_encoding_writes_nothing_and_leaves_the_input_untouched(tmp_pa
             encode_dataset(REPO, root, tmp_path / "encoded", options=options, progress=False)
         assert not (tmp_path / "encoded").exists() and list(tmp_path.iterdir()) == []
         assert sorted((p.relative_to(root), p.stat().st_mtime_ns) for p in root.rglob("*")) == before
+
+
+def test_a_policy_of_another_fold_is_refused_by_its_encoder_step():
+    import torch
+    from lerobot.processor import TransitionKey
+
+    from lerobot_policy_stg_pilqr.processor_stg_pilqr import StgEncoderProcessorStep
+
+    step = StgEncoderProcessorStep(task="left_fold")
+    obs = {"observation.stg.state": torch.zeros(1, 21)}
+
+    def run(task):
+        return step({TransitionKey.OBSERVATION: obs, TransitionKey.COMPLEMENTARY_DATA: {"task": [task]}})
+
+    assert "observation.pilqr_state" in run(TASK_DESCRIPTIONS["left_fold"])[TransitionKey.OBSERVATION]
+    assert "observation.pilqr_state" in run("fold the shirt")[TransitionKey.OBSERVATION]  # names no fold
+    with pytest.raises(ValueError, match="learned the left_fold.*asks for the right_fold"):
+        run(TASK_DESCRIPTIONS["right_fold"])
+
+
+def test_lerobot_eval_of_a_policy_in_another_folds_env_stops_naming_both(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    cmd = [
+        str(Path(sys.executable).parent / "lerobot-eval"),
+        f"--policy.path={root / 'policies/pretrained/refined_stg/left_fold'}",
+        "--env.type=fold",
+        "--env.task=right_fold",
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        "--policy.device=cpu",
+        f"--output_dir={tmp_path / 'eval'}",
+    ]
+    res = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "HF_HUB_OFFLINE": "1"}
+    )
+    assert (
+        res.returncode != 0
+        and "learned the left_fold" in res.stderr
+        and "asks for the right_fold" in res.stderr
+    )

@@ -17,11 +17,13 @@ from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.processor import (
     ObservationProcessorStep,
     ProcessorStepRegistry,
+    TransitionKey,
     make_default_policy_processor_steps,
 )
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
+from lerobot_fold.stg.dataset_transform import fold_named
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
@@ -99,7 +101,23 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     def reset(self) -> None:
         self._encoders = {}
 
+    def require_own_fold(self) -> None:
+        """ValueError if the transition's task string (``lerobot-eval``'s env task, a dataset's or
+        ``lerobot-rollout``'s ``--task``) names another fold than the one this policy learned."""
+        transition = getattr(self, "_current_transition", None) or {}  # None: called outside a pipeline
+        data = transition.get(TransitionKey.COMPLEMENTARY_DATA) or {}
+        tasks = data.get("task")
+        for text in [tasks] if isinstance(tasks, str) else list(tasks or []):
+            said = fold_named(str(text))
+            if said is not None and said != self.task:
+                raise ValueError(
+                    f"this stg_pilqr policy learned the {self.task} (its stg_encoder step's task), but the "
+                    f"episode asks for the {said} ({text!r}): run the policy of the {said}, or set the "
+                    f"env's or robot's task to {self.task}"
+                )
+
     def observation(self, observation: dict) -> dict:
+        self.require_own_fold()
         if f"{STG_PREFIX}.state" in observation:  # already encoded (a dataset written by lerobot-fold-encode)
             observation = dict(observation)
             observation[PILQR_STATE] = observation[f"{STG_PREFIX}.state"]
