@@ -24,6 +24,7 @@ from lerobot_fold.classify.dataset import LABELS, FeatureSet, load_feature_sets
 from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.clothing_sessions import render_sessions
 from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.files import write_json
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -180,7 +181,7 @@ def evaluate(cfg: ClassifierEvalConfig) -> dict:
     }
     out = Path(cfg.output)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
+    write_json(out, report, indent=2)
     logging.info("accuracy %.3f on %d held-out masks -> %s", report["accuracy"], report["n"], out)
     return report
 

@@ -35,6 +35,7 @@ from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
 from lerobot_fold.sim.world import EMBODIMENTS
 from lerobot_fold.utils.cli import run_cli, run_logged
+from lerobot_fold.utils.files import write_json
 from lerobot_fold.utils.validation import require_at_least, require_choice, require_non_negative
 from lerobot_fold.utils.video import write_mp4
 
@@ -152,7 +153,7 @@ def run(cfg: DemoConfig) -> list[dict]:
                 f"{stem}: success={summary['success']} phases={summary['phases']} "
                 f"fold_error={summary['fold_error_m']:.3f} m"
             )
-    (out / "summary.json").write_text(json.dumps(results, indent=2))
+    write_json(out / "summary.json", results, indent=2)
     return results
 
 
@@ -192,7 +193,7 @@ def pipeline(cfg: DemoConfig) -> dict:
             f"error: --output_dir={out} holds a run of {record.read_text().strip()}, not {source}: "
             "use another --output_dir"
         )
-    record.write_text(json.dumps(source))
+    write_json(record, source, indent=None)
     times, t0 = {}, time.perf_counter()
     if demo.exists() and not _has_episodes(demo):
         raise SystemExit(
@@ -294,7 +295,7 @@ def pipeline(cfg: DemoConfig) -> dict:
         "times_s": {k: round(v, 1) for k, v in times.items()},
         "wall_time_s": round(time.perf_counter() - t0, 1),
     }
-    (out / "result.json").write_text(json.dumps(result, indent=2))
+    write_json(out / "result.json", result, indent=2)
     return result
 
 

@@ -33,7 +33,7 @@ from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.renders.descriptor_scenes import SCENE_STATES, SceneSpec, TrajectoryConfig
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.datasets import check_local_dataset
-from lerobot_fold.utils.files import partial_folder
+from lerobot_fold.utils.files import partial_folder, write_json
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import (
     require_at_least,
@@ -259,7 +259,7 @@ def evaluate(cfg: EvalConfig) -> dict:
         },
         "cdf_png": str(out / "match_error_cdf.png"),
     }
-    (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
+    write_json(out / "eval.json", report, indent=2)
     return report
 
 

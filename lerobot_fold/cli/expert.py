@@ -18,6 +18,7 @@ import lerobot_fold  # noqa: F401  (gym registration)
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.rollout import run_expert_episode
 from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.files import write_json
 from lerobot_fold.utils.video import write_mp4
 
 
@@ -79,7 +80,7 @@ def run(cfg: ExpertConfig) -> dict:
             fps=env.metadata["render_fps"],
         )
         data["video"] = str(video)
-    (out / "summary.json").write_text(json.dumps(data, indent=2))
+    write_json(out / "summary.json", data, indent=2)
     return data
 
 

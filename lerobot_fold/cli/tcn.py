@@ -23,6 +23,7 @@ import numpy as np
 import lerobot_fold  # noqa: F401
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.utils.cli import run_cli
+from lerobot_fold.utils.files import write_json
 from lerobot_fold.utils.subcommands import run_subcommand
 from lerobot_fold.utils.validation import require_at_least, require_choice
 
@@ -103,7 +104,7 @@ def record(cfg: RecordConfig) -> dict:
             )
         )
         out[name] = str(root)
-    (Path(cfg.root) / RECORDED).write_text(json.dumps(out, indent=2))  # both datasets are complete
+    write_json((Path(cfg.root) / RECORDED), out, indent=2)  # both datasets are complete
     return out
 
 
@@ -143,7 +144,7 @@ def train(cfg: TrainConfig) -> dict:
         "loss_last_100": float(np.mean(losses[-100:])),
         "episodes": {k: len(v) for k, v in data.items()},
     }
-    (out / "train.json").write_text(json.dumps(report, indent=2))
+    write_json(out / "train.json", report, indent=2)
     return report
 
 
@@ -177,7 +178,7 @@ def evaluate(cfg: EvalConfig) -> dict:
     )
     report |= _views_and_cost(model, data, *z["trained"])
     out = cfg.output or Path(cfg.weights) / "eval.json"
-    Path(out).write_text(json.dumps(report, indent=2))
+    write_json(Path(out), report, indent=2)
     return report
 
 

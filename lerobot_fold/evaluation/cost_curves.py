@@ -15,7 +15,6 @@ better imitation).
 
 from __future__ import annotations
 
-import json
 import logging
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -36,6 +35,7 @@ from lerobot_fold.sim.imitations import MISTAKES, mistaken_plan
 from lerobot_fold.stg.encoder import StgEncoder, StgEncoderConfig, decode_frame
 from lerobot_fold.stg.graph import GraphFrame, SpatioTemporalGraph, resample_index
 from lerobot_fold.stg.sources import GraphSourceConfig
+from lerobot_fold.utils.files import write_json
 from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
@@ -316,5 +316,5 @@ def write_cost_curve_report(report: dict, path: Path) -> Path:
     """``report`` (`run_cost_curves`: the costs and AUCs) as JSON at ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=1))
+    write_json(path, report, indent=1)
     return path

@@ -9,7 +9,6 @@ many it solved in order (`lerobot_fold.sim.env`).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import av
@@ -17,6 +16,7 @@ import matplotlib
 import numpy as np
 
 from lerobot_fold.geometry.tasks import PHASES
+from lerobot_fold.utils.files import write_json
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -98,22 +98,21 @@ def write_main_job_report(
     path = out_dir / "report.png"
     fig.savefig(path, dpi=90)
     plt.close(fig)
-    (out_dir / "report.json").write_text(
-        json.dumps(
-            {
-                "title": title,
-                "table": counts,
-                "train": {
-                    k: train_summary[k]
-                    for k in (
-                        "rollouts_used",
-                        "wall_time_s",
-                        "mean_cost_per_iteration",
-                        "rollout_success_per_iteration",
-                    )
-                },
+    write_json(
+        out_dir / "report.json",
+        {
+            "title": title,
+            "table": counts,
+            "train": {
+                k: train_summary[k]
+                for k in (
+                    "rollouts_used",
+                    "wall_time_s",
+                    "mean_cost_per_iteration",
+                    "rollout_success_per_iteration",
+                )
             },
-            indent=1,
-        )
+        },
+        indent=1,
     )
     return path
