@@ -31,7 +31,7 @@ ALLOWED = {
     "pilqr": {"utils"},
     "stg": {"perception", "geometry", "utils"},
     "sim": {"classify", "perception", "geometry", "utils", "lerobot_fold"},
-    "learn": {"pilqr", "stg", "sim", "baselines", "geometry", "utils"},
+    "learn": {"pilqr", "stg", "sim", "baselines", "classify", "perception", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
     "evaluation": {"sim", "stg", "learn", "baselines", "recording", "geometry", "utils"},

@@ -19,6 +19,8 @@ from lerobot_fold.utils.validation import require_positive, require_vector
 
 ACTION_NAMES = ("delta_x", "delta_y", "delta_z", "delta_qw", "delta_qx", "delta_qy", "delta_qz")
 ACTION_DIM = len(ACTION_NAMES)
+# Seconds per action: the controller's rate (10 Hz), the env's default step and the recordings' frame rate.
+CONTROL_DT = 0.1
 # Where a policy's delta pose is expressed: the robot's base frame (sent as it is), or the board the
 # robot perceives at the episode's first frame (`frame_to_base` turns it into the base frame's).
 ACTION_FRAMES = ("base", "board")

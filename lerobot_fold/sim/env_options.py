@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_fold.geometry.action import ActionLimits
+from lerobot_fold.geometry.action import CONTROL_DT, ActionLimits
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.sim.phases import PhaseThresholds
 from lerobot_fold.sim.variations import VARIATIONS
@@ -49,7 +49,7 @@ class FoldEnvOptions:
     image_width: int = 320
     image_height: int = 240
     depth: bool = True
-    control_dt: float = 0.1
+    control_dt: float = CONTROL_DT
     max_episode_steps: int = 120
     render_mode: str = "rgb_array"
     limits: ActionLimits | None = field(default_factory=ActionLimits)

@@ -160,16 +160,16 @@ def task_of(description: str, task: str | None = None, where: str = "the episode
 
 
 def require_control_rate(fps: float, root, arg: str = "--dataset.root") -> None:
-    """ValueError unless a dataset's ``fps`` is the env's control rate (`FoldEnvOptions.control_dt`):
+    """ValueError unless a dataset's ``fps`` is the controller's rate (`CONTROL_DT`, the env's default):
     its graph is built and imitated one frame per control step (the flag window and the refined
     flow's thresholds are per frame too)."""
-    from lerobot_fold.sim.env_options import FoldEnvOptions
+    from lerobot_fold.geometry.action import CONTROL_DT
 
-    dt = FoldEnvOptions().control_dt
+    dt = CONTROL_DT
     if abs(float(fps) * dt - 1.0) > 1e-6:
         raise ValueError(
             f"{arg}={root} was recorded at {fps:g} fps, but the controller acts at the env's control "
-            f"rate, {1 / dt:g} Hz (FoldEnvOptions.control_dt={dt:g} s), one demonstration frame per "
+            f"rate, {1 / dt:g} Hz (control_dt={dt:g} s), one demonstration frame per "
             f"step: re-record it at {1 / dt:g} fps (lerobot-record --dataset.fps={1 / dt:g}); no "
             "resampler of recorded datasets is provided"
         )
