@@ -30,6 +30,7 @@ import numpy as np
 
 import lerobot_fold  # noqa: F401
 from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
+from lerobot_fold.learn.demo_outcome import require_scripted_demonstration_folded
 from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 from lerobot_fold.sim.mid_fold_start import lay_open
@@ -224,6 +225,8 @@ def pipeline(cfg: DemoConfig) -> dict:
         )
     times["record_s"] = time.perf_counter() - t0
     if not _has_episodes(encoded):
+        # the demonstration is judged before anything is learned from it (its world replayed)
+        require_scripted_demonstration_folded(cfg.task, cfg.garment, cfg.demo_seed, "local/fold_demo", demo)
         _run(
             [
                 str(bin_dir / "lerobot-fold-encode"),

@@ -174,6 +174,7 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     in output_dir/demo_stg, made once (a resumed run finds it; ``demo_stg_source.json`` says what it
     encodes, and another demonstration there is refused). Without a root the scripted demonstrator
     records one first, into output_dir/demo."""
+    from lerobot_fold.learn.demo_outcome import require_scripted_demonstration_folded
     from lerobot_fold.recording import RecordingSpec, record_expert_dataset
     from lerobot_fold.stg.dataset_transform import EncodeOptions, encode_dataset, is_stg_encoded
     from lerobot_fold.stg.sources import GraphSourceConfig
@@ -215,6 +216,8 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
                 seed0=cfg.demo_seed,
             )
         )
+    if cfg.demo.root is None:  # the scripted demonstrator's: judged before anything learns from it
+        require_scripted_demonstration_folded(cfg.task, cfg.garment, cfg.demo_seed, repo_id, root)
     encode_dataset(
         repo_id,
         root,
