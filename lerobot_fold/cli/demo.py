@@ -3,6 +3,8 @@ demonstration video to an evaluated robot policy.
 
 1. Record: the scripted demonstrator folds the garment once, recorded with `lerobot-record`
    (`--robot.type=fold_demonstrator --teleop.type=fold_expert`): a LeRobot dataset with its RGB-D video.
+   Its seed's world is replayed to check that the demonstration folded before anything learns from it
+   (`lerobot_fold.learn.demo_outcome`).
 2. Encode: `lerobot-fold-encode` writes the demonstration's spatio-temporal graph beside it.
 3. Learn: `lerobot-fold-train --cost=graph --init=video`: PILQR from the home pose, the refined
    Eq. (1) between the demonstration's graph and the robot's own camera's (with the lead-out home),
