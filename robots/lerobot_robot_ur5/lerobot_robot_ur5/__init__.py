@@ -7,9 +7,13 @@ robots' classes are imported when first asked for (LeRobot's factory looks them 
 
 import importlib
 
+from lerobot_fold.utils import cli_hook
 from lerobot_robot_ur5.config_ur5 import UR5Config
 from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
 from lerobot_robot_ur5.ur5 import UR5
+
+# Our config errors as one line under LeRobot's commands (see lerobot_fold.utils.cli_hook).
+cli_hook.install(__name__)
 
 _SIMULATED = {"UR5Sim": "lerobot_robot_ur5.ur5_sim", "FoldDemonstrator": "lerobot_robot_ur5.ur5_sim"}
 
