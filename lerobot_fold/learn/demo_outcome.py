@@ -16,26 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_fold.learn.oracle_task import require_same_world
-from lerobot_fold.sim.env import FoldEnv, FoldExpert
+from lerobot_fold.sim.rollout import replay_demonstrator
 
 
 def replayed_demonstration(task: str, garment: str, seed: int) -> tuple[np.ndarray, dict]:
-    """The scripted demonstrator's fold in the world of ``seed``, replayed as the recorders record it
-    (one frame before each action, until the plan ends): ``observation.state`` [N, 13] per frame and
-    the last step's ``info``."""
-    env = FoldEnv(task=task, garment=garment, embodiment="human", seed=seed, pixels=False)
-    try:
-        obs, info = env.reset(seed=seed)
-        expert, agent = FoldExpert(env), []
-        while True:
-            action = expert.act()
-            agent.append(obs["agent_pos"])
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated or expert.done():
-                break
-    finally:
-        env.close()
-    return np.array(agent, np.float64), info
+    """``observation.state`` [N, 13] of the scripted demonstrator's fold in the world of ``seed`` and
+    the last step's ``info`` (`replay_demonstrator`)."""
+    frames, info = replay_demonstrator(task, garment, seed)
+    return frames["agent_pos"], info
 
 
 def require_folded(info: dict, task: str, seed: int, arg: str = "--demo_seed") -> None:

@@ -33,7 +33,7 @@ from lerobot_fold.learn.graph_task import imitation_task
 from lerobot_fold.learn.imitation import FoldImitation, fold_imitation
 from lerobot_fold.pilqr.cost import QuadraticCost
 from lerobot_fold.pilqr.trainer import TrainingTask
-from lerobot_fold.sim.env import FoldEnv, FoldExpert
+from lerobot_fold.sim.rollout import replay_demonstrator
 from lerobot_fold.stg.encoder import in_hemisphere
 from lerobot_fold.stg.state import STATE_KEYS, state_parts
 
@@ -43,25 +43,11 @@ REPLAY_TOLERANCE = 1e-4
 
 
 def demonstration_truth(task: str, garment: str = "tshirt", seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """The scripted demonstrator's fold in the world of ``seed``, replayed without rendering, as
-    `lerobot_fold.recording` records it (one frame before each action, until the plan ends): its
-    board-frame graph state [N, 13] (`FoldEnv.oracle_graph_state`) and ``observation.state`` [N, 13]
-    per frame."""
-    env = FoldEnv(task=task, garment=garment, embodiment="human", seed=seed, pixels=False, oracle_state=True)
-    try:
-        obs, _ = env.reset(seed=seed)
-        expert = FoldExpert(env)
-        graph, agent = [], []
-        while True:
-            action = expert.act()
-            graph.append(obs["environment_state"])
-            agent.append(obs["agent_pos"])
-            obs, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated or expert.done():
-                break
-    finally:
-        env.close()
-    return np.array(graph, np.float64), np.array(agent, np.float64)
+    """The scripted demonstrator's fold in the world of ``seed``, replayed without rendering
+    (`replay_demonstrator`): its board-frame graph state [N, 13] (`FoldEnv.oracle_graph_state`) and
+    ``observation.state`` [N, 13] per frame."""
+    frames, _ = replay_demonstrator(task, garment, seed, oracle_state=True)
+    return frames["environment_state"], frames["agent_pos"]
 
 
 def require_same_world(replayed: np.ndarray, recorded: np.ndarray, seed: int) -> None:

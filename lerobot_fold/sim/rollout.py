@@ -1,9 +1,11 @@
-"""Run the scripted expert for one fold in `FoldEnv` and summarise the episode."""
+"""Run the scripted expert for one fold in `FoldEnv`: the summary of an episode, or a replay."""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
 
@@ -62,3 +64,28 @@ def run_expert_episode(env: FoldEnv, seed: int, record: bool = False) -> Episode
         clipped_steps=clipped,
         frames=frames,
     )
+
+
+def replay_demonstrator(task: str, garment: str, seed: int, oracle_state: bool = False) -> tuple[dict, dict]:
+    """The scripted demonstrator's fold in the world of ``seed``, without rendering, as the recorders
+    record it (one frame before each action, until the plan ends): ``agent_pos`` per frame [N, 13]
+    (the recording's ``observation.state``), with ``oracle_state`` the board-frame graph state
+    ``environment_state`` [N, 13] too, and the last step's ``info``."""
+    env = FoldEnv(
+        task=task, garment=garment, embodiment="human", seed=seed, pixels=False, oracle_state=oracle_state
+    )
+    keys = ("agent_pos", "environment_state") if oracle_state else ("agent_pos",)
+    frames = {key: [] for key in keys}
+    try:
+        obs, info = env.reset(seed=seed)
+        expert = FoldExpert(env)
+        while True:
+            action = expert.act()
+            for key in keys:
+                frames[key].append(obs[key])
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated or expert.done():
+                break
+    finally:
+        env.close()
+    return {key: np.array(v, np.float64) for key, v in frames.items()}, info
