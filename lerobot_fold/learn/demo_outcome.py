@@ -50,12 +50,16 @@ def require_scripted_demonstration_folded(
     arg: str = "--demo_seed",
 ) -> dict:
     """The replayed demonstration's last ``info``; ``ValueError`` if it did not fold, or (with ``root``)
-    if episode ``episode`` of the dataset there is not the replay's world, frame for frame."""
+    if episode ``episode`` of the dataset there is not the replay's world, frame for frame (its frames
+    after the plan's end, which `lerobot-record` keeps until it closes the episode, aside)."""
     agent, info = replayed_demonstration(task, garment, seed)
     if root is not None:
         from lerobot_fold.utils.datasets import read_local_frames
 
         frames = read_local_frames(repo_id, root, episodes=[episode], arg="--demo.root")
-        require_same_world(agent, frames.columns["observation.state"].astype(np.float64), seed)
+        recorded = frames.columns["observation.state"].astype(np.float64)
+        # lerobot-record keeps a few frames after the plan ends (the tool held still until the episode
+        # closes): the replay's frames are the recording's first ones
+        require_same_world(agent, recorded[: len(agent)] if len(recorded) >= len(agent) else recorded, seed)
     require_folded(info, task, seed, arg)
     return info

@@ -56,7 +56,7 @@ def require_same_world(replayed: np.ndarray, recorded: np.ndarray, seed: int) ->
     if replayed.shape != recorded.shape:
         raise ValueError(
             f"the demonstrator replayed with seed {seed} makes {len(replayed)} frames, the "
-            f"demonstration {len(recorded)}: --cost=oracle_video needs a demonstration the scripted "
+            f"demonstration {len(recorded)}: the replay needs a demonstration the scripted "
             "demonstrator recorded, and its seed as --demo_seed"
         )
     err = float(np.abs(replayed - recorded).max()) if len(recorded) else 0.0
