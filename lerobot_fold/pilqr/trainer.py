@@ -5,7 +5,6 @@ PILQR: Chebotar et al., arXiv 1703.03078 (the paper's Sec. III-C).
 
 from __future__ import annotations
 
-import json
 import logging
 import pickle
 import time
@@ -14,13 +13,19 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from safetensors import SafetensorError
-from safetensors.numpy import load_file, save
+from safetensors.numpy import save
 from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
 from lerobot_fold.pilqr.ray_backend import BACKENDS, RayRollouts
+from lerobot_fold.pilqr.resume import (
+    check_resume_settings,
+    read_checkpoint_file,
+    read_learner_state,
+    read_progress,
+    read_tvlg,
+)
 from lerobot_fold.pilqr.rollout_dataset import RolloutDatasetWriter, RolloutRecord, RolloutsConfig
 from lerobot_fold.pilqr.sampling import (  # noqa: F401  (re-exported: the trainer's public names)
     LocalRollouts,
@@ -31,27 +36,12 @@ from lerobot_fold.pilqr.sampling import (  # noqa: F401  (re-exported: the train
     world_rounds,
 )
 from lerobot_fold.pilqr.tvlg import TVLG
-from lerobot_fold.utils.files import atomic_write, read_json, run_lock, write_json
+from lerobot_fold.utils.files import atomic_write, run_lock, write_json
 from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
 LOGGERS = ("csv", "tensorboard", "both", "none")
-# The settings a resumed run may give other values than the run it resumes: how long it trains, where
-# and how its rollouts are stepped and recorded, and its logs; none of them changes what is learned.
-RESUME_MAY_CHANGE = (
-    "iterations",
-    "resume",
-    "output_dir",
-    "logger",
-    "parallel",
-    "backend",
-    "ray_address",
-    "ray_workers",
-    "rollouts.*",
-)
 TRAINER_CONFIG = "trainer_config.json"
-# What is read from a checkpoint that cannot be (a truncated or overwritten file).
-DAMAGED = (SafetensorError, pickle.UnpicklingError, EOFError, ValueError, KeyError, TypeError)
 
 
 @dataclass
@@ -65,7 +55,7 @@ class TrainerConfig:
     output_dir: checkpoints (iteration_XXXX/), logs (csv/ and tensorboard/), final policy.
     logger: csv, tensorboard, both or none.
     resume: continue from the newest checkpoint in output_dir, with the settings recorded in its
-        trainer_config.json (another value of one is refused, but for `RESUME_MAY_CHANGE`'s:
+        trainer_config.json (another value of one is refused, but for `pilqr.resume.RESUME_MAY_CHANGE`'s:
         iterations, logger, parallel, backend, ray_address, ray_workers and rollouts.*).
     eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
     rollouts: the rollouts dataset, ``output_dir/rollouts`` (`RolloutsConfig`).
@@ -123,84 +113,11 @@ class TrainerConfig:
             )
 
 
-def flat_settings(settings: dict, prefix: str = "") -> dict:
-    """A config's settings (``asdict``, or as its JSON file records them) as ``{"pilqr.damping": 10.0}``,
-    each value as JSON writes it."""
-    out = {}
-    for key, value in json.loads(json.dumps(settings, default=str)).items():
-        if isinstance(value, dict):
-            out |= flat_settings(value, f"{prefix}{key}.")
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def resume_differences(recorded: dict, given: dict, may_change=RESUME_MAY_CHANGE) -> list[str]:
-    """``--name recorded R, given G`` for each setting both name with different values, but those of
-    ``may_change`` (a name, or ``group.*``: every setting of a nested config)."""
-    recorded, given = flat_settings(recorded), flat_settings(given)
-
-    def free(name: str) -> bool:
-        return any(name == m or (m.endswith(".*") and name.startswith(m[:-1])) for m in may_change)
-
-    return [
-        f"--{name} recorded {recorded[name]!r}, given {value!r}"
-        for name, value in given.items()
-        if name in recorded and recorded[name] != value and not free(name)
-    ]
-
-
-def check_resume_settings(record: Path, given: dict, may_change=RESUME_MAY_CHANGE) -> None:
-    """Refuse to resume with settings ``given`` (``asdict`` of the config) that differ from those recorded
-    in ``record`` (the run's config file; none: nothing to compare) but for ``may_change``'s: a
-    `ValueError` naming each, with its recorded and given values."""
-    if not record.exists():
-        return
-    recorded = read_json(record, "restore it, or delete it to resume without comparing the settings")
-    if not isinstance(recorded, dict):
-        raise ValueError(f"{record} holds no run settings: restore it, or delete it to resume without them")
-    differ = resume_differences(recorded, given, may_change)
-    if differ:
-        allowed = ", ".join(f"--{m}" for m in may_change if m not in ("resume", "output_dir"))
-        raise ValueError(
-            f"--resume=true with other settings than the run recorded in {record}: {'; '.join(differ)}. "
-            f"Resume with the recorded values, or train into another --output_dir (a resume may change "
-            f"only {allowed})"
-        )
-
-
 def _timed(fn, *args) -> float:
     """Run ``fn(*args)``; its wall time in seconds."""
     t0 = time.perf_counter()
     fn(*args)
     return time.perf_counter() - t0
-
-
-def _read_checkpoint_file(d: Path, name: str, read):
-    """``read(d / name)``; a file that is missing or cannot be read raises an error naming it, which asks to
-    delete the checkpoint folder (a resume then starts from the one before it)."""
-    path, todo = d / name, f"delete the checkpoint folder {d} to resume from the one before it"
-    try:
-        return read(path)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"checkpoint {d} has no {name}: {todo}") from None
-    except DAMAGED as exc:
-        raise ValueError(f"checkpoint file {path} is damaged ({type(exc).__name__}: {exc}): {todo}") from exc
-
-
-def _read_progress(path: Path) -> dict:
-    progress = json.loads(path.read_text())
-    return {**progress, "history": list(progress["history"]), "rollouts_used": int(progress["rollouts_used"])}
-
-
-def _read_tvlg(path: Path) -> tuple[TVLG, np.ndarray]:
-    arrays = load_file(str(path))
-    return TVLG(arrays["K"], arrays["k"], arrays["cov"]), arrays["step_mult"]
-
-
-def _read_learner_state(path: Path) -> dict:
-    state = pickle.loads(path.read_bytes())
-    return {"prior": state["prior"], "iteration": int(state["iteration"])}
 
 
 class PILQRTrainer:
@@ -255,20 +172,20 @@ class PILQRTrainer:
         d = self._checkpoint_dir(iteration)
         if not (d / "progress.json").exists():
             raise FileNotFoundError(f"no checkpoint of iteration {iteration}: {d} is missing or incomplete")
-        progress = _read_checkpoint_file(d, "progress.json", _read_progress)
+        progress = read_checkpoint_file(d, "progress.json", read_progress)
         if progress.get("task", self.task.name) != self.task.name:
             raise ValueError(
                 f"checkpoint {d} was written by task {progress['task']!r}, this run is "
                 f"{self.task.name!r} (another cost, action frame or variation): use another output_dir"
             )
-        policy, step_mult = _read_checkpoint_file(d, "tvlg.safetensors", _read_tvlg)
+        policy, step_mult = read_checkpoint_file(d, "tvlg.safetensors", read_tvlg)
         init = self.learner.policy
         if (policy.T, policy.dX, policy.dU) != (init.T, init.dX, init.dU):
             raise ValueError(
                 f"checkpoint {d} holds a TVLG of T={policy.T} dX={policy.dX} dU={policy.dU}, the task "
                 f"needs T={init.T} dX={init.dX} dU={init.dU}: use another output_dir"
             )
-        state = _read_checkpoint_file(d, "learner_state.pkl", _read_learner_state)
+        state = read_checkpoint_file(d, "learner_state.pkl", read_learner_state)
         self.learner.policy, self.learner.step_mult = policy, step_mult
         self.learner.prior, self.learner.iteration = state["prior"], state["iteration"]
         self.history, self.rollouts_used = progress["history"], progress["rollouts_used"]

@@ -40,7 +40,8 @@ from lerobot_fold.learn.fold_task import make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import make_graph_task
 from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
 from lerobot_fold.learn.tcn_task import demonstration_embeddings, make_tcn_task
-from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask, check_resume_settings
+from lerobot_fold.pilqr.resume import check_resume_settings
+from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.files import run_lock, write_json
