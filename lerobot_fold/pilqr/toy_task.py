@@ -26,6 +26,9 @@ from lerobot_fold.utils.validation import (
     require_vector,
 )
 
+# Each point's force is clipped to this (N), in the env and in its cost alike.
+MAX_FORCE = 10.0
+
 
 @dataclass(frozen=True)
 class PointContactParams:
@@ -72,7 +75,7 @@ class PointContactEnv(gym.Env):
                 "velocity": spaces.Box(-np.inf, np.inf, (n,), np.float32),
             }
         )
-        self.action_space = spaces.Box(-10.0, 10.0, (n,), np.float32)
+        self.action_space = spaces.Box(-MAX_FORCE, MAX_FORCE, (n,), np.float32)
         self.p = np.zeros(n)
         self.v = np.zeros(n)
 
@@ -88,7 +91,7 @@ class PointContactEnv(gym.Env):
 
     def step(self, action):
         P = self.params
-        u = np.clip(np.asarray(action, dtype=np.float64), -10, 10)
+        u = np.clip(np.asarray(action, dtype=np.float64), -MAX_FORCE, MAX_FORCE)
         cost = point_cost(self.p, u, P)
         self.v = self.v + P.dt * (u - P.drag * self.v)
         self.p = self.p + P.dt * self.v
@@ -136,7 +139,7 @@ class PointContactCost:
     def step_cost(self, t: int, observation, u: np.ndarray) -> float:
         return point_cost(
             np.asarray(observation["position"], np.float64),
-            np.clip(np.asarray(u, np.float64), -10, 10),
+            np.clip(np.asarray(u, np.float64), -MAX_FORCE, MAX_FORCE),
             self.params,
         )
 
