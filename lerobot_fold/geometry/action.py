@@ -17,7 +17,9 @@ from lerobot_fold.geometry.layout import AGENT_POS
 from lerobot_fold.geometry.transforms import Pose, quat_multiply, rotation_angle, slerp
 from lerobot_fold.utils.validation import require_positive, require_vector
 
-ACTION_NAMES = ("delta_x", "delta_y", "delta_z", "delta_qw", "delta_qx", "delta_qy", "delta_qz")
+# ``.vel``: LeRobot's naming of a rate command, the only non-joint actions `lerobot-rollout` (0.6.1) sends;
+# each entry is the change over one control step.
+ACTION_NAMES = tuple(f"delta_{c}.vel" for c in ("x", "y", "z", "qw", "qx", "qy", "qz"))
 ACTION_DIM = len(ACTION_NAMES)
 # Seconds per action: the controller's rate (10 Hz), the env's default step and the recordings' frame rate.
 CONTROL_DT = 0.1

@@ -3,7 +3,9 @@
 Observations:
 - ``pixels``: {camera: H x W x 3 uint8}; ``depth``: {camera: H x W x 1 float32, metres};
 - ``agent_pos``: float32 (13,) = 6 UR5 joint angles (rad; zeros for the demonstrator's arm-less
-  tool) + plate position (m) + plate quaternion (w, x, y, z), in the robot's base frame.
+  tool) + plate position (m) + plate quaternion (w, x, y, z), in the robot's base frame; with
+  ``robot_state=True`` then each camera's calibration (fx, fy, cx, cy, T_base_cam), as the fold robots
+  send ``observation.state``.
 - ``environment_state`` (only with ``oracle_state=True``): float32 (13,) = the graph's end-effector and
   anchor vertices in the board frame from simulator ground truth: plate position (m) + plate
   quaternion (w, x, y, z; w >= 0) + the two free-edge corners of the panel this task folds (2 x 3, m).
@@ -43,7 +45,7 @@ from lerobot_fold.geometry.action import (
     validate_action,
 )
 from lerobot_fold.geometry.board import panel_corners
-from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM, N_ANCHORS
+from lerobot_fold.geometry.layout import AGENT_POS_DIM, CALIBRATION_DIM, GRAPH_STATE_DIM, N_ANCHORS
 from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASK_PANEL
 from lerobot_fold.sim.env_options import DEFAULT_CAMERA, FoldEnvOptions
 from lerobot_fold.sim.expert import expert_params, plan_fold
@@ -98,7 +100,9 @@ class FoldEnv(gym.Env):
         self.world: FoldWorld | None = None
         self.metadata = dict(self.metadata, render_fps=int(round(1 / config.control_dt)))
         h, w = config.image_height, config.image_width
-        obs = {"agent_pos": spaces.Box(-np.inf, np.inf, (AGENT_POS_DIM,), np.float32)}
+        self.robot_state = config.robot_state
+        state_dim = AGENT_POS_DIM + (CALIBRATION_DIM * len(self.cameras) if config.robot_state else 0)
+        obs = {"agent_pos": spaces.Box(-np.inf, np.inf, (state_dim,), np.float32)}
         if config.pixels:
             obs["pixels"] = spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), np.uint8) for c in self.cameras})
         if config.oracle_state:
@@ -179,6 +183,17 @@ class FoldEnv(gym.Env):
         return obs, self.sub_processes / 4, success, truncated, self._info(clipped, ik_error)
 
     @property
+    def steps(self) -> int:
+        """Actions taken since the last reset."""
+        return self._steps
+
+    def observe(self) -> dict:
+        """The observation of the world as it is now (no time passes), as ``step`` returns it."""
+        if self.world is None:
+            raise RuntimeError("call reset() before observe()")
+        return self._observation()
+
+    @property
     def sub_processes(self) -> int:
         """How many of the four sub-processes the episode solved, in order."""
         return sum(self._phases.values())
@@ -208,7 +223,13 @@ class FoldEnv(gym.Env):
     def _observation(self) -> dict:
         w = self.world
         p = w.in_base(w.plate_pose())
-        obs = {"agent_pos": np.concatenate([w.joint_angles(), p.position, p.quat]).astype(np.float32)}
+        state = [w.joint_angles(), p.position, p.quat]
+        if self.robot_state:
+            K = w.intrinsics()
+            for cam in self.cameras:
+                T = w.camera_in_base(cam)
+                state += [[K.fx, K.fy, K.cx, K.cy], T.position, T.quat]
+        obs = {"agent_pos": np.concatenate(state).astype(np.float32)}
         if self.pixels_enabled:
             obs["pixels"], depth = {}, {}
             for cam in self.cameras:

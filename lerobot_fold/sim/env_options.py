@@ -33,6 +33,9 @@ class FoldEnvOptions:
         pixels: render observations (off for fast training rollouts). oracle_state: also observe the
             simulator's graph state (``environment_state``; the labelled ablation).
         flat_keys: depth, calibration and the step index as top-level arrays (see the module docstring).
+        robot_state: ``agent_pos`` also holds each camera's calibration after the proprioception, as
+            the fold robots' ``observation.state`` does (`lerobot_fold.geometry.layout.robot_state_names`):
+            the LeRobot env plugin's layout, so a policy trained on robot recordings runs in the env.
         success_classifier: success also needs the clothing-state classifier to accept the garment
             after the four sub-processes (Table I's rule); False: the sub-processes alone.
         classifier_model: a saved classifier for that check (None: the shipped one).
@@ -59,6 +62,7 @@ class FoldEnvOptions:
     pixels: bool = True
     oracle_state: bool = False
     flat_keys: bool = False
+    robot_state: bool = False
     success_classifier: bool = True
     classifier_model: str | None = None
     variation: str = "none"

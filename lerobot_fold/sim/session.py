@@ -39,7 +39,7 @@ def open_session(key: str, env: FoldEnv, seed: int) -> SimSession:
     if key in _SESSIONS:
         raise RuntimeError(f"a simulated bench with id {key!r} is already connected in this process")
     session = SimSession(env, seed)
-    session.observation, _ = env.reset(seed=seed)
+    session.observation, session.info = env.reset(seed=seed)
     _SESSIONS[key] = session
     return session
 

@@ -182,6 +182,15 @@ class FoldWorld:
             self.data.ctrl[self.arm_actuators] = res.q
         return res.converged, res.position_error_m
 
+    def set_joint_target(self, q: np.ndarray) -> None:
+        """Drive the arm's joints towards ``q`` (rad; the robot embodiment): its position actuators'
+        targets, and the plate target where those joints put it."""
+        if self.config.embodiment != "robot":
+            raise ValueError("joint targets drive the UR5; the demonstrator's tool has no joints")
+        self.joint_target = np.asarray(q, dtype=float).copy()
+        self.data.ctrl[self.arm_actuators] = self.joint_target
+        self.plate_target = self.kinematics.fk(self.joint_target)
+
     def in_base(self, pose: Pose) -> Pose:
         """A world-frame pose in the robot's base frame (actions, plate pose and calibration are given
         there)."""

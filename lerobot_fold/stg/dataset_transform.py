@@ -9,8 +9,10 @@ It reads both layouts our recorders write:
 
 - ``lerobot-record`` with ``--robot.type=fold_demonstrator`` / ``ur5_sim`` (or the real ``ur5``):
   ``observation.images.<cam>`` and ``observation.images.<cam>_depth``, the calibration as
-  ``observation.intrinsics.<cam>`` / ``observation.extrinsics.<cam>``, or as ``<cam>.fx`` .. ``<cam>.qz``
-  entries of ``observation.state`` (the layout of recordings before 2026-12-18, still read);
+  ``<cam>.fx.pos`` .. ``<cam>.qz.pos`` entries of ``observation.state`` (`robot_state_names`, as
+  ``lerobot-rollout`` records them too), or as ``observation.intrinsics.<cam>`` /
+  ``observation.extrinsics.<cam>`` (recordings of 2026-12-18 to 2026-12-23; the names without ``.pos``,
+  of recordings before 2026-12-24, are read too);
 - ``lerobot-fold-record-expert``: ``observation.images.<cam>``, ``observation.depth.<cam>``,
   ``observation.intrinsics.<cam>`` and ``observation.extrinsics.<cam>``.
 """
@@ -24,7 +26,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from lerobot_fold.geometry.camera import CameraIntrinsics
-from lerobot_fold.geometry.layout import AGENT_POS_NAMES, CALIBRATION_NAMES, INTRINSICS_NAMES, POSE_NAMES
+from lerobot_fold.geometry.layout import (
+    AGENT_POS_NAMES,
+    INTRINSICS_NAMES,
+    POSE_NAMES,
+    calibration_feature_names,
+    state_index_of,
+)
 from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASKS
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
@@ -50,7 +58,7 @@ class CameraStream:
     state_index: dict[str, int]  # name -> index in observation.state (agent pos, and calibration if there)
 
     def agent_pos(self, state: np.ndarray) -> np.ndarray:
-        return state[[self.state_index[n] for n in AGENT_POS_NAMES]]
+        return state[[state_index_of(self.state_index, n) for n in AGENT_POS_NAMES]]
 
     def calibration(self, item: dict, width: int, height: int) -> tuple[CameraIntrinsics, Pose]:
         if self.intrinsics_key is not None:
@@ -58,8 +66,8 @@ class CameraStream:
             e = item[self.extrinsics_key].numpy().astype(np.float64)
         else:
             state = item["observation.state"].numpy().astype(np.float64)
-            k = state[[self.state_index[f"{self.camera}.{n}"] for n in INTRINSICS_NAMES]]
-            e = state[[self.state_index[f"{self.camera}.{n}"] for n in POSE_NAMES]]
+            k = state[[state_index_of(self.state_index, f"{self.camera}.{n}.pos") for n in INTRINSICS_NAMES]]
+            e = state[[state_index_of(self.state_index, f"{self.camera}.{n}.pos") for n in POSE_NAMES]]
         return CameraIntrinsics(width, height, *k), Pose(e[:3], e[3:])
 
 
@@ -106,7 +114,7 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
                 f"the dataset has several RGB-D cameras {sorted(depth)}: choose one with --camera"
             )
         camera = next(iter(depth))
-    missing_state = [n for n in AGENT_POS_NAMES if n not in index]
+    missing_state = [n for n in AGENT_POS_NAMES if state_index_of(index, n) is None]
     if missing_state:
         raise ValueError(
             f"observation.state lacks {missing_state} (its names: {state_names}): the dataset "
@@ -115,7 +123,7 @@ def find_stream(features: dict, camera: str | None = None) -> CameraStream:
     intr, extr = f"observation.intrinsics.{camera}", f"observation.extrinsics.{camera}"
     if intr in features and extr in features:
         return CameraStream(camera, rgb[camera], depth[camera], intr, extr, index)
-    missing = [f"{camera}.{n}" for n in CALIBRATION_NAMES if f"{camera}.{n}" not in index]
+    missing = [n for n in calibration_feature_names(camera) if state_index_of(index, n) is None]
     if missing:
         raise ValueError(
             f"camera {camera!r} has no calibration: neither {intr} + {extr} features nor "

@@ -223,19 +223,19 @@ CASES = {
         ),
         (
             "train on NaN in observation.state",
-            ("observation.state entry 7 (plate_y)", "episode 1, frame 3", "nan"),
+            ("observation.state entry 7 (plate_y.pos)", "episode 1, frame 3", "nan"),
             lambda: DemoGraph.from_dataset(
                 REPO, tiny_dataset(bad=("observation.state", 1, 3, 7, nan)), 1, task="right_fold"
             ),
         ),
         (
             "train on NaN in observation.stg.ee",
-            ("observation.stg.ee entry 2 (plate_z)", "episode 0, frame 4"),
+            ("observation.stg.ee entry 2 (plate_z.pos)", "episode 0, frame 4"),
             lambda: DemoGraph.from_dataset(REPO, tiny_dataset(bad=("observation.stg.ee", 0, 4, 2, nan)), 0),
         ),
         (
             "encode inf in action",
-            ("action entry 1 (delta_y)", "episode 1, frame 2", "inf"),
+            ("action entry 1 (delta_y.vel)", "episode 1, frame 2", "inf"),
             lambda: _encode(tiny_dataset(encoded=False, bad=("action", 1, 2, 1, inf))),
         ),
         (

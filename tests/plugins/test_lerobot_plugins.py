@@ -415,51 +415,34 @@ def test_fold_env_sends_depth_calibration_and_step_under_the_dataset_names():
         env.close()
 
 
-def test_lerobot_record_gives_the_calibration_its_own_features():
-    """What LeRobot's record script builds from ur5_sim's observation: 13 state entries, then the
-    calibration as observation.intrinsics/extrinsics.<cam>, filled by name from the robot's values."""
+def test_lerobot_rollout_and_record_keep_the_calibration_in_the_state_after_the_proprioception():
+    """What LeRobot 0.6.1's rollout context keeps of ur5_sim's features (cameras, `.pos`/`.vel` floats)
+    is all of them: observation.state = the 13 proprioceptive entries then the camera's 11 calibration
+    entries, filled by name; the delta-pose action survives its `.pos`/`.vel` filter too."""
     from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
 
-    from lerobot_fold.geometry.layout import AGENT_POS_NAMES, CALIBRATION_NAMES
-    from lerobot_fold.sim.record_hook import split_calibration
+    from lerobot_fold.geometry.action import ACTION_NAMES
+    from lerobot_fold.geometry.layout import AGENT_POS_NAMES, robot_state_names
     from lerobot_robot_ur5.config_ur5_sim import UR5SimConfig
     from lerobot_robot_ur5.ur5_sim import UR5Sim
 
-    robot_features = UR5Sim(UR5SimConfig(image_width=64, image_height=48)).observation_features
-    packed = hw_to_dataset_features(robot_features, "observation")
-    assert packed["observation.state"]["shape"] == (24,)  # what LeRobot alone would write
-    features = split_calibration(packed)
-    assert features["observation.state"]["names"] == list(AGENT_POS_NAMES)
-    assert features["observation.state"]["shape"] == (13,)
-    assert features["observation.intrinsics.workspace"]["shape"] == (4,)
-    assert features["observation.extrinsics.workspace"]["shape"] == (7,)
+    robot = UR5Sim(UR5SimConfig(image_width=64, image_height=48))
+    kept = {
+        k: v
+        for k, v in robot.observation_features.items()
+        if isinstance(v, tuple) or (v is float and k.endswith((".pos", ".vel")))
+    }
+    assert kept == robot.observation_features  # nothing dropped
+    assert [k for k in robot.action_features if k.endswith((".pos", ".vel"))] == list(ACTION_NAMES)
+    features = hw_to_dataset_features(kept, "observation")
+    names = features["observation.state"]["names"]
+    assert names == list(robot_state_names(["workspace"])) and len(names) == 24
+    assert names[:13] == list(AGENT_POS_NAMES)
     assert features["observation.images.workspace_depth"]["info"]["is_depth_map"]
-    values = {n: float(i) for i, n in enumerate(AGENT_POS_NAMES)}
-    values |= {f"workspace.{n}": 100.0 + i for i, n in enumerate(CALIBRATION_NAMES)}
+    values = {n: float(i) for i, n in enumerate(reversed(names))}  # filled by name, not by order
     values |= {
         "workspace": np.zeros((48, 64, 3), np.uint8),
         "workspace_depth": np.zeros((48, 64, 1), np.uint16),
     }
     frame = build_dataset_frame(features, values, prefix="observation")
-    np.testing.assert_array_equal(frame["observation.state"], np.arange(13))
-    np.testing.assert_array_equal(frame["observation.intrinsics.workspace"], [100, 101, 102, 103])
-    np.testing.assert_array_equal(frame["observation.extrinsics.workspace"], 104 + np.arange(7))
-    assert split_calibration(features) == features  # nothing left to move
-
-
-def test_the_record_hook_is_installed_into_lerobot_record():
-    import lerobot.scripts.lerobot_record as record_script
-
-    from lerobot_fold.sim import record_hook
-
-    record_hook.install()
-    merged = record_script.combine_feature_dicts(
-        {
-            "observation.state": {
-                "dtype": "float32",
-                "shape": (12,),
-                "names": ["j", *(f"cam.{n}" for n in record_hook.CALIBRATION_NAMES)],
-            }
-        }
-    )
-    assert merged["observation.state"]["names"] == ["j"] and "observation.intrinsics.cam" in merged
+    np.testing.assert_array_equal(frame["observation.state"], np.arange(24)[::-1])

@@ -14,12 +14,9 @@ from lerobot.robots import RobotConfig
 
 import lerobot_robot_ur5
 from lerobot_fold.utils.scheduling import kept_scheduling
-from lerobot_robot_ur5 import UR5, UR5Config
+from lerobot_robot_ur5 import UR5, UR5Config, fake_rtde
 from lerobot_robot_ur5.camera_intrinsics import camera_intrinsics, rotated
 from lerobot_robot_ur5.replay_camera import ReplayCamera, ReplayCameraConfig, intrinsics_entries
-
-sys.path.insert(0, str(Path(__file__).parent))
-import fake_rtde  # noqa: E402
 
 H, W, FRAMES, FPS = 24, 32, 5, 10
 K = (300.0, 301.0, 16.0, 12.0)  # fx, fy, cx, cy recorded with every frame
@@ -220,9 +217,11 @@ def test_the_robot_flag_decodes_into_a_replay_camera(recorded):
 
 
 def test_the_real_arm_runs_in_dry_run_on_a_replayed_camera(tmp_path, recorded, exported):
-    fake_rtde.ARM = fake_rtde.FakeArm()
+    fake_rtde.ARM = fake_rtde.FakeArm(
+        q=[0.0, -1.57, 1.57, -1.57, -1.57, 0.0], tcp=(0.0, -0.45, 0.35, np.pi, 0.0, 0.0)
+    )
     config = UR5Config(
-        rtde_factory="fake_rtde:factory",
+        rtde_factory="lerobot_robot_ur5.fake_rtde:factory",
         calibration_dir=tmp_path,
         dry_run=True,
         cameras={"workspace": ReplayCameraConfig(root=recorded)},

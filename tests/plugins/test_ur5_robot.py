@@ -1,25 +1,21 @@
 """`--robot.type=ur5`: the safety logic of the real-arm driver, against a fake RTDE interface."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-import fake_rtde  # noqa: E402
-
 from lerobot_fold.geometry.action import ACTION_NAMES  # noqa: E402
-from lerobot_robot_ur5 import UR5, UR5Config  # noqa: E402
+from lerobot_robot_ur5 import UR5, UR5Config, fake_rtde  # noqa: E402
 from lerobot_robot_ur5.ur5 import rotvec_to_pose  # noqa: E402
 
 
 @pytest.fixture
 def arm(tmp_path):
-    fake_rtde.ARM = fake_rtde.FakeArm()
+    fake_rtde.ARM = fake_rtde.FakeArm(
+        q=[0.0, -1.57, 1.57, -1.57, -1.57, 0.0], tcp=(0.0, -0.45, 0.35, np.pi, 0.0, 0.0)
+    )
     robot = UR5(
         UR5Config(
-            rtde_factory="fake_rtde:factory",
+            rtde_factory="lerobot_robot_ur5.fake_rtde:factory",
             calibration_dir=tmp_path,
             max_linear_step=0.02,
             max_angular_step=0.1,
@@ -40,13 +36,13 @@ def test_connect_sets_the_plate_as_tcp_and_reads_the_pose(arm):
     assert "setTcp" in fake.calls
     obs = robot.get_observation()
     assert set(robot.observation_features) <= set(obs)
-    assert obs["plate_z"] == pytest.approx(0.35)
+    assert obs["plate_z.pos"] == pytest.approx(0.35)
 
 
 def test_small_step_is_sent_as_is(arm):
     robot, fake = arm
     sent = robot.send_action(_action(dz=-0.01))
-    assert sent["delta_z"] == pytest.approx(-0.01)
+    assert sent["delta_z.vel"] == pytest.approx(-0.01)
     assert fake.sent[-1][1][2] == pytest.approx(0.34)
     assert fake.sent[-1][2:4] == (robot.config.speed, robot.config.acceleration)
 
@@ -54,7 +50,7 @@ def test_small_step_is_sent_as_is(arm):
 def test_large_step_is_clipped_to_the_maximum(arm):
     robot, fake = arm
     sent = robot.send_action(_action(dx=0.5))
-    assert np.hypot(sent["delta_x"], sent["delta_y"]) == pytest.approx(0.02)
+    assert np.hypot(sent["delta_x.vel"], sent["delta_y.vel"]) == pytest.approx(0.02)
     assert fake.sent[-1][1][0] == pytest.approx(0.02)
 
 
@@ -66,7 +62,11 @@ def test_rotation_step_is_clipped(arm):
 
     goal = quat_multiply(q, turn)
     robot.send_action(_action(dq=tuple(goal - q)))
-    R0 = rotvec_to_pose(fake_rtde.FakeArm().tcp).rotation
+    R0 = rotvec_to_pose(
+        fake_rtde.FakeArm(
+            q=[0.0, -1.57, 1.57, -1.57, -1.57, 0.0], tcp=(0.0, -0.45, 0.35, np.pi, 0.0, 0.0)
+        ).tcp
+    ).rotation
     R1 = rotvec_to_pose(fake.sent[-1][1]).rotation
     assert np.arccos((np.trace(R0.T @ R1) - 1) / 2) == pytest.approx(0.1, abs=1e-6)
 
@@ -79,8 +79,12 @@ def test_workspace_box_holds_the_plate(arm):
 
 
 def test_dry_run_sends_nothing(tmp_path):
-    fake_rtde.ARM = fake_rtde.FakeArm()
-    robot = UR5(UR5Config(rtde_factory="fake_rtde:factory", calibration_dir=tmp_path, dry_run=True))
+    fake_rtde.ARM = fake_rtde.FakeArm(
+        q=[0.0, -1.57, 1.57, -1.57, -1.57, 0.0], tcp=(0.0, -0.45, 0.35, np.pi, 0.0, 0.0)
+    )
+    robot = UR5(
+        UR5Config(rtde_factory="lerobot_robot_ur5.fake_rtde:factory", calibration_dir=tmp_path, dry_run=True)
+    )
     robot.connect()
     robot.send_action(_action(dz=-0.01))
     assert fake_rtde.ARM.sent == []

@@ -9,7 +9,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 # Registers lerobot_fold/Fold-v0; the simulator picks its GL backend before anything imports mujoco.
 import lerobot_fold.sim  # noqa: F401
 from lerobot_fold.geometry.action import ACTION_DIM
-from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
+from lerobot_fold.geometry.layout import AGENT_POS_DIM, CALIBRATION_DIM, GRAPH_STATE_DIM
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.sim.variations import VARIATIONS
 from lerobot_fold.sim.world import EMBODIMENTS, IMAGE_HEIGHT_RANGE, IMAGE_WIDTH_RANGE
@@ -43,8 +43,10 @@ class FoldEnvConfig(EnvConfig):
         viewpoint (the robot's camera moved), colours (a garment colour no training world has),
         placement (the garment's offset and yaw doubled) or table (the work table, the board on it, up
         to 3 cm higher or lower than the robot's base).
-    Every episode also sends the camera's calibration, ``observation.intrinsics.<camera>`` (fx, fy,
-    cx, cy) and ``observation.extrinsics.<camera>`` (T_base_cam, to the robot's base), and
+    ``observation.state`` is the fold robots' (`ur5`, `ur5_sim`): the 13 proprioceptive entries, then
+    the camera's calibration (fx, fy, cx, cy, T_base_cam), so a policy trained on robot recordings runs
+    here. Every episode also sends that calibration as ``observation.intrinsics.<camera>`` and
+    ``observation.extrinsics.<camera>`` (T_base_cam, to the robot's base), and
     ``observation.frame_index``. Actions and the plate pose are in the robot's base frame; each
     episode starts at the home pose, with the board where the seed put it. The reward is the share of
     the four sub-processes solved in order, so ``lerobot-eval``'s per-episode ``max_reward`` x 4 is
@@ -85,7 +87,8 @@ class FoldEnvConfig(EnvConfig):
         pixels = f"pixels/{self.camera}"
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
-            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM,)),
+            # the fold robots' observation.state: proprioception, then the camera's calibration
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(AGENT_POS_DIM + CALIBRATION_DIM,)),
             pixels: PolicyFeature(
                 type=FeatureType.VISUAL, shape=(self.observation_height, self.observation_width, 3)
             ),
@@ -124,6 +127,7 @@ class FoldEnvConfig(EnvConfig):
             "max_episode_steps": self.episode_length,
             "oracle_state": self.graph_state == "oracle",
             "flat_keys": True,
+            "robot_state": True,
             "success_classifier": self.success_classifier,
             "variation": self.variation,
         }

@@ -27,7 +27,8 @@ from lerobot_fold.stg.dataset_transform import fold_named
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
-from lerobot_policy_stg_pilqr.keys import BOARD_POSE, FRAME_INDEX, PILQR_STATE, camera_keys
+from lerobot_policy_stg_pilqr.camera_stream import CameraStream, camera_stream, missing_stream_keys
+from lerobot_policy_stg_pilqr.keys import BOARD_POSE, FRAME_INDEX, PILQR_STATE
 
 
 @ProcessorStepRegistry.register("stg_pilqr_state")
@@ -122,29 +123,26 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
             observation = dict(observation)
             observation[PILQR_STATE] = observation[f"{STG_PREFIX}.state"]
             return observation
-        keys = camera_keys(self.camera)
-        missing = [k for k in (*keys.values(), OBS_STATE) if k not in observation]
+        missing = missing_stream_keys(observation, self.camera)
         if missing:
             raise KeyError(
                 f"stg_encoder needs {missing} in the observation (got {sorted(observation)}): the "
-                f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them), "
-                "or a dataset encoded by lerobot-fold-encode"
+                f"camera {self.camera!r} with depth and calibration (--env.type=fold sends them, and a "
+                "fold robot with its camera calibrated), or a dataset encoded by lerobot-fold-encode"
             )
-        rgb = observation[keys["rgb"]]
-        device = rgb.device
-        batch = rgb.shape[0]
+        stream = camera_stream(observation, self.camera)
+        device, batch = stream.rgb.device, stream.rgb.shape[0]
         frame_index = observation.get(FRAME_INDEX)
         out: dict[str, list[np.ndarray]] = {}
         for b in range(batch):
             if b not in self._encoders or (
                 frame_index is not None and int(frame_index[b].reshape(-1)[0]) == 0
             ):
-                self._encoders[b] = self._new_encoder(observation, b)
-            image = rgb[b].permute(1, 2, 0).cpu().numpy()
+                self._encoders[b] = self._new_encoder(stream, b)
+            image = stream.rgb[b].permute(1, 2, 0).cpu().numpy()
             image = (image * 255).round().clip(0, 255).astype(np.uint8) if image.dtype != np.uint8 else image
-            depth = observation[keys["depth"]][b].cpu().numpy().astype(np.float32)
-            depth = depth.reshape(image.shape[:2])
-            (frame,) = self._encoders[b].update(image, depth, observation[OBS_STATE][b].cpu().numpy())
+            depth = stream.depth[b].cpu().numpy().astype(np.float32)
+            (frame,) = self._encoders[b].update(image, depth, stream.state[b].cpu().numpy())
             for key, value in frame.items():
                 out.setdefault(key, []).append(value)
             board = self._encoders[b].board_pose
@@ -152,17 +150,17 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
                 np.concatenate([board.position, board.quat]).astype(np.float32)
             )
         observation = dict(observation)
-        for key, values in out.items():
-            observation[key] = torch.as_tensor(np.stack(values), device=device)
+        observation[OBS_STATE] = stream.state  # the proprioception, without a robot's calibration
+        for key, value in out.items():
+            observation[key] = torch.as_tensor(np.stack(value), device=device)
         observation[PILQR_STATE] = observation[f"{STG_PREFIX}.state"]
         return observation
 
-    def _new_encoder(self, observation: dict, b: int) -> StgEncoder:
-        keys = camera_keys(self.camera)
-        height, width = observation[keys["rgb"]].shape[-2:]
+    def _new_encoder(self, stream: CameraStream, b: int) -> StgEncoder:
+        height, width = stream.rgb.shape[-2:]
         return StgEncoder.from_calibration(
-            observation[keys["intrinsics"]][b].double().cpu().numpy(),
-            observation[keys["extrinsics"]][b].double().cpu().numpy(),
+            stream.intrinsics[b].double().cpu().numpy(),
+            stream.extrinsics[b].double().cpu().numpy(),
             width,
             height,
             self._config,

@@ -22,6 +22,8 @@ class UR5SimConfig(RobotConfig):
     camera_names: which simulated cameras are observed (RGB and depth each).
     image_width, image_height: rendered size in pixels.
     depth: also observe metric depth (as uint16 millimetres, LeRobot's depth convention).
+    verdicts_file: append each finished episode's verdict (sub-processes, success) to this JSON-lines
+        file (`lerobot_fold.evaluation.sim_verdicts`; `lerobot-fold-score` reads it beside a recording).
     """
 
     task: str = "left_fold"
@@ -33,6 +35,7 @@ class UR5SimConfig(RobotConfig):
     image_width: int = 320
     image_height: int = 240
     depth: bool = True
+    verdicts_file: str | None = None
 
     embodiment = "robot"
 

@@ -3,8 +3,14 @@
 The TCP is set to the plate frame (the tool calibration `ToolGeometry.flange_pose()`), so poses
 read and commanded are plate poses in the robot base frame. Each action is the paper's 7-D delta
 pose, integrated onto the commanded plate pose and limited here, not by the caller: maximum linear
-and angular step, workspace box, servoL speed and acceleration. A protective stop or a lost
-connection stops the arm (as far as the controller still listens) and raises with what to do.
+and angular step, workspace box, servoL speed and acceleration. Joint positions (``<joint>.pos``, as
+LeRobot's commands send to return a robot to its initial position) are servoed with servoJ at most
+``max_joint_step`` per command. A protective stop or a lost connection stops the arm (as far as the
+controller still listens) and raises with what to do.
+
+A camera listed in ``hand_eye_files`` sends its calibration with every frame: its intrinsics (given,
+or read from the camera) and T_base_cam (`lerobot-fold-hand-eye`), as ``<cam>.fx.pos`` ..
+``<cam>.qz.pos`` after the proprioception (`lerobot_fold.geometry.layout.robot_state_names`).
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ from lerobot.cameras import make_cameras_from_configs
 from lerobot.robots import Robot
 
 from lerobot_fold.geometry.action import ACTION_NAMES, ActionLimits, apply_delta_pose
-from lerobot_fold.geometry.layout import AGENT_POS_NAMES
+from lerobot_fold.geometry.hand_eye import load_hand_eye
+from lerobot_fold.geometry.kinematics import UR5Kinematics
+from lerobot_fold.geometry.layout import AGENT_POS_NAMES, JOINT_FEATURE_NAMES, calibration_feature_names
 from lerobot_fold.geometry.tool import ToolGeometry
 from lerobot_fold.geometry.transforms import Pose, quat_from_matrix
 from lerobot_robot_ur5.config_ur5 import UR5Config
@@ -41,6 +49,29 @@ def rotvec_to_pose(v) -> Pose:
 
     R, _ = cv2.Rodrigues(np.asarray(v[3:6], dtype=float))
     return Pose(np.asarray(v[:3], dtype=float), quat_from_matrix(R))
+
+
+def split_action(action: dict, robot: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(delta pose, None) for a 7-D delta action, (None, joint angles) for joint positions; ValueError
+    naming what lacks otherwise. Entries beyond either (a plate pose or calibration ``.pos`` that
+    LeRobot's return to the initial position interpolates too) are ignored."""
+    if all(n in action for n in ACTION_NAMES):
+        return np.array([float(action[n]) for n in ACTION_NAMES]), None
+    if all(n in action for n in JOINT_FEATURE_NAMES):
+        return None, np.array([float(action[n]) for n in JOINT_FEATURE_NAMES])
+    missing = [n for n in ACTION_NAMES if n not in action]
+    raise ValueError(
+        f"action lacks {missing}; {robot} takes the delta pose {list(ACTION_NAMES)} or joint positions "
+        f"{list(JOINT_FEATURE_NAMES)} (got {sorted(action)})"
+    )
+
+
+def joint_command(current: np.ndarray, target: np.ndarray, max_step: float) -> np.ndarray:
+    """The next joint command towards ``target``: each joint moves at most ``max_step`` rad."""
+    current, target = np.asarray(current, dtype=float), np.asarray(target, dtype=float)
+    if not np.all(np.isfinite(target)):
+        raise ValueError(f"joint target {target.tolist()} is not finite")
+    return current + np.clip(target - current, -max_step, max_step)
 
 
 def _default_rtde(robot_ip: str):
@@ -70,11 +101,18 @@ class UR5(Robot):
         )
         self.control = self.receive = None
         self.commanded: Pose | None = None
+        self.commanded_q: np.ndarray | None = None
+        self.kinematics = UR5Kinematics(ToolGeometry().flange_pose().inverse())
+        self.hand_eye = {cam: load_hand_eye(path, cam) for cam, path in config.hand_eye_files.items()}
+        self.intrinsics: dict[str, tuple[float, ...]] = {}
 
     # ------------------------------------------------------------------ features
     @cached_property
     def observation_features(self) -> dict:
         feats = dict.fromkeys(STATE_NAMES, float)
+        for cam in self.config.cameras:
+            if cam in self.hand_eye:
+                feats |= dict.fromkeys(calibration_feature_names(cam), float)
         for cam, cfg in self.config.cameras.items():
             feats[cam] = (cfg.height, cfg.width, 3)
             if getattr(cfg, "use_depth", False):
@@ -112,12 +150,18 @@ class UR5(Robot):
         self.configure()
         for cam in self.cameras.values():
             cam.connect()
+        from lerobot_robot_ur5.camera_intrinsics import camera_intrinsics
+
+        for cam in self.hand_eye:
+            given = self.config.camera_intrinsics.get(cam)
+            self.intrinsics[cam] = tuple(given) if given else camera_intrinsics(self.cameras[cam])
         logger.info("%s connected (dry_run=%s)", self, self.config.dry_run)
 
     def configure(self) -> None:
         plate_in_flange = ToolGeometry().flange_pose().inverse()
         self.control.setTcp(pose_to_rotvec(plate_in_flange))
         self.commanded = rotvec_to_pose(self.receive.getActualTCPPose())
+        self.commanded_q = np.asarray(self.receive.getActualQ(), dtype=float)
 
     def disconnect(self) -> None:
         if self.control is not None:
@@ -167,6 +211,9 @@ class UR5(Robot):
         q = self.receive.getActualQ()
         plate = rotvec_to_pose(self.receive.getActualTCPPose())
         obs = dict(zip(STATE_NAMES, map(float, [*q, *plate.position, *plate.quat]), strict=True))
+        for cam, T in self.hand_eye.items():
+            values = [*self.intrinsics[cam], *T.position, *T.quat]
+            obs |= dict(zip(calibration_feature_names(cam), map(float, values), strict=True))
         for name, cam in self.cameras.items():
             obs[name] = cam.read_latest()
             if f"{name}_depth" in self.observation_features:
@@ -174,40 +221,56 @@ class UR5(Robot):
         return obs
 
     def send_action(self, action: dict) -> dict:
-        """Integrate the delta pose under the limits and servo the plate there; returns what was sent."""
-        missing = [n for n in ACTION_NAMES if n not in action]
-        if missing:
-            raise ValueError(f"action lacks {missing}; the UR5 takes {list(ACTION_NAMES)}")
-        a = np.array([float(action[n]) for n in ACTION_NAMES])
-        target, clipped = apply_delta_pose(self.commanded, a, self.limits)
+        """A delta pose: integrated under the limits and servoed there (servoL). Joint positions: servoJ
+        at most ``max_joint_step`` towards them. Returns what was sent."""
+        delta, joints = split_action(action, self.name)
+        if joints is not None:
+            return self._servo_joints(joints)
+        target, clipped = apply_delta_pose(self.commanded, delta, self.limits)
         if clipped:
             logger.warning("UR5 action limited: %s", "; ".join(clipped))
         self._check_link()
-        command = pose_to_rotvec(target)
-        if self.config.dry_run:
-            logger.info("dry run: servoL(%s)", np.round(command, 4).tolist())
-        else:
-            try:
-                ok = self.control.servoL(
-                    command,
-                    self.config.speed,
-                    self.config.acceleration,
-                    1.0 / self.config.frequency,
-                    self.config.servo_lookahead_s,
-                    self.config.servo_gain,
-                )
-            except Exception as e:
-                self._emergency_stop()
-                raise ConnectionError(
-                    f"sending to the UR5 at {self.config.robot_ip} failed ({e}); the arm was told to stop"
-                ) from e
-            if ok is False:
-                self._check_link()
-                raise RuntimeError(
-                    "the UR5 controller refused servoL (not in Remote Control, or a stop): "
-                    "check the pendant, then reconnect"
-                )
+        self._send("servoL", pose_to_rotvec(target), self.config.speed, self.config.acceleration)
         sent = target.position - self.commanded.position
         q_prev = self.commanded.quat
         self.commanded = target
         return dict(zip(ACTION_NAMES, map(float, [*sent, *(target.quat - q_prev)]), strict=True))
+
+    def _servo_joints(self, target: np.ndarray) -> dict:
+        q = joint_command(self.commanded_q, target, self.config.max_joint_step)
+        plate = self.kinematics.fk(q)
+        outside = (plate.position < self.limits.workspace_low) | (plate.position > self.limits.workspace_high)
+        if np.any(outside):
+            raise ValueError(
+                f"joint target {np.round(q, 4).tolist()} puts the plate at {np.round(plate.position, 3)}, "
+                f"outside the workspace {self.limits.workspace_low}..{self.limits.workspace_high}: "
+                "nothing was sent"
+            )
+        self._check_link()
+        # joint speed and acceleration: the servoL ceilings' numbers, in rad/s and rad/s^2
+        self._send("servoJ", q.tolist(), self.config.speed, self.config.acceleration)
+        self.commanded_q, self.commanded = q, plate
+        return dict(zip(JOINT_FEATURE_NAMES, map(float, q), strict=True))
+
+    def _send(self, command: str, target: list[float], speed: float, acceleration: float) -> None:
+        """One servoL / servoJ over 1/frequency s (only logged in a dry run); stops the arm and raises
+        if the link fails or the controller refuses."""
+        if self.config.dry_run:
+            logger.info("dry run: %s(%s)", command, np.round(target, 4).tolist())
+            return
+        c = self.config
+        try:
+            ok = getattr(self.control, command)(
+                target, speed, acceleration, 1.0 / c.frequency, c.servo_lookahead_s, c.servo_gain
+            )
+        except Exception as e:
+            self._emergency_stop()
+            raise ConnectionError(
+                f"sending to the UR5 at {c.robot_ip} failed ({e}); the arm was told to stop"
+            ) from e
+        if ok is False:
+            self._check_link()
+            raise RuntimeError(
+                f"the UR5 controller refused {command} (not in Remote Control, or a stop): "
+                "check the pendant, then reconnect"
+            )

@@ -1,10 +1,16 @@
 """`--robot.type=ur5_sim`: the UR5's MuJoCo twin; `--robot.type=fold_demonstrator`: the demonstrator's rig.
 
-Same feature names as the real `ur5` (joint angles, plate pose, cameras with depth, the 7-D delta
-pose), plus each camera's intrinsics and extrinsics as named floats: `lerobot-record` writes them as
-`observation.intrinsics.<cam>` / `observation.extrinsics.<cam>` (`lerobot_fold.sim.record_hook`), so
-`observation.state` holds the 13 proprioceptive entries, as the env sends. Episodes: the `fold_expert`
-teleoperator marks a fold as over; the next observation starts a new episode (seed + 1, world reset).
+Same features as the real `ur5`, named as LeRobot's `lerobot-rollout` passes them to a policy:
+``observation.state`` holds the joint angles and the plate pose, then each camera's calibration
+(`lerobot_fold.geometry.layout.robot_state_names`); each camera sends RGB and depth (``<cam>_depth``,
+uint16 millimetres). Actions: the 7-D delta pose, or joint positions (``<joint>.pos``: LeRobot's
+return to the initial position), driven at most `MAX_JOINT_STEP` per command.
+
+Episodes: the `fold_expert` teleoperator marks a fold as over, or the arm is sent back to its home
+joints (`lerobot-rollout`'s reset and teardown); the next observation then finds the arm home and the
+garment laid out again (seed + 1, world reset), as an operator does between two runs on the bench.
+With ``verdicts_file`` each finished episode's verdict is appended there
+(`lerobot_fold.evaluation.sim_verdicts`): the score of a run, kept out of the observation.
 """
 
 from __future__ import annotations
@@ -12,8 +18,9 @@ from __future__ import annotations
 import numpy as np
 from lerobot.robots import Robot
 
+from lerobot_fold.evaluation.sim_verdicts import append_verdict, verdict_of
 from lerobot_fold.geometry.action import ACTION_NAMES
-from lerobot_fold.geometry.layout import CALIBRATION_NAMES
+from lerobot_fold.geometry.layout import JOINT_FEATURE_NAMES, calibration_feature_names
 from lerobot_fold.sim import record_hook
 from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.sim.session import (
@@ -24,11 +31,17 @@ from lerobot_fold.sim.session import (
     open_session,
 )
 from lerobot_robot_ur5.config_ur5_sim import FoldDemonstratorConfig, UR5SimConfig
-from lerobot_robot_ur5.ur5 import STATE_NAMES
+from lerobot_robot_ur5.ur5 import STATE_NAMES, joint_command, split_action
 
-# Under lerobot-record (which builds the robot before its dataset's features): the cameras' calibration
-# as features of its own, not state entries.
+# Under lerobot-record: the expert ends its episodes (see `lerobot_fold.sim.record_hook`).
 record_hook.install()
+# Joint-position commands: LeRobot streams them at 50 Hz when it returns a robot to its initial position;
+# each is simulated for that period and moves every joint at most MAX_JOINT_STEP (1 rad/s).
+JOINT_COMMAND_DT = 0.02
+MAX_JOINT_STEP = 0.02
+# A command whose target is this close to the home joints (rad) ends the episode: the next observation
+# finds the arm home and the garment laid out again.
+HOME_TOLERANCE = 1e-3
 
 
 class UR5Sim(SimulatedDeviceMixin, Robot):
@@ -47,7 +60,7 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         c = self.config
         feats = dict.fromkeys(STATE_NAMES, float)
         for cam in c.camera_names:
-            feats |= {f"{cam}.{n}": float for n in CALIBRATION_NAMES}
+            feats |= dict.fromkeys(calibration_feature_names(cam), float)
         for cam in c.camera_names:
             feats[cam] = (c.image_height, c.image_width, 3)
             if c.depth:
@@ -75,38 +88,67 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         self._connected = True
 
     def disconnect(self) -> None:
+        session = get_session(self.key) if self._connected else None
+        if session is not None and not session.episode_over:
+            self._log_verdict(session)  # the last episode, still open
         close_session(self.key)
         self._connected = False
+
+    def _log_verdict(self, session) -> None:
+        """Append the finished episode's verdict to ``verdicts_file`` (if set and the episode acted)."""
+        steps = session.env.steps
+        if self.config.verdicts_file and steps > 0:
+            seed = session.seed + session.episode
+            append_verdict(self.config.verdicts_file, verdict_of(session.info, session.episode, seed, steps))
 
     def get_observation(self) -> dict:
         if not self._connected:
             raise ConnectionError(f"{self} is not connected: call connect() first")
         session = get_session(self.key)
         if session.episode_over:
+            self._log_verdict(session)
             session.next_episode()
+        if session.observation is None:  # moved without a delta action (joint commands): look again
+            session.observation = session.env.observe()
         obs, world = session.observation, session.env.world
         out = dict(zip(STATE_NAMES, map(float, obs["agent_pos"]), strict=True))
         K = world.intrinsics()
         for cam in self.config.camera_names:
             T = world.camera_in_base(cam)
             values = [K.fx, K.fy, K.cx, K.cy, *T.position, *T.quat]
-            out |= {f"{cam}.{n}": float(v) for n, v in zip(CALIBRATION_NAMES, values, strict=True)}
+            out |= dict(zip(calibration_feature_names(cam), map(float, values), strict=True))
+        for cam in self.config.camera_names:
             out[cam] = obs["pixels"][cam]
             if self.config.depth:
                 out[f"{cam}_depth"] = np.clip(obs["depth"][cam] * 1000.0, 0, 65535).astype(np.uint16)
         return out
 
     def send_action(self, action: dict) -> dict:
+        """A delta pose steps the world one control period; joint positions drive the arm there
+        (`MAX_JOINT_STEP` per action); arriving home ends the episode."""
         if not self._connected:
             raise ConnectionError(f"{self} is not connected: call connect() first")
-        missing = [n for n in ACTION_NAMES if n not in action]
-        if missing:
-            raise ValueError(f"action lacks {missing}; {self.name} takes {list(ACTION_NAMES)}")
         session = get_session(self.key)
-        a = np.array([float(action[n]) for n in ACTION_NAMES], dtype=np.float32)
+        delta, joints = split_action(action, self.name)
+        if joints is not None:
+            return self._drive_joints(session, joints)
+        a = np.asarray(delta, dtype=np.float32)
         session.observation, _, terminated, _, session.info = session.env.step(a)
         session.terminated = terminated
         return dict(zip(ACTION_NAMES, map(float, a), strict=True))
+
+    def _drive_joints(self, session, target: np.ndarray) -> dict:
+        env = session.env
+        if self.config.embodiment != "robot":
+            raise ValueError(f"{self.name} has no joints to drive: send the delta pose {list(ACTION_NAMES)}")
+        world = env.world
+        q = joint_command(world.joint_target, target, MAX_JOINT_STEP)
+        world.set_joint_target(q)
+        world.step(max(1, int(round(JOINT_COMMAND_DT / world.model.opt.timestep))))
+        session.observation = None
+        if np.max(np.abs(target - world.home_q)) < HOME_TOLERANCE:
+            session.episode_over = True
+        return dict(zip(JOINT_FEATURE_NAMES, map(float, q), strict=True))
 
 
 class FoldDemonstrator(UR5Sim):
