@@ -209,7 +209,7 @@ def main() -> None:
         init="video",
         init_std_position=0.003,
         init_std_orientation=0.003,
-        graph_weights=train_cli.GraphCostWeights(rotation=20.0),
+        graph_weights=graph_task.GraphCostWeights(rotation=20.0),
         iterations=args.iterations,
         rollouts_per_iteration=args.rollouts,
         output_dir=out / "train",

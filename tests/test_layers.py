@@ -34,7 +34,17 @@ ALLOWED = {
     "learn": {"pilqr", "stg", "sim", "baselines", "classify", "perception", "geometry", "utils"},
     "renders": {"sim", "perception", "classify", "descriptor", "geometry", "utils"},
     "recording": {"sim", "geometry", "utils"},
-    "evaluation": {"sim", "stg", "learn", "baselines", "recording", "geometry", "utils"},
+    "evaluation": {
+        "sim",
+        "stg",
+        "learn",
+        "baselines",
+        "recording",
+        "classify",
+        "perception",
+        "geometry",
+        "utils",
+    },
     "baselines": {"perception", "geometry", "utils"},
     "cli": {
         "sim",

@@ -65,6 +65,21 @@ def state_index_of(index: dict[str, int], name: str) -> int | None:
     return index.get(legacy_name(name))
 
 
+def agent_pos_of(state, names) -> object:
+    """The 13 proprioceptive entries (`AGENT_POS_NAMES`) of recorded ``observation.state`` rows [..., D]
+    named ``names`` (a robot's also hold its cameras' calibration); ValueError naming what lacks."""
+    index = {n: i for i, n in enumerate(names or [])}
+    columns = [state_index_of(index, n) for n in AGENT_POS_NAMES]
+    if names is None and state.shape[-1] == AGENT_POS_DIM:
+        return state
+    missing = [n for n, c in zip(AGENT_POS_NAMES, columns, strict=True) if c is None]
+    if missing:
+        raise ValueError(
+            f"observation.state lacks {missing} (its names: {names}): not a recording of a fold robot"
+        )
+    return state[..., columns]
+
+
 # Plate position (m) and quaternion (w >= 0), then the two free-edge corners of the folded panel
 # (2 x 3, m), all in the board frame.
 N_ANCHORS = 2

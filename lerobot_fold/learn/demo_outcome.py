@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_fold.geometry.layout import agent_pos_of
 from lerobot_fold.learn.oracle_task import require_same_world
 from lerobot_fold.sim.rollout import replay_demonstrator
 
@@ -57,7 +58,10 @@ def require_scripted_demonstration_folded(
         from lerobot_fold.utils.datasets import read_local_frames
 
         frames = read_local_frames(repo_id, root, episodes=[episode], arg="--demo.root")
-        recorded = frames.columns["observation.state"].astype(np.float64)
+        recorded = agent_pos_of(
+            frames.columns["observation.state"].astype(np.float64),
+            frames.meta.features["observation.state"].get("names"),
+        )
         # lerobot-record keeps a few frames after the plan ends (the tool held still until the episode
         # closes): the replay's frames are the recording's first ones
         require_same_world(agent, recorded[: len(agent)] if len(recorded) >= len(agent) else recorded, seed)

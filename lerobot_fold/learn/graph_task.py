@@ -22,7 +22,6 @@ from lerobot_fold.learn.robot_graph import rollout_transforms
 from lerobot_fold.learn.rollout_env import TrainingRollout, fold_rollout_record
 from lerobot_fold.pilqr.cost import StepCost
 from lerobot_fold.pilqr.trainer import TrainingTask
-from lerobot_fold.sim.env import FoldEnv
 from lerobot_fold.stg.sources import BOARD_IDS
 from lerobot_fold.stg.state import STATE_KEYS, state_names
 from lerobot_fold.utils.validation import require_choice
@@ -37,7 +36,7 @@ def imitation_task(
     camera = setup.camera
 
     def make_env():
-        return TrainingRollout(FoldEnv(setup.options))
+        return TrainingRollout(setup.env())
 
     def transforms():  # encoded: no depth in the rollouts (the trainer drops the RGB unless it records it)
         extra = observations() if observations else []
@@ -71,6 +70,7 @@ def imitation_task(
         record=record,
         state_names=state_names(),
         action_names=ACTION_NAMES,
+        bench=setup.make_env is not None,
     )
 
 

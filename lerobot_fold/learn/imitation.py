@@ -8,8 +8,10 @@ the initial controller (hold, or the video's plate motion, `video_actions`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 
 from lerobot_fold.geometry.action import ACTION_DIM, ACTION_FRAMES, delta_between
@@ -51,6 +53,11 @@ def robot_start(
     env = FoldEnv(
         task=task, garment=garment, seed=seed, cameras=(camera,), flat_keys=True, variation=variation
     )
+    return start_seen_in(env, task, seed, camera)
+
+
+def start_seen_in(env: gym.Env, task: str, seed: int, camera: str = "workspace") -> tuple[Pose, Pose]:
+    """`robot_start` in any env with `FoldEnv`'s flat observation (a robot's: `RobotFoldEnv`); closes it."""
     try:
         obs, _ = env.reset(seed=seed)
         rgb = obs["pixels"][camera]
@@ -85,6 +92,11 @@ class FoldImitation:
     init_std: np.ndarray
     lead_out: np.ndarray
     action_frame: str = "base"
+    make_env: Callable[[], gym.Env] | None = None  # a robot's env (`RobotFoldEnv`); None: `FoldEnv`
+
+    def env(self) -> gym.Env:
+        """The env the rollouts run in: the robot's, or the simulated workspace with ``options``."""
+        return self.make_env() if self.make_env is not None else FoldEnv(self.options)
 
     @property
     def horizon(self) -> int:
@@ -121,6 +133,7 @@ def fold_imitation(
     approach_anchors: bool = False,
     action_frame: str = "base",
     variation: str = "none",
+    make_env: Callable[[], gym.Env] | None = None,
 ) -> FoldImitation:
     """The `FoldImitation` of ``demo``: the frames before the demonstration's first sighting of the
     marker become the lead-in from the robot's start (`DemoGraph.with_lead_in`); with ``lead_out``
@@ -130,13 +143,18 @@ def fold_imitation(
     (default: that graph's length). ``quat_reference``: the plate quaternion's hemisphere in the state
     and the cost (default: `DemoGraph.quat_reference`); a policy of this task must encode with the
     same. ``action_frame``: where the controller's actions are (`ACTION_FRAMES`). ``variation``: the
-    training worlds' generalisation condition (`lerobot_fold.sim.variations`)."""
+    training worlds' generalisation condition (`lerobot_fold.sim.variations`). ``make_env``: a robot's
+    env (`lerobot_fold.learn.bench_env.RobotFoldEnv`): the start is what its camera sees, and the
+    rollouts run there."""
     require_choice("init", init, GRAPH_INITS)
     require_choice("action_frame", action_frame, ACTION_FRAMES)
     if action_frame == "board":
         require_board_frame(demo)
     reference = demo.quat_reference() if quat_reference is None else quat_reference
-    board_pose, start = robot_start(demo.task, garment, seed, camera, variation)
+    if make_env is None:
+        board_pose, start = robot_start(demo.task, garment, seed, camera, variation)
+    else:
+        board_pose, start = start_seen_in(make_env(), demo.task, seed, camera)
     if approach_anchors:
         demo = demo.with_approach_anchors()
     led = demo.with_lead_in(start)
@@ -166,6 +184,7 @@ def fold_imitation(
         np.asarray(init_std, np.float64),
         returning,
         action_frame,
+        make_env,
     )
 
 

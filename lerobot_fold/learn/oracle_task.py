@@ -26,7 +26,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE, GRAPH_STATE_DIM
+from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE, GRAPH_STATE_DIM, agent_pos_of
 from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.fold_task import ExpertReference, OracleCostWeights, oracle_cost_model
 from lerobot_fold.learn.graph_task import imitation_task
@@ -83,7 +83,14 @@ def recorded_demonstration_truth(
             "replayed world against it"
         )
     truth, agent = demonstration_truth(task, garment, seed)
-    require_same_world(agent, frames.columns["observation.state"].astype(np.float64), seed)
+    require_same_world(
+        agent,
+        agent_pos_of(
+            frames.columns["observation.state"].astype(np.float64),
+            frames.meta.features["observation.state"].get("names"),
+        ),
+        seed,
+    )
     return truth
 
 

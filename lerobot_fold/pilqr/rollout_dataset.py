@@ -206,13 +206,15 @@ class RolloutDatasetWriter:
             **streaming,
         )
 
-    def write(self, iteration: int, columns: dict[str, np.ndarray]) -> None:
-        """Append one iteration's rollouts: ``columns`` feature name -> [N, T, ...] (`rollout_columns`)."""
+    def write(self, iteration: int, columns: dict[str, np.ndarray], first_rollout: int = 0) -> None:
+        """Append one iteration's rollouts: ``columns`` feature name -> [N, T, ...] (`rollout_columns`),
+        its rollouts ``first_rollout``, ``first_rollout`` + 1, ... (a bench writes them one at a time)."""
         n, T = columns[ACTION_FEATURE].shape[:2]
+        index = first_rollout + np.arange(n, dtype=np.int64)
         columns = {
             **columns,
             ITERATION_FEATURE: np.full((n, T, 1), iteration, np.int64),
-            ROLLOUT_FEATURE: np.repeat(np.arange(n, dtype=np.int64)[:, None, None], T, axis=1),
+            ROLLOUT_FEATURE: np.repeat(index[:, None, None], T, axis=1),
             DONE_FEATURE: np.broadcast_to(np.arange(T) == T - 1, (n, T))[..., None].copy(),
         }
         import datasets

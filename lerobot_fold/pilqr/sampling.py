@@ -64,6 +64,8 @@ class TrainingTask:
             its ``outcomes`` are read from ``info`` too, and its ``videos`` are dropped from the
             rollouts when they are not recorded.
         state_names, action_names: the entries of x and u, for the dataset's feature names.
+        bench: ``make_env`` drives one robot (`lerobot_fold.learn.bench_env.RobotFoldEnv`): rollouts one
+            at a time, each kept as soon as it is done (`lerobot_fold.pilqr.bench_sampling`).
     """
 
     name: str
@@ -77,6 +79,7 @@ class TrainingTask:
     record: RolloutRecord | None = None
     state_names: tuple[str, ...] | None = None
     action_names: tuple[str, ...] | None = None
+    bench: bool = False
 
     def info_keys(self) -> list[str]:
         """The ``info`` entries the rollouts carry: success, and the record's outcomes."""

@@ -18,6 +18,7 @@ from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
+from lerobot_fold.pilqr.bench_sampling import BenchRollouts, require_bench_settings
 from lerobot_fold.pilqr.ray_backend import BACKENDS, RayRollouts
 from lerobot_fold.pilqr.resume import (
     check_resume_settings,
@@ -129,6 +130,7 @@ class PILQRTrainer:
         self.learner = PILQR(task.initial_policy(), config.pilqr, seed=config.seed)
         self.history: list[dict] = []
         self.rollouts_used = 0
+        self._after_checkpoint = None  # called with an iteration once its checkpoint is written
         if config.resume:
             check_resume_settings(self.output_dir / TRAINER_CONFIG, asdict(config))
             self._load_latest()
@@ -224,6 +226,8 @@ class PILQRTrainer:
                 if isinstance(value, (int, float, bool)):
                     lg.log_scalar(key, float(value), step=info["rollouts_used"])
         self.save_checkpoint()
+        if self._after_checkpoint is not None:
+            self._after_checkpoint(self.learner.iteration - 1)
 
     def train(self, progress: bool = True) -> TVLG:
         """Run the iterations left to ``config.iterations``; the controller. The output folder's lock
@@ -250,7 +254,11 @@ class PILQRTrainer:
             min(cfg.num_envs, cfg.rollouts_per_iteration),
             cfg.rollouts.enabled and cfg.rollouts.video,
         )
-        if cfg.backend == "ray":
+        if self.task.bench:
+            require_bench_settings(cfg)
+            sampler = BenchRollouts(self.task, videos, self.output_dir / "bench_rollouts", writer)
+            self._after_checkpoint = sampler.checkpointed
+        elif cfg.backend == "ray":
             rounds = int(np.ceil(cfg.rollouts_per_iteration / width))
             sampler = RayRollouts(self.task, width, videos, cfg.ray_workers or rounds, cfg.ray_address)
         else:
@@ -272,6 +280,8 @@ class PILQRTrainer:
         try:
             for it in bar:
                 t0 = time.perf_counter()
+                if self.task.bench:
+                    sampler.iteration = it
                 worlds = world_rounds(
                     self.iteration_seed(0),
                     cfg.world_pool,
@@ -312,7 +322,10 @@ class PILQRTrainer:
                 with threadpool_limits(limits=1, user_api="blas"):
                     cost_model = self.task.cost.model(batch.X, batch.U, batch.costs)
                     info = self.learner.update(batch.X, batch.U, batch.noise, batch.costs, cost_model)
-                written = pool.submit(_timed, writer.write, it, columns) if writer else None
+                # a bench's sampler wrote each rollout as it was done
+                written = (
+                    pool.submit(_timed, writer.write, it, columns) if writer and not self.task.bench else None
+                )
                 info.update(
                     skipped_rollouts=dropped,
                     rollouts_used=self.rollouts_used,

@@ -27,10 +27,13 @@ class SimSession:
     observation: dict | None = field(default=None, repr=False)
     info: dict = field(default_factory=dict, repr=False)
     terminated: bool = False
+    world_seed: int | None = None  # the current episode's world
 
-    def next_episode(self) -> None:
+    def next_episode(self, seed: int | None = None) -> None:
+        """Lay the next episode's world out: ``seed`` (default: the first episode's seed + its number)."""
         self.episode += 1
-        self.observation, self.info = self.env.reset(seed=self.seed + self.episode)
+        self.world_seed = self.seed + self.episode if seed is None else int(seed)
+        self.observation, self.info = self.env.reset(seed=self.world_seed)
         self.episode_over = False
         self.terminated = False
 
@@ -38,7 +41,7 @@ class SimSession:
 def open_session(key: str, env: FoldEnv, seed: int) -> SimSession:
     if key in _SESSIONS:
         raise RuntimeError(f"a simulated bench with id {key!r} is already connected in this process")
-    session = SimSession(env, seed)
+    session = SimSession(env, seed, world_seed=seed)
     session.observation, session.info = env.reset(seed=seed)
     _SESSIONS[key] = session
     return session

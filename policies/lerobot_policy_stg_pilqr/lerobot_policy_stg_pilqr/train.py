@@ -1,4 +1,5 @@
-"""`lerobot-fold-train`: learn one fold with PILQR in the simulated workspace; write a LeRobot policy folder.
+"""`lerobot-fold-train`: learn one fold with PILQR, in the simulated workspace or on a robot; write a
+LeRobot policy folder.
 
 The command lives in the policy plugin it writes, so the core library never imports a plugin.
 
@@ -19,6 +20,9 @@ Costs (`lerobot_fold.learn.graph_cost`, the paper's Eq. (1)):
 
 The demonstration is a LeRobot dataset (``--demo.root``; without it the scripted demonstrator records
 one into ``output_dir/demo``), STG-encoded once into ``output_dir/demo_stg`` unless it already is.
+With ``--robot.type=ur5_sim`` (or ``ur5``) the rollouts run on that robot through the LeRobot Robot
+API, one at a time, each kept as soon as it is done (`lerobot_fold.pilqr.bench_sampling`), the arm
+sent home and the garment laid out again between two (`lerobot_fold.learn.bench_env`).
 Resume an interrupted run with the same flags plus ``--resume=true`` (other values of the flags that
 change what is learned are refused; ``--iterations`` may grow). One run per ``--output_dir`` at a time:
 its ``run.lock`` names the run holding it. PILQR: Chebotar et al., arXiv 1703.03078 (the paper's
@@ -144,6 +148,7 @@ def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
             "quat_reference": list(quat_reference),
         }
         imitation = dict(
+            make_env=bench_env_factory(cfg),
             horizon=cfg.horizon,
             garment=cfg.garment,
             init=cfg.init,
@@ -168,6 +173,17 @@ def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
         else:
             task = make_graph_task(demo, cfg.cost, cfg.graph_weights, std, **imitation)
     return task, demo_info
+
+
+def bench_env_factory(cfg: FoldTrainConfig):
+    """``--robot``'s training env (`RobotFoldEnv`) factory, or None: the simulated workspace."""
+    if cfg.robot is None:
+        return None
+    from lerobot.robots import make_robot_from_config
+
+    from lerobot_fold.learn.bench_env import RobotFoldEnv
+
+    return lambda: RobotFoldEnv(lambda: make_robot_from_config(cfg.robot), reset_time_s=cfg.reset_time_s)
 
 
 def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
@@ -264,7 +280,10 @@ def _main(cfg: FoldTrainConfig) -> None:
 
 
 def main() -> None:
+    from lerobot.utils.import_utils import register_third_party_plugins
+
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    register_third_party_plugins()  # --robot.type=ur5_sim / ur5
     run_cli(_main)
 
 

@@ -4,6 +4,8 @@ controller, protocol and PILQR's trainer."""
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lerobot.robots import RobotConfig
+
 from lerobot_fold.geometry.action import ACTION_FRAMES
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.learn.fold_task import INITS, OracleCostWeights
@@ -63,7 +65,13 @@ class FoldTrainConfig:
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
         against the video; and the recorded one without --demo.root).
-    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger: the trainer's.
+    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger: the trainer's (num_envs:
+        default 2, or 1 on a robot).
+    robot: train on a robot through the LeRobot Robot API (``--robot.type=ur5_sim`` or ``ur5`` with its
+        flags): the rollouts are its, one at a time, the cost from its own camera (graph, stg, tcn);
+        None: the simulated workspace (`FoldEnv`).
+    reset_time_s: on a robot that cannot lay the garment out itself (the real ur5), the seconds the
+        operator gets between two rollouts; None: until Enter is pressed.
     resume: continue the run in output_dir with the settings recorded in its train_config.json; a
         resume may give other values only to iterations (to train longer), logger, parallel, backend,
         ray_address, ray_workers and rollouts.* (`RESUME_MAY_CHANGE`), another value of any other
@@ -96,7 +104,7 @@ class FoldTrainConfig:
     demo_seed: int = 0
     iterations: int = 10
     rollouts_per_iteration: int = 10
-    num_envs: int = 2
+    num_envs: int | None = None
     parallel: bool = True
     seed: int = 0
     logger: str = "csv"
@@ -112,8 +120,13 @@ class FoldTrainConfig:
     tcn_weights: TcnCostWeights = field(default_factory=TcnCostWeights)
     tcn_model: Path | None = None
     pilqr: PILQRConfig = field(default_factory=lambda: PILQRConfig(damping=10.0, pi2_kl_step=1.0))
+    robot: RobotConfig | None = None
+    reset_time_s: float | None = None
 
     def __post_init__(self):
+        if self.num_envs is None:
+            self.num_envs = 1 if self.robot is not None else 2
+        self._check_robot()
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
@@ -155,6 +168,34 @@ class FoldTrainConfig:
             )
         if self.init_std_position <= 0 or self.init_std_orientation <= 0:
             raise ValueError("--init_std_position and --init_std_orientation must be > 0")
+
+    def _check_robot(self) -> None:
+        """A robot learns from its own camera on the video protocol, one rollout at a time."""
+        if self.robot is None:
+            if self.reset_time_s is not None:
+                raise ValueError("--reset_time_s belongs to training on a robot (--robot.type=...)")
+            return
+        if self.cost in ("oracle", "oracle_video"):
+            raise ValueError(
+                f"--cost={self.cost} reads simulator state, which a robot does not have: train on a "
+                "robot with --cost=graph, stg or tcn"
+            )
+        if self.variation != "none":
+            raise ValueError("--variation sets the simulated worlds: a robot's world is its own")
+        if self.num_envs != 1 or self.backend != "local" or self.world_pool:
+            raise ValueError(
+                f"a robot samples one rollout at a time: --num_envs=1, --backend=local, --world_pool=0 "
+                f"(got {self.num_envs}, {self.backend}, {self.world_pool})"
+            )
+        for name in ("task", "garment"):
+            given = getattr(self.robot, name, None)
+            if given is not None and given != getattr(self, name):
+                raise ValueError(
+                    f"--robot.{name}={given} but --{name}={getattr(self, name)}: the simulated bench "
+                    f"must be set up for the fold it learns (--robot.{name}={getattr(self, name)})"
+                )
+        if self.reset_time_s is not None and self.reset_time_s < 0:
+            raise ValueError(f"--reset_time_s={self.reset_time_s} must be >= 0")
 
     def _check_protocol(self) -> None:
         """The counts of the training protocol and the output folder."""

@@ -24,6 +24,8 @@ class UR5Config(RobotConfig):
     servo_lookahead_s, servo_gain: servoL smoothing and proportional gain.
     max_joint_step: radians per joint-position command (LeRobot's return to the initial position).
     dry_run: log what would be sent, never move the arm.
+    dry_run_log: also append each command a dry run would send to this JSON-lines file (its name,
+        target, speed, acceleration, time), to check a new policy's motion before it moves the arm.
     rtde_factory: ``module:function`` returning ``(control, receive)`` RTDE interfaces for ``robot_ip``
         (tests inject a fake; by default ur_rtde's RTDEControlInterface / RTDEReceiveInterface).
     """
@@ -43,6 +45,7 @@ class UR5Config(RobotConfig):
     servo_gain: float = 300.0
     max_joint_step: float = 0.05
     dry_run: bool = False
+    dry_run_log: str | None = None
     rtde_factory: str | None = None
 
     def __post_init__(self):

@@ -5,12 +5,14 @@ controller that records every command it gets and reaches each target at once: s
 there, servoJ the joints (and the TCP to their forward kinematics). The arm starts at the twin's
 home joints (`twin_home_joints`), so frames replayed from a `ur5_sim` recording (the `fold_replay`
 camera) match its pose. Faults for tests of the stop logic: the link drops after N commands, or a
-protective stop comes after N observations (``FAKE_RTDE_PROTECTIVE_STOP_AFTER`` in the environment
-sets it for a command-line run).
+protective stop comes (``protective_stop``; for a command-line run, once the file that
+``FAKE_RTDE_PROTECTIVE_STOP_FILE`` in the environment names exists). ``FAKE_RTDE_LOG`` names a
+JSON-lines file that gets every command and call, for a test to read what a command-line run did.
 """
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -20,7 +22,8 @@ from lerobot_fold.geometry.kinematics import UR5Kinematics
 from lerobot_fold.geometry.tool import ToolGeometry
 from lerobot_fold.geometry.transforms import Pose
 
-PROTECTIVE_STOP_ENV = "FAKE_RTDE_PROTECTIVE_STOP_AFTER"
+PROTECTIVE_STOP_ENV = "FAKE_RTDE_PROTECTIVE_STOP_FILE"
+LOG_ENV = "FAKE_RTDE_LOG"
 # The twin's home: the plate 50 cm above the board's nominal place (`lerobot_fold.sim.world_config`).
 _ROBOT_BASE_IN_WORLD = Pose([0.0, -0.40, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
 _HOME_IN_WORLD_Z = 0.50
@@ -53,7 +56,8 @@ class FakeArm:
         q=None,
         tcp=None,
         drop_after: int | None = None,
-        protective_stop_after: int | None = None,
+        protective_stop_file: str | None = None,
+        log: str | None = None,
     ):
         self.kinematics = _kinematics()
         self.q = list(twin_home_joints() if q is None else q)
@@ -63,13 +67,25 @@ class FakeArm:
         self.connected = True
         self.protective_stop = False
         self.drop_after = drop_after
-        self.protective_stop_after = protective_stop_after
-        self.reads = 0
+        self.protective_stop_file = protective_stop_file
+        self.log = log
+
+    def record(self, **entry) -> None:
+        if self.log:
+            with open(self.log, "a") as f:
+                f.write(json.dumps(entry) + "\n")
+
+    def call(self, name: str) -> None:
+        self.calls.append(name)
+        self.record(call=name)
 
     def command(self, entry: tuple) -> None:
         if not self.connected:
             raise RuntimeError("RTDE control script is not running")
         self.sent.append(entry)
+        self.record(
+            command=entry[0], target=list(map(float, entry[1])), speed=entry[2], acceleration=entry[3]
+        )
         if self.drop_after is not None and len(self.sent) >= self.drop_after:
             self.connected = False
 
@@ -82,7 +98,7 @@ class FakeControl:
         return self.arm.connected
 
     def setTcp(self, pose):
-        self.arm.calls.append("setTcp")
+        self.arm.call("setTcp")
         return True
 
     def servoL(self, pose, speed, acceleration, dt, lookahead, gain):
@@ -97,13 +113,13 @@ class FakeControl:
         return True
 
     def servoStop(self, *a):
-        self.arm.calls.append("servoStop")
+        self.arm.call("servoStop")
 
     def stopScript(self):
-        self.arm.calls.append("stopScript")
+        self.arm.call("stopScript")
 
     def disconnect(self):
-        self.arm.calls.append("disconnect")
+        self.arm.call("disconnect")
 
 
 class FakeReceive:
@@ -114,10 +130,10 @@ class FakeReceive:
         return self.arm.connected
 
     def isProtectiveStopped(self):
-        self.arm.reads += 1
-        after = self.arm.protective_stop_after
-        if after is not None and self.arm.reads > after:
+        trigger = self.arm.protective_stop_file
+        if trigger and not self.arm.protective_stop and os.path.exists(trigger):
             self.arm.protective_stop = True
+            self.arm.record(call="protective_stop")
         return self.arm.protective_stop
 
     def getActualQ(self):
@@ -135,10 +151,8 @@ ARM: FakeArm | None = None
 
 def factory(robot_ip: str):
     """`--robot.rtde_factory=lerobot_robot_ur5.fake_rtde:factory`: interfaces to the module-level ``ARM``
-    (a new one at home if none was set; ``FAKE_RTDE_PROTECTIVE_STOP_AFTER`` observations before a
-    protective stop, if set)."""
+    (a new one at home if none was set, its faults and log from the environment)."""
     global ARM
     if ARM is None:
-        after = os.environ.get(PROTECTIVE_STOP_ENV)
-        ARM = FakeArm(protective_stop_after=int(after) if after else None)
+        ARM = FakeArm(protective_stop_file=os.environ.get(PROTECTIVE_STOP_ENV), log=os.environ.get(LOG_ENV))
     return FakeControl(ARM), FakeReceive(ARM)

@@ -16,8 +16,10 @@ or read from the camera) and T_base_cam (`lerobot-fold-hand-eye`), as ``<cam>.fx
 from __future__ import annotations
 
 import importlib
+import json
 import logging
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 from lerobot.cameras import make_cameras_from_configs
@@ -106,6 +108,11 @@ class UR5(Robot):
         self.hand_eye = {cam: load_hand_eye(path, cam) for cam, path in config.hand_eye_files.items()}
         self.intrinsics: dict[str, tuple[float, ...]] = {}
 
+    @property
+    def max_joint_step(self) -> float:
+        """Radians per joint-position command (a bench's return home paces itself by it)."""
+        return self.config.max_joint_step
+
     # ------------------------------------------------------------------ features
     @cached_property
     def observation_features(self) -> dict:
@@ -162,6 +169,13 @@ class UR5(Robot):
         self.control.setTcp(pose_to_rotvec(plate_in_flange))
         self.commanded = rotvec_to_pose(self.receive.getActualTCPPose())
         self.commanded_q = np.asarray(self.receive.getActualQ(), dtype=float)
+        p = self.commanded.position
+        if np.any(p < self.limits.workspace_low) or np.any(p > self.limits.workspace_high):
+            raise ValueError(
+                f"the plate is at {np.round(p, 3).tolist()} (base frame), outside --robot.workspace_low="
+                f"{list(self.limits.workspace_low)} .. workspace_high={list(self.limits.workspace_high)}: "
+                "jog the arm into the box with the pendant, or measure the box of your bench"
+            )
 
     def disconnect(self) -> None:
         if self.control is not None:
@@ -255,10 +269,16 @@ class UR5(Robot):
     def _send(self, command: str, target: list[float], speed: float, acceleration: float) -> None:
         """One servoL / servoJ over 1/frequency s (only logged in a dry run); stops the arm and raises
         if the link fails or the controller refuses."""
-        if self.config.dry_run:
-            logger.info("dry run: %s(%s)", command, np.round(target, 4).tolist())
-            return
         c = self.config
+        if c.dry_run:
+            logger.info("dry run: %s(%s)", command, np.round(target, 4).tolist())
+            if c.dry_run_log:
+                entry = {"command": command, "target": list(map(float, target)), "speed": speed}
+                entry |= {"acceleration": acceleration, "time": 1.0 / c.frequency}
+                Path(c.dry_run_log).parent.mkdir(parents=True, exist_ok=True)
+                with open(c.dry_run_log, "a") as f:
+                    f.write(json.dumps(entry) + "\n")
+            return
         try:
             ok = getattr(self.control, command)(
                 target, speed, acceleration, 1.0 / c.frequency, c.servo_lookahead_s, c.servo_gain

@@ -42,6 +42,7 @@ MAX_JOINT_STEP = 0.02
 # A command whose target is this close to the home joints (rad) ends the episode: the next observation
 # finds the arm home and the garment laid out again.
 HOME_TOLERANCE = 1e-3
+MM_PER_M = 1000.0
 
 
 class UR5Sim(SimulatedDeviceMixin, Robot):
@@ -54,6 +55,7 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         self.key = config.id or DEFAULT_ID
         self.cameras = {}  # simulated cameras render inside the world, not through LeRobot cameras
         self._connected = False
+        self._logged: int | None = None  # the last episode whose verdict was logged
 
     @property
     def observation_features(self) -> dict:
@@ -88,18 +90,33 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         self._connected = True
 
     def disconnect(self) -> None:
-        session = get_session(self.key) if self._connected else None
-        if session is not None and not session.episode_over:
-            self._log_verdict(session)  # the last episode, still open
+        if self._connected:
+            self._log_verdict(get_session(self.key))  # the last episode
         close_session(self.key)
         self._connected = False
 
     def _log_verdict(self, session) -> None:
         """Append the finished episode's verdict to ``verdicts_file`` (if set and the episode acted)."""
         steps = session.env.steps
-        if self.config.verdicts_file and steps > 0:
-            seed = session.seed + session.episode
-            append_verdict(self.config.verdicts_file, verdict_of(session.info, session.episode, seed, steps))
+        if self.config.verdicts_file and steps > 0 and self._logged != session.episode:
+            self._logged = session.episode
+            verdict = verdict_of(session.info, session.episode, session.world_seed, steps)
+            append_verdict(self.config.verdicts_file, verdict)
+
+    # ------------------------------------------------------------------ the bench's own steps
+    max_joint_step = MAX_JOINT_STEP
+
+    def lay_out_garment(self, seed: int | None = None) -> None:
+        """Between two runs: the world laid out again (the arm home, the garment flat), from ``seed``
+        (default: the next episode's), as `lerobot-fold-train --robot.type=ur5_sim` asks for each rollout."""
+        session = get_session(self.key)
+        self._log_verdict(session)
+        session.next_episode(seed)
+
+    def episode_verdict(self) -> dict:
+        """The simulator's verdict on the episode so far (a `FoldEnv` step's info): a metric for logs and
+        the rollouts dataset, never an input of the learner."""
+        return dict(get_session(self.key).info)
 
     def get_observation(self) -> dict:
         if not self._connected:
@@ -120,7 +137,10 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         for cam in self.config.camera_names:
             out[cam] = obs["pixels"][cam]
             if self.config.depth:
-                out[f"{cam}_depth"] = np.clip(obs["depth"][cam] * 1000.0, 0, 65535).astype(np.uint16)
+                # whole millimetres, floored (a depth sensor's): the shipped recipes were measured so, and
+                # rounding instead moves the main job's encoded board by up to 3.3 cm
+                # (docs/experiments/depth_quantization.md)
+                out[f"{cam}_depth"] = np.clip(obs["depth"][cam] * MM_PER_M, 0, 65535).astype(np.uint16)
         return out
 
     def send_action(self, action: dict) -> dict:
