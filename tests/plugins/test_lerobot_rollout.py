@@ -114,6 +114,19 @@ def test_lerobot_rollout_episodic_on_ur5_sim_records_what_a_policy_and_lerobot_d
     assert [c["name"] for c in checks if c["severity"] == "FAIL"] == [], report.stdout[-2000:]
 
 
+def test_lerobot_rollout_base_on_ur5_sim_runs_and_returns_the_arm_home(tmp_path):
+    verdicts = tmp_path / "verdicts.jsonl"
+    args = ["--strategy.type=base", "--robot.type=ur5_sim", "--robot.seed=1000", "--duration=3"]
+    proc = _rollout([*args, f"--robot.verdicts_file={verdicts}"], tmp_path / "log")
+    text = (tmp_path / "log").read_text()
+    assert proc.returncode == 0, text[-3000:]
+    assert "Returning robot to initial position" in text and "Rollout finished" in text
+    from lerobot_fold.evaluation.sim_verdicts import read_verdicts
+
+    (verdict,) = read_verdicts(verdicts)  # the one run, ended when the arm was sent home
+    assert verdict.seed == 1000 and verdict.steps > 3
+
+
 def test_lerobot_fold_score_reads_the_recording_beside_the_simulators_verdicts(recording, tmp_path):
     root, verdicts = recording
     out = subprocess.run(
