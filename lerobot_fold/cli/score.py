@@ -7,9 +7,10 @@
         --verdicts_file=outputs/rollout/left_fold/verdicts.jsonl
 
 Each episode's last frame is judged by the clothing-state classifier in the board's frame
-(`lerobot_fold.evaluation.bench_score`): what a real bench's recording can be scored by. With
-``--verdicts_file`` (`ur5_sim`'s log) the simulator's verdict of Table I (the four sub-processes in
-order and the classifier) is set beside it, episode by episode. Prints one line per episode and a
+(`lerobot_fold.evaluation.bench_score`: a real bench's recording has nothing more; it does not yet
+agree with the simulator, see there). With ``--verdicts_file`` (`ur5_sim`'s log) the simulator's
+verdict of Table I (the four sub-processes in order and the classifier) is set beside it, episode by
+episode: the score of a simulated run. Prints one line per episode and a
 JSON summary; ``--output`` also writes the summary there.
 """
 

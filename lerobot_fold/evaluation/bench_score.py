@@ -7,6 +7,11 @@ last frame (`garment_mask`), warped into the board's frame and judged by the shi
 classifier (the paper's Sec. III-A-3). The sub-processes before it (approaching, lifting, rotating,
 pushing) are the bench operator's to note; `ur5_sim` logs the simulator's own verdict beside a
 recording (`lerobot_fold.evaluation.sim_verdicts`), which `lerobot-fold-score` sets alongside.
+
+Not yet a score to report by: on the shipped left-fold policy's 8 `ur5_sim` episodes (seeds
+1000-1007, all eight folds the simulator's success) it accepted none (docs/experiments/bench_runs.md);
+the simulator's judge photographs the garment with the panels drawn flat and asks on every step,
+this one reads the recorded last frame as it is.
 """
 
 from __future__ import annotations

@@ -176,19 +176,19 @@ def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_p
     protocol, the board put down anew per seed, open-loop replay folds 3/8 left, 0/8 right and 6/8 mid on
     seeds 1000-1007: benchmarks/protocol_baselines.py, docs/benchmarks.md.)"""
     root = recorded_executions
-    # A fresh process loads it: 7-D actions, decodable RGB, depth, the episode count; the state is the
-    # env's 13 proprioceptive entries, the calibration its own features.
+    # A fresh process loads it: 7-D actions, decodable RGB, depth, the episode count; the state is what
+    # the env sends, the 13 proprioceptive entries then the camera's calibration (fx first, T_base_cam).
     out = _run(
         "from lerobot.datasets import LeRobotDataset\n"
-        "from lerobot_fold.geometry.layout import AGENT_POS_NAMES\n"
+        "from lerobot_fold.geometry.layout import robot_state_names\n"
         f"ds = LeRobotDataset('local/fold_exec', root={str(root)!r}, video_backend='pyav')\n"
         "f = ds[5]\n"
         "print(ds.num_episodes, tuple(f['action'].shape), tuple(f['observation.images.workspace'].shape),"
         " tuple(f['observation.images.workspace_depth'].shape),"
-        " ds.features['observation.state']['names'] == list(AGENT_POS_NAMES),"
+        " ds.features['observation.state']['names'] == list(robot_state_names(['workspace'])),"
         " tuple(f['observation.state'].shape),"
-        " round(float(f['observation.intrinsics.workspace'][0]), 1),"
-        " tuple(f['observation.extrinsics.workspace'].shape),"
+        " round(float(f['observation.state'][13]), 1),"
+        " tuple(f['observation.state'][17:24].shape),"
         " float(f['observation.images.workspace'].std()) > 0.05)\n"
     )
     assert out.split() == [
@@ -201,7 +201,7 @@ def test_lerobot_record_then_replay_then_lerobot_eval(recorded_executions, tmp_p
         "240,",
         "320)",
         "True",
-        "(13,)",
+        "(24,)",
         "230.5",
         "(7,)",
         "True",
@@ -267,7 +267,7 @@ def _lerobot_train(config: str, root: Path, out: Path, steps: int) -> None:
 def test_lerobot_train_act_and_diffusion_on_a_recording_with_depth_then_eval(recorded_executions, tmp_path):
     """LeRobot's own policies train on what lerobot-record wrote (depth on: the shipped configs leave the
     one-channel depth stream out of the inputs), and the ACT so trained runs in the fold env (the
-    recording's 13-entry state is what the env sends)."""
+    recording's 24-entry state, proprioception then calibration, is what the env sends)."""
     _lerobot_train("act_left_fold.json", recorded_executions, tmp_path / "act", 2)
     _lerobot_train("diffusion_left_fold.json", recorded_executions, tmp_path / "diffusion", 1)
     for name in ("act", "diffusion"):
@@ -275,7 +275,7 @@ def test_lerobot_train_act_and_diffusion_on_a_recording_with_depth_then_eval(rec
             (tmp_path / name / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text()
         )
         assert sorted(config["input_features"]) == ["observation.images.workspace", "observation.state"]
-        assert config["input_features"]["observation.state"]["shape"] == [13]
+        assert config["input_features"]["observation.state"]["shape"] == [24]
     eval_dir = tmp_path / "eval"
     res = subprocess.run(
         [

@@ -23,6 +23,7 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
+from lerobot_fold.geometry.layout import AGENT_POS_DIM
 from lerobot_fold.stg.dataset_transform import fold_named
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
@@ -45,7 +46,10 @@ class PilqrStateProcessorStep(ObservationProcessorStep):
                 "the fold env with --env.graph_state=oracle so it sends environment_state"
             )
         observation = dict(observation)
-        observation[PILQR_STATE] = assemble_state(observation[OBS_STATE], observation[OBS_ENV_STATE])
+        # the proprioception (the env's and the robots' state go on with the camera's calibration)
+        observation[PILQR_STATE] = assemble_state(
+            observation[OBS_STATE][..., :AGENT_POS_DIM], observation[OBS_ENV_STATE]
+        )
         return observation
 
     def transform_features(self, features: dict) -> dict:
