@@ -18,6 +18,9 @@ from lerobot_fold.geometry.transforms import Pose
 # Rendered image sizes (pixels) the simulated cameras accept, and the robot and env configs check.
 IMAGE_WIDTH_RANGE = (16, 1920)
 IMAGE_HEIGHT_RANGE = (16, 1080)
+# Millimetres per metre: a robot's depth reaches LeRobot as uint16 millimetres (its depth convention;
+# LeRobot's own MM_PER_METRE sits in lerobot.datasets, which the floor does not import).
+MM_PER_M = 1000.0
 
 L515_NATIVE_SIZE = (640, 480)  # (width, height) pixels
 L515_FOVY_DEG = 55.0

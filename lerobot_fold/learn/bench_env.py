@@ -25,6 +25,7 @@ import numpy as np
 from gymnasium import spaces
 
 from lerobot_fold.geometry.action import ACTION_NAMES, ActionLimits
+from lerobot_fold.geometry.camera import MM_PER_M
 from lerobot_fold.geometry.layout import (
     AGENT_POS_DIM,
     AGENT_POS_NAMES,
@@ -34,7 +35,6 @@ from lerobot_fold.geometry.layout import (
 from lerobot_fold.geometry.tasks import PHASES
 
 log = logging.getLogger(__name__)
-MM_PER_M = 1000.0
 # How close to home is home (rad).
 HOME_TOLERANCE = 1e-3
 

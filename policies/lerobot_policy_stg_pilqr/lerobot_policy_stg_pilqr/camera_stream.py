@@ -17,10 +17,9 @@ from dataclasses import dataclass
 import torch
 from lerobot.utils.constants import OBS_STATE
 
+from lerobot_fold.geometry.camera import MM_PER_M
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, CALIBRATION_DIM, INTRINSICS_NAMES
 from lerobot_policy_stg_pilqr.keys import camera_keys
-
-MM_PER_M = 1000.0
 
 
 @dataclass

@@ -21,6 +21,7 @@ from lerobot_fold.geometry.board import BoardGeometry
 from lerobot_fold.geometry.kinematics import UR5Kinematics
 from lerobot_fold.geometry.tool import ToolGeometry
 from lerobot_fold.geometry.transforms import Pose
+from lerobot_robot_ur5.ur5 import pose_to_rotvec
 
 PROTECTIVE_STOP_ENV = "FAKE_RTDE_PROTECTIVE_STOP_FILE"
 LOG_ENV = "FAKE_RTDE_LOG"
@@ -41,13 +42,6 @@ def twin_home_joints() -> np.ndarray:
     return res.q
 
 
-def _rotvec(pose: Pose) -> list[float]:
-    import cv2
-
-    rvec, _ = cv2.Rodrigues(pose.rotation)
-    return [*map(float, pose.position), *map(float, rvec.ravel())]
-
-
 class FakeArm:
     """The simulated controller's state: joints, TCP (plate) pose, what was sent, the faults."""
 
@@ -61,7 +55,7 @@ class FakeArm:
     ):
         self.kinematics = _kinematics()
         self.q = list(twin_home_joints() if q is None else q)
-        self.tcp = list(tcp) if tcp is not None else _rotvec(self.kinematics.fk(np.array(self.q)))
+        self.tcp = list(tcp) if tcp is not None else pose_to_rotvec(self.kinematics.fk(np.array(self.q)))
         self.sent: list[tuple] = []
         self.calls: list[str] = []
         self.connected = True
@@ -109,7 +103,7 @@ class FakeControl:
     def servoJ(self, q, speed, acceleration, dt, lookahead, gain):
         self.arm.command(("servoJ", list(q), speed, acceleration, dt, lookahead, gain))
         self.arm.q = list(q)
-        self.arm.tcp = _rotvec(self.arm.kinematics.fk(np.asarray(q, dtype=float)))
+        self.arm.tcp = pose_to_rotvec(self.arm.kinematics.fk(np.asarray(q, dtype=float)))
         return True
 
     def servoStop(self, *a):

@@ -20,6 +20,7 @@ from lerobot.robots import Robot
 
 from lerobot_fold.evaluation.sim_verdicts import append_verdict, verdict_of
 from lerobot_fold.geometry.action import ACTION_NAMES
+from lerobot_fold.geometry.camera import MM_PER_M
 from lerobot_fold.geometry.layout import JOINT_FEATURE_NAMES, calibration_feature_names
 from lerobot_fold.sim import record_hook
 from lerobot_fold.sim.env import FoldEnv
@@ -42,7 +43,6 @@ MAX_JOINT_STEP = 0.02
 # A command whose target is this close to the home joints (rad) ends the episode: the next observation
 # finds the arm home and the garment laid out again.
 HOME_TOLERANCE = 1e-3
-MM_PER_M = 1000.0
 
 
 class UR5Sim(SimulatedDeviceMixin, Robot):
