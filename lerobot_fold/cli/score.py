@@ -66,7 +66,13 @@ def score(cfg: ScoreConfig) -> dict:
         row = asdict(s)
         if verdicts is not None:
             v = verdicts[k]
-            row |= {"seed": v.seed, "sub_processes": v.sub_processes, "simulator_success": v.success}
+            row |= {
+                "seed": v.seed,
+                "sub_processes": v.sub_processes,
+                "simulator_success": v.success,
+                "success_step": v.success_step,
+                "held": v.held,
+            }
         episodes.append(row)
     summary = {
         "episodes": len(scores),
@@ -75,7 +81,10 @@ def score(cfg: ScoreConfig) -> dict:
     }
     if verdicts is not None:
         summary["simulator_success"] = sum(v.success for v in verdicts)
-        summary["agreement"] = sum(s.accepted == v.success for s, v in zip(scores, verdicts, strict=True))
+        summary["simulator_held"] = sum(bool(v.held) for v in verdicts)
+        # the classifier sees the last frame: set it beside the simulator's verdict on that frame
+        last = [v.success if v.held is None else v.held for v in verdicts]
+        summary["agreement"] = sum(s.accepted == ok for s, ok in zip(scores, last, strict=True))
     return summary
 
 
@@ -84,7 +93,8 @@ def _main(cfg: ScoreConfig) -> None:
     summary = score(cfg)
     for row in summary["per_episode"]:
         sim = f", simulator {'success' if row['simulator_success'] else 'failure'} (seed {row['seed']}, "
-        sim = sim + f"{row['sub_processes']}/4 sub-processes)" if "seed" in row else ""
+        held = {True: ", held to the end", False: ", not held to the end", None: ""}[row.get("held")]
+        sim = sim + f"{row['sub_processes']}/4 sub-processes{held})" if "seed" in row else ""
         print(f"episode {row['episode']}: classifier {'accepts' if row['accepted'] else 'rejects'}{sim}")
     if cfg.output:
         write_json(cfg.output, summary)

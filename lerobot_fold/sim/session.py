@@ -28,6 +28,16 @@ class SimSession:
     info: dict = field(default_factory=dict, repr=False)
     terminated: bool = False
     world_seed: int | None = None  # the current episode's world
+    # The step's info where the episode's fold first succeeded, and that step (1-based): lerobot-eval's
+    # fold env ends an episode there, a robot's episode runs on until its time is up.
+    success_info: dict | None = field(default=None, repr=False)
+    success_step: int | None = None
+
+    def stepped(self, observation: dict, terminated: bool, info: dict) -> None:
+        """Keep one action's outcome (``FoldEnv.step``'s), and the first step the fold succeeded."""
+        self.observation, self.terminated, self.info = observation, terminated, info
+        if info.get("is_success") and self.success_info is None:
+            self.success_info, self.success_step = dict(info), self.env.steps
 
     def next_episode(self, seed: int | None = None) -> None:
         """Lay the next episode's world out: ``seed`` (default: the first episode's seed + its number)."""
@@ -36,6 +46,7 @@ class SimSession:
         self.observation, self.info = self.env.reset(seed=self.world_seed)
         self.episode_over = False
         self.terminated = False
+        self.success_info, self.success_step = None, None
 
 
 def open_session(key: str, env: FoldEnv, seed: int) -> SimSession:
