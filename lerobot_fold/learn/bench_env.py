@@ -6,12 +6,12 @@ built from what the robot sends: its joints and plate pose, its camera's RGB-D f
 calibration it sends with them (`lerobot_fold.geometry.layout.robot_state_names`). So the training
 transforms, costs and rollouts dataset run on a robot as on the simulated workspace.
 
-Between two rollouts (``reset``) the arm goes home at the robot's own joint speed (``max_joint_step``
-rad per command, the robot's rate), then the garment is laid out again: a robot that can do it itself
-(`ur5_sim`'s ``lay_out_garment(seed)``: the seeded world) does; otherwise the operator does, while the
-env waits ``reset_time_s`` or for Enter (as `lerobot-record`'s reset phase). A robot that fails (a
-protective stop, a lost link, a refused command) raises `BenchStopError`, which the trainer does not take
-for a crashed simulation: the run stops, with every rollout done so far kept.
+Between two rollouts (``reset``) the garment is laid out again: a robot that can do it itself does
+(`ur5_sim`'s ``lay_out_garment(seed)``: the seeded world, its arm home); otherwise the arm goes home at
+its own joint speed (``max_joint_step`` rad per command, the robot's rate) and the operator lays it
+out, while the env waits ``reset_time_s`` or for Enter (as `lerobot-record`'s reset phase). A robot
+that fails (a protective stop, a lost link, a refused command) raises `BenchStopError`, which the
+trainer does not take for a crashed simulation: the run stops, with every rollout done so far kept.
 """
 
 from __future__ import annotations
@@ -137,11 +137,10 @@ class RobotFoldEnv(gym.Env):
         world_seed = seed if seed is not None else int(self.np_random.integers(2**31 - 1))
         if not self.connected:
             self._connect()
-        elif self._steps:
-            self.go_home()
         if hasattr(self.robot, "lay_out_garment"):
             self._guard(self.robot.lay_out_garment, world_seed)
         elif self._steps:  # once per rollout, however often the trainer resets before it
+            self.go_home()
             wait_for_operator(self.reset_time_s)
         self._steps = 0
         return self._observation(), self._info()

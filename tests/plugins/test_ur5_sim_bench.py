@@ -2,6 +2,8 @@
 sent home, the simulator's verdict kept beside (not inside) the observation, and a robot's frame read
 by the stg_pilqr preprocessor as the env's."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -10,6 +12,7 @@ from lerobot_fold.evaluation.sim_verdicts import read_verdicts
 from lerobot_fold.geometry.action import ACTION_NAMES
 from lerobot_fold.geometry.layout import AGENT_POS_NAMES, JOINT_FEATURE_NAMES, calibration_feature_names
 from lerobot_fold.sim.env import FoldEnv
+from lerobot_fold.sim.session import get_session
 from lerobot_robot_ur5.config_ur5_sim import UR5SimConfig
 from lerobot_robot_ur5.ur5_sim import MAX_JOINT_STEP, UR5Sim
 
@@ -39,9 +42,12 @@ def test_sent_home_the_twin_lays_the_next_seeded_world_out_and_logs_the_verdict(
     moved = robot.get_observation()
     assert np.max(np.abs(_joints(moved) - home)) > 0.01
     # lerobot-rollout's return to the initial position: every `.pos` entry interpolated, joints included
-    for t in np.linspace(0.0, 1.0, 30)[1:]:
+    ts = np.linspace(0.0, 1.0, 30)[1:]
+    for t in ts:
         robot.send_action({k: moved[k] * (1 - t) + first[k] * t for k in first if k.endswith(".pos")})
-    assert not (tmp_path / "v.jsonl").exists()  # the episode ends at the next observation
+        # the episode ends with the command that reaches home, the next world laid out there and then
+        assert (tmp_path / "v.jsonl").exists() == (t == ts[-1])
+    assert get_session(robot.key).world_seed == 1001
     nxt = robot.get_observation()
     np.testing.assert_allclose(_joints(nxt), home, atol=1e-9)  # home, in a new world
     env = FoldEnv(cameras=("workspace",), image_width=W, image_height=H, flat_keys=True)
@@ -59,6 +65,7 @@ def test_sent_home_the_twin_lays_the_next_seeded_world_out_and_logs_the_verdict(
     (verdict,) = read_verdicts(tmp_path / "v.jsonl")
     assert (verdict.episode, verdict.seed, verdict.steps) == (0, 1000, 3)
     assert verdict.sub_processes == 0 and not verdict.success
+    assert verdict.success_step is None and verdict.held is False
     robot.disconnect()  # the open episode never acted: no verdict of it
     assert len(read_verdicts(tmp_path / "v.jsonl")) == 1
 
@@ -128,3 +135,24 @@ def test_the_stg_encoder_reads_a_robots_frame_as_the_envs():
         env.close()
         robot.disconnect()
     np.testing.assert_allclose(x_robot.numpy(), x_env.numpy(), atol=2e-3)
+
+
+def test_a_verdict_counts_a_fold_that_succeeded_at_some_step_and_says_whether_it_held(tmp_path):
+    from lerobot_fold.evaluation.sim_verdicts import append_verdict, verdict_of
+
+    phases = {"approaching": True, "lifting": True, "rotating": True}
+    folded = {"is_success": True, "sub_processes": 4, "phases": phases | {"pushing": True}}
+    crept = {"is_success": False, "sub_processes": 3, "phases": phases | {"pushing": False}}
+    v = verdict_of(crept, episode=1, seed=1001, steps=181, success_info=folded, success_step=74)
+    # lerobot-eval's fold env ends the episode at step 74: the same fold counts, and did not hold
+    assert (v.success, v.sub_processes, v.phases["pushing"]) == (True, 4, True)
+    assert (v.success_step, v.held) == (74, False)
+    never = verdict_of(crept, episode=2, seed=1002, steps=120)
+    assert (never.success, never.sub_processes, never.success_step, never.held) == (False, 3, None, False)
+    path = tmp_path / "v.jsonl"
+    append_verdict(path, v)
+    # a verdicts file written before success_step and held were logged still reads (unknown: None)
+    old = {"episode": 2, "seed": 1002, "steps": 90, "phases": {}, "sub_processes": 0, "success": False}
+    with path.open("a") as f:
+        f.write(json.dumps(old) + "\n")
+    assert [(r.success_step, r.held) for r in read_verdicts(path)] == [(74, False), (None, None)]

@@ -6,9 +6,11 @@ Same features as the real `ur5`, named as LeRobot's `lerobot-rollout` passes the
 uint16 millimetres). Actions: the 7-D delta pose, or joint positions (``<joint>.pos``: LeRobot's
 return to the initial position), driven at most `MAX_JOINT_STEP` per command.
 
-Episodes: the `fold_expert` teleoperator marks a fold as over, or the arm is sent back to its home
-joints (`lerobot-rollout`'s reset and teardown); the next observation then finds the arm home and the
-garment laid out again (seed + 1, world reset), as an operator does between two runs on the bench.
+Episodes: the arm sent back to its home joints (`lerobot-rollout`'s reset and teardown) ends one, and
+the garment is laid out again there and then (seed + 1, world reset), as an operator does in the reset
+phase between two runs on the bench: the next episode's time goes to the policy, not to laying out
+its world (a mid fold's start is two folds of the expert's). The `fold_expert` teleoperator marks
+its fold as over; the next observation then finds the next world.
 With ``verdicts_file`` each finished episode's verdict is appended there
 (`lerobot_fold.evaluation.sim_verdicts`): the score of a run, kept out of the observation.
 """
@@ -100,7 +102,14 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         steps = session.env.steps
         if self.config.verdicts_file and steps > 0 and self._logged != session.episode:
             self._logged = session.episode
-            verdict = verdict_of(session.info, session.episode, session.world_seed, steps)
+            verdict = verdict_of(
+                session.info,
+                session.episode,
+                session.world_seed,
+                steps,
+                session.success_info,
+                session.success_step,
+            )
             append_verdict(self.config.verdicts_file, verdict)
 
     # ------------------------------------------------------------------ the bench's own steps
@@ -145,7 +154,7 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
 
     def send_action(self, action: dict) -> dict:
         """A delta pose steps the world one control period; joint positions drive the arm there
-        (`MAX_JOINT_STEP` per action); arriving home ends the episode."""
+        (`MAX_JOINT_STEP` per action); sent home, the episode ends and the next world is laid out."""
         if not self._connected:
             raise ConnectionError(f"{self} is not connected: call connect() first")
         session = get_session(self.key)
@@ -153,8 +162,8 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         if joints is not None:
             return self._drive_joints(session, joints)
         a = np.asarray(delta, dtype=np.float32)
-        session.observation, _, terminated, _, session.info = session.env.step(a)
-        session.terminated = terminated
+        observation, _, terminated, _, info = session.env.step(a)
+        session.stepped(observation, terminated, info)
         return dict(zip(ACTION_NAMES, map(float, a), strict=True))
 
     def _drive_joints(self, session, target: np.ndarray) -> dict:
@@ -166,8 +175,10 @@ class UR5Sim(SimulatedDeviceMixin, Robot):
         world.set_joint_target(q)
         world.step(max(1, int(round(JOINT_COMMAND_DT / world.model.opt.timestep))))
         session.observation = None
-        if np.max(np.abs(target - world.home_q)) < HOME_TOLERANCE:
-            session.episode_over = True
+        # home after an episode that acted: once, however often the home command is repeated there
+        if env.steps > 0 and np.max(np.abs(target - world.home_q)) < HOME_TOLERANCE:
+            self._log_verdict(session)
+            session.next_episode()
         return dict(zip(JOINT_FEATURE_NAMES, map(float, q), strict=True))
 
 
