@@ -5,9 +5,10 @@ A robot's rollouts are dear (each one a garment laid out by hand on the real ben
 iteration under ``output_dir/bench_rollouts/iteration_XXXX/`` (what a resumed run reads back instead
 of sampling it again) and as an episode of the rollouts dataset. An interruption (Ctrl-C, a protective
 stop, a lost link) so loses at most the rollout under way; ``--resume`` takes the iteration up at its
-next rollout. The files of an iteration go once its checkpoint is written. The seeds are those of
-`lerobot_fold.pilqr.sampling` with one env per round, so a `ur5_sim` bench samples what the
-simulated workspace would.
+next rollout. The files of an iteration go once its checkpoint is written. Rollout j takes the world
+seed and exploration noise of env ``j % width`` in round ``j // width`` of the simulated workspace with
+``width`` envs per round (`lerobot_fold.pilqr.sampling`), so a `ur5_sim` bench samples, one after
+another, the rollouts the simulated workspace samples side by side with the same config.
 """
 
 from __future__ import annotations
@@ -19,14 +20,9 @@ from pathlib import Path
 
 import torch
 
+from lerobot_fold.pilqr.actor import round_noise
 from lerobot_fold.pilqr.rollout_dataset import RolloutDatasetWriter, RolloutRecord, Rollouts
-from lerobot_fold.pilqr.sampling import (
-    TrainingTask,
-    collect_rounds,
-    make_torchrl_env,
-    rollouts_from,
-    round_seed,
-)
+from lerobot_fold.pilqr.sampling import TrainingTask, batch_seeds, make_torchrl_env, rollouts_from, round_seed
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.files import atomic_write
 
@@ -35,10 +31,18 @@ log = logging.getLogger(__name__)
 
 class BenchRollouts:
     """An iteration's rollouts of ``task`` on its robot, kept in ``folder`` and written by ``writer``
-    (None: no rollouts dataset) as each is done; set ``iteration`` before each `collect`."""
+    (None: no rollouts dataset) as each is done; seeded as the simulated workspace's rounds of ``width``
+    envs; set ``iteration`` before each `collect`."""
 
-    def __init__(self, task: TrainingTask, videos: bool, folder: Path, writer: RolloutDatasetWriter | None):
-        self.task, self.folder, self.writer = task, Path(folder), writer
+    def __init__(
+        self,
+        task: TrainingTask,
+        videos: bool,
+        folder: Path,
+        writer: RolloutDatasetWriter | None,
+        width: int = 1,
+    ):
+        self.task, self.folder, self.writer, self.width = task, Path(folder), writer, width
         self.env = make_torchrl_env(task, 1, parallel=False, videos=videos)
         self.iteration = 0
 
@@ -57,13 +61,12 @@ class BenchRollouts:
     ) -> Rollouts:
         parts = []
         for r in range(n):
-            job = (round_seed(seed, r, 1), world_seeds[r] if world_seeds else None)
             kept = None if deterministic else self._file(self.iteration, r)
             if kept is not None and kept.exists():
                 td = torch.load(kept, weights_only=False)
                 log.info("iteration %d: rollout %d read back from %s", self.iteration, r, kept)
             else:
-                (td,) = collect_rounds(self.env, policy, self.task.horizon, [job], deterministic)
+                td = self._sample(policy, seed, r, deterministic, world_seeds)
                 if kept is not None:
                     buffer = io.BytesIO()
                     torch.save(td, buffer)
@@ -73,6 +76,24 @@ class BenchRollouts:
                 self.writer.write(self.iteration, one.columns, first_rollout=r)
             parts.append(td)
         return rollouts_from(parts, n, self.task.horizon, success_key, record)
+
+    def _sample(
+        self, policy: TVLG, seed: int, index: int, deterministic: bool, world_seeds: list[int] | None
+    ):
+        """Rollout ``index``: the world and noise of its env in its round of the simulated workspace."""
+        round_index, slot = divmod(index, self.width)
+        noise_seed = round_seed(seed, round_index, self.width)
+        world_seed = world_seeds[round_index] if world_seeds else noise_seed
+        reset_seed = batch_seeds(world_seed, self.width)[slot]
+        noise = None
+        if not deterministic:
+            noise = round_noise(noise_seed, self.width, self.task.horizon, policy.dU)[slot : slot + 1]
+        if self.env.is_closed:
+            self.env.start()
+        (per_env,) = self.env.sample_rollouts(
+            (policy.K, policy.k, policy.cov), [([reset_seed], noise)], self.task.horizon
+        )
+        return torch.stack([per_env[0]], 0)
 
     def checkpointed(self, iteration: int) -> None:
         """Iteration ``iteration``'s checkpoint is written: its kept rollouts are no longer needed."""
@@ -84,9 +105,9 @@ class BenchRollouts:
 
 def require_bench_settings(cfg) -> None:
     """ValueError if ``cfg`` asks a robot for what only the simulated workspace does."""
-    if cfg.backend != "local" or cfg.num_envs != 1 or cfg.world_pool:
+    if cfg.backend != "local" or cfg.world_pool:
         raise ValueError(
-            f"training on a robot samples one rollout at a time on it: --num_envs=1, --backend=local "
-            f"and --world_pool=0 (got num_envs={cfg.num_envs}, backend={cfg.backend}, "
+            f"training on a robot samples its rollouts one at a time on this machine, each in the world "
+            f"laid out for it: --backend=local and --world_pool=0 (got backend={cfg.backend}, "
             f"world_pool={cfg.world_pool})"
         )

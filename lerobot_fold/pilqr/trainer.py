@@ -256,7 +256,7 @@ class PILQRTrainer:
         )
         if self.task.bench:
             require_bench_settings(cfg)
-            sampler = BenchRollouts(self.task, videos, self.output_dir / "bench_rollouts", writer)
+            sampler = BenchRollouts(self.task, videos, self.output_dir / "bench_rollouts", writer, width)
             self._after_checkpoint = sampler.checkpointed
         elif cfg.backend == "ray":
             rounds = int(np.ceil(cfg.rollouts_per_iteration / width))

@@ -36,11 +36,11 @@ def _task(demo, bench: bool):
     )
 
 
-def _config(out, iterations: int, resume: bool = False) -> TrainerConfig:
+def _config(out, iterations: int, resume: bool = False, num_envs: int = 1) -> TrainerConfig:
     return TrainerConfig(
         iterations=iterations,
         rollouts_per_iteration=ROLLOUTS,
-        num_envs=1,
+        num_envs=num_envs,
         seed=1,
         output_dir=out,
         logger="none",
@@ -64,11 +64,12 @@ def demo(synthetic_graph):
 
 
 def test_training_on_ur5_sim_samples_the_simulated_workspaces_rollouts(demo, tmp_path):
-    """The same config and seeds through the robot and through `FoldEnv`: the same rollouts up to the
-    robot's depth, whole millimetres (uint16, LeRobot's convention), which the board perceived at the
-    start (where the video's plate path is mapped) and every state read through."""
-    PILQRTrainer(_task(demo, bench=False), _config(tmp_path / "env", 1)).train(progress=False)
-    PILQRTrainer(_task(demo, bench=True), _config(tmp_path / "bench", 1)).train(progress=False)
+    """The same config and seeds through the robot and through `FoldEnv`'s two envs per round: the same
+    rollouts, one after another, up to the robot's depth, whole millimetres (uint16, LeRobot's
+    convention), which the board perceived at the start (where the video's plate path is mapped) and
+    every state read through."""
+    PILQRTrainer(_task(demo, bench=False), _config(tmp_path / "env", 1, num_envs=2)).train(progress=False)
+    PILQRTrainer(_task(demo, bench=True), _config(tmp_path / "bench", 1, num_envs=2)).train(progress=False)
     env, bench = _rollouts(tmp_path / "env" / "rollouts"), _rollouts(tmp_path / "bench" / "rollouts")
     assert len(bench["action"]) == ROLLOUTS * HORIZON
     np.testing.assert_allclose(bench["action"], env["action"], atol=1e-3)  # metres and quaternion units

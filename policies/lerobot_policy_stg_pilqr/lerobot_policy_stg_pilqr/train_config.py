@@ -65,8 +65,9 @@ class FoldTrainConfig:
     init_std_orientation: initial std of the quaternion deltas (per step).
     demo_seed: world seed of the scripted demonstration (oracle; oracle_video replays its world, checked
         against the video; and the recorded one without --demo.root).
-    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger: the trainer's (num_envs:
-        default 2, or 1 on a robot).
+    iterations, rollouts_per_iteration, num_envs, parallel, seed, logger: the trainer's (num_envs,
+        default 2: on a robot, the simulated workspace's envs per round whose worlds and noise its
+        rollouts take, one after another; the same flags give the same rollouts on ``ur5_sim``).
     robot: train on a robot through the LeRobot Robot API (``--robot.type=ur5_sim`` or ``ur5`` with its
         flags): the rollouts are its, one at a time, the cost from its own camera (graph, stg, tcn);
         None: the simulated workspace (`FoldEnv`).
@@ -125,7 +126,7 @@ class FoldTrainConfig:
 
     def __post_init__(self):
         if self.num_envs is None:
-            self.num_envs = 1 if self.robot is not None else 2
+            self.num_envs = 2
         self._check_robot()
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
@@ -182,10 +183,10 @@ class FoldTrainConfig:
             )
         if self.variation != "none":
             raise ValueError("--variation sets the simulated worlds: a robot's world is its own")
-        if self.num_envs != 1 or self.backend != "local" or self.world_pool:
+        if self.backend != "local" or self.world_pool:
             raise ValueError(
-                f"a robot samples one rollout at a time: --num_envs=1, --backend=local, --world_pool=0 "
-                f"(got {self.num_envs}, {self.backend}, {self.world_pool})"
+                f"a robot samples its rollouts one at a time on this machine, each in the world laid "
+                f"out for it: --backend=local, --world_pool=0 (got {self.backend}, {self.world_pool})"
             )
         for name in ("task", "garment"):
             given = getattr(self.robot, name, None)
