@@ -1,5 +1,6 @@
-"""Iteration 0 of the main job's recipe in the simulated workspace with one env (the bench's seeds and
-noise), against the first ten rollouts a `lerobot-fold-train --robot.type=ur5_sim` run recorded.
+"""Iteration 0 of the main job's recipe in the simulated workspace with ``--num_envs`` envs per round
+(the bench run's: its seeds and noise), against the first ten rollouts a
+`lerobot-fold-train --robot.type=ur5_sim` run recorded.
 
     .venv/bin/python benchmarks/bench_iteration0.py outputs/bench/left_fold/rollouts
 
@@ -23,6 +24,7 @@ def main() -> None:
     parser.add_argument("rollouts", help="the bench run's rollouts dataset")
     parser.add_argument("--demo_root", default="outputs/demo/demonstration_stg")
     parser.add_argument("--n", type=int, default=10)
+    parser.add_argument("--num_envs", type=int, default=2, help="the bench run's --num_envs")
     args = parser.parse_args()
     cfg = FoldTrainConfig(
         task="left_fold",
@@ -32,11 +34,11 @@ def main() -> None:
         init_std_orientation=0.003,
         graph_weights=GraphCostWeights(rotation=20.0),
         demo=DemoArgs(repo_id="local/fold_demo_stg", root=args.demo_root),
-        num_envs=1,
+        num_envs=args.num_envs,
         output_dir="outputs/benchmarks/bench_iteration0",
     )
     task, _ = make_training_task(cfg)
-    sampler = LocalRollouts(task, 1, False, False)
+    sampler = LocalRollouts(task, args.num_envs, False, False)
     env = sampler.collect(task.initial_policy(), args.n, 0, "is_success")  # iteration 0's seed
     sampler.close()
     frames = read_local_frames("local/rollouts", args.rollouts).columns
