@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_fold.evaluation.sim_verdicts import read_verdicts
+from lerobot_fold.evaluation.sim_verdicts import append_verdict, read_verdicts, verdict_of
 from lerobot_fold.geometry.action import ACTION_NAMES
 from lerobot_fold.geometry.layout import AGENT_POS_NAMES, JOINT_FEATURE_NAMES, calibration_feature_names
 from lerobot_fold.sim.env import FoldEnv
@@ -66,6 +66,8 @@ def test_sent_home_the_twin_lays_the_next_seeded_world_out_and_logs_the_verdict(
     assert (verdict.episode, verdict.seed, verdict.steps) == (0, 1000, 3)
     assert verdict.sub_processes == 0 and not verdict.success
     assert verdict.success_step is None and verdict.held is False
+    robot.send_action({k: first[k] for k in first if k.endswith(".pos")})  # home again: no new world
+    assert get_session(robot.key).world_seed == 1001
     robot.disconnect()  # the open episode never acted: no verdict of it
     assert len(read_verdicts(tmp_path / "v.jsonl")) == 1
 
@@ -138,8 +140,6 @@ def test_the_stg_encoder_reads_a_robots_frame_as_the_envs():
 
 
 def test_a_verdict_counts_a_fold_that_succeeded_at_some_step_and_says_whether_it_held(tmp_path):
-    from lerobot_fold.evaluation.sim_verdicts import append_verdict, verdict_of
-
     phases = {"approaching": True, "lifting": True, "rotating": True}
     folded = {"is_success": True, "sub_processes": 4, "phases": phases | {"pushing": True}}
     crept = {"is_success": False, "sub_processes": 3, "phases": phases | {"pushing": False}}
