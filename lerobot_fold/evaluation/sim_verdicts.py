@@ -53,7 +53,7 @@ def verdict_of(
         phases,
         int(judged.get("sub_processes", 0)),
         bool(judged.get("is_success", False)),
-        success_step if success_info is not None else None,
+        success_step,
         bool(info.get("is_success", False)),
     )
 

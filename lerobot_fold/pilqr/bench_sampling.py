@@ -20,9 +20,15 @@ from pathlib import Path
 
 import torch
 
-from lerobot_fold.pilqr.actor import round_noise
 from lerobot_fold.pilqr.rollout_dataset import RolloutDatasetWriter, RolloutRecord, Rollouts
-from lerobot_fold.pilqr.sampling import TrainingTask, batch_seeds, make_torchrl_env, rollouts_from, round_seed
+from lerobot_fold.pilqr.sampling import (
+    TrainingTask,
+    make_torchrl_env,
+    rollouts_from,
+    round_job,
+    round_seed,
+    sample_jobs,
+)
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.files import atomic_write
 
@@ -82,18 +88,18 @@ class BenchRollouts:
     ):
         """Rollout ``index``: the world and noise of its env in its round of the simulated workspace."""
         round_index, slot = divmod(index, self.width)
-        noise_seed = round_seed(seed, round_index, self.width)
-        world_seed = world_seeds[round_index] if world_seeds else noise_seed
-        reset_seed = batch_seeds(world_seed, self.width)[slot]
-        noise = None
-        if not deterministic:
-            noise = round_noise(noise_seed, self.width, self.task.horizon, policy.dU)[slot : slot + 1]
-        if self.env.is_closed:
-            self.env.start()
-        (per_env,) = self.env.sample_rollouts(
-            (policy.K, policy.k, policy.cov), [([reset_seed], noise)], self.task.horizon
+        world_seed = world_seeds[round_index] if world_seeds else None
+        resets, noise = round_job(
+            round_seed(seed, round_index, self.width),
+            world_seed,
+            self.width,
+            self.task.horizon,
+            policy.dU,
+            deterministic,
         )
-        return torch.stack([per_env[0]], 0)
+        job = (resets[slot : slot + 1], None if noise is None else noise[slot : slot + 1])
+        (td,) = sample_jobs(self.env, policy, self.task.horizon, [job])
+        return td
 
     def checkpointed(self, iteration: int) -> None:
         """Iteration ``iteration``'s checkpoint is written: its kept rollouts are no longer needed."""

@@ -182,15 +182,26 @@ def collect_rounds(
     ``seed`` and the env resets with ``world_seed`` (None: ``seed``); ``deterministic``: the mean
     action. Every env samples all its rounds in one call, the envs of a `ParallelEnv` side by side."""
     width = env.batch_size[0]
+    jobs = [
+        round_job(seed, world_seed, width, horizon, policy.dU, deterministic) for seed, world_seed in rounds
+    ]
+    return sample_jobs(env, policy, horizon, jobs)
+
+
+def round_job(
+    seed: int, world_seed: int | None, width: int, horizon: int, action_dim: int, deterministic: bool
+) -> tuple[list[int], np.ndarray | None]:
+    """A round's job for `sample_jobs`: the reset seed of each of its ``width`` envs (from
+    ``world_seed``, None: ``seed``) and its exploration noise [width, horizon, dU] (None when
+    ``deterministic``)."""
+    resets = batch_seeds(seed if world_seed is None else world_seed, width)
+    return resets, None if deterministic else round_noise(seed, width, horizon, action_dim)
+
+
+def sample_jobs(env: EnvBase, policy: TVLG, horizon: int, jobs: list) -> list:
+    """One TensorDict [width, horizon] per job (reset seeds, noise) of the batched ``env``."""
     if env.is_closed:
         env.start()
-    jobs = [
-        (
-            batch_seeds(seed if world_seed is None else world_seed, width),
-            None if deterministic else round_noise(seed, width, horizon, policy.dU),
-        )
-        for seed, world_seed in rounds
-    ]
     per_env = env.sample_rollouts((policy.K, policy.k, policy.cov), jobs, horizon)
     return [torch.stack([rollouts[r] for rollouts in per_env], 0) for r in range(len(jobs))]
 
