@@ -10,6 +10,15 @@ uncaught exception whose cause/context chain holds one of our input errors, the 
 `lerobot-fold-*` commands; any other exception goes to the previous hook unchanged.
 ``LEROBOT_FOLD_DEBUG=1`` prints the full traceback instead.
 
+A config LeRobot decodes as an optional choice (`lerobot-rollout --robot.*`, `lerobot-train --env.*`,
+`--policy.type=...`) goes through draccus's union decoder, which catches every `Exception` and LeRobot
+then prints draccus's "Could not decode the value into any of the given types" and exits: no uncaught
+exception is left for the hook. So the hook's install also wraps draccus's dataclass decoder: when
+building a dataclass fails with one of our input errors, it raises `OwnConfigError`, a
+`BaseException` that no ``except Exception`` catches, with our error as its cause, and the hook prints
+that error as above. Nothing else changes for draccus (a failure that is not ours, or any decoding
+outside LeRobot's commands).
+
 An input error is ours when it is a `ValueError` or `FileNotFoundError` raised by a ``raise`` statement
 in a module of `lerobot_fold` or of an installing plugin package. Errors raised by Python itself
 (unpacking, ``int("x")``) or by a library called from our code keep their traceback.
@@ -18,6 +27,7 @@ in a module of `lerobot_fold` or of an installing plugin package. Errors raised 
 from __future__ import annotations
 
 import dis
+import functools
 import os
 import sys
 from types import CodeType, TracebackType
@@ -56,6 +66,36 @@ def install(package: str) -> None:
 
     excepthook._lerobot_fold_hook = True
     sys.excepthook = excepthook
+    _let_our_config_errors_escape_draccus()
+
+
+class OwnConfigError(BaseException):
+    """One of our config errors carried out of draccus's decoders (which catch every `Exception`) to
+    the hook; its ``__cause__`` is the error."""
+
+
+def _let_our_config_errors_escape_draccus() -> None:
+    """Wrap `draccus.parsers.decoding.decode_dataclass` (looked up by name on every call, by
+    `decode_choice_class` and the decoders `get_decoding_fn` builds) so that our input error in a
+    dataclass's construction leaves as `OwnConfigError`. Skipped if draccus has no such function."""
+    from draccus.parsers import decoding
+
+    original = getattr(decoding, "decode_dataclass", None)
+    if original is None or getattr(original, "_lerobot_fold_wrapped", False):
+        return
+
+    @functools.wraps(original)
+    def decode_dataclass(*args, **kwargs):
+        try:
+            return original(*args, **kwargs)
+        except Exception as exc:
+            ours = own_input_error(exc)
+            if ours is None:
+                raise
+            raise OwnConfigError(str(ours)) from ours
+
+    decode_dataclass._lerobot_fold_wrapped = True
+    decoding.decode_dataclass = decode_dataclass
 
 
 def own_input_error(exc: BaseException | None) -> BaseException | None:

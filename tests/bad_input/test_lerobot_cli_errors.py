@@ -49,6 +49,35 @@ CASES = [
         ["--robot.type=ur5_sim", f"--policy.path={POLICY}", "--policy.horizon=0"],
         "horizon=0",
     ),
+    # configs LeRobot decodes as an optional choice (draccus's union decoder catches every Exception)
+    (
+        "lerobot-rollout",
+        ["--robot.type=ur5_sim", "--robot.task=bogus", f"--policy.path={POLICY}", "--strategy.type=episodic"],
+        "--robot.task='bogus'",
+    ),
+    (
+        "lerobot-train",
+        [
+            "--env.type=fold",
+            "--env.task=bogus",
+            "--policy.type=stg_pilqr",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/never",
+            "--output_dir={tmp}/out",
+        ],
+        "--env.task='bogus'",
+    ),
+    (
+        "lerobot-train",
+        [
+            "--policy.type=stg_pilqr",
+            "--policy.horizon=0",
+            "--policy.push_to_hub=false",
+            "--dataset.repo_id=local/never",
+            "--output_dir={tmp}/out",
+        ],
+        "horizon=0",
+    ),
     (
         "lerobot-train",
         [
