@@ -20,6 +20,12 @@ DEBUG_ENV = "LEROBOT_FOLD_DEBUG"
 USAGE_ERROR_STATUS = 2
 INPUT_ERRORS = (ValueError, FileNotFoundError, ParsingError)
 
+
+class OwnConfigError(BaseException):
+    """One of our config errors carried out of draccus's decoders, which catch every `Exception`
+    (`lerobot_fold.utils.cli_hook`); its ``__cause__`` is the error."""
+
+
 T = TypeVar("T")
 
 
@@ -55,9 +61,13 @@ def debug_requested(argv: list[str]) -> bool:
 def run_cli(main: Callable[[], T], prog: str | None = None) -> T:
     """Run a command's ``main`` (which parses ``sys.argv``); an input error becomes one line and exit 2."""
     debug = debug_requested(sys.argv)
+    if debug:  # and for the plugins' excepthook (cli_hook) and the commands this one runs
+        os.environ[DEBUG_ENV] = "1"
     try:
         return main()
-    except INPUT_ERRORS as exc:
+    except (*INPUT_ERRORS, OwnConfigError) as exc:
+        if debug and isinstance(exc, OwnConfigError):
+            raise exc.__cause__ from None
         if debug:
             raise
         name = prog or os.path.basename(sys.argv[0]) or "lerobot-fold"

@@ -32,11 +32,14 @@ import os
 import sys
 from types import CodeType, TracebackType
 
-from lerobot_fold.utils.cli import DEBUG_ENV, USAGE_ERROR_STATUS, _one_line
+from lerobot_fold.utils.cli import DEBUG_ENV, USAGE_ERROR_STATUS, OwnConfigError, _one_line
 
 OUR_PACKAGES = {"lerobot_fold"}
 _RAISES = {"RAISE_VARARGS"}
 _INSTALLER = ("lerobot.utils.import_utils", "register_third_party_plugins")
+# LeRobot's CLI config parsing (`lerobot.configs.parser.wrap`), where draccus's errors end in its
+# "error: ..." and exit 1.
+_LEROBOT_PARSER = ("lerobot.configs.parser", "wrapper_inner")
 
 
 def install(package: str) -> None:
@@ -69,15 +72,12 @@ def install(package: str) -> None:
     _let_our_config_errors_escape_draccus()
 
 
-class OwnConfigError(BaseException):
-    """One of our config errors carried out of draccus's decoders (which catch every `Exception`) to
-    the hook; its ``__cause__`` is the error."""
-
-
 def _let_our_config_errors_escape_draccus() -> None:
     """Wrap `draccus.parsers.decoding.decode_dataclass` (looked up by name on every call, by
     `decode_choice_class` and the decoders `get_decoding_fn` builds) so that our input error in a
-    dataclass's construction leaves as `OwnConfigError`. Skipped if draccus has no such function."""
+    dataclass's construction leaves as `OwnConfigError`, when LeRobot's own parser is decoding
+    (`_LEROBOT_PARSER`: elsewhere, in our commands' draccus or a Python session, draccus is as it was).
+    Skipped if draccus has no such function."""
     from draccus.parsers import decoding
 
     original = getattr(decoding, "decode_dataclass", None)
@@ -90,7 +90,7 @@ def _let_our_config_errors_escape_draccus() -> None:
             return original(*args, **kwargs)
         except Exception as exc:
             ours = own_input_error(exc)
-            if ours is None:
+            if ours is None or not _parsing_for_lerobot():
                 raise
             raise OwnConfigError(str(ours)) from ours
 
@@ -122,6 +122,15 @@ def _raised_by_us(tb: TracebackType | None) -> bool:
 
 def _opname(code: CodeType, offset: int) -> str | None:
     return next((i.opname for i in dis.get_instructions(code) if i.offset == offset), None)
+
+
+def _parsing_for_lerobot() -> bool:
+    frame = sys._getframe(1)
+    while frame is not None:
+        if (frame.f_globals.get("__name__"), frame.f_code.co_name) == _LEROBOT_PARSER:
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _imported_by_lerobot() -> bool:

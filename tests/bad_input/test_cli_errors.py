@@ -2,12 +2,13 @@
 (`lerobot_fold.utils.cli`), before any work, and lets the traceback through with ``--debug``."""
 
 import importlib
+import os
 import sys
 
 import pytest
 from draccus.utils import ParsingError
 
-from lerobot_fold.utils.cli import input_error_message, run_cli
+from lerobot_fold.utils.cli import DEBUG_ENV, input_error_message, run_cli
 
 # (command's module, its argv after the program name, what the one line must name)
 CASES = [
@@ -63,11 +64,14 @@ def test_a_bad_flag_is_one_line_naming_it_and_exit_status_2(
 def test_debug_lets_the_traceback_through(monkeypatch):
     from lerobot_policy_stg_pilqr.train import main
 
+    monkeypatch.setenv(DEBUG_ENV, "0")  # restored after the test: --debug sets it to 1
     monkeypatch.setattr(sys, "argv", ["lerobot-fold-train", "--task=bogus", "--debug"])
     with pytest.raises(ParsingError) as raised:
         main()
     assert "bogus" in str(raised.value.__cause__)  # draccus's own exception, its cause intact
     assert "--debug" not in sys.argv
+    # the plugins' excepthook and the commands this one runs see it too
+    assert os.environ[DEBUG_ENV] == "1"
 
 
 def test_the_message_is_the_innermost_input_error():
