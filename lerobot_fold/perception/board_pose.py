@@ -16,10 +16,11 @@ import cv2
 import numpy as np
 
 from lerobot_fold.geometry.board import HINGED, PANELS, BoardGeometry, panel_corners
-from lerobot_fold.geometry.camera import CameraIntrinsics, intersect_plane, project
+from lerobot_fold.geometry.camera import CameraIntrinsics, intersect_plane, project, require_depth
 from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, kabsch
 from lerobot_fold.perception.board_tracker_config import BoardTrackerConfig
-from lerobot_fold.perception.images import require_rgb
+from lerobot_fold.perception.images import require_mask, require_rgb
+from lerobot_fold.utils.validation import require_instance, require_points
 
 # Harris corners are searched in the board region dilated by a square kernel of this side (pixels),
 # so that corners on the region's outline count.
@@ -45,8 +46,16 @@ def harris_corners(
 
     The paper's Sec. III-A-2 extracts the board's corners with the Harris detector.
     """
+    require_instance("harris_corners config", config, BoardTrackerConfig)
     c = config
-    grey = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2GRAY)
+    rgb = require_rgb(rgb, "rgb")
+    if region is not None:
+        region = require_mask(region, "region")
+        if region.shape != rgb.shape[:2]:
+            raise ValueError(
+                f"harris_corners: region has shape {region.shape}, must be the frame's {rgb.shape[:2]}"
+            )
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     kernel = np.ones((HARRIS_REGION_DILATION_PX, HARRIS_REGION_DILATION_PX), np.uint8)
     mask = None if region is None else cv2.dilate(region.astype(np.uint8), kernel)
     pts = cv2.goodFeaturesToTrack(
@@ -74,6 +83,7 @@ def harris_corners(
 def outline_key_points(geom: BoardGeometry) -> np.ndarray:
     """Board-frame key points on the top plane that Harris can see: outer corners and hinge-line ends
     (N x 3)."""
+    require_instance("outline_key_points geom", geom, BoardGeometry)
     pts = [panel_corners(geom, p)[i] for p in HINGED for i in range(4)]
     pts += list(panel_corners(geom, "middle"))
     return np.array(pts)
@@ -81,6 +91,7 @@ def outline_key_points(geom: BoardGeometry) -> np.ndarray:
 
 def outline_extent(geom: BoardGeometry) -> tuple[float, float, float]:
     """Width (x), depth (y) of the flat board's outline and the y of its centre, board frame (m)."""
+    require_instance("outline_extent geom", geom, BoardGeometry)
     c = np.concatenate([panel_corners(geom, p) for p in PANELS])
     return float(np.ptp(c[:, 0])), float(np.ptp(c[:, 1])), float((c[:, 1].max() + c[:, 1].min()) / 2)
 
@@ -94,6 +105,14 @@ def coarse_board_pose(
     config: BoardTrackerConfig,
 ) -> Pose:
     """A first board frame from the board region's depth: top plane, outline rectangle, ``prior_yaw``."""
+    _require_camera("coarse_board_pose", K, T_world_cam, config)
+    require_instance("coarse_board_pose geom", geom, BoardGeometry)
+    depth = require_depth(depth, K)
+    region = require_mask(region, "region")
+    if region.shape != depth.shape:
+        raise ValueError(
+            f"coarse_board_pose: region has shape {region.shape}, must be the depth image's {depth.shape}"
+        )
     v, u = np.nonzero(region & np.isfinite(depth) & (depth > 0))
     if len(u) < MIN_BOARD_DEPTH_PIXELS:
         raise ValueError("the board region has no valid depth: check the depth stream and the camera's view")
@@ -135,6 +154,10 @@ def refine_board_pose(
 ) -> tuple[Pose, int]:
     """Snap the predicted ``key_points`` (board frame) to Harris corners, cast them on the board plane, fit
     a planar rigid motion; the refined pose and how many key points the fit used."""
+    _require_camera("refine_board_pose", K, T_world_cam, config)
+    require_instance("refine_board_pose pose", pose, Pose)
+    harris = require_points("refine_board_pose harris", harris, 2, allow_empty=True)
+    key_points = require_points("refine_board_pose key_points", key_points, 3)
     if len(harris) == 0:
         return pose, 0
     model_world = pose.transform(key_points)
@@ -157,6 +180,12 @@ def refine_board_pose(
         np.block([[R2, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]]), np.array([t2[0], t2[1], 0.0])
     )
     return Pose.from_matrix(pose.matrix() @ correction), int(keep.sum())
+
+
+def _require_camera(owner: str, K: CameraIntrinsics, T_world_cam: Pose, config: BoardTrackerConfig) -> None:
+    require_instance(f"{owner} K", K, CameraIntrinsics)
+    require_instance(f"{owner} T_world_cam", T_world_cam, Pose)
+    require_instance(f"{owner} config", config, BoardTrackerConfig)
 
 
 def _wrap(angle: float, period: float) -> float:

@@ -25,6 +25,8 @@ from lerobot_fold.geometry.camera import (
     require_extrinsics,
 )
 from lerobot_fold.geometry.transforms import Pose
+from lerobot_fold.perception.images import require_pixels
+from lerobot_fold.utils.validation import require_finite, require_instance, require_non_negative
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,8 @@ class BoardSpaceConfig:
     behind_m: float = 0.15
 
     def __post_init__(self):
+        require_finite("BoardSpaceConfig", min_height_m=self.min_height_m, max_height_m=self.max_height_m)
+        require_non_negative("BoardSpaceConfig", margin_m=self.margin_m, behind_m=self.behind_m)
         if not 0 <= self.min_height_m < self.max_height_m:
             raise ValueError(
                 f"need 0 <= min_height_m < max_height_m, got {self.min_height_m}, {self.max_height_m}"
@@ -66,11 +70,17 @@ class BoardSpace:
     config: BoardSpaceConfig = field(default_factory=BoardSpaceConfig)
 
     def __post_init__(self):
+        require_instance("BoardSpace.intrinsics", self.intrinsics, CameraIntrinsics)
+        for name in ("T_world_cam", "board_pose"):
+            require_instance(f"BoardSpace.{name}", getattr(self, name), Pose)
+        require_instance("BoardSpace.geometry", self.geometry, BoardGeometry)
+        require_instance("BoardSpace.config", self.config, BoardSpaceConfig)
         require_extrinsics(self.T_world_cam)
         self.hinges = hinges(self.geometry)
         missing = set(self.hinges) - set(self.angles)
         if missing:
             raise ValueError(f"angles lack the hinged panels {sorted(missing)}; pass BoardVertices.angles")
+        require_finite("BoardSpace", **{f"angles[{p!r}]": self.angles[p] for p in self.hinges})
         self._T_board_cam = self.board_pose.inverse() @ self.T_world_cam
         self._frames = self._panel_frames()
         self._footprint: np.ndarray | None = None
@@ -96,8 +106,13 @@ class BoardSpace:
 
     def on_board_in_board_frame(self, p: np.ndarray) -> np.ndarray:
         """Which board-frame points (N x 3; NaN rows are never on it) stand on a panel (N bool)."""
+        p = np.asarray(p, float)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(
+                f"BoardSpace.on_board_in_board_frame: p has shape {p.shape}, must be N x 3 (metres)"
+            )
         A, b, _, _ = self._frames
-        return self._on_board_local(A @ np.asarray(p, float).T + b[:, None])
+        return self._on_board_local(A @ p.T + b[:, None])
 
     def _on_board_local(self, local: np.ndarray) -> np.ndarray:
         """`on_board_in_board_frame` of the points' panel coordinates (12 x N, `_panel_frames`' rows)."""
@@ -147,6 +162,10 @@ class BoardSpace:
     def on_board(self, points_world: np.ndarray) -> np.ndarray:
         """Which world points (..., 3) stand on a panel (... bool)."""
         p = np.asarray(points_world, float)
+        if p.ndim == 0 or p.shape[-1] != 3:
+            raise ValueError(
+                f"BoardSpace.on_board: points_world has shape {p.shape}, must be ... x 3 (metres)"
+            )
         return self.on_board_in_board_frame(self.board_pose.inverse().transform(p.reshape(-1, 3))).reshape(
             p.shape[:-1]
         )
@@ -154,7 +173,8 @@ class BoardSpace:
     def pixels_on_board(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """Which pixels (N x 2 int, u v) of a depth image (H x W, metres) show a point standing on a panel."""
         depth = require_depth(depth, self.intrinsics)
-        K, uv = self.intrinsics, np.asarray(uv).reshape(-1, 2)
+        K = self.intrinsics
+        uv = require_pixels(uv, K.width, K.height, "BoardSpace.pixels_on_board uv", integer=True)
         z = depth[uv[:, 1], uv[:, 0]].astype(np.float32)
         z[~(np.isfinite(z) & (z > 0))] = np.nan
         if (

@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 
 from lerobot_fold.perception.garment_mask import GarmentMaskConfig
 from lerobot_fold.utils.validation import (
-    require_at_least,
     require_finite,
     require_in_range,
+    require_instance,
+    require_integer,
     require_non_negative,
     require_positive,
 )
@@ -61,11 +62,13 @@ class BoardTrackerConfig:
         owner = "BoardTrackerConfig"
         if self.prior_yaw is not None:
             require_finite(owner, prior_yaw=self.prior_yaw)
+        require_integer(
+            owner, 0, harris_max_corners=self.harris_max_corners, refine_iterations=self.refine_iterations
+        )
+        require_integer(owner, 1, harris_block_size=self.harris_block_size, min_samples=self.min_samples)
         require_non_negative(
             owner,
-            harris_max_corners=self.harris_max_corners,
             harris_min_distance_px=self.harris_min_distance_px,
-            refine_iterations=self.refine_iterations,
             angle_track_deg=self.angle_track_deg,
             angle_window_deg=self.angle_window_deg,
             size_tolerance=self.size_tolerance,
@@ -82,4 +85,4 @@ class BoardTrackerConfig:
             depth_tolerance_m=self.depth_tolerance_m,
         )
         require_in_range(owner, "harris_quality", self.harris_quality, 0.0, 1.0)
-        require_at_least(owner, 1, harris_block_size=self.harris_block_size, min_samples=self.min_samples)
+        require_instance(f"{owner}.region", self.region, GarmentMaskConfig)

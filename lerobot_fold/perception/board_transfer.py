@@ -23,12 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_fold.geometry.camera import CameraIntrinsics, intersect_plane, require_depth
+from lerobot_fold.geometry.camera import CameraIntrinsics, intersect_plane, require_depth, require_extrinsics
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.perception.board_vertices import BoardVertexTracker, BoardVertices, outline_extent
 from lerobot_fold.perception.descriptor import DenseDescriptor
 from lerobot_fold.perception.garment_mask import board_region, garment_mask
-from lerobot_fold.utils.validation import require_at_least, require_non_negative, require_positive
+from lerobot_fold.perception.images import require_rgb, require_size
+from lerobot_fold.utils.validation import (
+    require_at_least,
+    require_instance,
+    require_integer,
+    require_positive,
+)
 
 
 @dataclass(frozen=True)
@@ -51,11 +57,10 @@ class BoardTransferConfig:
 
     def __post_init__(self):
         owner = "BoardTransferConfig"
-        require_at_least(
-            owner, 1, grid_px=self.grid_px, max_queries=self.max_queries, min_ratio=self.min_ratio
-        )
+        require_integer(owner, 1, grid_px=self.grid_px, max_queries=self.max_queries)
+        require_at_least(owner, 1, min_ratio=self.min_ratio)
         require_positive(owner, vote_m=self.vote_m)
-        require_non_negative(owner, min_margin=self.min_margin, seed=self.seed)
+        require_integer(owner, 0, min_margin=self.min_margin, seed=self.seed)
 
 
 @dataclass
@@ -78,6 +83,16 @@ class View:
     T_world_cam: Pose
     depth: np.ndarray | None = None
 
+    def __post_init__(self):
+        require_instance("View.intrinsics", self.intrinsics, CameraIntrinsics)
+        require_instance("View.T_world_cam", self.T_world_cam, Pose)
+        require_extrinsics(self.T_world_cam)
+        require_size(
+            require_rgb(self.rgb, "View.rgb"), self.intrinsics.width, self.intrinsics.height, "View.rgb"
+        )
+        if self.depth is not None:
+            require_depth(self.depth, self.intrinsics, "View.depth")
+
 
 def transfer_board_pose(
     descriptor: DenseDescriptor,
@@ -92,7 +107,18 @@ def transfer_board_pose(
     ``tracker`` is the new view's `BoardVertexTracker`; it is initialised from the transferred pose.
     ``ValueError`` when the board is not in either view or too few matches agree.
     """
-    depth = require_depth(view.depth, view.intrinsics)
+    owner = "transfer_board_pose"
+    if not callable(getattr(descriptor, "compute", None)):  # a DenseDescriptor, or any D(I) of its kind
+        raise ValueError(
+            f"{owner} descriptor must have a compute(rgb) method (a DenseDescriptor), "
+            f"got {type(descriptor).__name__}"
+        )
+    for name, value in (("reference", reference), ("view", view)):
+        require_instance(f"{owner} {name}", value, View)
+    require_instance(f"{owner} reference_board", reference_board, Pose)
+    require_instance(f"{owner} tracker", tracker, BoardVertexTracker)
+    require_instance(f"{owner} config", config, BoardTransferConfig)
+    depth = require_depth(view.depth, view.intrinsics, "view.depth")
     ref_board_px = board_region(reference.rgb) & ~garment_mask(reference.rgb)
     v, u = np.nonzero(ref_board_px[:: config.grid_px, :: config.grid_px])
     uv_ref = np.stack([u, v], -1) * config.grid_px

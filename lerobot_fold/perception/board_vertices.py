@@ -41,6 +41,7 @@ from lerobot_fold.perception.board_tracker_config import BoardTrackerConfig
 from lerobot_fold.perception.garment_mask import board_region
 from lerobot_fold.perception.images import require_rgb, require_size
 from lerobot_fold.perception.panel_angles import PanelAngleSearch, board_coloured
+from lerobot_fold.utils.validation import require_choice, require_instance, require_points
 
 # The tracker's public names, its configuration and the first frame's Harris corners and outline among them.
 __all__ = [
@@ -74,6 +75,7 @@ class BoardVertices:
 
     def anchor_edge(self, task: str) -> np.ndarray:
         """The edge that moves next in ``task``: the folded panel's free edge (2 x 3, world)."""
+        require_choice("BoardVertices.anchor_edge task", task, TASK_PANEL)
         return self.corners[TASK_PANEL[task]][2:4]
 
     def all_corners(self) -> np.ndarray:
@@ -91,6 +93,13 @@ class BoardVertexTracker:
         geometry: BoardGeometry | None = None,
         config: BoardTrackerConfig | None = None,
     ):
+        owner = "BoardVertexTracker"
+        require_instance(f"{owner} intrinsics", intrinsics, CameraIntrinsics)
+        require_instance(f"{owner} T_world_cam", T_world_cam, Pose)
+        if geometry is not None:
+            require_instance(f"{owner} geometry", geometry, BoardGeometry)
+        if config is not None:
+            require_instance(f"{owner} config", config, BoardTrackerConfig)
         self.K, self.T_world_cam = intrinsics, require_extrinsics(T_world_cam)
         self.geom = geometry or BoardGeometry()
         self.config = config or BoardTrackerConfig()
@@ -110,6 +119,8 @@ class BoardVertexTracker:
         ``coarse_pose``: a first board frame found otherwise (`board_transfer.transfer_board_pose`, by
         descriptor matches from another view); without it the outline rectangle and ``prior_yaw`` give it.
         """
+        if coarse_pose is not None:
+            require_instance("BoardVertexTracker.initialize coarse_pose", coarse_pose, Pose)
         rgb = require_size(require_rgb(rgb, "rgb"), self.K.width, self.K.height)
         depth = require_depth(depth, self.K)
         region = board_region(rgb, self.config.region)
@@ -148,6 +159,8 @@ class BoardVertexTracker:
             raise RuntimeError("call initialize() on a frame with the board flat before update()")
         rgb = require_size(require_rgb(rgb, "rgb"), self.K.width, self.K.height)
         depth = require_depth(depth, self.K)
+        if garment_normal is not None:
+            _require_normal(garment_normal)
         board_px = board_coloured(rgb)
         angles, observed = {}, {"middle": True}
         for panel in HINGED:
@@ -176,9 +189,16 @@ class BoardVertexTracker:
         """The middle's hidden upper corners (2 x 3: back-left, back-right): the front (hinge-line) corners
         plus the initial offsets, turned so the initial board normal becomes the garment's normal (the paper's
         Sec. III-A-2: the average normal of the clothing surface and a fixed initial transformation)."""
-        n = np.asarray(garment_normal, float)
-        if not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
-            raise ValueError(f"garment_normal must be a finite non-zero vector, got {garment_normal}")
+        if self.state is None:
+            raise RuntimeError("call initialize() on a frame with the board flat before infer_upper_middle()")
+        front_corners = require_points(
+            "BoardVertexTracker.infer_upper_middle front_corners", front_corners, 3
+        )
+        if front_corners.shape != (2, 3):
+            raise ValueError(
+                f"front_corners has shape {front_corners.shape}, must be 2 x 3 (the hinge-line corners)"
+            )
+        n = _require_normal(garment_normal)
         R = _rotation_between(self._initial_normal, n / np.linalg.norm(n))
         return front_corners + self._upper_offsets @ R.T
 
@@ -199,6 +219,17 @@ class BoardVertexTracker:
         corners = {"middle": pose.transform(panel_corners(self.geom, "middle"))}
         corners.update({p: pose.transform(panel_corners(self.geom, p, angles[p])) for p in HINGED})
         return BoardVertices(pose, dict(angles), corners, dict(observed), matches)
+
+
+def _require_normal(garment_normal) -> np.ndarray:
+    """``garment_normal`` as a finite non-zero 3-vector; ``ValueError`` otherwise."""
+    try:
+        n = np.asarray(garment_normal, float)
+    except (TypeError, ValueError):
+        n = np.full(0, np.nan)
+    if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+        raise ValueError(f"garment_normal must be a finite non-zero vector (x, y, z), got {garment_normal!r}")
+    return n
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

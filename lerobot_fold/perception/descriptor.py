@@ -20,7 +20,8 @@ from safetensors import safe_open
 from safetensors.torch import load_file
 
 from lerobot_fold.perception.descriptor_network import DescriptorNet, DescriptorNetConfig
-from lerobot_fold.perception.images import require_rgb
+from lerobot_fold.perception.images import require_mask, require_pixels, require_rgb
+from lerobot_fold.utils.validation import require_instance
 
 DEFAULT_WEIGHTS = Path(__file__).resolve().parents[1] / "descriptor" / "weights" / "descriptor_d8.safetensors"
 
@@ -29,6 +30,7 @@ class DenseDescriptor:
     """A descriptor network in eval mode on ``device`` (cpu by default)."""
 
     def __init__(self, net: DescriptorNet, device: str = "cpu"):
+        require_instance("DenseDescriptor net", net, DescriptorNet)
         self.net, self.device = net.to(device).eval(), device
 
     @property
@@ -84,13 +86,38 @@ class DenseDescriptor:
     ) -> np.ndarray:
         """For pixels ``uv_a`` (N x 2, u v) of image A, the pixel of B (N x 2) with the nearest descriptor
         (L2, Dense Object Nets' best match), searched over ``mask_b`` (H x W bool) or the whole image."""
-        uv_a = np.asarray(uv_a).reshape(-1, 2).round().astype(int)
-        q = torch.from_numpy(desc_a[uv_a[:, 1], uv_a[:, 0]])
+        desc_a, desc_b = _require_descriptors("desc_a", desc_a), _require_descriptors("desc_b", desc_b)
         h, w, d = desc_b.shape
+        if desc_a.shape[2] != d:
+            raise ValueError(f"DenseDescriptor.match: desc_b has D = {d}, must be desc_a's {desc_a.shape[2]}")
+        if desc_a.dtype != desc_b.dtype:  # torch compares descriptors of one dtype
+            common = np.result_type(desc_a, desc_b)
+            desc_a, desc_b = desc_a.astype(common), desc_b.astype(common)
+        uv_a = require_pixels(uv_a, desc_a.shape[1], desc_a.shape[0], "DenseDescriptor.match uv_a")
+        q = torch.from_numpy(desc_a[uv_a[:, 1], uv_a[:, 0]])
         flat = torch.from_numpy(desc_b.reshape(-1, d))
+        if mask_b is not None:
+            mask_b = require_mask(mask_b, "mask_b")
+            if mask_b.shape != (h, w):
+                raise ValueError(
+                    f"DenseDescriptor.match: mask_b has shape {mask_b.shape}, must be desc_b's H x W {(h, w)}"
+                )
         idx = np.arange(h * w) if mask_b is None else np.flatnonzero(mask_b)
         if len(idx) == 0:
             raise ValueError("mask_b selects no pixel of image B")
         best = torch.cdist(q, flat[idx]).argmin(1).numpy()
         pick = idx[best]
         return np.stack([pick % w, pick // w], -1)
+
+
+def _require_descriptors(name: str, desc: np.ndarray) -> np.ndarray:
+    """``desc`` as a finite H x W x D float array (`DenseDescriptor.compute`); ``ValueError`` otherwise."""
+    a = np.asarray(desc)
+    if a.ndim != 3 or 0 in a.shape or not np.issubdtype(a.dtype, np.floating):
+        raise ValueError(
+            f"DenseDescriptor.match: {name} must be float H x W x D descriptors (DenseDescriptor.compute), "
+            f"got shape {a.shape}, dtype {a.dtype}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"DenseDescriptor.match: {name} contains NaN or inf")
+    return a

@@ -22,6 +22,8 @@ import torch
 from torch import nn
 from torchvision.models import resnet18
 
+from lerobot_fold.utils.validation import require_integer
+
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -37,6 +39,7 @@ class DescriptorNetConfig:
     top_layer: int = 3
 
     def __post_init__(self):
+        require_integer("DescriptorNetConfig", 1, descriptor_dim=self.descriptor_dim)
         if self.top_layer not in (3, 4):
             raise ValueError(f"top_layer={self.top_layer}; choose 3 or 4")
 

@@ -15,8 +15,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from lerobot_fold.perception.images import require_gray_or_rgb, require_rgb
-from lerobot_fold.utils.validation import require_choice
+from lerobot_fold.perception.images import require_flow, require_gray_or_rgb, require_image, require_rgb
+from lerobot_fold.utils.validation import (
+    require_choice,
+    require_instance,
+    require_non_negative,
+    require_positive,
+)
 
 FLOW_METHODS = ("dis", "farneback", "torchscript")
 DIS_PRESETS = {
@@ -39,8 +44,8 @@ class FlowConfig:
     weights: str | None = None
 
     def __post_init__(self):
-        require_choice("method", self.method, FLOW_METHODS)
-        require_choice("dis_preset", self.dis_preset, DIS_PRESETS)
+        require_choice("FlowConfig.method", self.method, FLOW_METHODS)
+        require_choice("FlowConfig.dis_preset", self.dis_preset, DIS_PRESETS)
         if self.method == "torchscript" and not (self.weights and Path(self.weights).is_file()):
             raise ValueError(
                 f"method=torchscript needs weights= the path of a TorchScript flow network, got "
@@ -65,15 +70,15 @@ def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowCo
 
     F_t of Sec. III-B of the paper (which uses FlowNet 2.0; see the module docstring).
     """
-    if np.shape(prev)[:2] != np.shape(curr)[:2]:
-        raise ValueError(f"frames differ in size: {np.shape(prev)} vs {np.shape(curr)}")
+    require_instance("compute_flow config", config, FlowConfig)
+    frame = require_rgb if config.method == "torchscript" else require_image  # the network takes RGB
+    prev, curr = frame(prev, "prev"), frame(curr, "curr")
+    if prev.shape[:2] != curr.shape[:2]:
+        raise ValueError(f"frames differ in size: prev {prev.shape} vs curr {curr.shape}")
     if config.method == "torchscript":
         import torch
 
-        a, b = (
-            torch.from_numpy(require_rgb(x).astype(np.float32) / 255).permute(2, 0, 1)[None]
-            for x in (prev, curr)
-        )
+        a, b = (torch.from_numpy(x.astype(np.float32) / 255).permute(2, 0, 1)[None] for x in (prev, curr))
         with torch.no_grad():
             out = _torchscript(config.weights)(a, b)
         return out[0].permute(1, 2, 0).numpy().astype(np.float32)
@@ -87,13 +92,17 @@ def compute_flow(prev: np.ndarray, curr: np.ndarray, config: FlowConfig = FlowCo
 
 
 def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> np.ndarray:
-    """The HSV colour coding of flow (hue = direction, value = magnitude), as uint8 BGR H x W x 3."""
-    mag, deg = flow_polar(flow)
-    return hsv_coded(mag, deg, max_magnitude if max_magnitude else max(float(mag.max()), 1e-6))
+    """The HSV colour coding of flow (hue = direction, value = magnitude), as uint8 BGR H x W x 3;
+    ``max_magnitude`` (px) is full brightness, None: the flow's largest."""
+    if max_magnitude is not None:
+        require_positive("flow_to_hsv_image", max_magnitude=max_magnitude)
+    mag, deg = flow_polar(require_flow(flow, "flow_to_hsv_image: flow"))
+    return hsv_coded(mag, deg, max_magnitude if max_magnitude is not None else max(float(mag.max()), 1e-6))
 
 
 def flow_polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖F‖ (px) and direction (degrees) per pixel of an H x W x 2 flow."""
+    flow = require_flow(flow, "flow_polar: flow")
     return cv2.cartToPolar(
         np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True
     )
@@ -104,6 +113,13 @@ def hsv_coded(
 ) -> np.ndarray:
     """`flow_to_hsv_image` from polar flow: ``max_magnitude`` is full brightness, below ``min_magnitude``
     dark."""
+    require_positive("hsv_coded", max_magnitude=max_magnitude)
+    require_non_negative("hsv_coded", min_magnitude=min_magnitude)
+    for name, a in (("magnitude", magnitude), ("degrees", degrees)):
+        if np.ndim(a) != 2 or np.shape(a) != np.shape(magnitude) or 0 in np.shape(a):
+            raise ValueError(f"hsv_coded: {name} has shape {np.shape(a)}, must be H x W (as magnitude)")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"hsv_coded: {name} contains NaN or inf")
     # beta = -0.5 turns the saturating cast's rounding into truncation
     value = cv2.convertScaleAbs(magnitude, alpha=255.0 / max_magnitude, beta=-0.5)
     if min_magnitude > 0:

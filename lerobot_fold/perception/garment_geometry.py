@@ -21,7 +21,8 @@ from lerobot_fold.geometry.camera import (
     require_extrinsics,
 )
 from lerobot_fold.geometry.transforms import Pose
-from lerobot_fold.utils.validation import require_at_least, require_non_negative
+from lerobot_fold.perception.images import require_mask
+from lerobot_fold.utils.validation import require_instance, require_integer, require_non_negative
 
 
 @dataclass(frozen=True)
@@ -39,13 +40,10 @@ class GarmentGeometryConfig:
     min_pixels: int = 50
 
     def __post_init__(self):
-        require_non_negative(
-            "GarmentGeometryConfig",
-            epsilon_fraction=self.epsilon_fraction,
-            depth_window_px=self.depth_window_px,
-        )
+        require_non_negative("GarmentGeometryConfig", epsilon_fraction=self.epsilon_fraction)
+        require_integer("GarmentGeometryConfig", 0, depth_window_px=self.depth_window_px)
         # a plane needs three points
-        require_at_least(
+        require_integer(
             "GarmentGeometryConfig", 3, max_plane_points=self.max_plane_points, min_pixels=self.min_pixels
         )
 
@@ -77,7 +75,10 @@ def garment_geometry(
     config: GarmentGeometryConfig = GarmentGeometryConfig(),
 ) -> GarmentGeometry:
     """Contour polygon and average normal of the garment in ``mask`` (H x W bool) with metric ``depth``."""
-    m = np.asarray(mask)
+    require_instance("garment_geometry K", K, CameraIntrinsics)
+    require_instance("garment_geometry T_world_cam", T_world_cam, Pose)
+    require_instance("garment_geometry config", config, GarmentGeometryConfig)
+    m = require_mask(mask, "mask")
     if m.shape != (K.height, K.width):
         raise ValueError(f"mask has shape {m.shape}, the camera intrinsics expect {(K.height, K.width)}")
     d = require_depth(depth, K)

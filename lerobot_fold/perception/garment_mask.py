@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from lerobot_fold.geometry.camera import require_depth
 from lerobot_fold.perception.board_space import BoardSpace
-from lerobot_fold.perception.images import require_rgb
-from lerobot_fold.utils.validation import require_in_range, require_non_negative
+from lerobot_fold.perception.images import require_rgb, require_size
+from lerobot_fold.utils.validation import require_in_range, require_instance, require_integer
 
 
 @dataclass(frozen=True)
@@ -46,12 +47,13 @@ class GarmentMaskConfig:
             "garment_max_value",
         ):
             require_in_range("GarmentMaskConfig", name, getattr(self, name), 0, 255)
-        require_non_negative("GarmentMaskConfig", open_px=self.open_px)
+        require_integer("GarmentMaskConfig", 0, open_px=self.open_px)
         require_in_range("GarmentMaskConfig", "min_area_fraction", self.min_area_fraction, 0.0, 1.0)
 
 
 def board_region(rgb: np.ndarray, config: GarmentMaskConfig = GarmentMaskConfig()) -> np.ndarray:
     """H x W bool: the filled convex hull of the largest board-coloured region; ``ValueError`` if none."""
+    require_instance("board_region config", config, GarmentMaskConfig)
     return _board_region(cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV), config).astype(bool)
 
 
@@ -91,7 +93,13 @@ def garment_mask(
 ) -> np.ndarray:
     """H x W bool: the garment's pixels, saturated or dark, inside the board's image region (colour
     only) or, given the frame's ``depth`` (metres) and the tracked ``board``, standing on a panel."""
-    hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
+    require_instance("garment_mask config", config, GarmentMaskConfig)
+    rgb = require_rgb(rgb, "rgb")
+    if board is not None:  # the tracked board's camera took this frame and its depth
+        require_instance("garment_mask board", board, BoardSpace)
+        require_size(rgb, board.intrinsics.width, board.intrinsics.height, "rgb")
+        depth = require_depth(depth, board.intrinsics)
+    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
     saturated = cv2.inRange(hsv, (0, config.garment_min_saturation, 0), (180, 255, 255))
     dark = cv2.inRange(hsv, (0, 0, 0), (180, 255, config.garment_max_value))
     coloured = cv2.bitwise_or(saturated, dark)

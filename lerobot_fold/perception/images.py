@@ -18,17 +18,66 @@ def require_rgb(image: np.ndarray, name: str = "image") -> np.ndarray:
     return a
 
 
-def require_gray_or_rgb(image: np.ndarray, name: str = "image") -> np.ndarray:
-    """``image`` as a float32 H x W grey image in [0, 255] from uint8 RGB or grey input."""
+def require_image(image: np.ndarray, name: str = "image") -> np.ndarray:
+    """``image`` unchanged: an H x W grey or H x W x 3 RGB uint8 array (H, W >= 8); else ``ValueError``."""
     a = np.asarray(image)
     if a.ndim == 3 and a.shape[2] == 3:
-        a = require_rgb(a, name)
-        return a.astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
+        return require_rgb(a, name)
     if a.ndim == 2 and a.shape[0] >= 8 and a.shape[1] >= 8:
         if a.dtype != np.uint8:
             raise ValueError(f"{name} must be uint8 (grey or RGB), got dtype {a.dtype}")
-        return a.astype(np.float32)
+        return a
     raise ValueError(f"{name} must be an H x W grey or H x W x 3 RGB uint8 image, got shape {a.shape}")
+
+
+def require_gray_or_rgb(image: np.ndarray, name: str = "image") -> np.ndarray:
+    """``image`` as a float32 H x W grey image in [0, 255] from uint8 RGB or grey input."""
+    a = require_image(image, name)
+    if a.ndim == 3:
+        return a.astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
+    return a.astype(np.float32)
+
+
+def require_flow(
+    flow: np.ndarray, name: str = "flow", size: tuple[int, int] | None = None, dtype: type | None = None
+) -> np.ndarray:
+    """``flow`` as a finite H x W x 2 float array (pixels; ``dtype`` if given, else float32 unless it is
+    float64), H x W = ``size`` when given; ``ValueError`` for another shape, no pixel, a non-numeric
+    dtype or NaN / inf."""
+    f = np.asarray(flow)
+    if f.ndim != 3 or f.shape[2] != 2 or 0 in f.shape or (size is not None and f.shape[:2] != tuple(size)):
+        within = "" if size is None else f" for {tuple(size)} frames"
+        raise ValueError(f"{name} has shape {f.shape}, must be H x W x 2{within} (pixels: dx, dy)")
+    if not (np.issubdtype(f.dtype, np.number) and not np.iscomplexobj(f)):
+        raise ValueError(f"{name} must be real numbers (pixels), got dtype {f.dtype}")
+    if dtype is not None or f.dtype not in (np.float32, np.float64):
+        f = f.astype(dtype or np.float32, copy=False)
+    if not np.all(np.isfinite(f)):
+        raise ValueError(f"{name} contains NaN or inf: the flow estimator failed on this pair")
+    return f
+
+
+def require_pixels(uv, width: int, height: int, name: str = "uv", integer: bool = False) -> np.ndarray:
+    """``uv`` as N x 2 pixels (u, v) inside a ``width`` x ``height`` image: rounded to int, or with
+    ``integer`` kept as the integers they must be; ``ValueError`` for another shape, NaN or a pixel outside
+    the image."""
+    a = np.asarray(uv)
+    if not (np.issubdtype(a.dtype, np.number) and (a.ndim == 2 and a.shape[1] == 2 or a.shape == (2,))):
+        raise ValueError(f"{name} must be pixels (u, v) [N, 2], got shape {a.shape}, dtype {a.dtype}")
+    if integer and not np.issubdtype(a.dtype, np.integer):
+        raise ValueError(f"{name} must be integer pixels (u, v), got dtype {a.dtype}")
+    if not integer:
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} contains NaN or inf")
+        a = a.round().astype(int)
+    a = a.reshape(-1, 2)
+    outside = (a[:, 0] < 0) | (a[:, 0] >= width) | (a[:, 1] < 0) | (a[:, 1] >= height)
+    if outside.any():
+        raise ValueError(
+            f"{name}: {int(outside.sum())} of {len(a)} pixels lie outside the {width} x {height} image "
+            f"(the first: {tuple(int(x) for x in a[outside][0])}): 0 <= u < {width}, 0 <= v < {height}"
+        )
+    return a
 
 
 def require_mask(mask: np.ndarray, name: str = "mask", nonempty: bool = False) -> np.ndarray:

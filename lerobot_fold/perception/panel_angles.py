@@ -12,9 +12,11 @@ import cv2
 import numpy as np
 
 from lerobot_fold.geometry.board import HINGED, BoardGeometry, hinges
-from lerobot_fold.geometry.camera import CameraIntrinsics
+from lerobot_fold.geometry.camera import CameraIntrinsics, require_depth, require_extrinsics
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.perception.board_tracker_config import BoardTrackerConfig
+from lerobot_fold.perception.images import require_mask, require_rgb
+from lerobot_fold.utils.validation import require_choice, require_finite, require_instance
 
 # Depth samples of a hinged panel: along the hinge within ± this share of its length from the
 # centre, and outward over this share of the panel's width (clear of its edges).
@@ -30,7 +32,7 @@ BOARD_SURFACE_MIN_VALUE = 60
 
 def board_coloured(rgb: np.ndarray) -> np.ndarray:
     """Pixels that may show the board's surface (lit or shaded): low saturation, not black."""
-    hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+    hsv = cv2.cvtColor(require_rgb(rgb, "rgb"), cv2.COLOR_RGB2HSV)
     return cv2.inRange(hsv, (0, 0, BOARD_SURFACE_MIN_VALUE), (180, BOARD_SURFACE_MAX_SATURATION, 255)) > 0
 
 
@@ -44,7 +46,13 @@ class PanelAngleSearch:
         geometry: BoardGeometry,
         config: BoardTrackerConfig,
     ):
-        self.K, self.T_world_cam, self.geom, self.config = intrinsics, T_world_cam, geometry, config
+        owner = "PanelAngleSearch"
+        require_instance(f"{owner} intrinsics", intrinsics, CameraIntrinsics)
+        require_instance(f"{owner} T_world_cam", T_world_cam, Pose)
+        require_instance(f"{owner} geometry", geometry, BoardGeometry)
+        require_instance(f"{owner} config", config, BoardTrackerConfig)
+        self.K, self.T_world_cam = intrinsics, require_extrinsics(T_world_cam)
+        self.geom, self.config = geometry, config
         self.hinges = hinges(geometry)
         self.samples = {p: self._panel_samples(p) for p in HINGED}
         self._camera_board_of: Pose | None = None  # the board pose `_camera_board` was computed for
@@ -54,6 +62,16 @@ class PanelAngleSearch:
     ) -> float | None:
         """``panel``'s angle in this frame (None: too few samples agree with any angle), searched near
         ``previous``; ``board_px``: the pixels that may show the board (`board_coloured`)."""
+        owner = "PanelAngleSearch.angle"
+        require_choice(f"{owner} panel", panel, self.hinges)
+        require_instance(f"{owner} board_pose", board_pose, Pose)
+        depth = require_depth(depth, self.K)
+        board_px = require_mask(board_px, "board_px")
+        if board_px.shape != depth.shape:
+            raise ValueError(
+                f"{owner}: board_px has shape {board_px.shape}, must be the depth image's {depth.shape}"
+            )
+        require_finite(owner, previous=previous)
         c = self.config
         step = c.angle_coarse_deg
         near = np.deg2rad(np.arange(-c.angle_track_deg, c.angle_track_deg + 1e-9, step)) + previous

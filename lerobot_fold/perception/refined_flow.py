@@ -11,14 +11,23 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from numbers import Integral
 
 import cv2
 import numpy as np
 
 from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_polar, hsv_coded
-from lerobot_fold.perception.images import require_mask
+from lerobot_fold.perception.images import require_flow, require_image, require_mask
 from lerobot_fold.perception.saliency import spectral_residual_saliency
+from lerobot_fold.utils.validation import (
+    require_finite,
+    require_instance,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 
 
 @dataclass(frozen=True)
@@ -45,8 +54,20 @@ class RefinedFlowConfig:
     flow: FlowConfig = field(default_factory=FlowConfig)
 
     def __post_init__(self):
-        if self.lam <= 0 or not 0 < self.eps < 1:
-            raise ValueError(f"lam={self.lam} must be > 0 and eps={self.eps} in (0, 1)")
+        owner = "RefinedFlowConfig"
+        require_positive(owner, lam=self.lam, hsv_max_px=self.hsv_max_px)
+        require_finite(owner, eps=self.eps)
+        if not 0 < self.eps < 1:
+            raise ValueError(f"{owner}.eps={self.eps!r} must be in (0, 1)")
+        require_non_negative(
+            owner,
+            min_flow_px=self.min_flow_px,
+            canny_low=self.canny_low,
+            canny_high=self.canny_high,
+            min_area_px=self.min_area_px,
+        )
+        require_integer(owner, 0, close_px=self.close_px)
+        require_instance(f"{owner}.flow", self.flow, FlowConfig)
 
     @property
     def threshold(self) -> float:
@@ -70,7 +91,8 @@ class RefinedFlow:
 def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
     """C_t (Sec. III-B of the paper): the regions enclosed by Canny edges of the HSV-coded flow, edges
     included, H x W bool."""
-    return _motion_contours(*flow_polar(flow), config)
+    require_instance("motion_contours config", config, RefinedFlowConfig)
+    return _motion_contours(*flow_polar(require_flow(flow, "motion_contours: flow")), config)
 
 
 def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
@@ -98,11 +120,16 @@ def refined_flow(
 
     Sec. III-B of the paper: the score ℜ by Eq. (6), the moving-pixel mask by Eq. (7).
     """
-    F = compute_flow(prev_rgb, rgb, config.flow) if flow is None else np.asarray(flow, np.float32)
-    if F.shape != (*np.shape(rgb)[:2], 2):
-        raise ValueError(f"flow must be H x W x 2 for {np.shape(rgb)[:2]} frames, got {F.shape}")
-    if not np.all(np.isfinite(F)):
-        raise ValueError("flow contains NaN or inf: the flow estimator failed on this pair")
+    require_instance("refined_flow config", config, RefinedFlowConfig)
+    prev_rgb, rgb = require_image(prev_rgb, "prev_rgb"), require_image(rgb, "rgb")
+    if prev_rgb.shape[:2] != rgb.shape[:2]:
+        raise ValueError(
+            f"refined_flow: prev_rgb has shape {prev_rgb.shape}, must be the size of rgb {rgb.shape}"
+        )
+    if flow is None:
+        F = compute_flow(prev_rgb, rgb, config.flow)
+    else:
+        F = require_flow(flow, "refined_flow: flow", rgb.shape[:2], dtype=np.float32)
     S = spectral_residual_saliency(rgb)
     magnitude, degrees = flow_polar(F)
     C = _motion_contours(magnitude, degrees, config)
@@ -143,9 +170,23 @@ def edge_flags(
     """F(e) of Eq. (1) of the paper per graph edge: True when either vertex (pixel (u, v)) lies in the mask
     dilated by ``radius_px``."""
     moving = points_on_mask(mask, vertices_px, radius_px)
-    bad = [e for e in edges if not all(0 <= int(i) < len(moving) for i in e)]
+    if isinstance(edges, (str, bytes)) or not isinstance(edges, Iterable):
+        raise ValueError(f"edges must be (i, j) vertex index pairs, got {type(edges).__name__}")
+    edges = list(edges)
+    bad = [e for e in edges if not _vertex_pair(e, len(moving))]
     if bad:
         raise ValueError(
-            f"edges {bad[:3]} name vertices outside 0..{len(moving) - 1} (vertices_px has {len(moving)})"
+            f"edges {bad[:3]} are not pairs of vertex indices in 0..{len(moving) - 1} "
+            f"(vertices_px has {len(moving)})"
         )
     return np.array([moving[i] or moving[j] for i, j in edges], dtype=bool)
+
+
+def _vertex_pair(edge, n: int) -> bool:
+    """``edge`` is two integer vertex indices in 0..n-1."""
+    sequence = isinstance(edge, (tuple, list)) or isinstance(edge, np.ndarray) and edge.ndim == 1
+    return (
+        sequence
+        and len(edge) == 2
+        and all(isinstance(i, Integral) and not isinstance(i, bool) and 0 <= i < n for i in edge)
+    )

@@ -21,6 +21,12 @@ from lerobot_fold.geometry.camera import CameraIntrinsics, require_depth, requir
 from lerobot_fold.geometry.tool import ToolGeometry, marker_corners_in_plate
 from lerobot_fold.geometry.transforms import Pose, kabsch, quat_from_matrix, rotation_angle
 from lerobot_fold.perception.images import require_rgb, require_size
+from lerobot_fold.utils.validation import (
+    require_instance,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 
 
 @dataclass
@@ -94,6 +100,19 @@ class ToolPoseTracker:
         max_plane_rms_m: float = 0.003,
         max_fit_rms_m: float = 0.005,
     ):
+        owner = "ToolPoseTracker"
+        require_instance(f"{owner} intrinsics", intrinsics, CameraIntrinsics)
+        require_instance(f"{owner} T_world_cam", T_world_cam, Pose)
+        if tool is not None:
+            require_instance(f"{owner} tool", tool, ToolGeometry)
+        require_non_negative(
+            owner,
+            ambiguity_px=ambiguity_px,
+            window_fraction=window_fraction,
+            upsample_below_px=upsample_below_px,
+        )
+        require_integer(owner, 3, min_depth_pixels=min_depth_pixels)  # a plane needs three points
+        require_positive(owner, max_plane_rms_m=max_plane_rms_m, max_fit_rms_m=max_fit_rms_m)
         self.K, self.T_world_cam = intrinsics.matrix, require_extrinsics(T_world_cam)
         self.tool = tool or ToolGeometry()
         self.corners = marker_corners_in_plate(self.tool)
