@@ -24,6 +24,8 @@ from lerobot_fold.classify.features import clothing_features
 from lerobot_fold.geometry.board import BoardGeometry
 from lerobot_fold.geometry.camera import CameraIntrinsics
 from lerobot_fold.geometry.transforms import Pose
+from lerobot_fold.perception.images import require_mask
+from lerobot_fold.utils.validation import require_instance, require_positive, require_range
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,17 @@ class BoardFrameGrid:
     resolution_m: float = 0.004
     x_range: tuple[float, float] = (-0.36, 0.36)
     y_range: tuple[float, float] = (-0.26, 0.40)
+
+    def __post_init__(self):
+        owner = "BoardFrameGrid"
+        require_positive(owner, resolution_m=self.resolution_m)
+        require_range(owner, "x_range", self.x_range)
+        require_range(owner, "y_range", self.y_range)
+        if min(self.shape) < 1:
+            raise ValueError(
+                f"{owner}.resolution_m={self.resolution_m!r} leaves a {self.shape[0]} x {self.shape[1]} grid "
+                f"over x_range={self.x_range}, y_range={self.y_range}: it must be finer than the ranges"
+            )
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -70,15 +83,22 @@ class BoardView:
     intrinsics: CameraIntrinsics
     T_cam_board: Pose
 
+    def __post_init__(self):
+        require_instance("BoardView.intrinsics", self.intrinsics, CameraIntrinsics)
+        require_instance("BoardView.T_cam_board", self.T_cam_board, Pose)
+
     @classmethod
     def of_camera(cls, intrinsics: CameraIntrinsics, T_world_cam: Pose, T_world_board: Pose) -> "BoardView":
         """From a calibrated camera and the board pose (e.g. `BoardVertices.board_pose` from board
         tracking)."""
+        require_instance("BoardView.of_camera T_world_cam", T_world_cam, Pose)
+        require_instance("BoardView.of_camera T_world_board", T_world_board, Pose)
         return cls(intrinsics, T_world_cam.inverse() @ T_world_board)
 
 
 def board_plane_homography(view: BoardView) -> np.ndarray:
     """3x3 homography from board-plane points (x, y, 1) in metres to image pixels (u, v, 1)."""
+    require_instance("board_plane_homography view", view, BoardView)
     T = view.T_cam_board.matrix()
     H = view.intrinsics.matrix @ np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]])
     if not np.all(np.isfinite(H)) or abs(np.linalg.det(H)) < 1e-12:
@@ -97,9 +117,11 @@ def mask_in_board_frame(
     Each grid pixel takes the mask value where its board-plane point projects (nearest pixel); points
     behind the camera or outside the image are False.
     """
-    m = np.asarray(mask)
+    require_instance("mask_in_board_frame view", view, BoardView)
+    require_instance("mask_in_board_frame grid", grid, BoardFrameGrid)
+    m = require_mask(mask, "mask")
     K = view.intrinsics
-    if m.ndim != 2 or m.shape != (K.height, K.width):
+    if m.shape != (K.height, K.width):
         raise ValueError(
             f"mask has shape {m.shape}, the camera's intrinsics are for {K.height} x {K.width} images;"
             " pass the mask of the image these intrinsics describe (or CameraIntrinsics.scaled)"
@@ -128,7 +150,9 @@ def board_region_features(
     the middle panel's, and the 2nd / 98th percentiles of its x and y in metres (its extent, robust
     to stray pixels). ``ValueError`` for an empty mask or one not on ``grid``.
     """
-    m = np.asarray(board_mask, bool)
+    require_instance("board_region_features grid", grid, BoardFrameGrid)
+    require_instance("board_region_features board", board, BoardGeometry)
+    m = require_mask(board_mask, "board_mask")
     if m.shape != grid.shape:
         raise ValueError(
             f"board mask has shape {m.shape}, the board-frame grid is {grid.shape}: warp the camera's "
@@ -153,4 +177,5 @@ N_STATE_FEATURES = 67 + len(BOARD_FEATURES)
 def state_features(board_mask: np.ndarray, grid: BoardFrameGrid = BoardFrameGrid()) -> np.ndarray:
     """The classifier's input for one top-down mask: the paper's `clothing_features` then
     `board_region_features`."""
+    require_instance("state_features grid", grid, BoardFrameGrid)
     return np.concatenate([clothing_features(board_mask), board_region_features(board_mask, grid)])

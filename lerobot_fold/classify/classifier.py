@@ -33,9 +33,11 @@ from lerobot_fold.classify.board_frame import (
     state_features,
 )
 from lerobot_fold.geometry.tasks import TASKS
+from lerobot_fold.perception.images import require_mask
 from lerobot_fold.utils.validation import (
-    require_at_least,
     require_choice,
+    require_instance,
+    require_integer,
     require_non_negative,
     require_nonempty,
     require_positive,
@@ -91,15 +93,26 @@ class SVCConfig:
         require_non_negative(
             owner, **{f"board_weight_grid[{k}]": w for k, w in enumerate(self.board_weight_grid)}
         )
-        require_at_least(owner, 2, cv_folds=self.cv_folds)  # GroupKFold splits in two at least
+        require_integer(owner, 2, cv_folds=self.cv_folds)  # GroupKFold splits in two at least
+        if not isinstance(self.search, (bool, np.bool_)):
+            raise ValueError(f"{owner}.search={self.search!r} must be True or False")
 
 
 def weigh_columns(X: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Scale each feature column (the pipeline's weighting step)."""
+    X, weights = np.asarray(X), np.asarray(weights)
+    if X.ndim != 2 or weights.shape != X.shape[1:]:
+        raise ValueError(
+            f"weigh_columns: weights has shape {weights.shape}, must be one per column of X {X.shape}"
+        )
+    if not np.all(np.isfinite(weights)):
+        raise ValueError("weigh_columns: weights contains NaN or inf")
     return X * weights
 
 
 def feature_weights(board_weight: float) -> np.ndarray:
+    """1 per paper feature, ``board_weight`` per board-region feature (N_STATE_FEATURES)."""
+    require_non_negative("feature_weights", board_weight=board_weight)
     w = np.ones(N_STATE_FEATURES)
     w[N_STATE_FEATURES - len(BOARD_FEATURES) :] = board_weight
     return w
@@ -107,6 +120,7 @@ def feature_weights(board_weight: float) -> np.ndarray:
 
 def make_model(config: "SVCConfig") -> Pipeline:
     """One fold's ``StandardScaler -> board-feature weighting -> SVC`` pipeline."""
+    require_instance("make_model config", config, SVCConfig)
     weigh = FunctionTransformer(weigh_columns, kw_args={"weights": feature_weights(config.board_weight)})
     return make_pipeline(
         StandardScaler(),
@@ -125,6 +139,14 @@ class ClothingStateClassifier:
         meta: dict | None = None,
         grid: BoardFrameGrid = BoardFrameGrid(),
     ):
+        owner = "ClothingStateClassifier"
+        require_instance(f"{owner} models", models, dict)
+        unknown = sorted(set(models) - set(TASKS))
+        if unknown:
+            raise ValueError(f"{owner} models are for folds {unknown}, not among {', '.join(TASKS)}")
+        require_instance(f"{owner} config", config, SVCConfig)
+        require_instance(f"{owner} meta", meta or {}, dict)
+        require_instance(f"{owner} grid", grid, BoardFrameGrid)
         self.models, self.config, self.meta, self.grid = models, config, meta or {}, grid
 
     @classmethod
@@ -142,11 +164,23 @@ class ClothingStateClassifier:
 
         ``groups`` (e.g. the session seed per sample) enables the grouped hyper-parameter search.
         """
+        require_instance("ClothingStateClassifier.fit config", config, SVCConfig)
         X = _require_features(features)
+        if len(X) == 0:
+            raise ValueError("ClothingStateClassifier.fit features hold no sample: nothing to train on")
         folds, labels = np.asarray(folds), np.asarray(labels, bool)
         if not (len(folds) == len(labels) == len(X)):
             raise ValueError(
                 f"features ({len(X)}), folds ({len(folds)}) and labels ({len(labels)}) differ in length"
+            )
+        unknown = sorted(set(folds.tolist()) - set(TASKS))
+        if unknown:
+            raise ValueError(
+                f"ClothingStateClassifier.fit folds hold {unknown}, not one of {', '.join(TASKS)}"
+            )
+        if groups is not None and len(groups) != len(X):
+            raise ValueError(
+                f"ClothingStateClassifier.fit groups ({len(groups)}) and features ({len(X)}) differ"
             )
         models, chosen = {}, {}
         for fold in TASKS:
@@ -193,6 +227,11 @@ class ClothingStateClassifier:
     def predict(self, features: np.ndarray, folds: np.ndarray) -> np.ndarray:
         """Correct (True) or wrong per sample, each with its own fold's model."""
         X, folds = _require_features(features), np.asarray(folds)
+        if folds.shape != (len(X),):
+            raise ValueError(
+                f"ClothingStateClassifier.predict folds has shape {folds.shape}, must be one per row of "
+                f"features ({len(X)})"
+            )
         out = np.zeros(len(X), bool)
         for fold in np.unique(folds):
             out[folds == fold] = self._model(str(fold)).predict(X[folds == fold])
@@ -205,7 +244,7 @@ class ClothingStateClassifier:
         that camera sees the board (intrinsics and ``T_cam_board`` from board tracking); or, with
         ``view=None``, a mask already in the board's frame (`mask_in_board_frame`, ``grid.shape``).
         """
-        top = mask_in_board_frame(mask, view, self.grid) if view is not None else np.asarray(mask, bool)
+        top = mask_in_board_frame(mask, view, self.grid) if view is not None else require_mask(mask, "mask")
         if top.shape != self.grid.shape:
             raise ValueError(
                 f"mask has shape {top.shape} but no view was given: pass view=BoardView(intrinsics, "

@@ -19,6 +19,13 @@ import numpy as np
 from lerobot_fold.classify.board_frame import BoardFrameGrid, BoardView, mask_in_board_frame, state_features
 from lerobot_fold.geometry.camera import CameraIntrinsics
 from lerobot_fold.geometry.transforms import Pose, axis_angle_matrix, quat_from_matrix
+from lerobot_fold.utils.validation import (
+    require_instance,
+    require_integer,
+    require_non_negative,
+    require_nonempty,
+    require_vector,
+)
 
 META = ("fold", "correct", "outcome", "garment", "colour", "seed", "view")
 
@@ -34,14 +41,34 @@ class FeatureSet:
     seed: np.ndarray
     view: np.ndarray
 
+    def __post_init__(self):
+        n = len(self.features)
+        wrong = [f"{k} has {len(getattr(self, k))}" for k in META if len(getattr(self, k)) != n]
+        if wrong:
+            raise ValueError(f"FeatureSet: {', '.join(wrong)} entries, features {n}: one entry per sample")
+
     def __len__(self) -> int:
         return len(self.features)
 
     def subset(self, keep: np.ndarray) -> "FeatureSet":
+        """The samples ``keep`` selects: a bool per sample or indices."""
+        keep, n = np.asarray(keep), len(self)
+        if keep.dtype == bool:
+            ok = keep.shape == (n,)
+        else:
+            ok = (
+                np.issubdtype(keep.dtype, np.integer) and keep.ndim == 1 and np.all((keep >= -n) & (keep < n))
+            )
+        if not ok:
+            raise ValueError(
+                f"FeatureSet.subset keep (shape {keep.shape}, dtype {keep.dtype}) must be {n} bools or "
+                f"indices in 0..{n - 1}"
+            )
         return FeatureSet(**{k: getattr(self, k)[keep] for k in ("features", *META)})
 
     @classmethod
     def concat(cls, parts: list["FeatureSet"]) -> "FeatureSet":
+        require_nonempty("FeatureSet.concat", parts=parts)
         return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in ("features", *META)})
 
 
@@ -51,6 +78,7 @@ DATA_VERSION = 4
 
 
 def session_path(data_dir: Path, garment: str, seed: int, n_views: int) -> Path:
+    require_integer("session_path", 0, seed=seed, n_views=n_views)
     return Path(data_dir) / f"{garment}_seed{seed}_v{n_views}_d{DATA_VERSION}.npz"
 
 
@@ -68,6 +96,12 @@ def session_features(
     ``board_pose_noise`` (metres, degrees): each view's board pose is moved by a random in-plane shift
     and turn of these standard deviations, as board tracking would misplace it (0: the true pose).
     """
+    missing = sorted({"masks", "mask_shape", "T_cam_board", "intrinsics"} - set(getattr(z, "files", z)))
+    if missing:
+        raise ValueError(f"session_features: the session lacks {missing} (not a fold-state session file)")
+    require_instance("session_features grid", grid, BoardFrameGrid)
+    _require_noise("session_features", board_pose_noise)
+    require_integer("session_features", 0, seed=seed)
     masks = np.unpackbits(z["masks"], axis=-1, count=int(z["mask_shape"][1])).astype(bool)
     K = CameraIntrinsics(*(int(v) if k < 2 else float(v) for k, v in enumerate(z["intrinsics"])))
     rng = np.random.default_rng(seed)
@@ -104,6 +138,10 @@ def load_feature_sets(
     """
     if labels not in LABELS:
         raise ValueError(f"labels={labels!r}; choose one of {LABELS}")
+    owner = "load_feature_sets"
+    require_nonempty(owner, garments=garments, seeds=seeds)
+    require_integer(owner, 0, n_views=n_views, **{f"seeds[{k}]": s for k, s in enumerate(seeds)})
+    _require_noise(owner, board_pose_noise)
     parts = []
     for g in garments:
         for s in seeds:
@@ -128,3 +166,10 @@ def load_feature_sets(
                 part.correct = part.outcome == "correct"
             parts.append(part)
     return FeatureSet.concat(parts)
+
+
+def _require_noise(owner: str, board_pose_noise: tuple[float, float]) -> None:
+    """``board_pose_noise`` is two finite standard deviations >= 0 (metres, degrees)."""
+    require_vector(owner, "board_pose_noise", board_pose_noise, 2)
+    shift, turn = board_pose_noise
+    require_non_negative(owner, **{"board_pose_noise[0]": shift, "board_pose_noise[1]": turn})
