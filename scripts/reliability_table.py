@@ -22,7 +22,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "bad_inpu
 
 CLEAR = (ValueError, FileNotFoundError)
 # The table-driven test modules of tests/bad_input/ whose ROWS are (class, input, culprit, call).
-TABLE_MODULES = ("test_bad_inputs", "test_api_inputs", "test_runs_and_files", "test_mismatched_inputs")
+TABLE_MODULES = (
+    "test_bad_inputs",
+    "test_api_inputs",
+    "test_api_perception",
+    "test_runs_and_files",
+    "test_mismatched_inputs",
+)
 
 
 def _outcome(call) -> tuple[str, str]:
