@@ -31,7 +31,7 @@ import draccus
 import numpy as np
 
 import lerobot_fold  # noqa: F401
-from lerobot_fold.geometry.tasks import GARMENTS, TASK_DESCRIPTIONS, TASK_PANEL, TASKS
+from lerobot_fold.geometry.tasks import GARMENTS, TASK_PANEL, TASKS, task_description
 from lerobot_fold.learn.demo_outcome import require_scripted_demonstration_folded
 from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
@@ -214,7 +214,7 @@ def pipeline(cfg: DemoConfig) -> dict:
                 "--teleop.type=fold_expert",
                 "--dataset.repo_id=local/fold_demo",
                 f"--dataset.root={demo}",
-                f"--dataset.single_task={TASK_DESCRIPTIONS[cfg.task]}",
+                f"--dataset.single_task={task_description(cfg.task, cfg.garment)}",
                 "--dataset.num_episodes=1",
                 "--dataset.episode_time_s=40",
                 "--dataset.reset_time_s=0",

@@ -14,3 +14,12 @@ TASK_DESCRIPTIONS = {
     "right_fold": "Fold the right side of the garment over the middle with the folding board.",
     "mid_fold": "Fold the bottom of the garment up over the middle with the folding board.",
 }
+# How a task string names each garment (a description says "the garment" when it names none).
+GARMENT_PHRASES = {"tshirt": "the T-shirt", "shorts": "the shorts"}
+
+
+def task_description(task: str, garment: str | None = None) -> str:
+    """The task string of ``task`` (`TASK_DESCRIPTIONS`), naming ``garment`` when one is given: the
+    string the simulated recorders and env write, so that a recording says which garment it folds."""
+    text = TASK_DESCRIPTIONS[task]
+    return text if garment is None else text.replace("the garment", GARMENT_PHRASES[garment])

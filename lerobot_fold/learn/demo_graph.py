@@ -70,13 +70,19 @@ class DemoGraph:
 
     @classmethod
     def from_dataset(
-        cls, repo_id: str, root: str | Path, episode: int = 0, task: str | None = None
+        cls,
+        repo_id: str,
+        root: str | Path,
+        episode: int = 0,
+        task: str | None = None,
+        garment: str | None = None,
     ) -> DemoGraph:
         """Episode ``episode`` of an STG-encoded dataset (``observation.stg.*``, `lerobot-fold-encode`).
 
         Refused (ValueError) before anything is decoded: a NaN or inf in its frames, another rate than
-        the controller's (`require_control_rate`), a task string naming another fold than ``task``."""
-        from lerobot_fold.stg.dataset_transform import require_control_rate, task_of
+        the controller's (`require_control_rate`), a task string naming another fold than ``task`` or
+        another garment than ``garment`` (`require_garment`)."""
+        from lerobot_fold.stg.dataset_transform import require_control_rate, require_garment, task_of
         from lerobot_fold.utils.datasets import read_local_frames
 
         # the graph is in the encoded columns: the videos are not read
@@ -90,7 +96,10 @@ class DemoGraph:
                 f"lerobot-fold-encode --dataset.root={root} --output_root=<new folder>"
             )
         require_control_rate(ds.meta.fps, root, arg)
-        task = task_of(ds.task(), task, where=f"episode {episode} of {arg}={root}")
+        where = f"episode {episode} of {arg}={root}"
+        task = task_of(ds.task(), task, where=where)
+        if garment is not None:
+            require_garment(ds.task(), garment, where)
         stg = {k: ds.columns[k] for k in keys}
         times = ds.columns["timestamp"].astype(np.float64)
         frames = tuple(decode_frame(t, {k: v[i] for k, v in stg.items()}) for i, t in enumerate(times))

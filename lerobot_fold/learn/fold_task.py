@@ -248,7 +248,7 @@ def make_fold_task(
         cost,
         initial,
         success_key="is_success",
-        record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt),
+        record=fold_rollout_record(task, 1.0 / FoldEnvOptions().control_dt, garment=garment),
         state_names=state_names(),
         action_names=ACTION_NAMES,
     )

@@ -57,6 +57,7 @@ def imitation_task(
             "observation.stg.plate_quat": ("stg_quat", ("qw", "qx", "qy", "qz")),
             "observation.stg.board": ("stg_board", board_names),
         },
+        garment=setup.options.garment,
     )
     return TrainingTask(
         name,

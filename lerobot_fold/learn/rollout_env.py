@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from lerobot_fold.geometry.layout import AGENT_POS_NAMES
-from lerobot_fold.geometry.tasks import PHASES, TASK_DESCRIPTIONS
+from lerobot_fold.geometry.tasks import PHASES, task_description
 from lerobot_fold.pilqr.rollout_dataset import RolloutRecord
 
 log = logging.getLogger(__name__)
@@ -59,7 +59,7 @@ def training_info(info: dict) -> dict:
 
 
 def fold_rollout_record(
-    task: str, fps: float, camera: str | None = None, extra: dict | None = None
+    task: str, fps: float, camera: str | None = None, extra: dict | None = None, garment: str | None = None
 ) -> RolloutRecord:
     """What a fold's training rollouts store (`RolloutRecord`): the sub-process flags of each step and,
     with a ``camera``, the robot's proprioception (``observation.state``, as the robot plugins record
@@ -72,7 +72,7 @@ def fold_rollout_record(
         videos = {f"observation.images.{camera}": ("pixels", camera)}
     return RolloutRecord(
         fps=fps,
-        task=TASK_DESCRIPTIONS[task],
+        task=task_description(task, garment),
         robot_type="ur5_sim",
         observations=observations,
         outcomes=outcomes,

@@ -46,7 +46,7 @@ from lerobot_fold.geometry.action import (
 )
 from lerobot_fold.geometry.board import panel_corners
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, CALIBRATION_DIM, GRAPH_STATE_DIM, N_ANCHORS
-from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASK_PANEL
+from lerobot_fold.geometry.tasks import TASK_PANEL, task_description
 from lerobot_fold.sim.env_options import DEFAULT_CAMERA, FoldEnvOptions
 from lerobot_fold.sim.expert import expert_params, plan_fold
 from lerobot_fold.sim.expert_steps import run_expert_fold
@@ -70,7 +70,7 @@ class FoldEnv(gym.Env):
         config = dataclasses.replace(config or FoldEnvOptions(), **fields)
         self.config = config
         self.task, self.garment, self.embodiment = config.task, config.garment, config.embodiment
-        self.task_description = TASK_DESCRIPTIONS[config.task]
+        self.task_description = task_description(config.task, config.garment)
         self.cameras = tuple(config.cameras) if config.cameras else (DEFAULT_CAMERA[config.embodiment],)
         self.pixels_enabled = config.pixels
         self.depth_enabled = config.depth and config.pixels

@@ -19,6 +19,7 @@ It reads both layouts our recorders write:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -33,7 +34,7 @@ from lerobot_fold.geometry.layout import (
     calibration_feature_names,
     state_index_of,
 )
-from lerobot_fold.geometry.tasks import TASK_DESCRIPTIONS, TASKS
+from lerobot_fold.geometry.tasks import GARMENT_PHRASES, TASK_DESCRIPTIONS, TASKS
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
@@ -137,14 +138,44 @@ def is_stg_encoded(features: dict) -> bool:
     return any(k.startswith(f"{STG_PREFIX}.") for k in features)
 
 
+def _normalised(description: str) -> str:
+    return " ".join(description.replace("_", " ").lower().split())
+
+
+def _word(phrase: str) -> str:
+    return rf"\b{re.escape(phrase.lower())}\b"
+
+
+def garment_named(description: str) -> str | None:
+    """The garment a task string names (`GARMENT_PHRASES`: ``... the T-shirt ...``, ``left fold of the
+    shorts``), or None (``the garment``, ``left fold``)."""
+    said = _normalised(description)
+    named = [g for g, phrase in GARMENT_PHRASES.items() if re.search(_word(phrase), said)]
+    return named[0] if len(named) == 1 else None
+
+
 def fold_named(description: str) -> str | None:
-    """The fold a task string names (a fold's description, or its name: ``left_fold`` / ``left fold``),
-    or None."""
-    said = " ".join(description.replace("_", " ").lower().split())
+    """The fold a task string names (a fold's description, or its name: ``left_fold`` / ``left fold``;
+    either may name the garment: `task_description`, ``left fold of the shorts``), or None."""
+    said = _normalised(description)
+    for phrase in GARMENT_PHRASES.values():
+        said = re.sub(_word(phrase), "the garment", said)
     for name, text in TASK_DESCRIPTIONS.items():
-        if said in (text.lower(), name.replace("_", " ")):
+        spoken = name.replace("_", " ")
+        if said in (text.lower(), spoken, f"{spoken} of the garment"):
             return name
     return None
+
+
+def require_garment(description: str, garment: str, where: str, arg: str = "--garment") -> None:
+    """``ValueError`` if the task string ``description`` names another garment than ``garment`` (one
+    that names none is not checked): a policy learns the garment its demonstration shows."""
+    said = garment_named(description)
+    if said is not None and said != garment:
+        raise ValueError(
+            f"{arg}={garment}, but {where} records the {said} (its task string: {description!r}): "
+            f"give a demonstration of the {garment}, or pass {arg}={said} to learn the garment it shows"
+        )
 
 
 def task_of(description: str, task: str | None = None, where: str = "the episode") -> str:
