@@ -23,6 +23,12 @@ import numpy as np
 
 from lerobot_fold.geometry.tasks import PHASES
 
+
+class UnjudgedDemonstrationError(ValueError):
+    """A recording whose fold cannot be judged from what it holds (no depth stream, the last frame not
+    showing every panel laid open): neither refused as failed nor accepted as folded."""
+
+
 PHASE_PREFIX = "next.phase."
 # The points of each hinged panel's flat top looked at in the last frame: a grid of fractions of its sides.
 PANEL_GRID = np.linspace(0.1, 0.9, 9)
@@ -105,7 +111,9 @@ def require_completed_demonstration(
     try:
         stream = find_stream(info["features"])
     except ValueError as exc:
-        raise ValueError(f"{where} cannot be checked by the clothing-state classifier: {exc}") from None
+        raise UnjudgedDemonstrationError(
+            f"{where} cannot be checked by the clothing-state classifier: {exc}"
+        ) from None
     height, width = info["features"][stream.rgb_key]["shape"][:2]
     ds = open_local_dataset(
         repo_id, root, episodes=[episode], arg=arg, return_uint8=True, depth_output_unit="m"
@@ -130,7 +138,7 @@ def require_completed_demonstration(
     panels = panels_laid_open(depth, K_last, T_last, board_pose)
     hidden = sorted(p for p, share in panels.items() if share < MIN_PANEL_IN_VIEW)
     if hidden:
-        raise ValueError(
+        raise UnjudgedDemonstrationError(
             f"{where} cannot be judged: its last frame ({last}) does not show the {hidden} panel(s) "
             f"laid open (in view and flat: {', '.join(f'{p} {panels[p]:.0%}' for p in hidden)}), a "
             "panel still turned over the garment or the tool in the way; the clothing-state classifier "

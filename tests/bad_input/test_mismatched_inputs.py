@@ -19,7 +19,7 @@ import pytest
 
 from lerobot_fold.geometry.action import ACTION_NAMES
 from lerobot_fold.geometry.layout import AGENT_POS_NAMES, INTRINSICS_NAMES, POSE_NAMES
-from lerobot_fold.geometry.tasks import PHASES, TASK_DESCRIPTIONS
+from lerobot_fold.geometry.tasks import PHASES, TASK_DESCRIPTIONS, task_description
 from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.utils.datasets import check_local_dataset, read_local_frames
 from lerobot_fold.utils.scheduling import kept_scheduling
@@ -59,9 +59,11 @@ def tiny_dataset(
     fold: str = "right_fold",
     bad: tuple = (),
     solved: tuple | None = None,
+    garment: str | None = None,
 ) -> Path:
     """A two-episode dataset of ``fold`` at ``fps`` as our recorders write it (13-D state, 7-D action,
-    one RGB video and its camera's calibration), with the STG columns if ``encoded``; ``bad``:
+    one RGB video and its camera's calibration; the task string naming ``garment``, if given), with
+    the STG columns if ``encoded``; ``bad``:
     (column, episode, frame, entry, value) written into it; ``solved``: the sub-process flags
     (``next.phase.<name>``) recorded, these solved from the third frame on."""
     from lerobot.datasets import LeRobotDataset
@@ -95,7 +97,7 @@ def tiny_dataset(
             frame = {
                 "observation.state": np.r_[np.zeros(6), 0.3, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0].astype(np.float32),
                 "action": np.zeros(7, np.float32),
-                "task": TASK_DESCRIPTIONS[fold],
+                "task": task_description(fold, garment),
                 f"observation.images.{CAMERA}": rng.integers(0, 255, (24, 32, 3), dtype=np.uint8),
                 f"observation.intrinsics.{CAMERA}": np.array([30.0, 30.0, 16.0, 12.0], np.float32),
                 f"observation.extrinsics.{CAMERA}": np.array([0, 0, 1, 1, 0, 0, 0], np.float32),
@@ -212,6 +214,11 @@ CASES = {
             lambda: _encode(tiny_dataset(encoded=False), task="mid_fold"),
         ),
         (
+            "train --garment=shorts on a T-shirt demonstration",
+            ("--garment=shorts", "records the tshirt", "episode 0", "--garment=tshirt"),
+            lambda: DemoGraph.from_dataset(REPO, tiny_dataset(garment="tshirt"), 0, garment="shorts"),
+        ),
+        (
             "train on a demonstration at 30 fps",
             ("30 fps", "10 Hz", "--demo.root="),
             lambda: DemoGraph.from_dataset(REPO, tiny_dataset(fps=30), 0),
@@ -301,6 +308,9 @@ def test_the_inputs_that_fit_are_taken():
     demo = DemoGraph.from_dataset(REPO, tiny_dataset(), 1)
     assert demo.task == "right_fold" and len(demo) == FRAMES and np.all(np.isfinite(demo.ee))
     assert DemoGraph.from_dataset(REPO, tiny_dataset(), 0, task="right_fold").task == "right_fold"
+    # a task string naming no garment is not checked; one naming the garment asked for is taken
+    assert DemoGraph.from_dataset(REPO, tiny_dataset(), 0, garment="shorts").task == "right_fold"
+    assert len(DemoGraph.from_dataset(REPO, tiny_dataset(garment="shorts"), 0, garment="shorts")) == FRAMES
     assert check_local_dataset(tiny_dataset(), finite=True)["fps"] == 10
     assert read_local_frames(REPO, tiny_dataset(), finite=True).columns["action"].shape == (
         EPISODES * FRAMES,
@@ -348,6 +358,58 @@ def test_a_policy_of_another_fold_is_refused_by_its_encoder_step():
         run(TASK_DESCRIPTIONS["right_fold"])
 
 
+def test_a_policy_on_another_garment_or_frame_size_is_named_once(caplog):
+    """Table I scores the T-shirt's policies on the shorts on purpose: named in a warning, not refused;
+    so are frames of another size than the policy learned from (the graph rescales, the thresholds do
+    not)."""
+    import torch
+    from lerobot.processor import TransitionKey
+
+    from lerobot_policy_stg_pilqr.processor_stg_pilqr import StgEncoderProcessorStep
+
+    step = StgEncoderProcessorStep(task="mid_fold", garment="tshirt", image_size=(240, 320))
+    obs = {"observation.stg.state": torch.zeros(1, 21)}
+
+    def run(task):
+        return step({TransitionKey.OBSERVATION: obs, TransitionKey.COMPLEMENTARY_DATA: {"task": [task]}})
+
+    with caplog.at_level("WARNING"):
+        run(task_description("mid_fold", "tshirt"))
+        run("mid fold")  # names no garment
+        assert not caplog.records
+        for _ in range(3):
+            run(task_description("mid_fold", "shorts"))
+        step._check_image_size((240, 320))
+        assert len(caplog.records) == 1 and "of the tshirt; the episode folds the shorts" in caplog.text
+        step._check_image_size((480, 640))
+        step._check_image_size((480, 640))
+    assert len(caplog.records) == 2 and "learned from 240 x 320" in caplog.records[1].getMessage()
+    assert "gets 480 x 640" in caplog.records[1].getMessage()
+    assert StgEncoderProcessorStep(garment="shorts").get_config()["garment"] == "shorts"
+
+
+def test_the_simulated_recorders_name_the_garment_and_the_folds_still_read():
+    from lerobot_fold.sim.env import FoldEnv
+    from lerobot_fold.stg.dataset_transform import fold_named, garment_named
+
+    text = FoldEnv(task="mid_fold", garment="shorts").task_description
+    assert text == "Fold the bottom of the shorts up over the middle with the folding board."
+    for fold in TASK_DESCRIPTIONS:
+        for garment, said in (("tshirt", "tshirt"), ("shorts", "shorts"), (None, None)):
+            assert (
+                fold_named(task_description(fold, garment)),
+                garment_named(task_description(fold, garment)),
+            ) == (
+                fold,
+                said,
+            )
+    assert (fold_named("left fold of the T-shirt"), garment_named("left fold of the T-shirt")) == (
+        "left_fold",
+        "tshirt",
+    )
+    assert garment_named("the shorts, then the T-shirt") is None  # two garments: neither is checked
+
+
 def test_lerobot_eval_of_a_policy_in_another_folds_env_stops_naming_both(tmp_path):
     import os
     import subprocess
@@ -372,3 +434,31 @@ def test_lerobot_eval_of_a_policy_in_another_folds_env_stops_naming_both(tmp_pat
         and "learned the left_fold" in res.stderr
         and "asks for the right_fold" in res.stderr
     )
+
+
+def _train_config(root: Path, out: Path, **demo):
+    from lerobot_policy_stg_pilqr.train_config import DemoArgs, FoldTrainConfig
+
+    return FoldTrainConfig(task="right_fold", demo=DemoArgs(repo_id=REPO, root=root, **demo), output_dir=out)
+
+
+def test_lerobot_fold_train_refuses_a_recorded_demonstration_that_did_not_fold(tmp_path):
+    from lerobot_policy_stg_pilqr.train import encoded_demonstration
+
+    failed = tiny_dataset(encoded=False, solved=("approaching", "lifting", "rotating"))
+    with pytest.raises(
+        ValueError, match=r"did not complete the right_fold.*\['pushing'\].*--demo.check=false"
+    ):
+        encoded_demonstration(_train_config(failed, tmp_path / "out"))
+    assert not (tmp_path / "out").exists()  # refused before anything is encoded
+    with pytest.raises(Exception) as unchecked:  # --demo.check=false: on to the encoding (no depth here)
+        encoded_demonstration(_train_config(failed, tmp_path / "out", check=False))
+    assert "did not complete" not in str(unchecked.value)
+
+
+def test_a_recorded_demonstration_that_cannot_be_judged_is_named_and_learned_from(tmp_path, caplog):
+    from lerobot_policy_stg_pilqr.train import check_recorded_demonstration
+
+    with caplog.at_level("WARNING"):
+        check_recorded_demonstration(_train_config(tiny_dataset(encoded=False, solved=PHASES), tmp_path))
+    assert "not judged before learning" in caplog.text and "no camera with depth" in caplog.text

@@ -7,6 +7,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_STATE
 
 from lerobot_fold.geometry.action import ACTION_DIM, ACTION_FRAMES
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, GRAPH_STATE_DIM
+from lerobot_fold.geometry.tasks import GARMENTS
 from lerobot_fold.stg.encoder import require_quat_reference
 from lerobot_fold.stg.state import FOLD_STATE_DIM
 from lerobot_fold.utils.lerobot_policy import TrajectoryPolicyConfigMixin, identity_normalization
@@ -35,7 +36,9 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     camera: the camera the stg_encoder reads (perception).
     cost: the cost the controller was trained with (`COSTS`; informative).
     sample: draw u ~ N(K x + k, Σ) instead of the mean action (evaluation uses the mean).
-    task: the fold the controller was trained for (informative).
+    task: the fold the controller was trained for (an episode of another fold is refused).
+    garment: the garment it was trained on (an episode's task string naming another is named in a
+        warning: Table I scores the T-shirt's policies on the shorts on purpose); None: not recorded.
     quat_reference: the hemisphere of the plate quaternion in the state (`StgEncoderConfig`), the
         training run's (`DemoGraph.quat_reference`); (1, 0, 0, 0), w >= 0, for older folders.
     action_frame: where K_t x_t + k_t is a delta pose: ``base`` (sent as it is) or ``board`` (the board
@@ -51,6 +54,7 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
     cost: str = "graph"
     sample: bool = False
     task: str = "left_fold"
+    garment: str | None = None
     quat_reference: list[float] = field(default_factory=lambda: [1.0, 0.0, 0.0, 0.0])
     action_frame: str = "base"
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=identity_normalization)
@@ -60,6 +64,8 @@ class StgPilqrConfig(TrajectoryPolicyConfigMixin, PreTrainedConfig):
         require_choice("graph_source", self.graph_source, GRAPH_SOURCES)
         require_choice("cost", self.cost, COSTS)
         require_choice("action_frame", self.action_frame, ACTION_FRAMES)
+        if self.garment is not None:
+            require_choice("garment", self.garment, GARMENTS)
         if self.action_frame == "board" and self.graph_source != "perception":
             raise ValueError(
                 "action_frame=board needs graph_source=perception: the board is the one the "

@@ -9,6 +9,7 @@
 The state s_t of the paper's Sec. III-C (`lerobot_fold.stg.state`).
 """
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,12 +25,14 @@ from lerobot.processor.factory import make_policy_processor_pipelines
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_STATE
 
 from lerobot_fold.geometry.layout import AGENT_POS_DIM
-from lerobot_fold.stg.dataset_transform import fold_named
+from lerobot_fold.stg.dataset_transform import fold_named, garment_named
 from lerobot_fold.stg.encoder import STG_PREFIX, StgEncoder, StgEncoderConfig, stg_features
 from lerobot_fold.stg.sources import GraphSourceConfig
 from lerobot_fold.stg.state import FOLD_STATE_DIM, assemble_state
 from lerobot_policy_stg_pilqr.camera_stream import CameraStream, camera_stream, missing_stream_keys
-from lerobot_policy_stg_pilqr.keys import BOARD_POSE, FRAME_INDEX, PILQR_STATE
+from lerobot_policy_stg_pilqr.keys import BOARD_POSE, FRAME_INDEX, PILQR_STATE, camera_keys
+
+logger = logging.getLogger(__name__)
 
 
 @ProcessorStepRegistry.register("stg_pilqr_state")
@@ -73,7 +76,9 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     Args: camera: whose stream; task: the fold (its anchor edge); n_cloth: cloth vertices; fps: the
     stream's rate; quat_reference: the plate quaternion's hemisphere (the policy's, as trained);
     edge_flags: compute the flags from the refined flow (False: skip the flow, the flags then hold the
-    anchor edge alone; the stg_pilqr policy's own step, which reads the state and no flag). (A
+    anchor edge alone; the stg_pilqr policy's own step, which reads the state and no flag); garment:
+    the one the policy learned, image_size: (H, W) of the frames it learned from (None: not recorded;
+    an episode of another garment, or frames of another size, are named in a warning, once). (A
     marker-only video, a demonstrator's, is encoded offline by lerobot-fold-encode: its first frames
     wait for the marker's first sighting.)
     """
@@ -84,7 +89,10 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
     fps: float = 10.0
     quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)
     edge_flags: bool = True
+    garment: str | None = None
+    image_size: tuple[int, ...] | None = None
     _encoders: dict = field(default_factory=dict, init=False, repr=False)
+    _named: set = field(default_factory=set, init=False, repr=False)
 
     def __post_init__(self):
         self._config = StgEncoderConfig(
@@ -101,6 +109,8 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
             "fps": self.fps,
             "quat_reference": list(self._config.quat_reference),
             "edge_flags": self.edge_flags,
+            "garment": self.garment,
+            "image_size": None if self.image_size is None else list(self.image_size),
         }
 
     def reset(self) -> None:
@@ -108,7 +118,8 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
 
     def require_own_fold(self) -> None:
         """ValueError if the transition's task string (``lerobot-eval``'s env task, a dataset's or
-        ``lerobot-rollout``'s ``--task``) names another fold than the one this policy learned."""
+        ``lerobot-rollout``'s ``--task``) names another fold than the one this policy learned; a
+        warning (once) if it names another garment."""
         transition = getattr(self, "_current_transition", None) or {}  # None: called outside a pipeline
         data = transition.get(TransitionKey.COMPLEMENTARY_DATA) or {}
         tasks = data.get("task")
@@ -120,6 +131,30 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
                     f"episode asks for the {said} ({text!r}): run the policy of the {said}, or set the "
                     f"env's or robot's task to {self.task}"
                 )
+            garment = garment_named(str(text))
+            if self.garment is not None and garment is not None and garment != self.garment:
+                self._name_once(
+                    "garment",
+                    f"this stg_pilqr policy learned the {self.task} of the {self.garment}; the episode "
+                    f"folds the {garment} ({text!r}), a garment it never saw (a generalisation test; "
+                    f"for the {garment} itself, train on a demonstration of it)",
+                )
+
+    def _check_image_size(self, size: tuple[int, int]) -> None:
+        if self.image_size is not None and tuple(size) != tuple(self.image_size):
+            h, w = self.image_size
+            self._name_once(
+                "image_size",
+                f"this stg_pilqr policy learned from {h} x {w} frames of the {self.camera!r} camera; it "
+                f"gets {size[0]} x {size[1]}: the graph is rescaled with the intrinsics, but perception's "
+                f"pixel thresholds (the board tracker's, the refined flow's) are those of {h} x {w}; "
+                f"set the camera to {w} x {h} for the conditions it learned in",
+            )
+
+    def _name_once(self, kind: str, message: str) -> None:
+        if kind not in self._named:
+            self._named.add(kind)
+            logger.warning(message)
 
     def observation(self, observation: dict) -> dict:
         self.require_own_fold()
@@ -135,6 +170,7 @@ class StgEncoderProcessorStep(ObservationProcessorStep):
                 "fold robot with its camera calibrated), or a dataset encoded by lerobot-fold-encode"
             )
         stream = camera_stream(observation, self.camera)
+        self._check_image_size(tuple(stream.rgb.shape[-2:]))
         device, batch = stream.rgb.device, stream.rgb.shape[0]
         frame_index = observation.get(FRAME_INDEX)
         out: dict[str, list[np.ndarray]] = {}
@@ -186,11 +222,14 @@ def make_stg_pilqr_pre_post_processors(config, dataset_stats=None):
         state = PilqrStateProcessorStep()
     else:
         # the policy reads the state alone: its encoder skips the refined flow's flags
+        rgb = config.input_features.get(camera_keys(config.camera)["rgb"])
         state = StgEncoderProcessorStep(
             camera=config.camera,
             task=config.task,
             quat_reference=tuple(config.quat_reference),
             edge_flags=False,
+            garment=config.garment,
+            image_size=None if rgb is None else tuple(rgb.shape[-2:]),
         )
     return make_policy_processor_pipelines(
         input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, state],

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import draccus
 import numpy as np
+from lerobot.configs import FeatureType, PolicyFeature
 
 from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
 from lerobot_fold.learn.demo_graph import DemoGraph
@@ -47,9 +48,11 @@ from lerobot_fold.learn.tcn_task import demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.resume import check_resume_settings
 from lerobot_fold.pilqr.trainer import PILQRTrainer, TrainerConfig, TrainingTask
 from lerobot_fold.pilqr.tvlg import TVLG
+from lerobot_fold.sim.env_options import FoldEnvOptions
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.files import run_lock, write_json
 from lerobot_policy_stg_pilqr.configuration_stg_pilqr import StgPilqrConfig
+from lerobot_policy_stg_pilqr.keys import camera_keys
 from lerobot_policy_stg_pilqr.modeling_stg_pilqr import StgPilqrPolicy
 from lerobot_policy_stg_pilqr.processor_stg_pilqr import make_stg_pilqr_pre_post_processors
 from lerobot_policy_stg_pilqr.train_config import FoldTrainConfig
@@ -79,6 +82,8 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             cfg.cost,
             tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))),
             cfg.action_frame,
+            cfg.garment,
+            trained_image_size(cfg),
         )
         summary = {
             "task": cfg.task,
@@ -138,7 +143,7 @@ def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
         task = make_fold_task(cfg.task, reference, cfg.weights, std, garment=cfg.garment, init=cfg.init)
     else:
         repo_id, root = encoded_demonstration(cfg)
-        demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task)
+        demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task, garment=cfg.garment)
         quat_reference = demo.quat_reference()
         demo_info = {
             "demo_root": str(root),
@@ -204,6 +209,8 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
         if is_stg_encoded(info["features"]):
             return repo_id, Path(root)
         check_local_dataset(root, videos=True, arg="--demo.root")  # encoding reads the videos
+        if cfg.demo.check:
+            check_recorded_demonstration(cfg)
     else:
         root = out / "demo"
     source = {
@@ -246,6 +253,17 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     return f"{repo_id}_stg", encoded
 
 
+def check_recorded_demonstration(cfg: FoldTrainConfig) -> None:
+    """`require_completed_demonstration` of ``--demo.root``: a fold not completed is refused, a
+    recording that cannot be judged is named in a warning and learned from."""
+    from lerobot_fold.learn.demo_check import UnjudgedDemonstrationError, require_completed_demonstration
+
+    try:
+        require_completed_demonstration(cfg.demo.repo_id, cfg.demo.root, cfg.demo.episode, task=cfg.task)
+    except UnjudgedDemonstrationError as exc:
+        logging.getLogger(__name__).warning("not judged before learning: %s", exc)
+
+
 def save_policy(
     tvlg: TVLG,
     out: Path,
@@ -253,24 +271,48 @@ def save_policy(
     cost: str,
     quat_reference: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0),
     action_frame: str = "base",
+    garment: str | None = None,
+    image_size: tuple[int, int] | None = None,
 ) -> Path:
     """Write ``tvlg`` as an stg_pilqr LeRobot pretrained folder (config, safetensors, processors); the
     graph, stg and tcn costs make a policy that reads pixels (graph source perception), its plate
-    quaternion in ``quat_reference``'s hemisphere and its actions in ``action_frame``, as in training."""
+    quaternion in ``quat_reference``'s hemisphere and its actions in ``action_frame``, as in training;
+    ``garment``: the one it learned, ``image_size``: (H, W) of its camera's frames in training (both
+    recorded: episodes of another garment or frame size are named)."""
     policy_cfg = StgPilqrConfig(
         horizon=tvlg.T,
         task=task,
+        garment=garment,
         cost=cost,
         graph_source="oracle" if cost == "oracle" else "perception",
         quat_reference=list(quat_reference),
         action_frame=action_frame,
     )
+    if image_size is not None and policy_cfg.graph_source == "perception":
+        h, w = image_size
+        keys = camera_keys(policy_cfg.camera)
+        policy_cfg.input_features[keys["rgb"]] = PolicyFeature(type=FeatureType.VISUAL, shape=(3, h, w))
+        policy_cfg.input_features[keys["depth"]] = PolicyFeature(type=FeatureType.ENV, shape=(h, w, 1))
     policy = StgPilqrPolicy.from_tvlg(policy_cfg, tvlg)
     policy.save_pretrained(out)
     pre, post = make_stg_pilqr_pre_post_processors(policy_cfg)
     pre.save_pretrained(out)
     post.save_pretrained(out)
     return out
+
+
+def trained_image_size(cfg: FoldTrainConfig, camera: str = "workspace") -> tuple[int, int] | None:
+    """(H, W) of the frames the training rollouts' camera sends: the simulated workspace's, a
+    ``ur5_sim``'s ``image_height`` x ``image_width``, a ``ur5`` camera config's; None if not set."""
+    if cfg.robot is None:
+        options = FoldEnvOptions()
+        return options.image_height, options.image_width
+    if hasattr(cfg.robot, "image_height"):
+        return cfg.robot.image_height, cfg.robot.image_width
+    config = getattr(cfg.robot, "cameras", {}).get(camera)
+    if config is not None and config.height and config.width:
+        return config.height, config.width
+    return None
 
 
 @draccus.wrap()
