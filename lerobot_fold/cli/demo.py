@@ -253,6 +253,8 @@ def pipeline(cfg: DemoConfig) -> dict:
             "--graph_weights.rotation=20",
             "--demo.repo_id=local/fold_demo_stg",
             f"--demo.root={encoded}",
+            "--demo.check=false",  # judged above, by its seed's replay (the recording's own last frame
+            # shows the panel still over the garment: not judgeable)
             f"--iterations={cfg.iterations}",
             f"--rollouts_per_iteration={cfg.rollouts}",
             f"--output_dir={train_dir}",

@@ -269,6 +269,8 @@ def test_one_short_training_iteration_on_the_real_arm_in_dry_run(recording, stil
         [str(BIN / "lerobot-fold-train"), *_ur5_args(root, tmp_path, still_recording), "--robot.dry_run=true"]
         + [f"--robot.dry_run_log={would}", "--reset_time_s=0", "--task=left_fold", "--init=video"]
         + ["--demo.repo_id=local/rollout_test_stg", f"--demo.root={encoded}", "--horizon=4"]
+        # a 16-frame recording that never folds: the dry run's commands are what is tested here
+        + ["--demo.check=false"]
         + ["--iterations=1", "--rollouts_per_iteration=3", f"--output_dir={out}", "--logger=none"],
         capture_output=True,
         text=True,

@@ -206,11 +206,13 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     repo_id, root = cfg.demo.repo_id, cfg.demo.root
     if root is not None:
         info = check_local_dataset(root, [cfg.demo.episode], videos=False, arg="--demo.root")
-        if is_stg_encoded(info["features"]):
-            return repo_id, Path(root)
-        check_local_dataset(root, videos=True, arg="--demo.root")  # encoding reads the videos
+        encoded_already = is_stg_encoded(info["features"])
+        if not encoded_already:
+            check_local_dataset(root, videos=True, arg="--demo.root")  # encoding reads the videos
         if cfg.demo.check:
-            check_recorded_demonstration(cfg)
+            check_recorded_demonstration(cfg, videos_required=not encoded_already)
+        if encoded_already:
+            return repo_id, Path(root)
     else:
         root = out / "demo"
     source = {
@@ -253,15 +255,24 @@ def encoded_demonstration(cfg: FoldTrainConfig) -> tuple[str, Path]:
     return f"{repo_id}_stg", encoded
 
 
-def check_recorded_demonstration(cfg: FoldTrainConfig) -> None:
+def check_recorded_demonstration(cfg: FoldTrainConfig, videos_required: bool = True) -> None:
     """`require_completed_demonstration` of ``--demo.root``: a fold not completed is refused, a
-    recording that cannot be judged is named in a warning and learned from."""
+    recording that cannot be judged is named in a warning and learned from (so is an encoded copy
+    without its videos, unless ``videos_required``)."""
     from lerobot_fold.learn.demo_check import UnjudgedDemonstrationError, require_completed_demonstration
+    from lerobot_fold.utils.datasets import check_local_dataset
 
+    warn = logging.getLogger(__name__).warning
+    if not videos_required:
+        try:
+            check_local_dataset(cfg.demo.root, [cfg.demo.episode], videos=True, arg="--demo.root")
+        except (FileNotFoundError, ValueError) as exc:
+            warn("not judged before learning (its videos cannot be read): %s", exc)
+            return
     try:
         require_completed_demonstration(cfg.demo.repo_id, cfg.demo.root, cfg.demo.episode, task=cfg.task)
     except UnjudgedDemonstrationError as exc:
-        logging.getLogger(__name__).warning("not judged before learning: %s", exc)
+        warn("not judged before learning: %s", exc)
 
 
 def save_policy(

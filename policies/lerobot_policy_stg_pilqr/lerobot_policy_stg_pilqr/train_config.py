@@ -27,7 +27,7 @@ class DemoArgs:
     root: its folder (recorded with lerobot-record --robot.type=fold_demonstrator, or already encoded
         by lerobot-fold-encode); None: the scripted demonstrator records one (seed ``demo_seed``).
     episode: the episode that is the demonstration.
-    check: judge a recording (not an encoded copy) before learning from it
+    check: judge the recording (or its encoded copy) before learning from it
         (`lerobot_fold.learn.demo_check`): one that did not complete its fold is refused; one whose
         last frame cannot be judged (a panel still turned over, no depth) is named in a warning.
     """
