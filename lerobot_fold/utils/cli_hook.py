@@ -125,18 +125,18 @@ def _opname(code: CodeType, offset: int) -> str | None:
 
 
 def _parsing_for_lerobot() -> bool:
-    frame = sys._getframe(1)
-    while frame is not None:
-        if (frame.f_globals.get("__name__"), frame.f_code.co_name) == _LEROBOT_PARSER:
-            return True
-        frame = frame.f_back
-    return False
+    return _called_from(_LEROBOT_PARSER)
 
 
 def _imported_by_lerobot() -> bool:
+    return _called_from(_INSTALLER)
+
+
+def _called_from(function: tuple[str, str]) -> bool:
+    """Whether ``function`` (module name, function name) is on the current call stack."""
     frame = sys._getframe(1)
     while frame is not None:
-        if (frame.f_globals.get("__name__"), frame.f_code.co_name) == _INSTALLER:
+        if (frame.f_globals.get("__name__"), frame.f_code.co_name) == function:
             return True
         frame = frame.f_back
     return False

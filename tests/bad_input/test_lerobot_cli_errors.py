@@ -155,8 +155,9 @@ def test_ours_is_a_raise_in_our_modules_not_python_or_a_library():
 def test_importing_a_plugin_outside_lerobots_discovery_leaves_the_excepthook():
     code = (
         "import sys; hook = sys.excepthook\n"
+        "from draccus.parsers import decoding; decoder = decoding.decode_dataclass\n"
         "import lerobot_env_fold, lerobot_robot_ur5, lerobot_policy_stg_pilqr\n"
-        "assert sys.excepthook is hook\n"
+        "assert sys.excepthook is hook and decoding.decode_dataclass is decoder\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
