@@ -96,13 +96,17 @@ def flow_to_hsv_image(flow: np.ndarray, max_magnitude: float | None = None) -> n
     ``max_magnitude`` (px) is full brightness, None: the flow's largest."""
     if max_magnitude is not None:
         require_positive("flow_to_hsv_image", max_magnitude=max_magnitude)
-    mag, deg = flow_polar(require_flow(flow, "flow_to_hsv_image: flow"))
+    mag, deg = polar(require_flow(flow, "flow_to_hsv_image: flow"))
     return hsv_coded(mag, deg, max_magnitude if max_magnitude is not None else max(float(mag.max()), 1e-6))
 
 
 def flow_polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖F‖ (px) and direction (degrees) per pixel of an H x W x 2 flow."""
-    flow = require_flow(flow, "flow_polar: flow")
+    return polar(require_flow(flow, "flow_polar: flow"))
+
+
+def polar(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`flow_polar` of a flow already checked (`require_flow`): perception's per-frame path."""
     return cv2.cartToPolar(
         np.ascontiguousarray(flow[..., 0]), np.ascontiguousarray(flow[..., 1]), angleInDegrees=True
     )

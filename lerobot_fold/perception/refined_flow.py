@@ -18,7 +18,7 @@ from numbers import Integral
 import cv2
 import numpy as np
 
-from lerobot_fold.perception.flow import FlowConfig, compute_flow, flow_polar, hsv_coded
+from lerobot_fold.perception.flow import FlowConfig, compute_flow, hsv_coded, polar
 from lerobot_fold.perception.images import require_flow, require_image, require_mask
 from lerobot_fold.perception.saliency import spectral_residual_saliency
 from lerobot_fold.utils.validation import (
@@ -92,7 +92,7 @@ def motion_contours(flow: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
     """C_t (Sec. III-B of the paper): the regions enclosed by Canny edges of the HSV-coded flow, edges
     included, H x W bool."""
     require_instance("motion_contours config", config, RefinedFlowConfig)
-    return _motion_contours(*flow_polar(require_flow(flow, "motion_contours: flow")), config)
+    return _motion_contours(*polar(require_flow(flow, "motion_contours: flow")), config)
 
 
 def _motion_contours(magnitude: np.ndarray, degrees: np.ndarray, config: RefinedFlowConfig) -> np.ndarray:
@@ -126,12 +126,11 @@ def refined_flow(
         raise ValueError(
             f"refined_flow: prev_rgb has shape {prev_rgb.shape}, must be the size of rgb {rgb.shape}"
         )
-    if flow is None:
-        F = compute_flow(prev_rgb, rgb, config.flow)
-    else:
-        F = require_flow(flow, "refined_flow: flow", rgb.shape[:2], dtype=np.float32)
+    F = compute_flow(prev_rgb, rgb, config.flow) if flow is None else flow
+    # checked once, given or computed (a flow network can fail on a pair)
+    F = require_flow(F, "refined_flow: flow", rgb.shape[:2], dtype=np.float32)
     S = spectral_residual_saliency(rgb)
-    magnitude, degrees = flow_polar(F)
+    magnitude, degrees = polar(F)
     C = _motion_contours(magnitude, degrees, config)
     weight = S * C  # S_t inside C_t, 0 outside
     norm = magnitude * weight  # ‖R_t‖ = S_t ‖F_t‖ inside C_t

@@ -21,11 +21,6 @@ USAGE_ERROR_STATUS = 2
 INPUT_ERRORS = (ValueError, FileNotFoundError, ParsingError)
 
 
-class OwnConfigError(BaseException):
-    """One of our config errors carried out of draccus's decoders, which catch every `Exception`
-    (`lerobot_fold.utils.cli_hook`); its ``__cause__`` is the error."""
-
-
 T = TypeVar("T")
 
 
@@ -65,9 +60,7 @@ def run_cli(main: Callable[[], T], prog: str | None = None) -> T:
         os.environ[DEBUG_ENV] = "1"
     try:
         return main()
-    except (*INPUT_ERRORS, OwnConfigError) as exc:
-        if debug and isinstance(exc, OwnConfigError):
-            raise exc.__cause__ from None
+    except INPUT_ERRORS as exc:
         if debug:
             raise
         name = prog or os.path.basename(sys.argv[0]) or "lerobot-fold"

@@ -32,7 +32,7 @@ import os
 import sys
 from types import CodeType, TracebackType
 
-from lerobot_fold.utils.cli import DEBUG_ENV, USAGE_ERROR_STATUS, OwnConfigError, _one_line
+from lerobot_fold.utils.cli import DEBUG_ENV, USAGE_ERROR_STATUS, _one_line
 
 OUR_PACKAGES = {"lerobot_fold"}
 _RAISES = {"RAISE_VARARGS"}
@@ -70,6 +70,11 @@ def install(package: str) -> None:
     excepthook._lerobot_fold_hook = True
     sys.excepthook = excepthook
     _let_our_config_errors_escape_draccus()
+
+
+class OwnConfigError(BaseException):
+    """One of our config errors carried out of draccus's decoders, which catch every `Exception`, to
+    the hook; its ``__cause__`` is the error."""
 
 
 def _let_our_config_errors_escape_draccus() -> None:

@@ -118,15 +118,10 @@ def require_instance(name: str, value, kind: type | tuple[type, ...]) -> None:
 
 def require_points(name: str, value, dim: int, allow_empty: bool = False) -> np.ndarray:
     """``value`` as a float64 N x ``dim`` array of finite numbers (N >= 1 unless ``allow_empty``, when an
-    empty input gives 0 x ``dim``); ``ValueError`` naming ``name`` otherwise."""
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a numeric array [N, {dim}], got {type(value).__name__}") from None
-    if allow_empty and a.size == 0:
-        return a.reshape(0, dim)
-    if a.ndim != 2 or a.shape[1] != dim or len(a) == 0:
+    empty input gives 0 x ``dim``); ``ValueError`` naming ``name`` otherwise (`require_array`)."""
+    if allow_empty and np.size(value) == 0:
+        return np.zeros((0, dim))
+    a = require_array(name, value, f"[N, {dim}]")
+    if a.shape[1] != dim:
         raise ValueError(f"{name} must be a non-empty array [N, {dim}], got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} contains NaN or inf")
     return a

@@ -451,9 +451,9 @@ def test_lerobot_fold_train_refuses_a_recorded_demonstration_that_did_not_fold(t
     ):
         encoded_demonstration(_train_config(failed, tmp_path / "out"))
     assert not (tmp_path / "out").exists()  # refused before anything is encoded
-    with pytest.raises(Exception) as unchecked:  # --demo.check=false: on to the encoding (no depth here)
+    # --demo.check=false: on to the encoding, which refuses this recording for having no depth
+    with pytest.raises(ValueError, match="no camera with depth.*the graph needs RGB-D"):
         encoded_demonstration(_train_config(failed, tmp_path / "out", check=False))
-    assert "did not complete" not in str(unchecked.value)
 
 
 def test_a_recorded_demonstration_that_cannot_be_judged_is_named_and_learned_from(tmp_path, caplog):
