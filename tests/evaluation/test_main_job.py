@@ -48,7 +48,8 @@ def test_table_counts_read_the_sub_processes_from_max_reward():
 @pytest.mark.slow
 def test_main_job_quick_records_encodes_learns_evaluates_and_reports(tmp_path):
     """The whole pipeline at its smallest: a demonstration recorded by lerobot-record, encoded, PILQR with
-    the refined graph cost from its video (with the lead-out home), lerobot-eval of a policy that reads
+    the refined graph cost from its video (with the lead-out home; `lerobot-fold-train --cost=graph
+    --demo.root=...` on two parallel envs, as the recipe runs it), lerobot-eval of a policy that reads
     the robot's camera through stg_encoder, the report."""
     res = subprocess.run(
         [str(BIN / "lerobot-fold-demo"), f"--output_dir={tmp_path}", "--quick=true"],

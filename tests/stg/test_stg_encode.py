@@ -251,57 +251,23 @@ def test_an_interrupted_encode_leaves_no_dataset(demonstration, tmp_path, monkey
 
 
 @pytest.mark.slow
-def test_lerobot_fold_train_graph_cost_then_lerobot_eval_reads_pixels(demonstration, tmp_path):
-    """--cost=graph from the recorded demonstration video, then lerobot-eval of a policy that reads the
-    robot's camera through stg_encoder (no --env.graph_state)."""
-    out = tmp_path / "train"
-    res = subprocess.run(
-        [
-            str(BIN / "lerobot-fold-train"),
-            "--task=left_fold",
-            "--cost=graph",
-            "--demo.repo_id=local/fold_demo",
-            f"--demo.root={demonstration}",
-            "--iterations=1",
-            "--rollouts_per_iteration=3",
-            "--num_envs=2",
-            "--parallel=true",
-            f"--output_dir={out}",
-            "--logger=csv",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=900,
+def test_lerobot_fold_train_encodes_a_raw_recording_once(demonstration, tmp_path):
+    """`lerobot-fold-train --demo.root=<a lerobot-record recording>` learns from its encoding, made once in
+    output_dir/demo_stg and found again by a resumed run (training on it and lerobot-eval of the policy:
+    the main job's test)."""
+    from lerobot_policy_stg_pilqr.train import encoded_demonstration
+    from lerobot_policy_stg_pilqr.train_config import DemoArgs, FoldTrainConfig
+
+    cfg = FoldTrainConfig(
+        task="left_fold", demo=DemoArgs(repo_id="local/fold_demo", root=demonstration), output_dir=tmp_path
     )
-    assert res.returncode == 0, res.stderr[-3000:]
-    summary = json.loads((out / "train_summary.json").read_text())
-    assert summary["cost"] == "graph" and summary["rollouts_used"] == 3
-    assert 0 < summary["demo_measured"] <= summary["demo_frames"]
-    # T: the frames up to the marker's last sighting, then the lead-out home (4 cm a frame, under 80 cm)
-    lead_out = summary["horizon"] - summary["demo_last_sighting"] - 1
-    assert 0 < lead_out <= 20, summary
-    assert np.isfinite(summary["mean_cost_per_iteration"][0]) and summary["mean_cost_per_iteration"][0] > 0
-    config = json.loads((out / "pretrained_model" / "config.json").read_text())
-    assert (config["graph_source"], config["cost"]) == ("perception", "graph")
-    ev = subprocess.run(
-        [
-            str(BIN / "lerobot-eval"),
-            f"--policy.path={out / 'pretrained_model'}",
-            "--env.type=fold",
-            "--env.task=left_fold",
-            "--eval.n_episodes=1",
-            "--eval.batch_size=1",
-            "--env.episode_length=15",
-            "--seed=0",
-            "--policy.device=cpu",
-            f"--output_dir={tmp_path / 'eval'}",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert ev.returncode == 0, ev.stderr[-3000:]
-    assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    repo_id, root = encoded_demonstration(cfg)
+    assert (repo_id, root) == ("local/fold_demo_stg", tmp_path / "demo_stg")
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert set(stg_features(16)) <= set(info["features"])
+    made = (root / "meta" / "info.json").stat().st_mtime_ns
+    assert encoded_demonstration(cfg) == (repo_id, root)
+    assert (root / "meta" / "info.json").stat().st_mtime_ns == made  # found, not encoded again
 
 
 def test_decode_frame_inverts_encode_frame(synthetic_graph):
