@@ -31,7 +31,7 @@ import draccus
 import numpy as np
 
 import lerobot_fold  # noqa: F401
-from lerobot_fold.geometry.tasks import GARMENTS, TASK_PANEL, TASKS, task_description
+from lerobot_fold.geometry.tasks import FOLDS, GARMENTS, TASK_PANEL, TASKS, task_description
 from lerobot_fold.learn.demo_outcome import require_scripted_demonstration_folded
 from lerobot_fold.learn.imitation import GRAPH_INITS
 from lerobot_fold.sim.env import FoldEnv, FoldExpert
@@ -50,7 +50,7 @@ INIT_STD = {"video": 0.003, "hold": 0.01}
 # The demonstration each fold's main job records by default. MuJoCo's cloth differs between CPUs: the
 # mid fold's seed 0 misses the push on an AMD EPYC (AVX-512) though it folds elsewhere; its seed 3 has
 # the smallest fold error of seeds 0-5 there and folds under a perturbed solver (tests/test_expert.py).
-DEMO_SEEDS = {"left_fold": 0, "right_fold": 0, "mid_fold": 3}
+DEMO_SEEDS = {task: spec.demo_seed for task, spec in FOLDS.items()}  # `FoldSpec.demo_seed`
 
 
 @dataclass

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_fold.geometry.tasks import TASK_PANEL, TASKS
+from lerobot_fold.geometry.tasks import FOLDS, TASK_PANEL, TASKS
 from lerobot_fold.perception.garment_mask import garment_mask
 from lerobot_fold.sim.cameras import look_at_quat
 from lerobot_fold.sim.expert import expert_params, plan_fold
@@ -39,7 +39,6 @@ from lerobot_fold.sim.mid_fold_start import lay_open, send_tool_home
 from lerobot_fold.sim.phases import PhaseThresholds, garment_folded
 from lerobot_fold.sim.world import FoldWorld, WorldConfig
 
-WRONG_PANEL = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
 NAMED_VIEWS = ("workspace", "demonstrator")
 
 
@@ -162,7 +161,7 @@ def render_fold_states(
             shoot(fold, False, "not_folded")
             for outcome, run, task in (
                 ("dropped", dropped_fold, fold),
-                ("wrong_panel", run_expert_fold, WRONG_PANEL[fold]),
+                ("wrong_panel", run_expert_fold, FOLDS[fold].wrong_fold),
                 ("correct", run_expert_fold, fold),
             ):
                 run(world, task)

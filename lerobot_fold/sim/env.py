@@ -46,7 +46,7 @@ from lerobot_fold.geometry.action import (
 )
 from lerobot_fold.geometry.board import panel_corners
 from lerobot_fold.geometry.layout import AGENT_POS_DIM, CALIBRATION_DIM, GRAPH_STATE_DIM, N_ANCHORS
-from lerobot_fold.geometry.tasks import TASK_PANEL, task_description
+from lerobot_fold.geometry.tasks import FOLDS, TASK_PANEL, task_description
 from lerobot_fold.sim.env_options import DEFAULT_CAMERA, FoldEnvOptions
 from lerobot_fold.sim.expert import expert_params, plan_fold
 from lerobot_fold.sim.expert_steps import run_expert_fold
@@ -144,7 +144,7 @@ class FoldEnv(gym.Env):
             self.world = FoldWorld(WorldConfig(seed=world_seed, **self._world_kwargs))
         world = self.world
         world.reset()
-        if self.task == "mid_fold":
+        if FOLDS[self.task].after:  # the garment the folds before it left
             world.set_state(
                 {
                     "physics": mid_fold_start(world, run_expert_fold),

@@ -16,14 +16,13 @@ from dataclasses import replace
 import numpy as np
 
 from lerobot_fold.geometry.board import BoardGeometry, hinges
-from lerobot_fold.geometry.tasks import TASK_PANEL
+from lerobot_fold.geometry.tasks import FOLDS, TASK_PANEL
 from lerobot_fold.geometry.tool import ToolGeometry
 from lerobot_fold.geometry.transforms import Pose
 from lerobot_fold.sim.expert import ExpertParams, FoldPlan, Waypoint, plan_fold
 from lerobot_fold.utils.validation import require_choice
 
 MISTAKES = ("other_side", "stall", "short_flip", "wrong_push")
-OTHER_SIDE = {"left_fold": "right_fold", "right_fold": "left_fold", "mid_fold": "left_fold"}
 
 
 def mistaken_plan(
@@ -38,7 +37,7 @@ def mistaken_plan(
     require_choice("mistake", mistake, MISTAKES)
     p = params or ExpertParams()
     if mistake == "other_side":
-        return plan_fold(OTHER_SIDE[task], start, board, tool, p)
+        return plan_fold(FOLDS[task].wrong_fold, start, board, tool, p)
     if mistake == "short_flip":
         return plan_fold(task, start, board, tool, replace(p, push_angle=np.deg2rad(70.0)))
     plan = plan_fold(task, start, board, tool, p)
