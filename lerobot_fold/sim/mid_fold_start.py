@@ -2,9 +2,11 @@
 
 The expert folds left, then right, in the same world (same seed and embodiment); after each fold
 the tool is sent home, the panel is lifted off the fold and laid open again, and the cloth settles
-(`lay_open`). The resulting physics state
-is cached in memory and on disk (``$LEROBOT_FOLD_CACHE`` or ``~/.cache/lerobot_fold``), keyed by
-everything that shapes the world, so async eval workers and later runs reuse it.
+(`lay_open`, `fold_sides`). Most worlds take that garment from the shipped library
+(`lerobot_fold.sim.start_library`: their own seed's, or a pool entry placed on their board); the
+others compute it. The resulting physics state is cached in memory and, when computed, on disk
+(``$LEROBOT_FOLD_CACHE`` or ``~/.cache/lerobot_fold``), keyed by everything that shapes the world, so
+async eval workers and later runs reuse it.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_fold import __version__
+from lerobot_fold.geometry.tasks import FOLDS
 from lerobot_fold.geometry.transforms import minimum_jerk
 from lerobot_fold.sim.expert import expert_params
+from lerobot_fold.sim.start_library import library_entry, place_entry
 from lerobot_fold.sim.world import FoldWorld
 
 _MEMORY: dict[str, np.ndarray] = {}
@@ -65,6 +69,11 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     key = cache_key(world)
     if key in _MEMORY:
         return _MEMORY[key]
+    entry = library_entry(world, START_RECIPE)
+    if entry is not None:
+        place_entry(world, entry)
+        _MEMORY[key] = world.get_state()["physics"]
+        return _MEMORY[key]
     path = cache_dir() / f"mid_fold_start_{key}.npy"
     if path.exists():
         try:
@@ -75,10 +84,7 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
         except (OSError, ValueError):
             pass
         path.unlink(missing_ok=True)  # torn or stale: recompute below
-    world.reset()
-    for task in ("left_fold", "right_fold"):
-        run_fold(world, task)
-        lay_open(world)  # as on a real folding board, before the next fold
+    fold_sides(world, run_fold)
     state = world.get_state()["physics"]
     _MEMORY[key] = state
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -86,6 +92,18 @@ def mid_fold_start(world: FoldWorld, run_fold) -> np.ndarray:
     np.save(tmp, state)
     os.replace(tmp, path)
     return state
+
+
+def fold_sides(world: FoldWorld, run_fold) -> bool:
+    """From the world's initial state: the folds before the mid fold (`FoldSpec.after`: the expert's
+    left fold, then its right), each laid open after (as on a real folding board, before the next
+    fold). Returns whether the garment ends on the board."""
+    world.reset()
+    on_board = True
+    for task in FOLDS["mid_fold"].after:
+        run_fold(world, task)
+        on_board = lay_open(world)
+    return on_board
 
 
 def _state_size(world: FoldWorld) -> int:
