@@ -26,6 +26,7 @@ of another recipe (`START_RECIPE`) gets no entry: its start is computed as befor
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -45,12 +46,14 @@ POOL_SEEDS = {"robot": tuple(range(5000, 5024)), "human": tuple(range(5000, 5012
 # Seeds that are reported or chosen on: without an own entry they compute their own start, never a
 # pool entry, so no reported world starts from a start that training worlds start from.
 ROLE_SEEDS = range(1000, 3000)
-# The world settings a start depends on besides the seed; a world that differs in one gets no entry.
 # A start is side-folded when this share of its garment's vertices lies over the middle panel
 # (`over_middle_share`): flat, either garment has 0.53-0.6 of them there, side-folded 0.75-1.0 (a side
 # fold that left a sleeve or a leg out, 0.66-0.74).
 SIDE_FOLDED_SHARE = 0.75
+# The world settings a start depends on besides the seed; a world that differs in one gets no entry.
 PHYSICS_FIELDS = ("timestep", "solver_iterations", "solver_tolerance", "cloth_spacing", "cloth_radius")
+HINGE_ORDER = HINGED  # the order of an entry's hinge angles and rates
+REBUILD = ".venv/bin/python scripts/build_mid_fold_starts.py"
 
 
 def library_path(garment: str) -> Path:
@@ -68,9 +71,6 @@ class StartEntry:
     velocities: np.ndarray  # (V, 3) m/s
     hinge_q: np.ndarray  # (3,) left, right, bottom
     hinge_v: np.ndarray  # (3,)
-
-
-HINGE_ORDER = HINGED
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,17 @@ class StartLibrary:
 
     @classmethod
     def load(cls, path: Path, garment: str) -> StartLibrary:
+        """The library at ``path``; one that cannot be read is refused naming it and how to rebuild it."""
+        try:
+            return cls._load(path, garment)
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as e:
+            raise ValueError(
+                f"the mid-fold start library {path} cannot be read ({type(e).__name__}: {e}): restore it "
+                f"(git checkout -- {path.name} in its folder) or rebuild it with {REBUILD}"
+            ) from e
+
+    @classmethod
+    def _load(cls, path: Path, garment: str) -> StartLibrary:
         with np.load(path, allow_pickle=False) as z:
             entries = tuple(
                 StartEntry(int(s), str(b), str(r), v, u, q, w)

@@ -117,3 +117,17 @@ def test_a_mid_fold_start_from_the_library_runs_no_fold():
         np.testing.assert_allclose(w.garment_vertices_board(), entry.vertices, atol=1e-9)
     finally:
         w.close()
+
+
+def test_a_library_that_cannot_be_read_is_refused_naming_it_and_the_rebuild(tmp_path):
+    from lerobot_fold.sim.start_library import StartLibrary
+
+    torn = tmp_path / "mid_fold_tshirt.npz"
+    torn.write_bytes(b"not an npz archive")
+    with pytest.raises(ValueError, match=r"mid_fold_tshirt.npz cannot be read.*build_mid_fold_starts.py"):
+        StartLibrary.load(torn, "tshirt")
+    library = shipped_library("tshirt")
+    library.save(tmp_path / "copy.npz")
+    back = StartLibrary.load(tmp_path / "copy.npz", "tshirt")
+    assert back.meta == library.meta and len(back.entries) == len(library.entries)
+    np.testing.assert_array_equal(back.entries[-1].vertices, library.entries[-1].vertices)
