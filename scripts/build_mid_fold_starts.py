@@ -27,7 +27,6 @@ from lerobot_fold.sim.start_library import (
     library_meta,
     library_path,
     over_middle_share,
-    place_entry,
     read_entry,
 )
 from lerobot_fold.sim.world import FoldWorld, WorldConfig
@@ -43,7 +42,8 @@ def build(job: tuple[str, str, int, str]):
     world = FoldWorld(WorldConfig(garment=garment, embodiment=embodiment, seed=seed))
     try:
         on_board = fold_sides(world, run_expert_fold)
-        return read_entry(world, seed, embodiment, role), on_board, library_meta(world, START_RECIPE)
+        entry = read_entry(world, seed, embodiment, role)
+        return entry, on_board, over_middle_share(world), library_meta(world, START_RECIPE)
     finally:
         world.close()
 
@@ -57,16 +57,16 @@ def main() -> None:
         todo = jobs(garment)
         with get_context("spawn").Pool(args.processes) as pool:
             built = list(tqdm(pool.imap(build, todo), total=len(todo), desc=f"mid-fold starts, {garment}"))
-        shares = side_folded_shares(garment, [e for e, _, _ in built])
-        kept = [i for i, (e, _, _) in enumerate(built) if e.role == "own" or shares[i] >= SIDE_FOLDED_SHARE]
+        shares = [share for _, _, share, _ in built]
+        kept = [i for i, (e, *_) in enumerate(built) if e.role == "own" or shares[i] >= SIDE_FOLDED_SHARE]
         entries = tuple(built[i][0] for i in kept)
         meta = {
-            "world": built[0][2],
+            "world": built[0][3],
             "on_board": [bool(built[i][1]) for i in kept],
             "over_middle_share": [round(shares[i], 4) for i in kept],
             "left_out_of_pool": {
                 f"{e.embodiment} {e.seed}": round(shares[i], 4)
-                for i, (e, _, _) in enumerate(built)
+                for i, (e, *_) in enumerate(built)
                 if i not in kept
             },
             "built": {
@@ -76,24 +76,11 @@ def main() -> None:
             },
         }
         StartLibrary(garment, meta, entries).save(library_path(garment))
-        off = [f"{e.embodiment} {e.seed}" for e, b, _ in built if not b]
+        off = [f"{e.embodiment} {e.seed}" for e, b, *_ in built if not b]
         print(
             f"{library_path(garment)}: {len(entries)} starts; garment off the board after: {off or 'none'}; "
             f"left out of the pool (not side-folded): {meta['left_out_of_pool'] or 'none'}"
         )
-
-
-def side_folded_shares(garment: str, entries) -> list[float]:
-    """`over_middle_share` of each entry, placed on one world's board."""
-    world = FoldWorld(WorldConfig(garment=garment, seed=POOL_SEEDS["robot"][0]))
-    try:
-        shares = []
-        for entry in entries:
-            place_entry(world, entry)
-            shares.append(over_middle_share(world))
-        return shares
-    finally:
-        world.close()
 
 
 if __name__ == "__main__":

@@ -52,7 +52,6 @@ ROLE_SEEDS = range(1000, 3000)
 SIDE_FOLDED_SHARE = 0.75
 # The world settings a start depends on besides the seed; a world that differs in one gets no entry.
 PHYSICS_FIELDS = ("timestep", "solver_iterations", "solver_tolerance", "cloth_spacing", "cloth_radius")
-HINGE_ORDER = HINGED  # the order of an entry's hinge angles and rates
 REBUILD = ".venv/bin/python scripts/build_mid_fold_starts.py"
 
 
@@ -69,7 +68,7 @@ class StartEntry:
     role: str  # own or pool
     vertices: np.ndarray  # (V, 3) metres
     velocities: np.ndarray  # (V, 3) m/s
-    hinge_q: np.ndarray  # (3,) left, right, bottom
+    hinge_q: np.ndarray  # (3,) in `HINGED` order: left, right, bottom
     hinge_v: np.ndarray  # (3,)
 
 
@@ -199,8 +198,8 @@ def read_entry(world: FoldWorld, seed: int, embodiment: str, role: str) -> Start
         role,
         world.garment_vertices_board(),
         v_world @ R_board,
-        np.array([d.qpos[world.hinge_qpos[p]] for p in HINGE_ORDER]),
-        np.array([d.qvel[world.hinge_dof[p]] for p in HINGE_ORDER]),
+        np.array([d.qpos[world.hinge_qpos[p]] for p in HINGED]),
+        np.array([d.qvel[world.hinge_dof[p]] for p in HINGED]),
     )
 
 
@@ -216,7 +215,7 @@ def place_entry(world: FoldWorld, entry: StartEntry) -> None:
     target = entry.vertices @ R_board.T + pose.position
     d.qpos[qadr] = np.einsum("nji,nj->ni", xmat, target - xpos0)
     d.qvel[dofs] = np.einsum("nji,nj->ni", xmat, entry.velocities @ R_board.T)
-    for i, p in enumerate(HINGE_ORDER):
+    for i, p in enumerate(HINGED):
         d.qpos[world.hinge_qpos[p]] = entry.hinge_q[i]
         d.qvel[world.hinge_dof[p]] = entry.hinge_v[i]
     world.forward()
