@@ -18,10 +18,13 @@ from safetensors.numpy import load_file
 from lerobot_fold.pilqr.tvlg import TVLG
 from lerobot_fold.utils.files import read_json
 
-# The settings a resumed run may give other values than the run it resumes: how long it trains, where
-# and how its rollouts are stepped and recorded, and its logs; none of them changes what is learned.
+# The settings a resumed run may give other values than the run it resumes: how long it trains, which
+# of its controllers it saves, where and how its rollouts are stepped and recorded, and its logs; none of
+# them changes what an iteration learns.
 RESUME_MAY_CHANGE = (
     "iterations",
+    "patience",
+    "keep",
     "resume",
     "output_dir",
     "logger",

@@ -42,6 +42,7 @@ from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
 LOGGERS = ("csv", "tensorboard", "both", "none")
+KEEP = ("last", "lowest_cost")  # which controller a run returns
 TRAINER_CONFIG = "trainer_config.json"
 
 
@@ -57,7 +58,7 @@ class TrainerConfig:
     logger: csv, tensorboard, both or none.
     resume: continue from the newest checkpoint in output_dir, with the settings recorded in its
         trainer_config.json (another value of one is refused, but for `pilqr.resume.RESUME_MAY_CHANGE`'s:
-        iterations, logger, parallel, backend, ray_address, ray_workers and rollouts.*).
+        iterations, patience, keep, logger, parallel, backend, ray_address, ray_workers and rollouts.*).
     eval_rollouts: noise-free rollouts after each iteration (not used for learning), 0 to skip.
     rollouts: the rollouts dataset, ``output_dir/rollouts`` (`RolloutsConfig`).
     backend: local (this machine: ``num_envs`` envs, `ParallelEnv` or `SerialEnv`) or ray (the rounds
@@ -68,6 +69,11 @@ class TrainerConfig:
     world_pool: 0: every rollout resets into a fresh seeded world; N (a multiple of the envs per
         round): the same N worlds (seeded as iteration 0's) every iteration, taken in turn, with fresh
         exploration noise: GPS-style training conditions, for tasks whose resets are dear.
+    keep: the controller the run returns: last (after the last update) or lowest_cost (the one whose
+        own training rollouts had the lowest mean cost, the initial controller included: the
+        learner's own measure, no held-out world is looked at).
+    patience: stop before ``iterations`` once this many iterations in a row sampled no lower mean cost
+        than the lowest so far (None: run every iteration).
     """
 
     iterations: int = 10
@@ -85,9 +91,14 @@ class TrainerConfig:
     ray_address: str | None = None
     ray_workers: int | None = None
     world_pool: int = 0
+    keep: str = "last"
+    patience: int | None = None
 
     def __post_init__(self):
         require_choice("logger", self.logger, LOGGERS)
+        require_choice("keep", self.keep, KEEP)
+        if self.patience is not None and self.patience < 1:
+            raise ValueError(f"patience={self.patience} must be >= 1 (or None: every iteration)")
         if self.iterations < 1 or self.rollouts_per_iteration < 2 or self.num_envs < 1:
             raise ValueError(
                 f"iterations={self.iterations} >= 1, rollouts_per_iteration={self.rollouts_per_iteration}"
@@ -114,6 +125,14 @@ class TrainerConfig:
             )
 
 
+def stopped_improving(mean_costs: list[float], patience: int | None) -> bool:
+    """The last ``patience`` of the iterations' ``mean_costs`` are none of them below every earlier one
+    (None: never)."""
+    if patience is None or not mean_costs:
+        return False
+    return len(mean_costs) - 1 - int(np.argmin(mean_costs)) >= patience
+
+
 def _timed(fn, *args) -> float:
     """Run ``fn(*args)``; its wall time in seconds."""
     t0 = time.perf_counter()
@@ -130,6 +149,7 @@ class PILQRTrainer:
         self.learner = PILQR(task.initial_policy(), config.pilqr, seed=config.seed)
         self.history: list[dict] = []
         self.rollouts_used = 0
+        self.kept_iteration: int | None = None  # the updates behind the returned controller
         self._after_checkpoint = None  # called with an iteration once its checkpoint is written
         if config.resume:
             check_resume_settings(self.output_dir / TRAINER_CONFIG, asdict(config))
@@ -210,6 +230,29 @@ class PILQRTrainer:
     def iteration_seed(self, iteration: int) -> int:
         return self.config.seed * 1_000_003 + iteration * 10_007
 
+    def lowest_cost_iteration(self) -> int:
+        """The iteration whose rollouts had the lowest mean cost: its controller is the one after that
+        many updates (checkpoint ``iteration_<i>``; 0: the initial controller)."""
+        return int(np.argmin([h["mean_cost"] for h in self.history]))
+
+    def patience_spent(self) -> bool:
+        """``patience`` iterations in a row sampled no lower mean cost than the lowest before them."""
+        return stopped_improving([h["mean_cost"] for h in self.history], self.config.patience)
+
+    def kept_policy(self) -> TVLG:
+        """The controller ``keep`` names (`kept_iteration` records its updates)."""
+        if self.config.keep == "last" or not self.history:
+            self.kept_iteration = self.learner.iteration
+            return self.learner.policy
+        best = self.lowest_cost_iteration()
+        self.kept_iteration = best
+        if best == self.learner.iteration:
+            return self.learner.policy
+        if best == 0:
+            return self.task.initial_policy()
+        d = self._checkpoint_dir(best)
+        return read_checkpoint_file(d, "tvlg.safetensors", read_tvlg)[0]
+
     def evaluate(self, sampler: LocalRollouts | RayRollouts, n: int, seed: int) -> float:
         """Mean total cost of n noise-free rollouts of the current controller."""
         return float(
@@ -230,13 +273,16 @@ class PILQRTrainer:
             self._after_checkpoint(self.learner.iteration - 1)
 
     def train(self, progress: bool = True) -> TVLG:
-        """Run the iterations left to ``config.iterations``; the controller. The output folder's lock
+        """Run the iterations left to ``config.iterations`` (fewer once ``patience`` is spent); the
+        controller ``keep`` names. The output folder's lock
         (`run_lock`) is held throughout, and its trainer_config.json records this run's settings."""
         with run_lock(self.output_dir):
             write_json(self.output_dir / TRAINER_CONFIG, asdict(self.config), default=str)
-            return self._train(progress)
+            if not self.patience_spent():
+                self._train(progress)
+            return self.kept_policy()
 
-    def _train(self, progress: bool) -> TVLG:
+    def _train(self, progress: bool) -> None:
         cfg = self.config
         loggers = self._make_loggers()
         writer, record = None, None
@@ -337,6 +383,17 @@ class PILQRTrainer:
                     info["eval_cost"] = self.evaluate(sampler, cfg.eval_rollouts, self.iteration_seed(it) + 7)
                 pending = (written, info)
                 bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
+                costs = [h["mean_cost"] for h in self.history] + [info["mean_cost"]]
+                if stopped_improving(costs, cfg.patience):
+                    log.info(
+                        "iteration %d: no lower mean cost in %d iterations (the lowest, %.4g, at "
+                        "iteration %d): stopping",
+                        it,
+                        cfg.patience,
+                        min(costs),
+                        int(np.argmin(costs)),
+                    )
+                    break
         finally:
             try:
                 if pending:
@@ -344,4 +401,3 @@ class PILQRTrainer:
             finally:
                 pool.shutdown(wait=True)
                 sampler.close()
-        return self.learner.policy

@@ -207,3 +207,54 @@ def test_each_env_sampling_its_rollouts_gives_what_stepping_the_batch_together_g
     np.testing.assert_array_equal(got.U, td["action"].double().numpy())
     np.testing.assert_array_equal(got.X, td["observation"].double().numpy())
     assert len({tuple(x) for x in got.X[:, 0].round(9)}) == 5  # five worlds
+
+
+def test_keep_lowest_cost_returns_the_controller_its_cheapest_rollouts_came_from(tmp_path):
+    """Iteration i's rollouts are the controller after i updates (checkpoint iteration_<i>): the run
+    returns that one, not the last update, which no rollout has measured."""
+    trainer = PILQRTrainer(toy_task(), config(tmp_path, "run", 4, keep="lowest_cost"))
+    kept = trainer.train(progress=False)
+    costs = [h["mean_cost"] for h in trainer.history]
+    best = int(np.argmin(costs))
+    assert trainer.kept_iteration == best and trainer.learner.iteration == 4
+    assert best > 0  # the toy learns: an updated controller is the cheapest
+    from safetensors.numpy import load_file
+
+    saved = load_file(str(tmp_path / "run" / "checkpoints" / f"iteration_{best:04d}" / "tvlg.safetensors"))
+    np.testing.assert_array_equal(kept.k, saved["k"])
+    assert not np.allclose(kept.k, trainer.learner.policy.k)
+    last = PILQRTrainer(toy_task(), config(tmp_path, "run", 4, keep="last", resume=True))
+    np.testing.assert_array_equal(last.train(progress=False).k, trainer.learner.policy.k)
+    assert last.kept_iteration == 4
+
+
+def test_patience_stops_a_run_whose_cost_no_longer_falls(tmp_path):
+    """A cost that no controller can lower (every weight 0): iteration 0 stays the lowest (a tie is not
+    lower), so patience 2 stops after iterations 1 and 2, and the initial controller is kept."""
+    flat = PointContactParams(horizon=25, w_pos=0.0, w_u=0.0, bonus=0.0)
+    task = point_contact_task(flat)
+    trainer = PILQRTrainer(task, config(tmp_path, "flat", 10, keep="lowest_cost", patience=2))
+    kept = trainer.train(progress=False)
+    assert len(trainer.history) == 3 and trainer.rollouts_used == 36
+    assert trainer.kept_iteration == 0
+    np.testing.assert_array_equal(kept.k, task.initial_policy().k)
+    # Resumed with its patience spent, it samples nothing more.
+    again = PILQRTrainer(task, config(tmp_path, "flat", 10, keep="lowest_cost", patience=2, resume=True))
+    again.train(progress=False)
+    assert again.rollouts_used == 36
+
+
+@pytest.mark.parametrize(
+    ("costs", "patience", "stopped"),
+    [
+        ([5.0, 4.0, 3.0], 1, False),
+        ([5.0, 4.0, 4.5], 1, True),
+        ([5.0, 6.0, 7.0], 2, True),
+        ([5.0, 6.0], 2, False),
+    ],
+)
+def test_stopped_improving(costs, patience, stopped):
+    from lerobot_fold.pilqr.trainer import stopped_improving
+
+    assert stopped_improving(costs, patience) is stopped
+    assert stopped_improving(costs, None) is False

@@ -95,6 +95,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             **demo_info,
             "rollouts_used": trainer.rollouts_used,
             "iterations": trainer.learner.iteration,
+            "kept_iteration": trainer.kept_iteration,
             "rollouts_dataset": str(out / "rollouts") if cfg.rollouts.enabled else None,
             "wall_time_s": round(time.perf_counter() - t0, 1),
             "mean_cost_per_iteration": [round(h["mean_cost"], 3) for h in trainer.history],
@@ -131,6 +132,8 @@ def trainer_config(cfg: FoldTrainConfig) -> TrainerConfig:
         ray_address=cfg.ray_address,
         ray_workers=cfg.ray_workers,
         world_pool=cfg.world_pool,
+        keep=cfg.keep,
+        patience=cfg.patience,
     )
 
 

@@ -78,9 +78,9 @@ class FoldTrainConfig:
     reset_time_s: on a robot that cannot lay the garment out itself (the real ur5), the seconds the
         operator gets between two rollouts; None: until Enter is pressed.
     resume: continue the run in output_dir with the settings recorded in its train_config.json; a
-        resume may give other values only to iterations (to train longer), logger, parallel, backend,
-        ray_address, ray_workers and rollouts.* (`RESUME_MAY_CHANGE`), another value of any other
-        setting is refused, naming it.
+        resume may give other values only to iterations (to train longer), patience, keep, logger,
+        parallel, backend, ray_address, ray_workers and rollouts.* (`RESUME_MAY_CHANGE`), another value
+        of any other setting is refused, naming it.
     rollouts: every training rollout as an episode of the LeRobot dataset output_dir/rollouts
         (``--rollouts.enabled``, ``--rollouts.video``: with the robot camera's frames).
     backend: local (this machine) or ray (each iteration's rounds of num_envs rollouts on Ray actors;
@@ -89,6 +89,10 @@ class FoldTrainConfig:
     world_pool: 0: every training rollout a fresh seeded world; N (a multiple of num_envs): the same N
         worlds every iteration, fresh noise (GPS-style conditions; the mid fold's resets are dear: each
         new world's start is the expert's left and right folds, cached per world).
+    keep: the controller saved as the policy: last (after the last update) or lowest_cost (the one whose
+        own training rollouts cost least on average: the learner's measure, no held-out world's).
+    patience: stop before ``iterations`` once this many iterations in a row sampled no lower mean cost
+        than the lowest so far (None: every iteration); ``iterations`` is then the budget.
     output_dir: checkpoints, logs, and the policy in output_dir/pretrained_model.
     weights: the oracle costs'; graph_weights: the graph costs'; tcn_weights: the TCN cost's.
     tcn_model: the TCN (a `lerobot-fold-tcn train` folder; None: the one shipped for the fold).
@@ -119,6 +123,8 @@ class FoldTrainConfig:
     ray_address: str | None = None
     ray_workers: int | None = None
     world_pool: int = 0
+    keep: str = "last"
+    patience: int | None = None
     output_dir: Path = Path("outputs/train/stg_pilqr")
     weights: OracleCostWeights = field(default_factory=OracleCostWeights)
     graph_weights: GraphCostWeights = field(default_factory=GraphCostWeights)
