@@ -188,12 +188,25 @@ def fold_imitation(
     )
 
 
+def board_frame_fits(demo: DemoGraph) -> bool:
+    """A board-frame controller can imitate ``demo``: the plate's board-frame quaternion keeps |w| at
+    least `BOARD_FRAME_MIN_W` wherever the marker is seen (`require_board_frame` says why it must)."""
+    w = np.abs(demo.quat[demo.measured, 0])
+    return not (w.size and w.min() < BOARD_FRAME_MIN_W)
+
+
+def chosen_action_frame(demo: DemoGraph) -> str:
+    """``board`` (the path turns with each episode's perceived board) where the demonstration allows it,
+    else ``base``: the action frame `--action_frame=auto` derives from the demonstration."""
+    return "board" if board_frame_fits(demo) else "base"
+
+
 def require_board_frame(demo: DemoGraph) -> None:
     """``ValueError`` if a board-frame controller cannot imitate ``demo``: where the plate's board-frame
     quaternion nears w = 0 (a half turn against the board, the right fold's), the sign that
     `frame_to_base` takes from the plate flips with noise, and each flip reverses a quaternion step."""
     w = np.abs(demo.quat[demo.measured, 0])
-    if w.size and w.min() < BOARD_FRAME_MIN_W:
+    if not board_frame_fits(demo):
         raise ValueError(
             f"--action_frame=board: the demonstration's plate turns to |w| = {w.min():.2f} in the "
             f"board frame (below {BOARD_FRAME_MIN_W}), where a board-frame quaternion step changes "

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lerobot_fold.pilqr.cost import QuadraticCost
-from lerobot_fold.pilqr.dynamics import GMMDynamicsPrior, fit_dynamics
+from lerobot_fold.pilqr.dynamics import GMMDynamicsPrior, LinearGaussianDynamics, fit_dynamics
 from lerobot_fold.pilqr.lqr_flm import expected_cost, lqr_flm_step
 from lerobot_fold.pilqr.pi2 import pi2_step
 from lerobot_fold.pilqr.step_size import ResidualStepRule, residual_costs
@@ -28,6 +28,12 @@ class PILQRConfig:
     damping: PI2 covariance damping exponent (2; 10 on contact tasks).
     step_rule: the residual step-size rule of the LQR-FLM KL bound.
     gmm_max_clusters, gmm_min_samples_per_cluster, gmm_max_rollouts, gmm_strength: dynamics prior.
+    model_trust: the largest model error (`model_error`: the fitted model's expected cost of the sampled
+        controller against its rollouts' mean cost, as a share of it) at which an iteration takes the
+        fitted model's steps (LQR-FLM, the step rule, PI2 on the residual); an
+        iteration whose model is further off (fitted dynamics that diverge over the horizon) keeps the
+        controller's LQR part and takes PI2 on the true costs. None: every model is taken (the paper's
+        PILQR).
     """
 
     mode: str = "pilqr"
@@ -38,10 +44,13 @@ class PILQRConfig:
     gmm_min_samples_per_cluster: int = 40
     gmm_max_rollouts: int = 40
     gmm_strength: float = 1.0
+    model_trust: float | None = None
 
     def __post_init__(self):
         owner = "PILQRConfig"
         require_choice("mode", self.mode, MODES)
+        if self.model_trust is not None:
+            require_positive(owner, model_trust=self.model_trust)
         require_positive(
             owner, pi2_kl_step=self.pi2_kl_step, damping=self.damping, gmm_strength=self.gmm_strength
         )
@@ -56,6 +65,16 @@ class PILQRConfig:
             raise ValueError(
                 f"{owner}.step_rule must be a ResidualStepRule, got {type(self.step_rule).__name__}"
             )
+
+
+def model_error(expected: float, costs: np.ndarray) -> float:
+    """|E[J] − J̄| / |J̄|: how far the fitted model's expected cost of the sampled controller (Eq. (8) under
+    the fitted dynamics) is from its rollouts' mean total cost J̄ [N, T], as a share of it; inf where the
+    model's trajectory diverged."""
+    sampled = float(costs.sum(axis=1).mean())
+    with np.errstate(invalid="ignore", over="ignore"):
+        err = abs(expected - sampled) / max(abs(sampled), 1e-12)
+    return float(err) if np.isfinite(err) else float("inf")
 
 
 class PILQR:
@@ -112,32 +131,54 @@ class PILQR:
             "rollouts": N,
             "mean_cost": float(costs.sum(axis=1).mean()),
         }
-        old = self.policy
-        if cfg.mode == "pi2":
-            new, pi2_info = pi2_step(old, noise, costs, cfg.pi2_kl_step, damping=cfg.damping)
-            info["pi2_eta_mean"] = float(pi2_info["eta"].mean())
-        else:
+        new, residual, trusted = self.policy, None, True
+        if cfg.mode != "pi2":
             self.prior.update(X, U)
             dynamics = fit_dynamics(X, U, self.prior)
-            residual = residual_costs(old, dynamics, cost_model, noise, costs)
-            if self.iteration > 0:
-                self.step_mult, gamma = cfg.step_rule.update(self.step_mult, residual, costs)
-                info["residual_ratio_mean"] = float(gamma.mean())
-            kl_step = cfg.step_rule.kl_step(self.step_mult)
-            new, lqr_info = lqr_flm_step(old, dynamics, cost_model, kl_step)
-            info.update(
-                kl_mean=float(lqr_info["kl"].mean()),
-                kl_target_mean=float(kl_step.mean()),
-                lqr_converged=bool(lqr_info["converged"]),
-                lqr_failed=bool(lqr_info["failed"]),
-                model_cost_before=expected_cost(old, dynamics, cost_model),
-                model_cost_after=expected_cost(new, dynamics, cost_model),
+            with np.errstate(invalid="ignore", over="ignore"):  # a diverging model: judged just below
+                residual = residual_costs(new, dynamics, cost_model, noise, costs)
+                info["model_error"] = model_error(expected_cost(new, dynamics, cost_model), costs)
+            trusted = cfg.model_trust is None or info["model_error"] <= cfg.model_trust
+            info["model_trusted"] = trusted
+            if trusted:
+                new = self._lqr_flm_step(new, dynamics, cost_model, residual, costs, info)
+        if cfg.mode != "lqr_flm":
+            new, pi2_info = pi2_step(
+                new,
+                noise,
+                costs,
+                cfg.pi2_kl_step,
+                residual_costs=residual if trusted else None,
+                damping=cfg.damping,
             )
-            if cfg.mode == "pilqr":
-                new, pi2_info = pi2_step(
-                    new, noise, costs, cfg.pi2_kl_step, residual_costs=residual, damping=cfg.damping
-                )
-                info["pi2_eta_mean"] = float(pi2_info["eta"].mean())
+            info["pi2_eta_mean"] = float(pi2_info["eta"].mean())
         self.policy = new
         self.iteration += 1
         return info
+
+    def _lqr_flm_step(
+        self,
+        old: TVLG,
+        dynamics: LinearGaussianDynamics,
+        cost_model: QuadraticCost,
+        residual: np.ndarray,
+        costs: np.ndarray,
+        info: dict,
+    ) -> TVLG:
+        """The LQR-FLM step of ``old`` on the fitted model, its KL bound from the residual step rule;
+        ``info`` gets its figures."""
+        cfg = self.config
+        if self.iteration > 0:
+            self.step_mult, gamma = cfg.step_rule.update(self.step_mult, residual, costs)
+            info["residual_ratio_mean"] = float(gamma.mean())
+        kl_step = cfg.step_rule.kl_step(self.step_mult)
+        new, lqr_info = lqr_flm_step(old, dynamics, cost_model, kl_step)
+        info.update(
+            kl_mean=float(lqr_info["kl"].mean()),
+            kl_target_mean=float(kl_step.mean()),
+            lqr_converged=bool(lqr_info["converged"]),
+            lqr_failed=bool(lqr_info["failed"]),
+            model_cost_before=expected_cost(old, dynamics, cost_model),
+            model_cost_after=expected_cost(new, dynamics, cost_model),
+        )
+        return new

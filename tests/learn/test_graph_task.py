@@ -204,6 +204,18 @@ def test_a_board_frame_controller_is_refused_where_the_plate_turns_half_round_th
         fold_imitation(demo, np.full(7, 0.003), action_frame="board")
 
 
+@pytest.mark.parametrize(("last_angle", "frame"), [(2.0, "board"), (np.pi, "base")])
+def test_auto_takes_the_board_frame_unless_the_plate_turns_half_round_it(synthetic_graph, last_angle, frame):
+    """`--action_frame=auto`: up to 2 rad against the board (|w| = 0.54) the board frame; a half turn
+    (|w| = 0, the right fold's) the base frame."""
+    from lerobot_fold.learn.imitation import chosen_action_frame
+
+    demo = DemoGraph.from_graph(synthetic_graph([0] * 5), "right_fold")
+    angles = np.linspace(0.0, last_angle, 5)
+    demo.quat[:] = [quat_from_matrix(axis_angle_matrix([0, 0, 1], a)) for a in angles]
+    assert chosen_action_frame(demo) == frame
+
+
 def test_the_training_worlds_variation_reaches_the_robots_start_and_every_rollouts_env(
     synthetic_graph, monkeypatch
 ):

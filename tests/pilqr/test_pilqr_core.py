@@ -244,3 +244,48 @@ def test_tracking_cost_is_zero_on_reference():
     cost = QuadraticCost.tracking(x_ref, wx=np.array([1.0, 2.0]), wu=np.array([0.5]))
     np.testing.assert_allclose(cost.evaluate(x_ref[None], np.zeros((1, 6, 1))), 0.0, atol=1e-12)
     assert cost.evaluate(x_ref[None] + [1.0, 0.0], np.zeros((1, 6, 1)))[0, 0] == pytest.approx(0.5)
+
+
+def _policy_rollouts(pol: TVLG, n: int, seed: int):
+    """``n`` rollouts of ``pol`` on the double integrator (no process noise): X, U, the ε drawn."""
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(size=(n, pol.T, pol.dU))
+    X, U = np.zeros((n, pol.T, 2)), np.zeros((n, pol.T, 1))
+    x = np.tile(X0, (n, 1))
+    for t in range(pol.T):
+        u = pol.act(t, x, noise[:, t])
+        X[:, t], U[:, t] = x, u
+        x = x @ A.T + u @ B.T
+    return X, U, noise
+
+
+def test_a_model_far_from_the_true_cost_takes_no_lqr_step_and_pi2_on_the_true_costs():
+    """The fitted model's expected cost of the sampled controller against its rollouts' mean: the model is
+    exact here, so the step is the paper's PILQR; a cost model that predicts a tenth of the cost (model
+    error 0.9) is refused at ``model_trust=0.5``: the gains stay, and the step is PI2's on the true
+    costs."""
+    from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
+
+    T = 20
+    _, cost, pol = textbook(T)
+    X, U, noise = _policy_rollouts(pol, 20, seed=6)
+    costs = cost.evaluate(X, U)
+    exact = PILQR(pol.copy(), PILQRConfig(model_trust=0.5, damping=10.0), seed=0)
+    info = exact.update(X, U, noise, costs, cost)
+    assert info["model_error"] < 0.1 and info["model_trusted"]  # 20 rollouts' mean against E[J]
+    paper = PILQR(pol.copy(), PILQRConfig(damping=10.0), seed=0)
+    paper.update(X, U, noise, costs, cost)
+    np.testing.assert_array_equal(exact.policy.K, paper.policy.K)
+    assert np.abs(exact.policy.K).max() > 1e-3  # the LQR step set gains
+
+    tenth = QuadraticCost(0.1 * cost.C, 0.1 * cost.c)
+    off = PILQR(pol.copy(), PILQRConfig(model_trust=0.5, damping=10.0), seed=0)
+    info = off.update(X, U, noise, costs, tenth)
+    assert info["model_error"] > 0.85 and not info["model_trusted"]
+    assert "kl_mean" not in info
+    np.testing.assert_array_equal(off.policy.K, pol.K)
+    pi2_only, _ = pi2_step(pol, noise, costs, 0.5, damping=10.0)
+    np.testing.assert_allclose(off.policy.k, pi2_only.k, rtol=1e-12, atol=1e-12)
+    taken = PILQR(pol.copy(), PILQRConfig(damping=10.0), seed=0)  # None: the model is always taken
+    taken.update(X, U, noise, costs, tenth)
+    assert np.abs(taken.policy.K - pol.K).max() > 1e-3

@@ -43,6 +43,7 @@ from lerobot_fold.baselines.tcn import load_tcn, shipped_tcn
 from lerobot_fold.learn.demo_graph import DemoGraph
 from lerobot_fold.learn.fold_task import make_fold_task, record_expert_reference
 from lerobot_fold.learn.graph_task import make_graph_task
+from lerobot_fold.learn.imitation import chosen_action_frame
 from lerobot_fold.learn.oracle_task import make_oracle_video_task, recorded_demonstration_truth
 from lerobot_fold.learn.tcn_task import demonstration_embeddings, make_tcn_task
 from lerobot_fold.pilqr.resume import check_resume_settings
@@ -73,6 +74,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             check_resume_settings(out / TRAIN_CONFIG, asdict(cfg))
         write_json(out / TRAIN_CONFIG, asdict(cfg), default=str)
         task, demo_info = make_training_task(cfg)
+        action_frame = demo_info.pop("action_frame")
         trainer = PILQRTrainer(task, trainer_cfg)
         tvlg = trainer.train(progress=progress)
         policy = save_policy(
@@ -81,7 +83,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             cfg.task,
             cfg.cost,
             tuple(demo_info.get("quat_reference", (1.0, 0.0, 0.0, 0.0))),
-            cfg.action_frame,
+            action_frame,
             cfg.garment,
             trained_image_size(cfg),
         )
@@ -89,7 +91,7 @@ def train_fold_policy(cfg: FoldTrainConfig, progress: bool = True) -> dict:
             "task": cfg.task,
             "cost": cfg.cost,
             "init": cfg.init,
-            "action_frame": cfg.action_frame,
+            "action_frame": action_frame,
             **({"variation": cfg.variation} if cfg.variation != "none" else {}),
             "horizon": tvlg.T,
             **demo_info,
@@ -138,9 +140,10 @@ def trainer_config(cfg: FoldTrainConfig) -> TrainerConfig:
 
 
 def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
-    """The fold's training task for ``cfg.cost`` and what the summary records of its demonstration."""
+    """The fold's training task for ``cfg.cost`` and what the summary records of its demonstration and
+    of the controller's action frame (``--action_frame=auto`` resolved from the demonstration)."""
     std = np.array([cfg.init_std_position] * 3 + [cfg.init_std_orientation] * 4)
-    demo_info = {}
+    demo_info = {"action_frame": "base" if cfg.action_frame == "auto" else cfg.action_frame}
     if cfg.cost == "oracle":
         reference = record_expert_reference(cfg.task, garment=cfg.garment, seed=cfg.demo_seed)
         task = make_fold_task(cfg.task, reference, cfg.weights, std, garment=cfg.garment, init=cfg.init)
@@ -148,7 +151,9 @@ def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
         repo_id, root = encoded_demonstration(cfg)
         demo = DemoGraph.from_dataset(repo_id, root, cfg.demo.episode, task=cfg.task, garment=cfg.garment)
         quat_reference = demo.quat_reference()
-        demo_info = {
+        if cfg.action_frame == "auto":
+            demo_info["action_frame"] = chosen_action_frame(demo)
+        demo_info |= {
             "demo_root": str(root),
             "demo_frames": len(demo),
             "demo_measured": int(demo.measured.sum()),
@@ -164,7 +169,7 @@ def make_training_task(cfg: FoldTrainConfig) -> tuple[TrainingTask, dict]:
             lead_out=cfg.lead_out,
             quat_reference=quat_reference,
             approach_anchors=cfg.approach_anchors and cfg.cost == "graph",
-            action_frame=cfg.action_frame,
+            action_frame=demo_info["action_frame"],
             variation=cfg.variation,
         )
         if cfg.cost == "oracle_video":

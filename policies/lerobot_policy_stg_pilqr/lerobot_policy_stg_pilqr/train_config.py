@@ -62,7 +62,9 @@ class FoldTrainConfig:
         `DemoGraph.with_approach_anchors`); false: the online rule alone.
     action_frame: where the controller's delta poses are: base (the robot's base frame, as the env takes
         them) or board (the board the robot's camera perceives at each episode's first frame; the policy
-        sends the same motion in the base frame; graph, stg, tcn and oracle_video costs).
+        sends the same motion in the base frame; graph, stg, tcn and oracle_video costs). auto: board
+        where the demonstration's plate allows it (`learn.imitation.chosen_action_frame`: not a half turn
+        against the board), else base; the oracle ablation's is base.
     variation: the training worlds' generalisation condition (`lerobot_fold.sim.variations`; graph, stg,
         tcn and oracle_video costs): none, or e.g. table (the work table up to 3 cm higher or lower).
     init_std_position: initial exploration std of the position deltas (m per step).
@@ -142,7 +144,7 @@ class FoldTrainConfig:
         require_choice("--garment", self.garment, GARMENTS)
         require_choice("--cost", self.cost, COSTS)
         require_choice("--backend", self.backend, BACKENDS)
-        require_choice("--action_frame", self.action_frame, ACTION_FRAMES)
+        require_choice("--action_frame", self.action_frame, (*ACTION_FRAMES, "auto"))
         if self.action_frame == "board" and self.cost == "oracle":
             raise ValueError(
                 "--action_frame=board belongs to the video protocol (graph, stg, tcn, oracle_video): the "
