@@ -217,12 +217,18 @@ def _transitions(X: np.ndarray, U: np.ndarray) -> np.ndarray:
 
 
 def fit_dynamics(
-    X: np.ndarray, U: np.ndarray, prior: GMMDynamicsPrior | None = None, regularization: float = 1e-6
+    X: np.ndarray,
+    U: np.ndarray,
+    prior: GMMDynamicsPrior | None = None,
+    regularization: float = 1e-6,
+    relative_regularization: float = 0.0,
 ) -> LinearGaussianDynamics:
     """Per-step linear-Gaussian fit to rollouts X [N, T, dX], U [N, T, dU].
 
     Without a prior each step needs N > dX + dU samples for a well-posed fit; the GMM prior (one
-    pseudo-observation of the clusters that explain the step's points) makes small N solvable.
+    pseudo-observation of the clusters that explain the step's points) makes small N solvable. The
+    ridge on [x; u]'s covariance is ``regularization`` plus ``relative_regularization`` times each
+    entry's own variance (scale-free: it shrinks every direction alike, in metres or in radians).
     """
     X, U = _rollouts("fit_dynamics", X, U)
     N, T, dX = X.shape
@@ -231,7 +237,9 @@ def fit_dynamics(
         raise ValueError(f"fit_dynamics needs at least 2 rollouts, got {N}")
     if prior is not None and not isinstance(prior, GMMDynamicsPrior):
         raise ValueError(f"fit_dynamics prior must be a GMMDynamicsPrior or None, got {type(prior).__name__}")
-    require_non_negative("fit_dynamics", regularization=regularization)
+    require_non_negative(
+        "fit_dynamics", regularization=regularization, relative_regularization=relative_regularization
+    )
     if prior is None and dX + dU >= N:
         log.warning(
             "fit_dynamics without prior: %d rollouts <= dX + dU = %d, the fit is regularised only", N, dX + dU
@@ -250,7 +258,7 @@ def fit_dynamics(
             d0 = mean - p.mu0
             S = (N * S + p.Phi + (N * p.m / (N + p.m)) * np.outer(d0, d0)) / (N + p.n0)
         S = symmetrize(S)
-        S[ixu, ixu] += regularization * np.eye(dX + dU)
+        S[ixu, ixu] += np.diag(regularization + relative_regularization * np.diag(S[ixu, ixu]))
         Ft = np.linalg.solve(S[ixu, ixu], S[ixu, ix1]).T
         F[t] = Ft
         f[t] = mean[ix1] - Ft @ mean[ixu]
