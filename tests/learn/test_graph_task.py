@@ -335,3 +335,27 @@ def test_a_gap_from_above_the_board_to_under_a_panel_descends_first_then_slides_
     np.testing.assert_allclose(
         straight.ee[1], straight.ee[0] + (straight.ee[3] - straight.ee[0]) / 3, atol=1e-9
     )
+
+
+@pytest.mark.parametrize("task", ["left_fold", "right_fold", "mid_fold"])
+def test_the_one_recipe_parses_for_every_fold_with_nothing_chosen_per_fold(task):
+    """`configs/train/fold_graph.json` with only ``--task``: the frame from the video, the iterations from
+    the learner's cost, fresh worlds, the fitted model checked."""
+    from pathlib import Path
+
+    import draccus
+
+    from lerobot_policy_stg_pilqr.train import trainer_config
+    from lerobot_policy_stg_pilqr.train_config import FoldTrainConfig
+
+    path = Path(__file__).parents[2] / "configs" / "train" / "fold_graph.json"
+    cfg = draccus.parse(FoldTrainConfig, config_path=str(path), args=[f"--task={task}"])
+    assert (cfg.task, cfg.action_frame, cfg.keep, cfg.patience, cfg.world_pool) == (
+        task,
+        "auto",
+        "lowest_cost",
+        3,
+        0,
+    )
+    trainer = trainer_config(cfg)
+    assert (trainer.keep, trainer.patience, trainer.pilqr.model_trust) == ("lowest_cost", 3, 1.0)
