@@ -30,10 +30,9 @@ class PILQRConfig:
     gmm_max_clusters, gmm_min_samples_per_cluster, gmm_max_rollouts, gmm_strength: dynamics prior.
     model_trust: the largest model error (`model_error`: the fitted model's expected cost of the sampled
         controller against its rollouts' mean cost, as a share of it) at which an iteration takes the
-        fitted model's steps (LQR-FLM, the step rule, PI2 on the residual); an
-        iteration whose model is further off (fitted dynamics that diverge over the horizon) keeps the
-        controller's LQR part and takes PI2 on the true costs. None: every model is taken (the paper's
-        PILQR).
+        fitted model's steps (LQR-FLM, the step rule, PI2 on the residual); an iteration whose model is
+        further off (fitted dynamics that diverge over the horizon) takes PI2 on the true costs alone.
+        None: every model is taken (the paper's PILQR).
     """
 
     mode: str = "pilqr"

@@ -244,10 +244,8 @@ class PILQRTrainer:
         if self.config.keep == "last" or not self.history:
             self.kept_iteration = self.learner.iteration
             return self.learner.policy
-        best = self.lowest_cost_iteration()
+        best = self.lowest_cost_iteration()  # below learner.iteration: its update was sampled
         self.kept_iteration = best
-        if best == self.learner.iteration:
-            return self.learner.policy
         if best == 0:
             return self.task.initial_policy()
         d = self._checkpoint_dir(best)
@@ -274,8 +272,8 @@ class PILQRTrainer:
 
     def train(self, progress: bool = True) -> TVLG:
         """Run the iterations left to ``config.iterations`` (fewer once ``patience`` is spent); the
-        controller ``keep`` names. The output folder's lock
-        (`run_lock`) is held throughout, and its trainer_config.json records this run's settings."""
+        controller ``keep`` names. The output folder's lock (`run_lock`) is held throughout, and its
+        trainer_config.json records this run's settings."""
         with run_lock(self.output_dir):
             write_json(self.output_dir / TRAINER_CONFIG, asdict(self.config), default=str)
             if not self.patience_spent():
