@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from lerobot_fold.pilqr.algorithm import PILQRConfig
-from lerobot_fold.pilqr.dynamics import GMMDynamicsPrior, fit_dynamics
+from lerobot_fold.pilqr.dynamics import fit_dynamics
 from lerobot_fold.pilqr.lqr_flm import forward_pass
 from lerobot_fold.pilqr.resume import read_tvlg
 
@@ -50,17 +50,14 @@ def sampled_controller(run: Path, iteration: int):
 def figures(run: Path, absolute: float, relative: float) -> list[tuple[int, float, float]]:
     """(iteration, cov, next) for the run's iterations 1, 2, ... (0's controller is not checkpointed)."""
     X, U, iteration = rollouts(run)
-    cfg = PILQRConfig()
-    prior = GMMDynamicsPrior(
-        cfg.gmm_max_clusters, cfg.gmm_min_samples_per_cluster, cfg.gmm_max_rollouts, cfg.gmm_strength, 0
-    )
+    prior = PILQRConfig().dynamics_prior()  # the trainer's, seed 0
     out = []
     for i in range(int(iteration.max()) + 1):
         Xi, Ui = X[iteration == i], U[iteration == i]
-        prior.update(Xi, Ui)
-        dyn = fit_dynamics(Xi, Ui, prior, regularization=absolute, relative_regularization=relative)
+        prior.update(Xi, Ui)  # every iteration's rollouts, as in training
         if i == 0 or not (run / "checkpoints" / f"iteration_{i:04d}").exists():
             continue
+        dyn = fit_dynamics(Xi, Ui, prior, regularization=absolute, relative_regularization=relative)
         _, sigma = forward_pass(sampled_controller(run, i), dyn)
         dX = Xi.shape[2]
         model = np.trace(sigma[:, :dX, :dX], axis1=1, axis2=2).max()

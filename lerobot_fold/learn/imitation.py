@@ -188,11 +188,16 @@ def fold_imitation(
     )
 
 
-def board_frame_fits(demo: DemoGraph) -> bool:
-    """A board-frame controller can imitate ``demo``: the plate's board-frame quaternion keeps |w| at
-    least `BOARD_FRAME_MIN_W` wherever the marker is seen (`require_board_frame` says why it must)."""
+def plate_min_w(demo: DemoGraph) -> float:
+    """The smallest |w| of the plate's board-frame quaternion where the marker is seen (1 if never)."""
     w = np.abs(demo.quat[demo.measured, 0])
-    return not (w.size and w.min() < BOARD_FRAME_MIN_W)
+    return float(w.min()) if w.size else 1.0
+
+
+def board_frame_fits(demo: DemoGraph) -> bool:
+    """A board-frame controller can imitate ``demo``: |w| stays at least `BOARD_FRAME_MIN_W`
+    (`require_board_frame` says why it must)."""
+    return plate_min_w(demo) >= BOARD_FRAME_MIN_W
 
 
 def chosen_action_frame(demo: DemoGraph) -> str:
@@ -205,10 +210,9 @@ def require_board_frame(demo: DemoGraph) -> None:
     """``ValueError`` if a board-frame controller cannot imitate ``demo``: where the plate's board-frame
     quaternion nears w = 0 (a half turn against the board, the right fold's), the sign that
     `frame_to_base` takes from the plate flips with noise, and each flip reverses a quaternion step."""
-    w = np.abs(demo.quat[demo.measured, 0])
     if not board_frame_fits(demo):
         raise ValueError(
-            f"--action_frame=board: the demonstration's plate turns to |w| = {w.min():.2f} in the "
+            f"--action_frame=board: the demonstration's plate turns to |w| = {plate_min_w(demo):.2f} in the "
             f"board frame (below {BOARD_FRAME_MIN_W}), where a board-frame quaternion step changes "
             "sign with noise; train this fold with --action_frame=base"
         )

@@ -65,12 +65,21 @@ class PILQRConfig:
                 f"{owner}.step_rule must be a ResidualStepRule, got {type(self.step_rule).__name__}"
             )
 
+    def dynamics_prior(self, seed: int = 0) -> GMMDynamicsPrior:
+        """A fresh GMM dynamics prior with these settings."""
+        return GMMDynamicsPrior(
+            self.gmm_max_clusters,
+            self.gmm_min_samples_per_cluster,
+            self.gmm_max_rollouts,
+            self.gmm_strength,
+            seed,
+        )
 
-def model_error(expected: float, costs: np.ndarray) -> float:
+
+def model_error(expected: float, sampled: float) -> float:
     """|E[J] − J̄| / |J̄|: how far the fitted model's expected cost of the sampled controller (Eq. (8) under
-    the fitted dynamics) is from its rollouts' mean total cost J̄ [N, T], as a share of it; inf where the
+    the fitted dynamics) is from its rollouts' mean total cost J̄, as a share of it; inf where the
     model's trajectory diverged."""
-    sampled = float(costs.sum(axis=1).mean())
     with np.errstate(invalid="ignore", over="ignore"):
         err = abs(expected - sampled) / max(abs(sampled), 1e-12)
     return float(err) if np.isfinite(err) else float("inf")
@@ -85,13 +94,7 @@ class PILQR:
         self.config = config or PILQRConfig()
         self.policy = policy
         self.step_mult = self.config.step_rule.initial(policy.T)
-        self.prior = GMMDynamicsPrior(
-            self.config.gmm_max_clusters,
-            self.config.gmm_min_samples_per_cluster,
-            self.config.gmm_max_rollouts,
-            self.config.gmm_strength,
-            seed,
-        )
+        self.prior = self.config.dynamics_prior(seed)
         self.iteration = 0
 
     def update(
@@ -130,16 +133,17 @@ class PILQR:
             "rollouts": N,
             "mean_cost": float(costs.sum(axis=1).mean()),
         }
-        new, residual, trusted = self.policy, None, True
+        new, residual = self.policy, None  # residual: the model's share, once a model is taken
         if cfg.mode != "pi2":
             self.prior.update(X, U)
             dynamics = fit_dynamics(X, U, self.prior)
             with np.errstate(invalid="ignore", over="ignore"):  # a diverging model: judged just below
-                residual = residual_costs(new, dynamics, cost_model, noise, costs)
-                info["model_error"] = model_error(expected_cost(new, dynamics, cost_model), costs)
+                info["model_cost_before"] = expected_cost(new, dynamics, cost_model)
+            info["model_error"] = model_error(info["model_cost_before"], info["mean_cost"])
             trusted = cfg.model_trust is None or info["model_error"] <= cfg.model_trust
             info["model_trusted"] = trusted
             if trusted:
+                residual = residual_costs(new, dynamics, cost_model, noise, costs)
                 new = self._lqr_flm_step(new, dynamics, cost_model, residual, costs, info)
         if cfg.mode != "lqr_flm":
             new, pi2_info = pi2_step(
@@ -147,7 +151,7 @@ class PILQR:
                 noise,
                 costs,
                 cfg.pi2_kl_step,
-                residual_costs=residual if trusted else None,
+                residual_costs=residual,
                 damping=cfg.damping,
             )
             info["pi2_eta_mean"] = float(pi2_info["eta"].mean())
@@ -165,7 +169,7 @@ class PILQR:
         info: dict,
     ) -> TVLG:
         """The LQR-FLM step of ``old`` on the fitted model, its KL bound from the residual step rule;
-        ``info`` gets its figures."""
+        ``info`` gets its figures (``model_cost_before``, ``old``'s expected cost, it has already)."""
         cfg = self.config
         if self.iteration > 0:
             self.step_mult, gamma = cfg.step_rule.update(self.step_mult, residual, costs)
@@ -177,7 +181,6 @@ class PILQR:
             kl_target_mean=float(kl_step.mean()),
             lqr_converged=bool(lqr_info["converged"]),
             lqr_failed=bool(lqr_info["failed"]),
-            model_cost_before=expected_cost(old, dynamics, cost_model),
             model_cost_after=expected_cost(new, dynamics, cost_model),
         )
         return new

@@ -19,6 +19,7 @@ from tqdm.auto import tqdm
 
 from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
 from lerobot_fold.pilqr.bench_sampling import BenchRollouts, require_bench_settings
+from lerobot_fold.pilqr.keep import KEEP, lowest_cost_iteration, stopped_improving
 from lerobot_fold.pilqr.ray_backend import BACKENDS, RayRollouts
 from lerobot_fold.pilqr.resume import (
     check_resume_settings,
@@ -42,7 +43,6 @@ from lerobot_fold.utils.validation import require_choice
 
 log = logging.getLogger(__name__)
 LOGGERS = ("csv", "tensorboard", "both", "none")
-KEEP = ("last", "lowest_cost")  # which controller a run returns
 TRAINER_CONFIG = "trainer_config.json"
 
 
@@ -123,14 +123,6 @@ class TrainerConfig:
                 f"{np.log(self.rollouts_per_iteration):.3f}: raise rollouts_per_iteration or lower "
                 "pi2_kl_step (at log N the PI2 weights collapse onto one rollout)"
             )
-
-
-def stopped_improving(mean_costs: list[float], patience: int | None) -> bool:
-    """The last ``patience`` of the iterations' ``mean_costs`` are none of them below every earlier one
-    (None: never)."""
-    if patience is None or not mean_costs:
-        return False
-    return len(mean_costs) - 1 - int(np.argmin(mean_costs)) >= patience
 
 
 def _timed(fn, *args) -> float:
@@ -230,21 +222,16 @@ class PILQRTrainer:
     def iteration_seed(self, iteration: int) -> int:
         return self.config.seed * 1_000_003 + iteration * 10_007
 
-    def lowest_cost_iteration(self) -> int:
-        """The iteration whose rollouts had the lowest mean cost: its controller is the one after that
-        many updates (checkpoint ``iteration_<i>``; 0: the initial controller)."""
-        return int(np.argmin([h["mean_cost"] for h in self.history]))
-
-    def patience_spent(self) -> bool:
-        """``patience`` iterations in a row sampled no lower mean cost than the lowest before them."""
-        return stopped_improving([h["mean_cost"] for h in self.history], self.config.patience)
+    def mean_costs(self) -> list[float]:
+        """The sampled rollouts' mean cost of each iteration so far."""
+        return [h["mean_cost"] for h in self.history]
 
     def kept_policy(self) -> TVLG:
         """The controller ``keep`` names (`kept_iteration` records its updates)."""
         if self.config.keep == "last" or not self.history:
             self.kept_iteration = self.learner.iteration
             return self.learner.policy
-        best = self.lowest_cost_iteration()  # below learner.iteration: its update was sampled
+        best = lowest_cost_iteration(self.mean_costs())  # below learner.iteration: its update was sampled
         self.kept_iteration = best
         if best == 0:
             return self.task.initial_policy()
@@ -276,7 +263,7 @@ class PILQRTrainer:
         trainer_config.json records this run's settings."""
         with run_lock(self.output_dir):
             write_json(self.output_dir / TRAINER_CONFIG, asdict(self.config), default=str)
-            if not self.patience_spent():
+            if not stopped_improving(self.mean_costs(), self.config.patience):
                 self._train(progress)
             return self.kept_policy()
 
@@ -381,15 +368,16 @@ class PILQRTrainer:
                     info["eval_cost"] = self.evaluate(sampler, cfg.eval_rollouts, self.iteration_seed(it) + 7)
                 pending = (written, info)
                 bar.set_postfix(cost=f"{info['mean_cost']:.3g}", rollouts=self.rollouts_used)
-                costs = [h["mean_cost"] for h in self.history] + [info["mean_cost"]]
+                costs = [*self.mean_costs(), info["mean_cost"]]  # this iteration's info is still pending
                 if stopped_improving(costs, cfg.patience):
+                    best = lowest_cost_iteration(costs)
                     log.info(
                         "iteration %d: no lower mean cost in %d iterations (the lowest, %.4g, at "
                         "iteration %d): stopping",
                         it,
                         cfg.patience,
-                        min(costs),
-                        int(np.argmin(costs)),
+                        costs[best],
+                        best,
                     )
                     break
         finally:

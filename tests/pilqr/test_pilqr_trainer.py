@@ -254,7 +254,7 @@ def test_patience_stops_a_run_whose_cost_no_longer_falls(tmp_path):
     ],
 )
 def test_stopped_improving(costs, patience, stopped):
-    from lerobot_fold.pilqr.trainer import stopped_improving
+    from lerobot_fold.pilqr.keep import stopped_improving
 
     assert stopped_improving(costs, patience) is stopped
     assert stopped_improving(costs, None) is False
