@@ -6,11 +6,12 @@ demonstration video to an evaluated robot policy.
    Its seed's world is replayed to check that the demonstration folded before anything learns from it
    (`lerobot_fold.learn.demo_outcome`).
 2. Encode: `lerobot-fold-encode` writes the demonstration's spatio-temporal graph beside it.
-3. Learn: `lerobot-fold-train --cost=graph --init=video`: PILQR from the home pose, the refined
-   Eq. (1) between the demonstration's graph and the robot's own camera's (with the lead-out home),
-   every rollout on a board put down anew (the paper's protocol). The initial controller follows the
-   plate path perceived in the video (the labelled variant that learns the left fold in 70-130
-   rollouts, docs/benchmarks.md); ``--init=hold`` starts from standing still instead.
+3. Learn: `lerobot-fold-train --config_path=configs/train/fold_graph.json`, the one recipe every fold
+   and garment learns with (``--recipe``; docs/experiments/one_recipe.md): PILQR from the home pose, the
+   refined Eq. (1) between the demonstration's graph and the robot's own camera's (with the lead-out
+   home), every rollout on a board put down anew (the paper's protocol), until the cost stops falling
+   within the recipe's budget of iterations. The initial controller follows the plate path perceived in
+   the video; ``--init=hold`` starts from standing still instead.
 4. Evaluate: `lerobot-eval` on held-out seeds; the policy reads the robot's camera through its
    ``stg_encoder`` step.
 5. Report: ``report.png`` (demonstration strip, the learned episodes' first and last frames, the
@@ -44,8 +45,10 @@ from lerobot_fold.utils.video import write_mp4
 
 # Held-out evaluation seeds start here (disjoint from the training rollouts' seeds, `iteration_seed`).
 EVAL_SEED = 1000
+# The one recipe (a `lerobot-fold-train` config) the main job learns every fold of every garment with.
+ONE_RECIPE = Path(__file__).resolve().parents[2] / "configs" / "train" / "fold_graph.json"
 # Exploration std per step (m, and quaternion units) of each initial controller, as measured
-# (configs/train/left_fold_graph_video.json, left_fold_graph.json).
+# (configs/train/fold_graph.json, left_fold_graph.json): what ``--init`` sets beside it.
 INIT_STD = {"video": 0.003, "hold": 0.01}
 # The demonstration each fold's main job records by default. MuJoCo's cloth differs between CPUs: the
 # mid fold's seed 0 misses the push on an AMD EPYC (AVX-512) though it folds elsewhere; its seed 3 has
@@ -60,9 +63,12 @@ class DemoConfig:
     task: the fold to demonstrate, learn and evaluate.
     garment: tshirt or shorts.
     demo_seed: the demonstrator's world seed (default: the fold's `DEMO_SEEDS` entry).
+    recipe: the `lerobot-fold-train` config that learns (default: the one recipe, `ONE_RECIPE`); the
+        task, garment, demonstration and output folder are the main job's.
     init: the initial controller, video (the plate path perceived in the video) or hold (the home pose),
-        each with the exploration measured for it (3 mm and 1 cm per step).
-    iterations, rollouts: PILQR iterations and rollouts per iteration.
+        each with the exploration measured for it (3 mm and 1 cm per step); default: the recipe's.
+    iterations, rollouts: PILQR's budget of iterations and its rollouts per iteration (default: the
+        recipe's).
     eval_episodes: lerobot-eval episodes, on seeds EVAL_SEED, EVAL_SEED + 1, ...
     expert_folds: also film the scripted expert's folds (embodiments x tasks, seed demo_seed).
     embodiments, tasks: which expert folds to film.
@@ -73,9 +79,10 @@ class DemoConfig:
     task: str = "left_fold"
     garment: str = "tshirt"
     demo_seed: int | None = None
-    init: str = "video"
-    iterations: int = 7
-    rollouts: int = 10
+    recipe: Path = ONE_RECIPE
+    init: str | None = None
+    iterations: int | None = None
+    rollouts: int | None = None
     eval_episodes: int = 8
     expert_folds: bool = False
     embodiments: list[str] = field(default_factory=lambda: ["human", "robot"])
@@ -85,7 +92,12 @@ class DemoConfig:
     def __post_init__(self):
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
-        require_choice("--init", self.init, GRAPH_INITS)
+        if not Path(self.recipe).is_file():
+            raise SystemExit(f"error: --recipe={self.recipe} is not a file: name a lerobot-fold-train config")
+        if self.quick:
+            self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
+        if self.recipe_value("init") is not None:
+            require_choice("--init", self.recipe_value("init"), GRAPH_INITS)
         if self.demo_seed is None:
             self.demo_seed = DEMO_SEEDS[self.task]
         require_non_negative("DemoConfig", demo_seed=self.demo_seed)
@@ -93,11 +105,32 @@ class DemoConfig:
             require_choice("--embodiments", embodiment, EMBODIMENTS)
         for task in self.tasks:
             require_choice("--tasks", task, TASKS)
-        require_at_least("DemoConfig", 1, iterations=self.iterations, eval_episodes=self.eval_episodes)
-        # PI2's KL step (1.0) must stay under log(rollouts): checked here, before the demonstration is filmed
-        require_at_least("DemoConfig", 3, rollouts=self.rollouts)
-        if self.quick:
-            self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
+        require_at_least("DemoConfig", 1, eval_episodes=self.eval_episodes)
+        iterations, rollouts = self.recipe_value("iterations"), self.recipe_value("rollouts_per_iteration")
+        if iterations is not None:  # None: the trainer's default
+            require_at_least("DemoConfig", 1, iterations=iterations)
+        if rollouts is not None:  # PI2's KL step (1.0) must stay under log(rollouts): checked before filming
+            require_at_least("DemoConfig", 3, rollouts=rollouts)
+
+    def recipe_value(self, key: str):
+        """``key`` as the main job trains with it: its own flag where given, else the recipe's (else
+        the trainer's default, None)."""
+        own = {"init": self.init, "iterations": self.iterations, "rollouts_per_iteration": self.rollouts}
+        if own.get(key) is not None:
+            return own[key]
+        return json.loads(Path(self.recipe).read_text()).get(key)
+
+    def training_flags(self) -> list[str]:
+        """What the main job sets beside the recipe: the flags given."""
+        flags = []
+        if self.init is not None:
+            std = INIT_STD[self.init]
+            flags += [f"--init={self.init}", f"--init_std_position={std}", f"--init_std_orientation={std}"]
+        if self.iterations is not None:
+            flags.append(f"--iterations={self.iterations}")
+        if self.rollouts is not None:
+            flags.append(f"--rollouts_per_iteration={self.rollouts}")
+        return flags
 
 
 def fold_with_strip(env: FoldEnv, seed: int) -> tuple[dict, list[np.ndarray], np.ndarray]:
@@ -244,19 +277,15 @@ def pipeline(cfg: DemoConfig) -> dict:
     _run(
         [
             str(bin_dir / "lerobot-fold-train"),
+            f"--config_path={cfg.recipe}",
             f"--task={cfg.task}",
             f"--garment={cfg.garment}",
             "--cost=graph",
-            f"--init={cfg.init}",
-            f"--init_std_position={INIT_STD[cfg.init]}",
-            f"--init_std_orientation={INIT_STD[cfg.init]}",
-            "--graph_weights.rotation=20",
+            *cfg.training_flags(),
             "--demo.repo_id=local/fold_demo_stg",
             f"--demo.root={encoded}",
             "--demo.check=false",  # judged above, by its seed's replay (the recording's own last frame
             # shows the panel still over the garment: not judgeable)
-            f"--iterations={cfg.iterations}",
-            f"--rollouts_per_iteration={cfg.rollouts}",
             f"--output_dir={train_dir}",
             *(["--resume=true"] if any(train_dir.glob("checkpoints/iteration_*")) else []),
         ],
@@ -290,7 +319,7 @@ def pipeline(cfg: DemoConfig) -> dict:
         eval_dir,
         counts,
         f"{cfg.task} from one demonstration video: PILQR from the home pose "
-        f"({cfg.init} start), refined Eq. (1), {train['rollouts_used']} rollouts",
+        f"({train['init']} start), refined Eq. (1), {train['rollouts_used']} rollouts",
     )
     result = {
         "task": cfg.task,
@@ -314,7 +343,7 @@ def _main(cfg: DemoConfig) -> None:
     result = pipeline(cfg)
     t = result["table"]
     print(
-        f"{cfg.task}: PILQR from home ({cfg.init} start), "
+        f"{cfg.task}: PILQR from home ({cfg.recipe_value('init')} start), "
         f"{result['rollouts_used']} rollouts -> lerobot-eval on "
         f"{t['episodes']} held-out seeds: {t['success']}/{t['episodes']} folded (approaching "
         f"{t['approaching']}, lifting {t['lifting']}, rotating {t['rotating']}, pushing {t['pushing']}); "

@@ -13,15 +13,13 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from lerobot_fold.cli.tcn import RECORDED as TCN_RECORDED  # written once both TCN datasets are complete
 from lerobot_fold.evaluation.table import TRAINED_REFERENCES, episodes_from_eval
 from lerobot_fold.evaluation.table_config import REFERENCE_COST, TRAINING_COST, TableConfig
 from lerobot_fold.utils.cli import run_logged
 from lerobot_fold.utils.files import read_json, write_json
 
 REPO = Path(__file__).resolve().parents[2]
-# The file `lerobot-fold-tcn record` writes into its root once both datasets are complete
-# (`lerobot_fold.cli.tcn.RECORDED`).
-TCN_RECORDED = "recorded.json"
 # A cell's world conditions at these values are left out of its recorded settings and arguments.
 DEFAULT_CONDITIONS = {"garment": "tshirt", "variation": "none"}
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lerobot_fold.cli.demo import ONE_RECIPE, DemoConfig
 from lerobot_fold.evaluation.main_job_report import table_counts
 
 BIN = Path(sys.executable).parent
@@ -43,6 +44,30 @@ def test_table_counts_read_the_sub_processes_from_max_reward():
     }
     with pytest.raises(ValueError, match="per_task"):
         table_counts({"per_episode": []})
+
+
+def test_the_main_job_learns_with_the_one_recipe_and_only_the_flags_given_override_it(tmp_path):
+    recipe = json.loads(ONE_RECIPE.read_text())
+    cfg = DemoConfig(task="mid_fold", garment="shorts")
+    assert cfg.recipe == ONE_RECIPE and cfg.training_flags() == []  # every setting the recipe's
+    assert (cfg.recipe_value("iterations"), cfg.recipe_value("rollouts_per_iteration")) == (
+        recipe["iterations"],
+        recipe["rollouts_per_iteration"],
+    )
+    given = DemoConfig(init="hold", iterations=4)
+    assert given.training_flags() == [
+        "--init=hold",
+        "--init_std_position=0.01",
+        "--init_std_orientation=0.01",
+        "--iterations=4",
+    ]
+    assert given.recipe_value("rollouts_per_iteration") == recipe["rollouts_per_iteration"]
+    other = tmp_path / "recipe.json"
+    other.write_text(json.dumps({"init": "hold", "rollouts_per_iteration": 2}))
+    with pytest.raises(ValueError, match="rollouts=2"):  # the recipe's own values are checked too
+        DemoConfig(recipe=other)
+    with pytest.raises(SystemExit, match="is not a file"):
+        DemoConfig(recipe=tmp_path / "missing.json")
 
 
 @pytest.mark.slow
