@@ -1,9 +1,11 @@
 """Where one PILQR iteration of the main job's recipe spends its time, against the physics and
 rendering it contains.
 
-The recipe is `lerobot-fold-demo`'s: the left fold, the refined graph cost from the scripted
-demonstrator's video, the video-initialised controller, 10 rollouts per iteration on 2 envs in
-parallel, every rollout written to the rollouts dataset with the robot camera's video. The script
+The recipe by default is the one `lerobot-fold-demo` ran before the one recipe (docs/benchmarks.md's
+figures): the left fold, the refined graph cost from the scripted demonstrator's video, the
+video-initialised controller in the base frame, 10 rollouts per iteration on 2 envs in parallel, every
+rollout written to the rollouts dataset with the robot camera's video. ``--recipe`` profiles a
+`lerobot-fold-train` config instead (``configs/train/fold_graph.json``: the main job's now). The script
 trains ``--iterations`` iterations (3) and reports the next-to-last: from the start of its sampling to
 the start of the next one's, the trainer's steady cycle (the first iteration also starts the env
 workers; an iteration's rollouts are written while the next one samples).
@@ -20,7 +22,7 @@ worker, the trainer). The reference is the physics and rendering of the iteratio
 workers (their sum / ``width``): the wall time two cores need for them alone.
 
     .venv/bin/python benchmarks/iteration_profile.py [--iterations 3] \\
-        [--output_dir outputs/benchmarks/iteration_profile]
+        [--recipe configs/train/fold_graph.json] [--output_dir outputs/benchmarks/iteration_profile]
 """
 
 from __future__ import annotations
@@ -153,6 +155,13 @@ def main() -> None:
         help="a recorded demonstration (e.g. the main job's outputs/demo/demonstration); default: "
         "the scripted demonstrator records one into output_dir/demo, kept for the next run",
     )
+    ap.add_argument(
+        "--recipe",
+        type=Path,
+        default=None,
+        help="a lerobot-fold-train config to profile instead (e.g. configs/train/fold_graph.json; its "
+        "patience off, its iterations and rollouts these flags')",
+    )
     args = ap.parse_args()
 
     import lerobot_policy_stg_pilqr.train as train_cli
@@ -203,17 +212,21 @@ def main() -> None:
     trainer.PILQRTrainer.train = timed_train
 
     demo_root = args.demo_root or out / "demo"
-    cfg = train_cli.FoldTrainConfig(
-        task="left_fold",
-        cost="graph",
-        init="video",
-        init_std_position=0.003,
-        init_std_orientation=0.003,
-        graph_weights=graph_task.GraphCostWeights(rotation=20.0),
-        iterations=args.iterations,
-        rollouts_per_iteration=args.rollouts,
-        output_dir=out / "train",
-    )
+    if args.recipe is None:
+        cfg = train_cli.FoldTrainConfig(
+            task="left_fold",
+            cost="graph",
+            init="video",
+            init_std_position=0.003,
+            init_std_orientation=0.003,
+            graph_weights=graph_task.GraphCostWeights(rotation=20.0),
+        )
+    else:
+        import draccus
+
+        cfg = draccus.parse(train_cli.FoldTrainConfig, config_path=args.recipe, args=[])
+        cfg.patience = None  # every iteration asked for is sampled
+    cfg.iterations, cfg.rollouts_per_iteration, cfg.output_dir = args.iterations, args.rollouts, out / "train"
     if (demo_root / "meta" / "info.json").exists():
         cfg.demo.root = demo_root
     t0 = time.perf_counter()
@@ -252,7 +265,7 @@ def main() -> None:
     reference = shares["physics"] + shares["rendering"]
     steps = args.rollouts * summary["horizon"]
     print(
-        f"PILQR iteration {k} of the main job's recipe: {args.rollouts} rollouts x "
+        f"PILQR iteration {k} of {args.recipe or 'the main job'}'s recipe: {args.rollouts} rollouts x "
         f"{summary['horizon']} steps on {width} envs ({len(workers)} worker processes)"
     )
     print(f"{'piece':52s} {'s':>7s} {'share':>6s}")
@@ -266,6 +279,7 @@ def main() -> None:
     print(f"ratio wall / (physics + rendering): {wall / reference:.2f}x")
     result = {
         "iteration": k,
+        "recipe": None if args.recipe is None else str(args.recipe),
         "rollouts": args.rollouts,
         "horizon": summary["horizon"],
         "width": width,
