@@ -15,7 +15,12 @@ from lerobot_fold.pilqr.lqr_flm import expected_cost, lqr_flm_step
 from lerobot_fold.pilqr.pi2 import pi2_step
 from lerobot_fold.pilqr.step_size import ResidualStepRule, residual_costs
 from lerobot_fold.pilqr.tvlg import TVLG, check_finite
-from lerobot_fold.utils.validation import require_choice, require_integer, require_positive
+from lerobot_fold.utils.validation import (
+    require_choice,
+    require_integer,
+    require_non_negative,
+    require_positive,
+)
 
 MODES = ("pilqr", "lqr_flm", "pi2")
 
@@ -33,6 +38,8 @@ class PILQRConfig:
         fitted model's steps (LQR-FLM, the step rule, PI2 on the residual); an iteration whose model is
         further off (fitted dynamics that diverge over the horizon) takes PI2 on the true costs alone.
         None: every model is taken (the paper's PILQR).
+    dynamics_ridge: the dynamics fit's ridge in shares of each state and action entry's own variance
+        (`fit_dynamics`' ``relative_regularization``; 0: its fixed 1e-6 alone, the paper's).
     """
 
     mode: str = "pilqr"
@@ -44,10 +51,12 @@ class PILQRConfig:
     gmm_max_rollouts: int = 40
     gmm_strength: float = 1.0
     model_trust: float | None = None
+    dynamics_ridge: float = 0.0
 
     def __post_init__(self):
         owner = "PILQRConfig"
         require_choice("mode", self.mode, MODES)
+        require_non_negative(owner, dynamics_ridge=self.dynamics_ridge)
         if self.model_trust is not None:
             require_positive(owner, model_trust=self.model_trust)
         require_positive(
@@ -136,7 +145,7 @@ class PILQR:
         new, residual = self.policy, None  # residual: the model's share, once a model is taken
         if cfg.mode != "pi2":
             self.prior.update(X, U)
-            dynamics = fit_dynamics(X, U, self.prior)
+            dynamics = fit_dynamics(X, U, self.prior, relative_regularization=cfg.dynamics_ridge)
             with np.errstate(invalid="ignore", over="ignore"):  # a diverging model: judged just below
                 info["model_cost_before"] = expected_cost(new, dynamics, cost_model)
             info["model_error"] = model_error(info["model_cost_before"], info["mean_cost"])

@@ -198,6 +198,24 @@ def test_noiseless_linear_dynamics_recovered_from_20_rollouts():
         np.testing.assert_allclose(dyn.f[t], 0.0, atol=1e-5)
 
 
+def test_a_relative_ridge_shrinks_each_coefficient_by_one_plus_its_share():
+    """x' = a x + b u from 4 rollouts whose x and u are uncorrelated: a ridge of λ times each entry's
+    own variance divides each fitted coefficient by 1 + λ, whatever the units of x and u."""
+    a, b, lam = 0.9, 0.3, 0.5
+    x0 = np.array([1.0, -1.0, 1.0, -1.0]) * 100.0  # centimetres against an action of ±1
+    u0 = np.array([1.0, 1.0, -1.0, -1.0])
+    X = np.stack([x0, a * x0 + b * u0], axis=1)[..., None]
+    U = np.stack([u0, u0], axis=1)[..., None]
+    exact = fit_dynamics(X, U, regularization=0.0)
+    shrunk = fit_dynamics(X, U, regularization=0.0, relative_regularization=lam)
+    np.testing.assert_allclose(exact.F[0], [[a, b]], atol=1e-12)
+    np.testing.assert_allclose(shrunk.F[0], [[a / (1 + lam), b / (1 + lam)]], atol=1e-12)
+    from lerobot_fold.pilqr.algorithm import PILQRConfig
+
+    with pytest.raises(ValueError, match="dynamics_ridge"):
+        PILQRConfig(dynamics_ridge=-0.1)
+
+
 def test_gmm_prior_makes_few_rollouts_solvable():
     rng = np.random.default_rng(5)
     dX, dU = 6, 3
@@ -289,3 +307,24 @@ def test_a_model_far_from_the_true_cost_takes_no_lqr_step_and_pi2_on_the_true_co
     taken = PILQR(pol.copy(), PILQRConfig(damping=10.0), seed=0)  # None: the model is always taken
     taken.update(X, U, noise, costs, tenth)
     assert np.abs(taken.policy.K - pol.K).max() > 1e-3
+
+
+def test_pilqr_fits_its_dynamics_with_the_configured_ridge():
+    """``dynamics_ridge`` reaches the fit the LQR step is taken on: 0 is the default's step to the bit,
+    a ridge of half each entry's variance gives other gains."""
+    from lerobot_fold.pilqr.algorithm import PILQR, PILQRConfig
+
+    _, cost, pol = textbook(20)
+    X, U, noise = _policy_rollouts(pol, 20, seed=6)
+    costs = cost.evaluate(X, U)
+    gains = {}
+    for name, config in {
+        "default": PILQRConfig(damping=10.0),
+        "0": PILQRConfig(damping=10.0, dynamics_ridge=0.0),
+        "0.5": PILQRConfig(damping=10.0, dynamics_ridge=0.5),
+    }.items():
+        learner = PILQR(pol.copy(), config, seed=0)
+        learner.update(X, U, noise, costs, cost)
+        gains[name] = learner.policy.K
+    np.testing.assert_array_equal(gains["0"], gains["default"])
+    assert np.abs(gains["0.5"] - gains["0"]).max() > 1e-3
