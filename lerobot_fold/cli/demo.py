@@ -93,7 +93,7 @@ class DemoConfig:
         require_choice("--task", self.task, TASKS)
         require_choice("--garment", self.garment, GARMENTS)
         if not Path(self.recipe).is_file():
-            raise SystemExit(f"error: --recipe={self.recipe} is not a file: name a lerobot-fold-train config")
+            raise ValueError(f"--recipe={self.recipe} is not a file: name a lerobot-fold-train config")
         if self.quick:
             self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
         if self.recipe_value("init") is not None:

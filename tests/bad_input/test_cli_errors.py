@@ -34,6 +34,7 @@ CASES = [
     ),
     ("lerobot_fold.cli.encode", ["--dataset.root={missing}", "--output_root={tmp}/out"], "{missing}"),
     ("lerobot_fold.cli.demo", ["--rollouts=2"], "rollouts=2"),
+    ("lerobot_fold.cli.demo", ["--recipe={missing}", "--output_dir={tmp}/out"], "--recipe={missing}"),
     ("lerobot_fold.cli.demo", ["--garment=sock"], "sock"),
     ("lerobot_fold.cli.classifier", ["train", "--labels=bogus"], "labels"),
     ("lerobot_fold.cli.classifier", ["train", "--seeds=[-3]"], "seeds[0]=-3"),

@@ -66,7 +66,7 @@ def test_the_main_job_learns_with_the_one_recipe_and_only_the_flags_given_overri
     other.write_text(json.dumps({"init": "hold", "rollouts_per_iteration": 2}))
     with pytest.raises(ValueError, match="rollouts=2"):  # the recipe's own values are checked too
         DemoConfig(recipe=other)
-    with pytest.raises(SystemExit, match="is not a file"):
+    with pytest.raises(ValueError, match="is not a file"):
         DemoConfig(recipe=tmp_path / "missing.json")
 
 
