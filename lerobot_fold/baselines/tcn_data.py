@@ -12,6 +12,9 @@ from tqdm.auto import tqdm
 
 from lerobot_fold.utils.datasets import open_local_dataset
 
+# The file `lerobot-fold-tcn record` writes into its root once both datasets are complete.
+RECORDED = "recorded.json"
+
 
 def tcn_frame(rgb: np.ndarray, height: int, width: int) -> np.ndarray:
     """An RGB image [H, W, 3] uint8 as the TCN's input [3, height, width] uint8 (area-resized: the

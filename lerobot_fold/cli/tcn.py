@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import lerobot_fold  # noqa: F401
+from lerobot_fold.baselines.tcn_data import RECORDED
 from lerobot_fold.geometry.tasks import GARMENTS, TASKS
 from lerobot_fold.utils.cli import run_cli
 from lerobot_fold.utils.files import write_json
@@ -29,7 +30,6 @@ from lerobot_fold.utils.validation import require_at_least, require_choice
 
 VIEWS = ("workspace", "demonstrator")
 DEMO_SEED0, EXEC_SEED0 = 0, 100  # the executions' worlds are not the demonstrations'
-RECORDED = "recorded.json"  # written by `record` once both datasets are complete
 
 
 @dataclass
