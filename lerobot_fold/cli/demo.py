@@ -94,10 +94,11 @@ class DemoConfig:
         require_choice("--garment", self.garment, GARMENTS)
         if not Path(self.recipe).is_file():
             raise ValueError(f"--recipe={self.recipe} is not a file: name a lerobot-fold-train config")
+        self._recipe_settings = json.loads(Path(self.recipe).read_text())  # read once
         if self.quick:
             self.iterations, self.rollouts, self.eval_episodes = 1, 3, 1  # 3: PI2 needs log N > its KL step
-        if self.recipe_value("init") is not None:
-            require_choice("--init", self.recipe_value("init"), GRAPH_INITS)
+        if (init := self.recipe_value("init")) is not None:
+            require_choice("--init", init, GRAPH_INITS)
         if self.demo_seed is None:
             self.demo_seed = DEMO_SEEDS[self.task]
         require_non_negative("DemoConfig", demo_seed=self.demo_seed)
@@ -118,7 +119,7 @@ class DemoConfig:
         own = {"init": self.init, "iterations": self.iterations, "rollouts_per_iteration": self.rollouts}
         if own.get(key) is not None:
             return own[key]
-        return json.loads(Path(self.recipe).read_text()).get(key)
+        return self._recipe_settings.get(key)
 
     def training_flags(self) -> list[str]:
         """What the main job sets beside the recipe: the flags given."""

@@ -13,7 +13,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lerobot_fold.baselines.tcn_data import RECORDED as TCN_RECORDED
+from lerobot_fold.baselines.tcn_data import RECORDED as TCN_RECORDED  # `lerobot-fold-tcn record`'s
 from lerobot_fold.evaluation.table import TRAINED_REFERENCES, episodes_from_eval
 from lerobot_fold.evaluation.table_config import REFERENCE_COST, TRAINING_COST, TableConfig
 from lerobot_fold.utils.cli import run_logged

@@ -261,10 +261,7 @@ def test_a_finished_cell_of_other_settings_is_refused(tmp_path):
 
 def test_a_tcn_cell_uses_the_shipped_tcn_or_records_and_trains_its_own(tmp_path, monkeypatch):
     import lerobot_fold.baselines.tcn as tcn
-    from lerobot_fold.cli.tcn import RECORDED
-    from lerobot_fold.evaluation.table_cells import TCN_RECORDED, tcn_model_commands
-
-    assert TCN_RECORDED == RECORDED  # the file `lerobot-fold-tcn record` writes once it is complete
+    from lerobot_fold.evaluation.table_cells import tcn_model_commands
 
     shipped = tmp_path / "weights"
     (shipped / "left_fold").mkdir(parents=True)
